@@ -1,0 +1,36 @@
+"""The `sbc` command group; each subcommand lives in its own module here.
+
+Exit codes (the contract scripts rely on): 0 ok, 1 failure, 2 usage error
+(bad option or config), 3 finished but some inputs were skipped or data lost.
+"""
+
+from __future__ import annotations
+
+import click
+
+from sbc_cli import __version__
+
+__all__ = ["main"]
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
+@click.version_option(__version__, "--version", prog_name="sbc")
+@click.option("--debug", is_flag=True, help="Show tracebacks for errors.")
+def main(debug: bool) -> None:
+    """Uncertainty-aware shared-control arbitration: simulate, measure, compare, report.
+
+    Exit codes: 0 ok, 1 failure, 2 usage error, 3 finished but some inputs
+    were skipped.
+
+    Example: sbc simulate --sets 2 --out runs/smoke
+    """
+
+
+def _register() -> None:
+    # Imported here so each command module stays independent of the others.
+    from sbc_cli.cli.simulate import simulate_command
+
+    main.add_command(simulate_command)
+
+
+_register()

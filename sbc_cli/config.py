@@ -1,0 +1,281 @@
+"""The one typed configuration object of sbc, loaded from TOML.
+
+Every default carries its source next to it: the paper, the MICO sheet
+(SPEC §9), or "our choice" with the reason. `docs/calibration.md` is the
+long form of the same record. This module owns parsing and validation only;
+it must not import the simulator, the scene or any I/O beyond reading the
+TOML file it is given.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+from sbc_cli.errors import ConfigError
+
+__all__ = [
+    "Config",
+    "ModelConfig",
+    "HumanConfig",
+    "TrialConfig",
+    "SceneConfig",
+    "EstimateConfig",
+    "MetricsConfig",
+    "StatsConfig",
+    "load_config",
+    "config_from_dict",
+]
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """Arbitration model constants (SPEC §1)."""
+
+    # Range of shared control. Our choice: the paper's policy illustration
+    # (Fig. 15) gives the positive and bell-shaped policies alpha = 0 at the
+    # start, 200 mm from the target, which conf_in only does when D <= 0.2 m.
+    D: float = 0.20
+    # Regulation constant of conf_in (CIIU7). Our choice: E = D^2 / 0.8 gives
+    # a = 0.2 for sigma_n = 0 and a -> 1 as sigma_n -> D, so a smaller sigma_n
+    # rises faster, as in the paper's Fig. 2.
+    E: float = 0.05
+    # Autonomy-confidence level at d = sigma_a (CAU12); the paper: 0.45.
+    gamma: float = 0.45
+
+
+@dataclass(frozen=True)
+class HumanConfig:
+    """Synthesized human input (SS1-SS2)."""
+
+    # A' as a speed. Our choice: the illustration's 200 mm approach takes
+    # 8.1-8.8 s in the paper, i.e. roughly 25 mm/s along a curved path.
+    speed: float = 0.025
+    # The paper: mu_theta = 20 deg, sigma_theta = 10 deg.
+    mu_theta_deg: float = 20.0
+    sigma_theta_deg: float = 10.0
+
+
+@dataclass(frozen=True)
+class TrialConfig:
+    """The trial loop of SPEC §4."""
+
+    # The paper: 20 Hz.
+    rate_hz: float = 20.0
+    # Our choice: 1 cm, the screwdriver tip must be on the bolt head.
+    success_radius: float = 0.01
+    # Our choice: no progress (distance to the true target improved by less
+    # than stuck_progress) for stuck_window seconds ends the approach as stuck.
+    stuck_window: float = 5.0
+    stuck_progress: float = 0.002
+    # Our choice: 60 s, five times the unassisted approach time.
+    time_limit: float = 60.0
+    # The paper: wrong-target period 0..10 s, six levels.
+    intent_levels_s: tuple[float, ...] = (0.0, 2.0, 4.0, 6.0, 8.0, 10.0)
+    # The paper: autonomy offset 0..10 cm, six levels.
+    autonomy_levels_m: tuple[float, ...] = (0.0, 0.02, 0.04, 0.06, 0.08, 0.10)
+    # Our choice: kinematic (IK then set joints) is the default, dynamic uses
+    # joint position control and stepSimulation.
+    mode: str = "kinematic"
+    # Physics substeps per control step in dynamic mode (240 Hz / 20 Hz).
+    dynamic_substeps: int = 12
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    """Bolt layout and home pose (SPEC §4, §9)."""
+
+    # MICO home pose from SPEC §9 (kinova-ros).
+    home_q: tuple[float, ...] = (4.80469, 2.92482, 1.002, 4.20319, 1.4458, 1.3233)
+    # Our choice of layout: two parallel rows of three bolts, rows yawed 30
+    # degrees away from the robot frame's axes, two heights.
+    bolt_center: tuple[float, float, float] = (0.30, -0.38, 0.08)
+    row_yaw_deg: float = 30.0
+    bolt_spacing: float = 0.08
+    row_separation: float = 0.10
+    row_heights: tuple[float, float] = (0.0, 0.05)
+    # Screwdriver length beyond the end-effector frame (our choice: 12 cm).
+    tool_length: float = 0.12
+
+
+@dataclass(frozen=True)
+class EstimateConfig:
+    """How the policies get sigma_n and sigma_a (SPEC §2)."""
+
+    # "distance": sigma^2 is the mean squared distance between the robot's
+    # target and the true target (the project's literal reading of the paper);
+    # "per-axis": that mean divided by 3.
+    reading: str = "distance"
+    # Sets per level of the calibration run that measures the deviations.
+    calibration_sets: int = 20
+    # Offset added to the sweep seed for the calibration run's streams.
+    calibration_seed_offset: int = 1_000_003
+
+
+@dataclass(frozen=True)
+class MetricsConfig:
+    """Per-timestep measures (SPEC §5)."""
+
+    # Norms at or below this are zero vectors in MHF1-MHF2 (our choice).
+    zero_tol: float = 1e-9
+
+
+@dataclass(frozen=True)
+class StatsConfig:
+    """Significance thresholds (SPEC §6)."""
+
+    # The paper: simulations p < 0.001 (solid dot) and p < 0.01 (circle).
+    sim_thresholds: tuple[float, float] = (0.001, 0.01)
+    # The paper: experiments p < 0.01 and p < 0.05.
+    exp_thresholds: tuple[float, float] = (0.01, 0.05)
+    # The paper hides completion-time boxes under this success rate.
+    min_success_for_box: float = 0.20
+
+
+@dataclass(frozen=True)
+class Config:
+    """Everything a sweep, the metrics and the report depend on."""
+
+    model: ModelConfig = field(default_factory=ModelConfig)
+    human: HumanConfig = field(default_factory=HumanConfig)
+    trial: TrialConfig = field(default_factory=TrialConfig)
+    scene: SceneConfig = field(default_factory=SceneConfig)
+    estimate: EstimateConfig = field(default_factory=EstimateConfig)
+    metrics: MetricsConfig = field(default_factory=MetricsConfig)
+    stats: StatsConfig = field(default_factory=StatsConfig)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain nested dict (tuples become lists), suitable for JSON/TOML."""
+        return json.loads(json.dumps(dataclasses.asdict(self)))
+
+    def to_json(self) -> str:
+        """Canonical JSON: sorted keys, no whitespace."""
+        return json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+
+    def digest(self) -> str:
+        """Short SHA-256 of the canonical JSON, used in captions and logs."""
+        return hashlib.sha256(self.to_json().encode()).hexdigest()[:12]
+
+    def validate(self) -> None:
+        """Reject values the model cannot use; raises ConfigError."""
+        m, t = self.model, self.trial
+        if not m.D > 0:
+            raise ConfigError(f"model.D must be > 0, got {m.D}")
+        if not m.E > 0:
+            raise ConfigError(f"model.E must be > 0, got {m.E}")
+        if not 0 < m.gamma < 1:
+            raise ConfigError(f"model.gamma must be in (0, 1), got {m.gamma}")
+        if not t.rate_hz > 0:
+            raise ConfigError(f"trial.rate_hz must be > 0, got {t.rate_hz}")
+        if t.mode not in ("kinematic", "dynamic"):
+            raise ConfigError(f"trial.mode must be 'kinematic' or 'dynamic', got {t.mode!r}")
+        if self.estimate.reading not in ("distance", "per-axis"):
+            raise ConfigError(
+                f"estimate.reading must be 'distance' or 'per-axis', got {self.estimate.reading!r}"
+            )
+        if not self.human.speed > 0:
+            raise ConfigError(f"human.speed must be > 0, got {self.human.speed}")
+        for name in ("success_radius", "stuck_window", "time_limit"):
+            if not getattr(t, name) > 0:
+                raise ConfigError(f"trial.{name} must be > 0")
+        if not t.intent_levels_s or not t.autonomy_levels_m:
+            raise ConfigError("trial.intent_levels_s and trial.autonomy_levels_m must be non-empty")
+
+    def check_sigma_n(self, sigma_n: float) -> None:
+        """CIIU7 needs E > (sigma_n - D)^2 so that a > 0; raises ConfigError."""
+        bound = (sigma_n - self.model.D) ** 2
+        if not self.model.E > bound:
+            raise ConfigError(
+                f"model.E = {self.model.E} must exceed (sigma_n - D)^2 = {bound:.6g} "
+                f"for sigma_n = {sigma_n:.6g} m (CIIU7 would give a <= 0)"
+            )
+
+    @property
+    def dt(self) -> float:
+        """Control period in seconds."""
+        return 1.0 / self.trial.rate_hz
+
+
+_SECTIONS: dict[str, type] = {
+    "model": ModelConfig,
+    "human": HumanConfig,
+    "trial": TrialConfig,
+    "scene": SceneConfig,
+    "estimate": EstimateConfig,
+    "metrics": MetricsConfig,
+    "stats": StatsConfig,
+}
+
+
+def _coerce(cls: type, name: str, values: dict[str, Any], where: str) -> Any:
+    known = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(values) - set(known))
+    if unknown:
+        raise ConfigError(f"{where}: unknown key(s) in [{name}]: {', '.join(unknown)}")
+    defaults = cls()
+    kwargs: dict[str, Any] = {}
+    for key, value in values.items():
+        default = getattr(defaults, key)
+        if isinstance(default, tuple):
+            if not isinstance(value, (list, tuple)):
+                raise ConfigError(f"{where}: [{name}].{key} must be a list")
+            value = tuple(float(v) if isinstance(default[0], float) else v for v in value)
+        elif isinstance(default, float):
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ConfigError(f"{where}: [{name}].{key} must be a number")
+            value = float(value)
+            if not math.isfinite(value):
+                raise ConfigError(f"{where}: [{name}].{key} must be finite")
+        elif isinstance(default, int) and not isinstance(default, bool):
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ConfigError(f"{where}: [{name}].{key} must be an integer")
+        elif isinstance(default, str) and not isinstance(value, str):
+            raise ConfigError(f"{where}: [{name}].{key} must be a string")
+        kwargs[key] = value
+    return cls(**kwargs)
+
+
+def config_from_dict(data: dict[str, Any], where: str = "config") -> Config:
+    """Build and validate a Config from a nested dict (missing keys keep defaults)."""
+    unknown = sorted(set(data) - set(_SECTIONS))
+    if unknown:
+        raise ConfigError(f"{where}: unknown section(s): {', '.join(unknown)}")
+    parts = {}
+    for name, cls in _SECTIONS.items():
+        section = data.get(name, {})
+        if not isinstance(section, dict):
+            raise ConfigError(f"{where}: [{name}] must be a table")
+        parts[name] = _coerce(cls, name, section, where)
+    cfg = Config(**parts)
+    try:
+        cfg.validate()
+    except ConfigError as e:
+        raise ConfigError(f"{where}: {e}") from None
+    return cfg
+
+
+def load_config(path: str | Path | None) -> Config:
+    """Load a TOML config file; None gives the validated defaults."""
+    if path is None:
+        cfg = Config()
+        cfg.validate()
+        return cfg
+    p = Path(path)
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(f"{p}: no such config file") from None
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(f"{p}: not valid TOML: {e}") from None
+    return config_from_dict(data, where=str(p))

@@ -1,0 +1,173 @@
+"""Writing sbc's MCAP logs atomically (docs/log-format.md).
+
+`SessionLogWriter` writes one trial (one policy, one condition, one set,
+six approaches) to a temporary file beside the destination and renames it
+into place only when the file is complete, so an interrupted sweep never
+leaves a half-written log under a final name. This module knows the format
+constants (`sbc_cli.logs.schema`) and mcap's writer, nothing about the
+simulator.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from types import TracebackType
+from typing import IO, Any
+
+import numpy as np
+from mcap.writer import CompressionType, Writer
+
+from sbc_cli import __version__
+from sbc_cli.logs.schema import (
+    APPROACH_SCHEMA,
+    APPROACH_TOPIC,
+    FORMAT_NAME,
+    FORMAT_VERSION,
+    FRAME_TRANSFORM_SCHEMA,
+    SCENE_TOPIC,
+    SCENE_UPDATE_SCHEMA,
+    SESSION_METADATA,
+    STEP_SCHEMA,
+    STEP_TOPIC,
+    TF_TOPIC,
+    schema_bytes,
+)
+
+__all__ = ["SessionLogWriter", "atomic_write_text", "vec"]
+
+
+def vec(v: Any) -> dict[str, float]:
+    """A 3-vector as the format's {x, y, z} object."""
+    return {"x": float(v[0]), "y": float(v[1]), "z": float(v[2])}
+
+
+def _stamp(ns: int) -> dict[str, int]:
+    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    """Write text to path through a temporary file and a rename."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
+
+
+class SessionLogWriter:
+    """One MCAP file of one trial, written atomically.
+
+    Args:
+        path: final file name; written as a hidden temporary file first.
+        metadata: the `sbc.session` record (values are converted to strings).
+        foxglove: also write `/tf` FrameTransforms and `/sbc/scene` SceneUpdates.
+    """
+
+    def __init__(self, path: str | Path, metadata: dict[str, Any], foxglove: bool = False):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
+        self._stream: IO[bytes] = open(self._tmp, "wb")  # noqa: SIM115 - closed in close()
+        self._writer = Writer(self._stream, compression=CompressionType.ZSTD, enable_data_crcs=True)
+        self._writer.start(profile="", library=f"sbc {__version__}")
+        meta = {"format": FORMAT_NAME, "format_version": FORMAT_VERSION,
+                "tool_version": __version__, **metadata}
+        self._writer.add_metadata(SESSION_METADATA, {k: _text(v) for k, v in meta.items()})
+        self._step = self._channel(STEP_TOPIC, STEP_SCHEMA)
+        self._approach = self._channel(APPROACH_TOPIC, APPROACH_SCHEMA)
+        self.foxglove = foxglove
+        if foxglove:
+            self._tf = self._channel(TF_TOPIC, FRAME_TRANSFORM_SCHEMA)
+            self._scene = self._channel(SCENE_TOPIC, SCENE_UPDATE_SCHEMA)
+        self._seq = 0
+        self._closed = False
+
+    def _channel(self, topic: str, schema: dict[str, Any]) -> int:
+        sid = self._writer.register_schema(
+            name=schema["title"], encoding="jsonschema", data=schema_bytes(schema)
+        )
+        return self._writer.register_channel(topic=topic, message_encoding="json", schema_id=sid)
+
+    def _add(self, channel: int, log_ns: int, message: dict[str, Any]) -> None:
+        data = json.dumps(message, separators=(",", ":")).encode()
+        self._writer.add_message(channel, log_time=log_ns, data=data, publish_time=log_ns,
+                                 sequence=self._seq)
+        self._seq += 1
+
+    def step(self, log_ns: int, record: dict[str, Any]) -> None:
+        """Add one `/sbc/step` message (see STEP_SCHEMA for the fields)."""
+        self._add(self._step, log_ns, record)
+
+    def approach_event(self, log_ns: int, record: dict[str, Any]) -> None:
+        """Add one `/sbc/approach` start or end event."""
+        self._add(self._approach, log_ns, record)
+
+    def transforms(self, log_ns: int, poses: list[tuple[str, np.ndarray, np.ndarray]],
+                   parent: str = "base") -> None:
+        """Add one FrameTransform per link pose (name, position, quaternion xyzw)."""
+        for name, pos, quat in poses:
+            self._add(self._tf, log_ns, {
+                "timestamp": _stamp(log_ns), "parent_frame_id": parent, "child_frame_id": name,
+                "translation": vec(pos),
+                "rotation": {"x": float(quat[0]), "y": float(quat[1]), "z": float(quat[2]),
+                             "w": float(quat[3])},
+            })
+
+    def scene_update(self, log_ns: int, bolts: np.ndarray, nominal: np.ndarray,
+                     true: np.ndarray, frame: str = "base") -> None:
+        """Add a SceneUpdate with the bolts (grey), nominal (orange) and true (green) targets."""
+        ident = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
+
+        def prim(p: np.ndarray, size: float, rgba: tuple[float, ...]) -> dict[str, Any]:
+            return {"pose": {"position": vec(p), "orientation": ident},
+                    "size": {"x": size, "y": size, "z": size},
+                    "color": dict(zip("rgba", rgba, strict=True))}
+
+        entities = [
+            {"timestamp": _stamp(log_ns), "frame_id": frame, "id": "bolts",
+             "lifetime": _stamp(0), "frame_locked": True,
+             "cylinders": [prim(b - np.array([0, 0, 0.01]), 0.02, (0.6, 0.6, 0.6, 1.0))
+                           for b in bolts], "spheres": []},
+            {"timestamp": _stamp(log_ns), "frame_id": frame, "id": "targets",
+             "lifetime": _stamp(0), "frame_locked": True, "cylinders": [],
+             "spheres": [prim(nominal, 0.015, (1.0, 0.5, 0.0, 0.8)),
+                         prim(true, 0.015, (0.0, 0.8, 0.0, 0.8))]},
+        ]
+        self._add(self._scene, log_ns, {"deletions": [], "entities": entities})
+
+    def close(self) -> None:
+        """Finish the MCAP file and rename it into place."""
+        if self._closed:
+            return
+        self._writer.finish()
+        self._stream.flush()
+        os.fsync(self._stream.fileno())
+        self._stream.close()
+        os.replace(self._tmp, self.path)
+        self._closed = True
+
+    def abort(self) -> None:
+        """Drop the temporary file; the destination is left untouched."""
+        if self._closed:
+            return
+        self._stream.close()
+        self._tmp.unlink(missing_ok=True)
+        self._closed = True
+
+    def __enter__(self) -> SessionLogWriter:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
+
+
+def _text(value: Any) -> str:
+    if isinstance(value, str):
+        return value
+    if isinstance(value, (dict, list, tuple)):
+        return json.dumps(value, sort_keys=True, separators=(",", ":"))
+    return repr(value) if isinstance(value, float) else str(value)
