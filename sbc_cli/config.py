@@ -118,7 +118,7 @@ class EstimateConfig:
     # "per-axis": that mean divided by 3.
     reading: str = "distance"
     # Sets per level of the calibration run that measures the deviations.
-    calibration_sets: int = 20
+    calibration_sets: int = 10
     # Offset added to the sweep seed for the calibration run's streams.
     calibration_seed_offset: int = 1_000_003
 

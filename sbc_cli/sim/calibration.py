@@ -1,0 +1,99 @@
+"""The calibration run that gives the policies their sigma_n and sigma_a (SPEC §2).
+
+The paper: "the variance is known by evaluating a modality's historic
+inference performance, which is mean of squared deviations from the inferred
+targets to the true targets". We read that literally. For each intent level
+a calibration run of unassisted (alpha = 0) approaches, with the level's
+intent uncertainty and its own random stream, records at every step the
+distance between the bolt the robot infers and the true bolt; sigma_n^2 is
+the mean of its square over all steps and approaches. For each autonomy
+level sigma_a^2 is the mean squared distance between the perceived and the
+true bolt positions over the calibration draws. With the "per-axis" reading
+both are divided by 3. Nothing here looks at a policy's results.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sbc_cli.config import Config
+from sbc_cli.model.policies import Estimates
+from sbc_cli.sim.approach import IntentSource, PointMover, run_approach
+from sbc_cli.sim.design import STREAM_CALIBRATION, Condition, draw_set, stream
+
+__all__ = ["Calibration", "calibrate", "unassisted"]
+
+
+def unassisted(d: NDArray[np.float64], est: Estimates, model: Any) -> NDArray[np.float64]:
+    """alpha = 0: the human alone, for calibration."""
+    return np.zeros_like(d)
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """Measured uncertainty estimates per level, standard deviations in metres."""
+
+    reading: str
+    sigma_n: tuple[float, ...]
+    sigma_a: tuple[float, ...]
+    sets: int
+
+    def estimates(self, condition: Condition) -> Estimates:
+        return Estimates(sigma_n=self.sigma_n[condition.intent_level],
+                         sigma_a=self.sigma_a[condition.autonomy_level])
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"reading": self.reading, "sigma_n": list(self.sigma_n),
+                "sigma_a": list(self.sigma_a), "sets": self.sets}
+
+
+def calibrate(config: Config, bolts: NDArray[np.float64], home_tip: NDArray[np.float64],
+              seed: int, intent_factory: Any = None) -> Calibration:
+    """Measure sigma_n per intent level and sigma_a per autonomy level.
+
+    Args:
+        config: the sweep's config (estimate.calibration_sets, estimate.reading).
+        bolts: (K, 3) bolt heads; home_tip: the tool tip at the home pose.
+        seed: the sweep seed; the calibration uses its own streams.
+        intent_factory: callable (condition, set) -> IntentSource; default the
+            paper's injected wrong-target period.
+    """
+    from sbc_cli.sim.approach import InjectedIntent
+
+    est = config.estimate
+    n_sets = est.calibration_sets
+    cseed = seed + est.calibration_seed_offset
+    divisor = 3.0 if est.reading == "per-axis" else 1.0
+    mover = PointMover(home_tip)
+    # The estimates do not matter for alpha = 0; sigma_n = D gives a = 1 for any E.
+    zero = Estimates(sigma_n=config.model.D, sigma_a=0.0)
+    sigma_n = []
+    for il, tau in enumerate(config.trial.intent_levels_s):
+        total, count = 0.0, 0
+        for s in range(n_sets):
+            draw = draw_set(stream(cseed, STREAM_CALIBRATION, il, 0, s), config, bolts, tau, 0.0)
+            intent: IntentSource = (InjectedIntent() if intent_factory is None
+                                    else intent_factory(Condition(il, 0), s))
+            for plan in draw.plans:
+                res = run_approach(mover, plan, unassisted, zero, config, intent, keep_steps=True)
+                nids = res.steps["nominal_id"]
+                total += float(np.sum((bolts[nids] - bolts[plan.bolt]) ** 2))
+                count += len(nids)
+        sigma_n.append(math.sqrt(total / max(count, 1) / divisor))
+    sigma_a = []
+    for al, offset in enumerate(config.trial.autonomy_levels_m):
+        sq = []
+        for s in range(n_sets):
+            draw = draw_set(stream(cseed, STREAM_CALIBRATION, 0, al, s), config, bolts, 0.0, offset)
+            perceived = draw.plans[0].perceived
+            sq.extend(np.sum((perceived - bolts) ** 2, axis=1).tolist())
+        sigma_a.append(math.sqrt(float(np.mean(sq)) / divisor))
+    for value in sigma_n:
+        config.check_sigma_n(value)
+    return Calibration(reading=est.reading, sigma_n=tuple(sigma_n), sigma_a=tuple(sigma_a),
+                       sets=n_sets)

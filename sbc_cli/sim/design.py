@@ -1,0 +1,91 @@
+"""The experimental design of SPEC §4: conditions, sets, random streams, draws.
+
+Every random number of a sweep comes from a stream derived from
+(seed, stream kind, intent level, autonomy level, set) with numpy's
+SeedSequence, so any subset of a sweep, on any number of workers, draws the
+same numbers as the full sweep. This module owns those draws and nothing
+else: no scene, no files.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sbc_cli.config import Config
+from sbc_cli.sim.approach import ApproachPlan
+
+__all__ = ["Condition", "SetDraw", "stream", "draw_set", "all_conditions", "STREAM_SET",
+           "STREAM_CALIBRATION", "STREAM_GAZE"]
+
+STREAM_SET = 1
+STREAM_CALIBRATION = 2
+STREAM_GAZE = 3
+
+
+@dataclass(frozen=True, order=True)
+class Condition:
+    """One of the 36 uncertainty combinations, by level index."""
+
+    intent_level: int
+    autonomy_level: int
+
+    def tau(self, config: Config) -> float:
+        return config.trial.intent_levels_s[self.intent_level]
+
+    def offset(self, config: Config) -> float:
+        return config.trial.autonomy_levels_m[self.autonomy_level]
+
+    @property
+    def label(self) -> str:
+        return f"i{self.intent_level}_a{self.autonomy_level}"
+
+
+def all_conditions(config: Config) -> list[Condition]:
+    """Every (intent, autonomy) level pair, intent-major."""
+    return [Condition(i, a) for i in range(len(config.trial.intent_levels_s))
+            for a in range(len(config.trial.autonomy_levels_m))]
+
+
+def stream(seed: int, kind: int, *key: int) -> np.random.Generator:
+    """An independent Generator for (seed, kind, *key)."""
+    return np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(kind, *key))))
+
+
+@dataclass(frozen=True)
+class SetDraw:
+    """The initial condition of one set, shared by all its policies."""
+
+    Theta: float  # rad
+    plans: tuple[ApproachPlan, ...]
+
+
+def _unit_vectors(rng: np.random.Generator, n: int) -> NDArray[np.float64]:
+    v = rng.standard_normal((n, 3))
+    return v / np.linalg.norm(v, axis=1, keepdims=True)
+
+
+def draw_set(rng: np.random.Generator, config: Config, bolts: NDArray[np.float64], tau: float,
+             offset: float) -> SetDraw:
+    """Draw Theta, the autonomy offsets, wrong targets and path planes of one set.
+
+    The draws are made in a fixed order and count whatever the levels, so a
+    stream always yields its numbers in the same roles.
+    """
+    k = len(bolts)
+    h = config.human
+    Theta = math.radians(float(rng.normal(h.mu_theta_deg, h.sigma_theta_deg)))
+    directions = _unit_vectors(rng, k)
+    perceived = bolts + offset * directions
+    wrong_pick = rng.integers(0, k - 1, size=k)
+    axis_hints = _unit_vectors(rng, k)
+    plans = []
+    for b in range(k):
+        others = [j for j in range(k) if j != b]
+        wrong = others[int(wrong_pick[b])] if tau > 0 else None
+        plans.append(ApproachPlan(bolt=b, bolts=bolts, perceived=perceived, wrong_id=wrong,
+                                  tau=tau, Theta=Theta, axis_hint=axis_hints[b]))
+    return SetDraw(Theta=Theta, plans=tuple(plans))

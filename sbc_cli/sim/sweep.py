@@ -1,0 +1,350 @@
+"""`simulate()`: the sweep of SPEC §4 over conditions, sets and policies.
+
+A work unit is one (condition, set): it draws the set's initial condition
+once and runs every selected policy from it, writing one MCAP log per
+policy. Units run through an `Executor` (serial, or a process pool; the
+interface lets a distributed executor be plugged in) and depend only on
+(seed, condition, set), so the result is the same for any subset and any
+number of workers. The manifest records what was planned and what was
+written. This module owns the sweep's bookkeeping and files, not the math.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import hashlib
+import json
+import multiprocessing as mp
+import re
+import time
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from sbc_cli import __version__
+from sbc_cli.config import Config, config_from_dict
+from sbc_cli.errors import ConfigError, OutputExistsError
+from sbc_cli.logs.writer import SessionLogWriter, atomic_write_text
+from sbc_cli.model.policies import resolve_policy
+from sbc_cli.sim.approach import InjectedIntent, IntentSource, run_approach
+from sbc_cli.sim.calibration import Calibration, calibrate
+from sbc_cli.sim.design import STREAM_SET, Condition, all_conditions, draw_set, stream
+
+__all__ = [
+    "Executor",
+    "SerialExecutor",
+    "ProcessExecutor",
+    "WorkUnit",
+    "TrialRecord",
+    "SweepResult",
+    "simulate",
+    "log_relpath",
+    "INTENT_MODELS",
+]
+
+INTENT_MODELS = ("injected", "inferred")
+
+
+class Executor(Protocol):
+    """Runs work units; results may arrive in any order."""
+
+    def map_unordered(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]: ...
+
+
+class SerialExecutor:
+    """Runs units one after another in this process."""
+
+    def map_unordered(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
+        for item in items:
+            yield fn(item)
+
+
+class ProcessExecutor:
+    """Runs units in `jobs` spawned worker processes (each keeps its own scene)."""
+
+    def __init__(self, jobs: int):
+        self.jobs = jobs
+
+    def map_unordered(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
+        ctx = mp.get_context("spawn")
+        with cf.ProcessPoolExecutor(max_workers=self.jobs, mp_context=ctx) as pool:
+            futures = [pool.submit(fn, item) for item in items]
+            try:
+                for fut in cf.as_completed(futures):
+                    yield fut.result()
+            except BaseException:
+                for fut in futures:
+                    fut.cancel()
+                raise
+
+
+@dataclass(frozen=True)
+class WorkUnit:
+    """One (condition, set) of a sweep, with what a worker needs to run it."""
+
+    condition: Condition
+    set_index: int
+    policies: tuple[str, ...]
+    config_json: str
+    seed: int
+    out: str
+    calibration: dict[str, Any]
+    foxglove: bool
+    intent_model: str
+
+
+@dataclass(frozen=True)
+class TrialRecord:
+    """One written log: what it holds and its checksum."""
+
+    path: str
+    policy: str
+    intent_level: int
+    autonomy_level: int
+    set: int
+    outcomes: tuple[str, ...]
+    n_steps: int
+    size: int
+    sha256: str
+
+
+@dataclass
+class SweepResult:
+    """What `simulate()` did."""
+
+    out: Path
+    manifest: Path
+    calibration: Calibration
+    trials: list[TrialRecord] = field(default_factory=list)
+    elapsed_s: float = 0.0
+
+    @property
+    def n_approaches(self) -> int:
+        return sum(len(t.outcomes) for t in self.trials)
+
+    @property
+    def n_steps(self) -> int:
+        return sum(t.n_steps for t in self.trials)
+
+    def success_rates(self) -> dict[str, float]:
+        """Fraction of successful approaches per policy."""
+        rates: dict[str, list[int]] = {}
+        for t in self.trials:
+            rates.setdefault(t.policy, []).extend(int(o == "success") for o in t.outcomes)
+        return {p: float(np.mean(v)) for p, v in rates.items()}
+
+    def summary(self) -> dict[str, Any]:
+        return {"out": str(self.out), "trials": len(self.trials),
+                "approaches": self.n_approaches, "steps": self.n_steps,
+                "elapsed_s": round(self.elapsed_s, 3), "success_rate": self.success_rates(),
+                "calibration": self.calibration.to_dict()}
+
+
+def _safe(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
+
+
+def log_relpath(condition: Condition, set_index: int, policy: str) -> str:
+    """Where a trial's log goes inside the sweep folder."""
+    return f"logs/{condition.label}/set{set_index:04d}_{_safe(policy)}.mcap"
+
+
+# One scene per worker process, reused across units (building it costs ~ms).
+_SCENES: dict[tuple[str, str], Any] = {}
+
+
+def _scene_for(config: Config) -> Any:
+    from sbc_cli.scene.mico import MicoScene
+
+    key = (json.dumps(config.to_dict()["scene"], sort_keys=True), config.trial.mode)
+    scene = _SCENES.get(key)
+    if scene is None:
+        scene = MicoScene(config.scene, mode=config.trial.mode, dt=config.dt,
+                          substeps=config.trial.dynamic_substeps)
+        _SCENES[key] = scene
+    return scene
+
+
+def _intent_source(unit: WorkUnit, config: Config, bolts: np.ndarray, policy: str) -> IntentSource:
+    if unit.intent_model == "injected":
+        return InjectedIntent()
+    from sbc_cli.sim.inferred import InferredIntent
+
+    return InferredIntent(config, bolts, unit.seed, unit.condition, unit.set_index)
+
+
+def run_unit(unit: WorkUnit) -> list[TrialRecord]:
+    """Run every policy of one (condition, set) and write their logs."""
+    config = config_from_dict(json.loads(unit.config_json))
+    scene = _scene_for(config)
+    bolts = np.asarray(scene.bolts, dtype=float)
+    cond = unit.condition
+    tau, offset = cond.tau(config), cond.offset(config)
+    draw = draw_set(stream(unit.seed, STREAM_SET, cond.intent_level, cond.autonomy_level,
+                           unit.set_index), config, bolts, tau, offset)
+    cal = Calibration(reading=unit.calibration["reading"],
+                      sigma_n=tuple(unit.calibration["sigma_n"]),
+                      sigma_a=tuple(unit.calibration["sigma_a"]), sets=unit.calibration["sets"])
+    est = cal.estimates(cond)
+    dt_ns = round(1e9 / config.trial.rate_hz)
+    records = []
+    for name in unit.policies:
+        policy = resolve_policy(name)
+        rel = log_relpath(cond, unit.set_index, name)
+        path = Path(unit.out) / rel
+        meta = {
+            "source": "sbc simulate", "policy": name, "intent_level": cond.intent_level,
+            "autonomy_level": cond.autonomy_level, "intent_tau_s": tau,
+            "autonomy_offset_m": offset, "set": unit.set_index, "seed": unit.seed,
+            "theta_deg": float(np.degrees(draw.Theta)), "sigma_n": est.sigma_n,
+            "sigma_a": est.sigma_a, "intent_model": unit.intent_model, "mode": config.trial.mode,
+            "rate_hz": config.trial.rate_hz, "success_radius": config.trial.success_radius,
+            "bolts": bolts.tolist(), "config": config.to_json(), "config_digest": config.digest(),
+        }
+        intent = _intent_source(unit, config, bolts, name)
+        outcomes, n_steps = [], 0
+        clock = 0
+        with SessionLogWriter(path, meta, foxglove=unit.foxglove) as log:
+            for k, plan in enumerate(draw.plans):
+                t0 = clock
+                true = {"x": float(plan.true[0]), "y": float(plan.true[1]),
+                        "z": float(plan.true[2])}
+                log.approach_event(t0, {"approach": k, "event": "start", "bolt": plan.bolt,
+                                        "t": 0.0, "true": true, "outcome": None,
+                                        "duration": None})
+
+                def sink(i: int, rec: dict[str, Any], t0: int = t0, log: Any = log) -> None:
+                    ns = t0 + i * dt_ns
+                    log.step(ns, rec)
+                    if log.foxglove:
+                        log.transforms(ns, scene.link_poses())
+
+                def nominal_changed(i: int, nid: int, t0: int = t0, log: Any = log,
+                                    plan: Any = plan) -> None:
+                    if log.foxglove:
+                        log.scene_update(t0 + i * dt_ns, bolts, plan.perceived[nid], plan.true)
+
+                res = run_approach(_Mover(scene), plan, policy, est, config, intent,
+                                   approach_index=k, sink=sink, policy_name=name,
+                                   on_nominal_change=nominal_changed)
+                end = t0 + (res.n_steps - 1) * dt_ns
+                log.approach_event(end, {"approach": k, "event": "end", "bolt": plan.bolt,
+                                         "t": res.duration, "true": true,
+                                         "outcome": res.outcome, "duration": res.duration})
+                outcomes.append(res.outcome)
+                n_steps += res.n_steps
+                clock = end + dt_ns
+        data = path.read_bytes()
+        records.append(TrialRecord(path=rel, policy=name, intent_level=cond.intent_level,
+                                   autonomy_level=cond.autonomy_level, set=unit.set_index,
+                                   outcomes=tuple(outcomes), n_steps=n_steps, size=len(data),
+                                   sha256=hashlib.sha256(data).hexdigest()))
+    return records
+
+
+class _Mover:
+    """Adapts the scene to the loop's Mover protocol."""
+
+    def __init__(self, scene: Any):
+        self.scene = scene
+
+    def reset_home(self) -> np.ndarray:
+        return np.asarray(self.scene.reset_home(), dtype=float)
+
+    def move_tip_to(self, target: np.ndarray) -> np.ndarray:
+        return np.asarray(self.scene.move_tip_to(target), dtype=float)
+
+
+def simulate(out: str | Path, config: Config, sets: int = 100, seed: int = 0,
+             conditions: list[Condition] | None = None,
+             policies: tuple[str, ...] = ("positive", "negative", "bell"), jobs: int = 1,
+             foxglove: bool = False, intent_model: str = "injected", force: bool = False,
+             executor: Executor | None = None,
+             progress: Callable[[int, int], None] | None = None) -> SweepResult:
+    """Run a sweep and write its logs and manifest into `out`.
+
+    Args:
+        out: the run folder (created); refused if it holds a manifest and not force.
+        config: the validated config.
+        sets: sets per condition (the paper: 100).
+        seed: the sweep seed; every random stream derives from it.
+        conditions: the conditions to run (default all 36).
+        policies: policy names (built-in, entry point or module:function).
+        jobs: worker processes when no executor is given (1 = in this process).
+        foxglove: also write Foxglove 3D channels.
+        intent_model: "injected" (the paper's) or "inferred" (SPEC §3 front end).
+        force: overwrite an existing sweep folder's manifest and logs.
+        executor: a custom Executor (overrides jobs).
+        progress: called with (units done, units total) after each unit.
+    """
+    t_start = time.perf_counter()
+    if sets < 1:
+        raise ConfigError(f"--sets must be >= 1, got {sets}")
+    if intent_model not in INTENT_MODELS:
+        raise ConfigError(f"intent model must be one of {', '.join(INTENT_MODELS)}")
+    for name in policies:
+        resolve_policy(name)
+    if len(set(policies)) != len(policies):
+        raise ConfigError("a policy is listed twice")
+    conds = sorted(set(conditions)) if conditions else all_conditions(config)
+    n_i, n_a = len(config.trial.intent_levels_s), len(config.trial.autonomy_levels_m)
+    for c in conds:
+        if not (0 <= c.intent_level < n_i and 0 <= c.autonomy_level < n_a):
+            raise ConfigError(f"condition {c.label} is outside the config's levels")
+    out_dir = Path(out)
+    manifest_path = out_dir / "manifest.json"
+    if manifest_path.exists() and not force:
+        raise OutputExistsError(f"{manifest_path}: a sweep is already there; use --force")
+    out_dir.mkdir(parents=True, exist_ok=True)
+
+    scene = _scene_for(config)
+    bolts = np.asarray(scene.bolts, dtype=float)
+    home_tip = np.asarray(scene.home_tip, dtype=float)
+    intent_factory = None
+    if intent_model == "inferred":
+        from sbc_cli.sim.inferred import InferredIntent
+
+        def intent_factory(cond: Condition, s: int) -> IntentSource:
+            return InferredIntent(config, bolts, seed + config.estimate.calibration_seed_offset,
+                                  cond, s)
+    cal = calibrate(config, bolts, home_tip, seed, intent_factory)
+
+    units = [WorkUnit(condition=c, set_index=s, policies=tuple(policies),
+                      config_json=config.to_json(), seed=seed, out=str(out_dir),
+                      calibration=cal.to_dict(), foxglove=foxglove, intent_model=intent_model)
+             for c in conds for s in range(sets)]
+    planned = [{"path": log_relpath(u.condition, u.set_index, p), "policy": p,
+                "intent_level": u.condition.intent_level,
+                "autonomy_level": u.condition.autonomy_level, "set": u.set_index}
+               for u in units for p in u.policies]
+    manifest: dict[str, Any] = {
+        "format": "sbc-sweep", "format_version": "1", "tool_version": __version__,
+        "complete": False, "seed": seed, "sets": sets, "policies": list(policies),
+        "conditions": [c.label for c in conds], "intent_model": intent_model,
+        "config": config.to_dict(), "config_digest": config.digest(),
+        "calibration": cal.to_dict(), "bolts": bolts.tolist(), "home_tip": home_tip.tolist(),
+        "planned": planned, "written": [],
+    }
+    atomic_write_text(manifest_path, json.dumps(manifest, indent=1))
+
+    if executor is None:
+        executor = SerialExecutor() if jobs <= 1 else ProcessExecutor(jobs)
+    result = SweepResult(out=out_dir, manifest=manifest_path, calibration=cal)
+    done = 0
+    try:
+        for records in executor.map_unordered(run_unit, units):
+            result.trials.extend(records)
+            done += 1
+            if progress is not None:
+                progress(done, len(units))
+    finally:
+        result.trials.sort(key=lambda r: r.path)
+        manifest["written"] = [r.__dict__ | {"outcomes": list(r.outcomes)} for r in result.trials]
+        manifest["complete"] = len(result.trials) == len(planned)
+        result.elapsed_s = time.perf_counter() - t_start
+        manifest["elapsed_s"] = round(result.elapsed_s, 3)
+        atomic_write_text(manifest_path, json.dumps(manifest, indent=1))
+    return result
