@@ -1,0 +1,325 @@
+"""Reading sbc's own MCAP logs (docs/log-format.md) into per-step numpy arrays.
+
+`read_session(path)` streams one file with `mcap.reader.make_reader(...,
+validate_crcs=True)`, decodes each JSON message once and fills flat buffers;
+the arrays are built once at the end. `open_mcap` is the shared entry point
+that turns every way a file can be broken (not MCAP, truncated, CRC failure,
+corrupt chunk, bad JSON) into a `LogReadError` naming the file, and is also
+used by `sbc_cli.logs.mapping` for foreign MCAP. This module owns the
+`Session` type and the reading of the sbc format; it computes no metrics and
+must not import pandas, the simulator or the CLI.
+"""
+
+from __future__ import annotations
+
+import json
+import struct
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+from mcap.decoder import DecoderFactory
+from mcap.exceptions import McapError
+from mcap.reader import McapReader, make_reader
+from mcap.stream_reader import CRCValidationError
+from numpy.typing import NDArray
+
+from sbc_cli.errors import LogError
+from sbc_cli.logs.schema import (
+    APPROACH_TOPIC,
+    FORMAT_NAME,
+    FORMAT_VERSION,
+    SESSION_METADATA,
+    STEP_TOPIC,
+)
+
+__all__ = [
+    "ApproachInfo",
+    "LogReadError",
+    "McapSource",
+    "Session",
+    "open_mcap",
+    "read_session",
+    "read_sbc_session",
+    "segment_steps",
+    "MCAP_MAGIC",
+]
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+Array = NDArray[np.float64]
+
+
+class LogReadError(LogError):
+    """A log that cannot be used; `problem` is the message without the file name."""
+
+    def __init__(self, path: Path | str, problem: str):
+        super().__init__(f"{path}: {problem}")
+        self.path = Path(path)
+        self.problem = problem
+
+
+@dataclass(frozen=True)
+class ApproachInfo:
+    """One approach as its start/end events describe it."""
+
+    index: int
+    bolt: int | None = None
+    outcome: str | None = None
+    duration: float | None = None
+
+
+@dataclass
+class Session:
+    """One log as per-step arrays in the robot base frame (m, m/s).
+
+    `segment[i]` is the position in `approaches` of the approach that step i
+    belongs to according to the approach events, or -1 when the step lies
+    outside every approach; it is all -1 and `approaches` is empty when the
+    log has no approach events (the metrics then segment on changes of the
+    true target). `t` is seconds on the log's clock; only differences within
+    an approach are used.
+    """
+
+    path: Path
+    metadata: dict[str, str]
+    t: Array
+    tip: Array
+    x: Array
+    y: Array
+    m: Array
+    alpha: Array
+    true: Array
+    nominal: Array
+    true_id: Array
+    segment: NDArray[np.int64]
+    approaches: list[ApproachInfo] = field(default_factory=list)
+    derived: tuple[str, ...] = ()
+    target_change_tol: float = 0.0
+
+    @property
+    def n_steps(self) -> int:
+        """Number of control steps."""
+        return int(self.t.shape[0])
+
+    @property
+    def has_events(self) -> bool:
+        """True when the log carried approach events."""
+        return bool(self.approaches)
+
+
+@dataclass
+class McapSource:
+    """An MCAP file opened for reading, with its metadata records and topics."""
+
+    path: Path
+    reader: McapReader
+    metadata: dict[str, dict[str, str]]
+    topics: dict[str, str]
+    """topic -> schema name, from the summary (empty when the file has none)."""
+
+    def fail(self, problem: str) -> LogReadError:
+        """A LogReadError for this file."""
+        return LogReadError(self.path, problem)
+
+
+def _check_container(path: Path, f: IO[bytes]) -> None:
+    head = f.read(len(MCAP_MAGIC))
+    if head != MCAP_MAGIC:
+        raise LogReadError(path, "not an MCAP file (bad magic bytes)")
+    f.seek(0, 2)
+    size = f.tell()
+    if size < 2 * len(MCAP_MAGIC) + 29:  # header magic + footer record + end magic
+        raise LogReadError(path, "truncated MCAP file (no footer)")
+    f.seek(-len(MCAP_MAGIC), 2)
+    if f.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+        raise LogReadError(path, "truncated MCAP file (no end magic; the writer did not finish)")
+    f.seek(0)
+
+
+@contextmanager
+def open_mcap(path: str | Path,
+              decoder_factories: Iterable[DecoderFactory] = ()) -> Iterator[McapSource]:
+    """Open an MCAP file with CRC validation; any failure becomes a LogReadError.
+
+    Errors raised inside the `with` block (reading messages, decoding) are
+    translated as well, so callers iterate without their own try/except.
+    """
+    p = Path(path)
+    try:
+        with open(p, "rb") as f:
+            _check_container(p, f)
+            reader = make_reader(f, validate_crcs=True, decoder_factories=decoder_factories)
+            summary = reader.get_summary()
+            topics: dict[str, str] = {}
+            if summary is not None:
+                for ch in summary.channels.values():
+                    schema = summary.schemas.get(ch.schema_id)
+                    topics[ch.topic] = schema.name if schema is not None else ""
+            metadata = {rec.name: dict(rec.metadata) for rec in reader.iter_metadata()}
+            yield McapSource(p, reader, metadata, topics)
+    except LogError:
+        raise
+    except FileNotFoundError:
+        raise LogReadError(p, "no such file") from None
+    except IsADirectoryError:
+        raise LogReadError(p, "is a directory") from None
+    except PermissionError:
+        raise LogReadError(p, "permission denied") from None
+    except CRCValidationError as e:
+        raise LogReadError(p, f"CRC check failed ({e})") from None
+    except json.JSONDecodeError as e:
+        raise LogReadError(p, f"message is not valid JSON ({e})") from None
+    except (McapError, struct.error, EOFError, OSError, ValueError, KeyError,
+            IndexError, TypeError, AttributeError, UnicodeDecodeError) as e:
+        # zstandard.ZstdError is a subclass of Exception only; caught below.
+        raise LogReadError(p, f"corrupt MCAP data ({type(e).__name__}: {e})") from None
+    except Exception as e:
+        if type(e).__module__.startswith(("zstandard", "lz4")):
+            raise LogReadError(p, f"corrupt chunk, decompression failed ({e})") from None
+        raise
+
+
+# Field order of the flat per-step row; vectors are (x, y, z).
+_STEP_COLUMNS = (
+    "t", "alpha", "true_id",
+    "tip.x", "tip.y", "tip.z", "x.x", "x.y", "x.z", "y.x", "y.y", "y.z",
+    "m.x", "m.y", "m.z", "true.x", "true.y", "true.z",
+    "nominal.x", "nominal.y", "nominal.z",
+)
+
+
+def read_sbc_session(src: McapSource) -> Session:
+    """Read an opened sbc log (`sbc.session` metadata, `/sbc/step`, `/sbc/approach`)."""
+    meta = src.metadata.get(SESSION_METADATA)
+    if meta is None:
+        raise src.fail(f"not an sbc log (no '{SESSION_METADATA}' metadata record); "
+                       "use a mapping file (--mapping) for other MCAP files")
+    if meta.get("format") != FORMAT_NAME:
+        raise src.fail(f"metadata format is {meta.get('format')!r}, expected {FORMAT_NAME!r}")
+    if meta.get("format_version") != FORMAT_VERSION:
+        raise src.fail(f"unsupported sbc log format version {meta.get('format_version')!r} "
+                       f"(this reader knows {FORMAT_VERSION!r})")
+    if src.topics and STEP_TOPIC not in src.topics:
+        raise src.fail(f"missing topic {STEP_TOPIC}")
+
+    rows: list[tuple[Any, ...]] = []
+    segment: list[int] = []
+    approaches: list[ApproachInfo] = []
+    current = -1
+    loads = json.loads
+    append_row = rows.append
+    append_seg = segment.append
+    d: Any = None
+    topic = STEP_TOPIC
+    try:
+        for _schema, channel, message in src.reader.iter_messages(
+                topics=[STEP_TOPIC, APPROACH_TOPIC]):
+            d = loads(message.data)
+            topic = channel.topic
+            if topic == STEP_TOPIC:
+                tip, x, y, m, tr, nom = d["tip"], d["x"], d["y"], d["m"], d["true"], d["nominal"]
+                append_row((
+                    d["t"], d["alpha"], d["true_id"],
+                    tip["x"], tip["y"], tip["z"], x["x"], x["y"], x["z"],
+                    y["x"], y["y"], y["z"], m["x"], m["y"], m["z"],
+                    tr["x"], tr["y"], tr["z"], nom["x"], nom["y"], nom["z"],
+                ))
+                append_seg(current)
+            else:
+                current = _approach_event(src, d, approaches, current)
+    except (KeyError, TypeError) as e:
+        raise src.fail(_diagnose(topic, d, e)) from None
+
+    if not rows:
+        raise src.fail(f"no messages on {STEP_TOPIC}")
+    try:
+        arr = np.array(rows, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise src.fail(f"non-numeric value in a {STEP_TOPIC} message ({e})") from None
+    del rows
+    bad = np.isnan(arr)
+    if bad.any():
+        i, j = (int(v[0]) for v in np.nonzero(bad))
+        raise src.fail(f"NaN or null value in {STEP_TOPIC} field '{_STEP_COLUMNS[j]}' "
+                       f"(step {i}); {int(bad.sum())} such value(s)")
+    if not np.isfinite(arr).all():
+        raise src.fail(f"infinite value in {STEP_TOPIC}")
+    return Session(
+        path=src.path, metadata=meta,
+        t=arr[:, 0], alpha=arr[:, 1], true_id=arr[:, 2],
+        tip=arr[:, 3:6], x=arr[:, 6:9], y=arr[:, 9:12], m=arr[:, 12:15],
+        true=arr[:, 15:18], nominal=arr[:, 18:21],
+        segment=np.asarray(segment, dtype=np.int64), approaches=approaches,
+    )
+
+
+def _approach_event(src: McapSource, d: dict[str, Any], approaches: list[ApproachInfo],
+                    current: int) -> int:
+    event = d["event"]
+    if event == "start":
+        bolt = d.get("bolt")
+        approaches.append(ApproachInfo(index=int(d["approach"]),
+                                       bolt=int(bolt) if bolt is not None else None))
+        return len(approaches) - 1
+    if event == "end":
+        if current < 0 or approaches[current].index != d["approach"]:
+            raise src.fail(f"{APPROACH_TOPIC}: end of approach {d['approach']} without its start")
+        duration = d.get("duration")
+        approaches[current] = ApproachInfo(
+            index=approaches[current].index, bolt=approaches[current].bolt,
+            outcome=d.get("outcome"),
+            duration=float(duration) if duration is not None else None)
+        return -1
+    raise src.fail(f"{APPROACH_TOPIC}: unknown event {event!r}")
+
+
+def _diagnose(topic: str, d: Any, e: Exception) -> str:
+    """Name the first missing or malformed field of a message that failed to unpack."""
+    if not isinstance(d, dict):
+        return f"{topic} message is not a JSON object"
+    wanted = (("tip", "x", "y", "m", "true", "nominal", "t", "alpha", "true_id")
+              if topic == STEP_TOPIC else ("approach", "event"))
+    for name in wanted:
+        if name not in d:
+            return f"missing field '{name}' in {topic} message"
+        v = d[name]
+        if name in ("tip", "x", "y", "m", "true", "nominal"):
+            if not isinstance(v, dict):
+                return f"field '{name}' of {topic} is not an {{x, y, z}} object"
+            for c in "xyz":
+                if c not in v:
+                    return f"missing field '{name}.{c}' in {topic} message"
+    return f"malformed {topic} message ({type(e).__name__}: {e})"
+
+
+def read_session(path: str | Path) -> Session:
+    """Read one sbc log file.
+
+    Raises:
+        LogReadError: (a LogError) naming the file and the problem.
+    """
+    with open_mcap(path) as src:
+        return read_sbc_session(src)
+
+
+def segment_steps(segment: NDArray[np.int64], true: Array, has_events: bool,
+                  tol: float) -> NDArray[np.int64]:
+    """Per-step approach number (0, 1, ...; -1 outside every approach).
+
+    With approach events this is `segment` itself. Without them a new
+    approach starts wherever the true target moves by more than `tol` (m)
+    from one step to the next, so two consecutive approaches to the same
+    target cannot be told apart.
+    """
+    if has_events:
+        return segment
+    n = true.shape[0]
+    if n == 0:
+        return np.zeros(0, dtype=np.int64)
+    jump = np.sqrt(np.sum(np.diff(true, axis=0) ** 2, axis=1)) > tol
+    return np.concatenate(([0], np.cumsum(jump))).astype(np.int64)
+
