@@ -31,6 +31,8 @@ def _register() -> None:
     from sbc_cli.cli.simulate import simulate_command
 
     main.add_command(simulate_command)
+    from sbc_cli.cli.metrics import metrics_command
+    main.add_command(metrics_command)
 
 
 _register()

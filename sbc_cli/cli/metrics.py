@@ -1,0 +1,235 @@
+"""`sbc metrics`: parse options, call `compute_metrics`, write the tables, print a summary.
+
+The command owns only output formats and the exit code: tables are written
+atomically (temporary name, then rename) and never over an existing file
+without --force; each skipped input is one stderr line; exit 0 when every
+input was used, 3 when some were skipped, 1 when none could be used, 2 for
+usage errors. The computation is `sbc_cli.metrics.compute.compute_metrics`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import IO, Any
+
+import click
+import pandas as pd
+
+from sbc_cli.cli.common import check_output, config_option, fail, force_option, handle_errors, warn
+from sbc_cli.config import load_config
+from sbc_cli.errors import EXIT_FAILURE, EXIT_OK, EXIT_PARTIAL, ConfigError
+from sbc_cli.logs.mapping import load_mapping
+from sbc_cli.metrics.compute import STEP_COLUMNS, MetricsResult, compute_metrics
+
+__all__ = ["metrics_command", "table_format", "write_table", "StepTableWriter"]
+
+FORMATS = ("csv", "parquet", "json")
+_EXTENSIONS = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet", ".json": "json"}
+
+
+def table_format(path: Path, override: str | None) -> str:
+    """The table format of an output: --format-out, else the file extension."""
+    if override:
+        return override
+    fmt = _EXTENSIONS.get(path.suffix.lower())
+    if fmt is None:
+        raise ConfigError(f"{path}: cannot tell the table format from the extension "
+                          f"{path.suffix or '(none)'}; use .csv, .parquet or .json, "
+                          "or --format-out")
+    return fmt
+
+
+def _tmp(path: Path) -> Path:
+    return path.with_name(f".{path.name}.{os.getpid()}.tmp")
+
+
+def write_table(df: pd.DataFrame, path: Path, fmt: str) -> None:
+    """Write a table atomically in csv, parquet or json (array of records)."""
+    tmp = _tmp(path)
+    try:
+        if fmt == "csv":
+            df.to_csv(tmp, index=False)
+        elif fmt == "parquet":
+            df.to_parquet(tmp, index=False)
+        else:
+            tmp.write_text(df.to_json(orient="records", double_precision=15) + "\n",
+                           encoding="utf-8")
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+class StepTableWriter:
+    """Streams per-step chunks to a temporary file; `commit` renames it into place."""
+
+    def __init__(self, path: Path, fmt: str):
+        self.path, self.fmt, self.tmp = path, fmt, _tmp(path)
+        self.rows = 0
+        self._pq: Any = None
+        self._fh: IO[str] | None = None
+        if fmt != "parquet":
+            self._fh = open(self.tmp, "w", encoding="utf-8", newline="")  # noqa: SIM115
+            if fmt == "json":
+                self._fh.write("[")
+
+    def __call__(self, df: pd.DataFrame) -> None:
+        """Append one file's steps."""
+        if df.empty:
+            return
+        if self.fmt == "parquet":
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+            if self._pq is None:
+                table = pa.Table.from_pandas(df, preserve_index=False)
+                self._pq = pq.ParquetWriter(self.tmp, table.schema)
+            else:
+                table = pa.Table.from_pandas(df, schema=self._pq.schema, preserve_index=False)
+            self._pq.write_table(table)
+        else:
+            assert self._fh is not None
+            if self.fmt == "csv":
+                df.to_csv(self._fh, index=False, header=self.rows == 0)
+            else:
+                body = df.to_json(orient="records", double_precision=15)[1:-1]
+                self._fh.write(("," if self.rows else "") + body)
+        self.rows += len(df)
+
+    def commit(self) -> None:
+        """Finish the file and rename it into place."""
+        if self.fmt == "parquet":
+            if self._pq is None:
+                pd.DataFrame(columns=list(STEP_COLUMNS)).to_parquet(self.tmp, index=False)
+            else:
+                self._pq.close()
+                self._pq = None
+        else:
+            assert self._fh is not None
+            if self.fmt == "csv" and self.rows == 0:
+                self._fh.write(",".join(STEP_COLUMNS) + "\n")
+            if self.fmt == "json":
+                self._fh.write("]\n")
+            self._fh.close()
+        os.replace(self.tmp, self.path)
+
+    def discard(self) -> None:
+        """Drop the temporary file (idempotent)."""
+        if self._pq is not None:
+            self._pq.close()
+            self._pq = None
+        if self._fh is not None and not self._fh.closed:
+            self._fh.close()
+        self.tmp.unlink(missing_ok=True)
+
+
+def _fmt(v: float | None, spec: str = ".3f") -> str:
+    return "n/a" if v is None else format(v, spec)
+
+
+def summary_text(result: MetricsResult, out: Path, steps_out: Path | None, rows: int) -> str:
+    """The human summary printed on stdout."""
+    s = result.summary
+    lines = [
+        f"sbc metrics: {s['inputs']} log(s), {s['processed']} processed, {s['skipped']} skipped;"
+        f" {s['approaches']} approaches, {s['steps']} steps",
+    ]
+    if s["approaches"]:
+        lines.append(f"  success {s['successes']}/{s['approaches']} "
+                     f"({100 * s['success_rate']:.1f} %), mean completion time "
+                     f"{_fmt(s['mean_completion_time'], '.2f')} s (successes only)")
+        lines.append(f"  mean helpfulness {_fmt(s['mean_helpfulness'])}, "
+                     f"mean friendliness {_fmt(s['mean_friendliness'])}")
+    if s["outcomes_compared"]:
+        lines.append(f"  recomputed outcome agrees with the recorded one on "
+                     f"{s['outcomes_agree']}/{s['outcomes_compared']} approaches")
+    for name, n in s["derived"].items():
+        lines.append(f"  derived {name} in {n} file(s)")
+    if s["by_policy"]:
+        lines.append(f"  {'policy':<14}{'approaches':>11}{'success':>9}{'time_s':>8}"
+                     f"{'helpful':>9}{'friendly':>9}")
+        for p, b in s["by_policy"].items():
+            lines.append(f"  {p or '(none)':<14}{b['approaches']:>11}"
+                         f"{_fmt(b['success_rate'], '.2f'):>9}"
+                         f"{_fmt(b['mean_completion_time'], '.2f'):>8}"
+                         f"{_fmt(b['mean_helpfulness']):>9}{_fmt(b['mean_friendliness']):>9}")
+    lines.append(f"wrote {out} ({len(result.approaches)} rows)")
+    if steps_out is not None:
+        lines.append(f"wrote {steps_out} ({rows} rows)")
+    return "\n".join(lines)
+
+
+@click.command("metrics")
+@click.argument("inputs", nargs=-1, required=True,
+                type=click.Path(exists=True, path_type=Path))
+@click.option("--out", "out", type=click.Path(dir_okay=False, path_type=Path), required=True,
+              help="Per-approach table (.csv, .parquet or .json).")
+@click.option("--format-out", "format_out", type=click.Choice(FORMATS), default=None,
+              help="Table format of --out and --steps (default: from the extension).")
+@click.option("--steps", "steps_out", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, help="Also write the per-step table here (streamed).")
+@click.option("--mapping", "mapping_path",
+              type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
+              help="TOML mapping for MCAP files that are not sbc logs (docs/mapping.md).")
+@config_option
+@click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
+              show_default=True, help="Summary format on stdout.")
+@force_option
+@handle_errors
+def metrics_command(inputs: tuple[Path, ...], out: Path, format_out: str | None,
+                    steps_out: Path | None, mapping_path: Path | None,
+                    config_path: Path | None, fmt: str, force: bool) -> None:
+    """Success, completion time, helpfulness and friendliness of every approach.
+
+    INPUTS are MCAP files and folders (searched recursively for *.mcap). sbc's
+    own logs are read as they are; other MCAP files (e.g. ROS 2 bags) need
+    --mapping. Each skipped file is one line on stderr.
+
+    Exit codes: 0 ok, 1 nothing could be processed, 2 usage error (including
+    an existing output without --force), 3 some inputs were skipped.
+
+    \b
+    Examples:
+      sbc metrics runs/smoke --out runs/smoke/metrics.csv
+      sbc metrics runs/smoke --out m.parquet --steps steps.parquet --format json
+      sbc metrics bags/ --mapping sample_logs/phantom_mapping.toml --out exp.csv
+    """
+    out_fmt = table_format(out, format_out)
+    steps_fmt = table_format(steps_out, format_out) if steps_out is not None else None
+    if steps_out is not None and steps_out.resolve() == out.resolve():
+        raise ConfigError(f"{out}: --out and --steps name the same file")
+    check_output(out, force)
+    if steps_out is not None:
+        check_output(steps_out, force)
+    config = load_config(config_path)
+    mapping = load_mapping(mapping_path) if mapping_path is not None else None
+
+    sink = StepTableWriter(steps_out, steps_fmt) if steps_out is not None and steps_fmt \
+        else None
+    try:
+        result = compute_metrics(list(inputs), config, mapping, step_sink=sink)
+        for path, reason in result.skipped:
+            warn(f"skipped {path}: {reason}")
+        if result.summary["processed"] == 0:
+            if sink is not None:
+                sink.discard()
+            n = result.summary["skipped"]
+            fail("no input could be processed" + (f" ({n} skipped)" if n else
+                                                  " (no .mcap files found)"), EXIT_FAILURE)
+        write_table(result.approaches, out, out_fmt)
+        if sink is not None:
+            sink.commit()
+    except BaseException:
+        if sink is not None:
+            sink.discard()
+        raise
+    code = EXIT_PARTIAL if result.skipped else EXIT_OK
+    if fmt == "json":
+        doc = {**result.summary, "out": str(out),
+               "steps_out": str(steps_out) if steps_out is not None else None,
+               "exit_code": code}
+        click.echo(json.dumps(doc, indent=2, allow_nan=False))
+    else:
+        click.echo(summary_text(result, out, steps_out, sink.rows if sink else 0))
+    if code:
+        click.get_current_context().exit(code)

@@ -1,0 +1,789 @@
+"""Reading foreign MCAP (ROS 2 bags, JSON channels) through a TOML mapping file.
+
+A mapping (docs/mapping.md) names, for each quantity the metrics need, the
+topic, the field path, the units and the frame, plus the control clock on
+which all quantities are resampled by zero-order hold, the approach
+boundaries and the session metadata. `Mapping.read` turns one opened file
+into the same `Session` the sbc reader returns, so the metrics code is one.
+CDR messages with `ros2msg` schemas are decoded by
+`mcap_ros2.decoder.DecoderFactory` (no ROS installation needed), JSON
+messages with `json.loads`. This module owns the mapping format and the
+resampling; it computes no metrics and must not import pandas or the CLI.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from mcap.records import Channel, Schema
+from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
+from numpy.typing import NDArray
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+from sbc_cli.errors import ConfigError
+from sbc_cli.logs.reader import (
+    ApproachInfo,
+    McapSource,
+    Session,
+    open_mcap,
+    segment_steps,
+)
+
+__all__ = [
+    "Mapping",
+    "Frame",
+    "QuantitySpec",
+    "ClockSpec",
+    "ApproachSpec",
+    "MetaSource",
+    "QUANTITIES",
+    "METADATA_KEYS",
+    "load_mapping",
+    "mapping_from_dict",
+    "read_mapped",
+]
+
+Array = NDArray[np.float64]
+
+# name -> (kind, required). "command" is derived when absent; "nominal_target"
+# is only carried into the per-step table, the measures do not need it.
+QUANTITIES: dict[str, tuple[str, bool]] = {
+    "human_input": ("velocity", True),
+    "robot_input": ("velocity", True),
+    "command": ("velocity", False),
+    "alpha": ("scalar", True),
+    "tip": ("position", True),
+    "true_target": ("position", True),
+    "nominal_target": ("position", False),
+}
+
+METADATA_KEYS = (
+    "policy", "participant", "intent_level", "autonomy_level", "intent_tau_s",
+    "autonomy_offset_m", "set", "seed", "config_digest", "success_radius",
+)
+"""Session metadata a mapping may supply (the metrics' metadata columns)."""
+
+UNITS: dict[str, dict[str, float]] = {
+    "position": {"m": 1.0, "cm": 0.01, "mm": 0.001},
+    "velocity": {"m/s": 1.0, "cm/s": 0.01, "mm/s": 0.001},
+    "scalar": {"1": 1.0, "%": 0.01},
+}
+DEFAULT_UNITS = {"position": "m", "velocity": "m/s", "scalar": "1"}
+
+_PATH_PART = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
+FieldPath = tuple[str | int, ...]
+
+
+def parse_path(text: Any, where: str) -> FieldPath:
+    """Parse a dotted field path with list indices, e.g. `pose.position` or `axes[2]`."""
+    if not isinstance(text, str) or not text:
+        raise ConfigError(f"{where}: a field path must be a non-empty string")
+    parts: list[str | int] = []
+    for piece in text.split("."):
+        mt = _PATH_PART.match(piece)
+        if mt is None:
+            raise ConfigError(f"{where}: bad field path {text!r} (at {piece!r})")
+        parts.append(mt.group(1))
+        parts.extend(int(i) for i in re.findall(r"\[(\d+)\]", mt.group(2)))
+    return tuple(parts)
+
+
+def get_path(obj: Any, path: FieldPath) -> Any:
+    """Follow a parsed field path through dicts, lists and decoded ROS objects."""
+    for part in path:
+        obj = obj[part] if isinstance(part, int) or isinstance(obj, dict) else getattr(obj, part)
+    return obj
+
+
+def _path_text(path: FieldPath) -> str:
+    out = ""
+    for part in path:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else part)
+    return out
+
+
+@dataclass(frozen=True)
+class Frame:
+    """A fixed transform into the robot base frame: p_base = scale R p + translation."""
+
+    name: str = "base"
+    rotation: tuple[tuple[float, ...], ...] = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+    translation: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    scale: float = 1.0
+
+    def positions(self, p: Array) -> Array:
+        """Transform positions (N, 3), metres."""
+        return self.scale * p @ np.asarray(self.rotation).T + np.asarray(self.translation)
+
+    def vectors(self, v: Array) -> Array:
+        """Transform free vectors such as velocities (N, 3); no translation."""
+        return self.scale * v @ np.asarray(self.rotation).T
+
+
+@dataclass(frozen=True)
+class QuantitySpec:
+    """Where one quantity lives in the foreign log."""
+
+    name: str
+    topic: str
+    fields: tuple[FieldPath, ...]
+    units: str
+    factor: float
+    frame: Frame
+    stamp: FieldPath | None = None
+    orientation: FieldPath | None = None
+    tool_offset: tuple[float, float, float] | None = None
+
+    @property
+    def kind(self) -> str:
+        """`position`, `velocity` or `scalar`."""
+        return QUANTITIES[self.name][0]
+
+
+@dataclass(frozen=True)
+class ClockSpec:
+    """The control clock: the messages of one topic, or a fixed rate."""
+
+    topic: str | None = None
+    rate_hz: float | None = None
+    stamp: FieldPath | None = None
+    max_age_s: float | None = None
+
+
+@dataclass(frozen=True)
+class ApproachSpec:
+    """Approach boundaries: string events `start [key=value ...]` / `end [...]`."""
+
+    topic: str
+    field: FieldPath = ("data",)
+    start: str = "start"
+    end: str = "end"
+    stamp: FieldPath | None = None
+
+
+@dataclass(frozen=True)
+class MetaSource:
+    """One metadata value: a constant, an MCAP metadata record key, or a topic field."""
+
+    constant: str | None = None
+    record: str | None = None
+    key: str | None = None
+    topic: str | None = None
+    field: FieldPath | None = None
+
+
+@dataclass(frozen=True)
+class Mapping:
+    """A parsed mapping file (docs/mapping.md)."""
+
+    name: str
+    clock: ClockSpec
+    quantities: dict[str, QuantitySpec]
+    approach: ApproachSpec | None = None
+    metadata: dict[str, MetaSource] = field(default_factory=dict)
+    derive_command: str = "blend"
+    target_change_tol: float = 0.001
+    path: Path | None = None
+
+    def read(self, src: McapSource) -> Session:
+        """Resample one opened foreign MCAP onto the control clock; see docs/mapping.md."""
+        return _MappedReader(self, src).run()
+
+
+# ---------------------------------------------------------------- parsing
+
+
+def _table(data: Any, where: str) -> dict[str, Any]:
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where} must be a table")
+    return data
+
+
+def _keys(data: dict[str, Any], allowed: set[str], where: str) -> None:
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        raise ConfigError(f"{where}: unknown key(s): {', '.join(unknown)}")
+
+
+def _number(v: Any, where: str, positive: bool = False) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise ConfigError(f"{where} must be a finite number")
+    if positive and not v > 0:
+        raise ConfigError(f"{where} must be > 0")
+    return float(v)
+
+
+def _vec3(v: Any, where: str) -> tuple[float, float, float]:
+    if not isinstance(v, list) or len(v) != 3:
+        raise ConfigError(f"{where} must be a list of three numbers")
+    a, b, c = (_number(x, where) for x in v)
+    return (a, b, c)
+
+
+def _string(v: Any, where: str) -> str:
+    if not isinstance(v, str) or not v:
+        raise ConfigError(f"{where} must be a non-empty string")
+    return v
+
+
+def _rotation(spec: dict[str, Any], where: str) -> NDArray[np.float64]:
+    given = [k for k in ("rotation", "quaternion", "rpy_deg") if k in spec]
+    if len(given) > 1:
+        raise ConfigError(f"{where}: give only one of rotation, quaternion, rpy_deg")
+    if not given:
+        return np.eye(3)
+    kind = given[0]
+    if kind == "rotation":
+        rows = spec["rotation"]
+        if not isinstance(rows, list) or len(rows) != 3:
+            raise ConfigError(f"{where}.rotation must be a 3x3 list of rows")
+        R = np.array([_vec3(r, f"{where}.rotation") for r in rows])
+    elif kind == "quaternion":
+        q = spec["quaternion"]
+        if not isinstance(q, list) or len(q) != 4:
+            raise ConfigError(f"{where}.quaternion must be [x, y, z, w]")
+        qa = np.array([_number(c, f"{where}.quaternion") for c in q])
+        n = np.linalg.norm(qa)
+        if not abs(n - 1.0) < 1e-6:
+            raise ConfigError(f"{where}.quaternion must have unit norm, got {n:.6g}")
+        R = quat_matrix(qa / n)
+    else:
+        r, p, y = np.radians(_vec3(spec["rpy_deg"], f"{where}.rpy_deg"))
+        cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+        Rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+        Ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+        Rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+        R = Rz @ Ry @ Rx
+    if not (np.allclose(R @ R.T, np.eye(3), atol=1e-6) and np.linalg.det(R) > 0):
+        raise ConfigError(f"{where}: rotation is not a proper rotation matrix (R R^T != I "
+                          "or det R != 1)")
+    return R
+
+
+def quat_matrix(q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Rotation matrix of a unit quaternion [x, y, z, w]."""
+    x, y, z, w = q
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def _frame(name: str, spec: dict[str, Any], where: str) -> Frame:
+    _keys(spec, {"rotation", "quaternion", "rpy_deg", "translation", "scale"}, where)
+    R = _rotation(spec, where)
+    translation = _vec3(spec["translation"], f"{where}.translation") if "translation" in spec \
+        else (0.0, 0.0, 0.0)
+    scale = _number(spec.get("scale", 1.0), f"{where}.scale", positive=True)
+    return Frame(name, tuple(tuple(float(v) for v in row) for row in R), translation, scale)
+
+
+def _quantity(name: str, spec: dict[str, Any], frames: dict[str, Frame], where: str
+              ) -> QuantitySpec:
+    kind = QUANTITIES[name][0]
+    allowed = {"topic", "field", "units", "frame", "stamp"}
+    if name == "tip":
+        allowed |= {"orientation", "tool_offset"}
+    _keys(spec, allowed, where)
+    topic = _string(spec.get("topic"), f"{where}.topic")
+    raw = spec.get("field")
+    if isinstance(raw, list):
+        if kind == "scalar" or len(raw) != 3:
+            raise ConfigError(f"{where}.field: a list of paths must name the x, y and z fields"
+                              + (" (alpha is a scalar)" if kind == "scalar" else ""))
+        fields = tuple(parse_path(p, f"{where}.field") for p in raw)
+    else:
+        fields = (parse_path(raw, f"{where}.field"),)
+    units = spec.get("units", DEFAULT_UNITS[kind])
+    if units not in UNITS[kind]:
+        raise ConfigError(f"{where}.units: {units!r} is not a {kind} unit "
+                          f"(one of {', '.join(UNITS[kind])})")
+    frame_name = spec.get("frame", "base")
+    if kind == "scalar" and "frame" in spec:
+        raise ConfigError(f"{where}: alpha is a scalar and has no frame")
+    if frame_name != "base" and frame_name not in frames:
+        raise ConfigError(f"{where}.frame: no [frames.{frame_name}] table")
+    stamp = parse_path(spec["stamp"], f"{where}.stamp") if "stamp" in spec else None
+    orientation = parse_path(spec["orientation"], f"{where}.orientation") \
+        if "orientation" in spec else None
+    offset = _vec3(spec["tool_offset"], f"{where}.tool_offset") if "tool_offset" in spec \
+        else None
+    if offset is not None and orientation is None:
+        raise ConfigError(f"{where}: tool_offset needs an orientation field path")
+    return QuantitySpec(name, topic, fields, units, UNITS[kind][units],
+                        frames.get(frame_name, Frame()), stamp, orientation, offset)
+
+
+def _meta(key: str, v: Any, where: str) -> MetaSource:
+    if isinstance(v, bool):
+        raise ConfigError(f"{where}: a boolean is not a metadata value")
+    if isinstance(v, (str, int, float)):
+        return MetaSource(constant=repr(v) if isinstance(v, float) else str(v))
+    spec = _table(v, where)
+    if "record" in spec:
+        _keys(spec, {"record", "key"}, where)
+        return MetaSource(record=_string(spec["record"], f"{where}.record"),
+                          key=_string(spec.get("key", key), f"{where}.key"))
+    if "topic" in spec:
+        _keys(spec, {"topic", "field"}, where)
+        return MetaSource(topic=_string(spec["topic"], f"{where}.topic"),
+                          field=parse_path(spec.get("field", "data"), f"{where}.field"))
+    raise ConfigError(f"{where}: give a value, {{ record, key }} or {{ topic, field }}")
+
+
+def mapping_from_dict(data: dict[str, Any], where: str = "mapping") -> Mapping:
+    """Build and validate a Mapping from the parsed TOML tables."""
+    _keys(data, {"mapping", "clock", "frames", "quantities", "approach", "metadata", "derive"},
+          where)
+    head = _table(data.get("mapping", {}), f"{where}: [mapping]")
+    _keys(head, {"name", "version", "target_change_tol"}, f"{where}: [mapping]")
+    if head.get("version", 1) != 1:
+        raise ConfigError(f"{where}: [mapping].version {head.get('version')!r} is not 1")
+    name = str(head.get("name", "mapping"))
+    tol = _number(head.get("target_change_tol", 0.001), f"{where}: [mapping].target_change_tol")
+
+    frames_t = _table(data.get("frames", {}), f"{where}: [frames]")
+    frames = {n: _frame(n, _table(s, f"{where}: [frames.{n}]"), f"{where}: [frames.{n}]")
+              for n, s in frames_t.items()}
+
+    qt = _table(data.get("quantities"), f"{where}: [quantities]") if "quantities" in data \
+        else {}
+    _keys(qt, set(QUANTITIES), f"{where}: [quantities]")
+    quantities = {n: _quantity(n, _table(s, f"{where}: [quantities.{n}]"), frames,
+                               f"{where}: [quantities.{n}]") for n, s in qt.items()}
+    missing = [n for n, (_, req) in QUANTITIES.items() if req and n not in quantities]
+    if missing:
+        hint = " (alpha cannot be derived from the other quantities)" if "alpha" in missing \
+            else ""
+        raise ConfigError(f"{where}: [quantities] lacks {', '.join(missing)}{hint}")
+
+    ct = _table(data.get("clock"), f"{where}: [clock]") if "clock" in data else {}
+    _keys(ct, {"topic", "rate_hz", "stamp", "max_age_s"}, f"{where}: [clock]")
+    if ("topic" in ct) == ("rate_hz" in ct):
+        raise ConfigError(f"{where}: [clock] needs exactly one of topic or rate_hz")
+    if "stamp" in ct and "topic" not in ct:
+        raise ConfigError(f"{where}: [clock].stamp only applies to a clock topic")
+    clock = ClockSpec(
+        topic=_string(ct["topic"], f"{where}: [clock].topic") if "topic" in ct else None,
+        rate_hz=_number(ct["rate_hz"], f"{where}: [clock].rate_hz", positive=True)
+        if "rate_hz" in ct else None,
+        stamp=parse_path(ct["stamp"], f"{where}: [clock].stamp") if "stamp" in ct else None,
+        max_age_s=_number(ct["max_age_s"], f"{where}: [clock].max_age_s", positive=True)
+        if "max_age_s" in ct else None,
+    )
+
+    approach = None
+    if "approach" in data:
+        at = _table(data["approach"], f"{where}: [approach]")
+        _keys(at, {"topic", "field", "start", "end", "stamp"}, f"{where}: [approach]")
+        approach = ApproachSpec(
+            topic=_string(at.get("topic"), f"{where}: [approach].topic"),
+            field=parse_path(at.get("field", "data"), f"{where}: [approach].field"),
+            start=_string(at.get("start", "start"), f"{where}: [approach].start"),
+            end=_string(at.get("end", "end"), f"{where}: [approach].end"),
+            stamp=parse_path(at["stamp"], f"{where}: [approach].stamp") if "stamp" in at
+            else None,
+        )
+
+    mt = _table(data.get("metadata", {}), f"{where}: [metadata]")
+    _keys(mt, set(METADATA_KEYS), f"{where}: [metadata]")
+    metadata = {k: _meta(k, v, f"{where}: [metadata].{k}") for k, v in mt.items()}
+
+    dt = _table(data.get("derive", {}), f"{where}: [derive]")
+    _keys(dt, {"command"}, f"{where}: [derive]")
+    derive = dt.get("command", "blend")
+    if derive not in ("blend", "tip"):
+        raise ConfigError(f"{where}: [derive].command must be 'blend' or 'tip', got {derive!r}")
+    return Mapping(name, clock, quantities, approach, metadata, derive, tol)
+
+
+def load_mapping(path: str | Path) -> Mapping:
+    """Load a mapping TOML file; raises ConfigError naming the file."""
+    p = Path(path)
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ConfigError(f"{p}: no such mapping file") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise ConfigError(f"{p}: not valid TOML: {e}") from None
+    m = mapping_from_dict(data, where=str(p))
+    return Mapping(m.name, m.clock, m.quantities, m.approach, m.metadata, m.derive_command,
+                   m.target_change_tol, p)
+
+
+def read_mapped(path: str | Path, mapping: Mapping) -> Session:
+    """Read one foreign MCAP file through a mapping.
+
+    Raises:
+        LogReadError: (a LogError) naming the file and the problem.
+    """
+    with open_mcap(path) as src:
+        return mapping.read(src)
+
+
+# ---------------------------------------------------------------- reading
+
+
+def _stamp_ns(v: Any) -> int:
+    """A ROS Time ({sec, nanosec} or {sec, nsec}) or float seconds, as nanoseconds."""
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        return int(round(float(v) * 1e9))
+    sec = get_path(v, ("sec",))
+    try:
+        nsec = get_path(v, ("nanosec",))
+    except (KeyError, AttributeError):
+        nsec = get_path(v, ("nsec",))
+    return int(sec) * 1_000_000_000 + int(nsec)
+
+
+def _components(v: Any) -> tuple[float, float, float]:
+    if isinstance(v, dict):
+        return (v["x"], v["y"], v["z"])
+    if isinstance(v, (list, tuple)):
+        if len(v) != 3:
+            raise ValueError(f"expected 3 components, got {len(v)}")
+        return (v[0], v[1], v[2])
+    return (v.x, v.y, v.z)
+
+
+def _quat(v: Any) -> tuple[float, float, float, float]:
+    if isinstance(v, dict):
+        return (v["x"], v["y"], v["z"], v["w"])
+    if isinstance(v, (list, tuple)):
+        return (v[0], v[1], v[2], v[3])
+    return (v.x, v.y, v.z, v.w)
+
+
+def rotate(q: Array, v: NDArray[np.float64]) -> Array:
+    """Rotate vector v (3,) by unit quaternions q (N, 4) [x, y, z, w]."""
+    q = q / np.linalg.norm(q, axis=1, keepdims=True)
+    u, w = q[:, :3], q[:, 3:4]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
+class _Samples:
+    """Time-stamped samples of one quantity, collected while streaming."""
+
+    def __init__(self) -> None:
+        self.times: list[int] = []
+        self.values: list[Any] = []
+
+
+class _MappedReader:
+    def __init__(self, mapping: Mapping, src: McapSource):
+        self.mp = mapping
+        self.src = src
+        self.samples = {n: _Samples() for n in mapping.quantities}
+        self.clock: list[int] = []
+        self.events: list[tuple[int, str, dict[str, str]]] = []
+        self.meta_topic: dict[str, str] = {}
+
+    # -- streaming
+    def _decoder(self, channel: Channel, schema: Schema | None,
+                 ros2: Ros2DecoderFactory) -> Callable[[bytes], Any]:
+        enc = channel.message_encoding
+        if enc == "json":
+            return json.loads
+        dec = ros2.decoder_for(enc, schema)
+        if dec is None:
+            sch = f"{schema.encoding!r}" if schema is not None else "none"
+            raise self.src.fail(
+                f"cannot decode topic {channel.topic}: message encoding {enc!r} with schema "
+                f"encoding {sch} (supported: cdr with ros2msg schemas, json)")
+        return dec
+
+    def _handlers(self) -> dict[str, list[Callable[[Any, int], None]]]:
+        h: dict[str, list[Callable[[Any, int], None]]] = {}
+        for spec in self.mp.quantities.values():
+            h.setdefault(spec.topic, []).append(self._quantity_handler(spec))
+        ck = self.mp.clock
+        if ck.topic is not None:
+            stamp = ck.stamp
+
+            def on_clock(obj: Any, log_ns: int) -> None:
+                self.clock.append(_stamp_ns(get_path(obj, stamp)) if stamp else log_ns)
+            h.setdefault(ck.topic, []).append(on_clock)
+        if self.mp.approach is not None:
+            h.setdefault(self.mp.approach.topic, []).append(self._event_handler(self.mp.approach))
+        for key, ms in self.mp.metadata.items():
+            if ms.topic is not None:
+                h.setdefault(ms.topic, []).append(self._meta_handler(key, ms))
+        return h
+
+    def _quantity_handler(self, spec: QuantitySpec) -> Callable[[Any, int], None]:
+        s = self.samples[spec.name]
+        fields, stamp, orient = spec.fields, spec.stamp, spec.orientation
+        scalar = spec.kind == "scalar"
+
+        def on_message(obj: Any, log_ns: int) -> None:
+            try:
+                if scalar:
+                    val: Any = get_path(obj, fields[0])
+                elif len(fields) == 3:
+                    val = tuple(get_path(obj, f) for f in fields)
+                else:
+                    val = _components(get_path(obj, fields[0]))
+                if orient is not None:
+                    val = (*val, *_quat(get_path(obj, orient)))
+                t = _stamp_ns(get_path(obj, stamp)) if stamp is not None else log_ns
+            except (KeyError, AttributeError, IndexError, TypeError, ValueError) as e:
+                raise self.src.fail(
+                    f"topic {spec.topic} ({spec.name}): field "
+                    f"{' / '.join(_path_text(f) for f in fields)} not found or not a "
+                    f"{'number' if scalar else '3-vector'} in {self._type(spec.topic)} ({e})"
+                ) from None
+            s.times.append(t)
+            s.values.append(val)
+        return on_message
+
+    def _event_handler(self, spec: ApproachSpec) -> Callable[[Any, int], None]:
+        def on_event(obj: Any, log_ns: int) -> None:
+            try:
+                v = get_path(obj, spec.field)
+                t = _stamp_ns(get_path(obj, spec.stamp)) if spec.stamp is not None else log_ns
+            except (KeyError, AttributeError, IndexError, TypeError) as e:
+                raise self.src.fail(f"topic {spec.topic} (approach): field "
+                                    f"{_path_text(spec.field)} not found ({e})") from None
+            if isinstance(v, dict):
+                kv = {str(k): str(x) for k, x in v.items() if x is not None}
+                kind = kv.pop("event", "")
+            else:
+                tokens = str(v).split()
+                kind = tokens[0] if tokens else ""
+                kv = dict(tok.split("=", 1) for tok in tokens[1:] if "=" in tok)
+            if kind in (spec.start, spec.end):
+                self.events.append((t, "start" if kind == spec.start else "end", kv))
+        return on_event
+
+    def _meta_handler(self, key: str, ms: MetaSource) -> Callable[[Any, int], None]:
+        assert ms.field is not None
+
+        def on_meta(obj: Any, log_ns: int) -> None:
+            if key not in self.meta_topic:
+                try:
+                    self.meta_topic[key] = str(get_path(obj, ms.field))  # type: ignore[arg-type]
+                except (KeyError, AttributeError, IndexError, TypeError):
+                    raise self.src.fail(f"topic {ms.topic} (metadata {key}): field "
+                                        f"{_path_text(ms.field or ())} not found") from None
+        return on_meta
+
+    def _type(self, topic: str) -> str:
+        return self.src.topics.get(topic) or "its messages"
+
+    def _stream(self) -> None:
+        handlers = self._handlers()
+        decoders: dict[int, Callable[[bytes], Any]] = {}
+        ros2 = Ros2DecoderFactory()
+        wanted = [t for t in handlers if not self.src.topics or t in self.src.topics]
+        if not wanted:
+            return
+        for schema, channel, message in self.src.reader.iter_messages(topics=wanted):
+            dec = decoders.get(channel.id)
+            if dec is None:
+                dec = decoders[channel.id] = self._decoder(channel, schema, ros2)
+            obj = dec(message.data)
+            for handle in handlers[channel.topic]:
+                handle(obj, message.log_time)
+
+    # -- assembling
+    def _array(self, name: str) -> tuple[NDArray[np.int64], Array] | None:
+        s = self.samples.get(name)
+        if s is None or not s.times:
+            return None
+        spec = self.mp.quantities[name]
+        times = np.asarray(s.times, dtype=np.int64)
+        try:
+            vals = np.asarray(s.values, dtype=np.float64)
+        except (TypeError, ValueError) as e:
+            raise self.src.fail(f"topic {spec.topic} ({name}): non-numeric value ({e})") from None
+        if vals.ndim == 1:
+            vals = vals[:, None]
+        bad = ~np.isfinite(vals)
+        if bad.any():
+            i = int(np.nonzero(bad.any(axis=1))[0][0])
+            raise self.src.fail(f"NaN or infinite value on topic {spec.topic} ({name}), "
+                                f"message {i}; {int(bad.any(axis=1).sum())} such message(s)")
+        if np.any(np.diff(times) < 0):
+            order = np.argsort(times, kind="stable")
+            times, vals = times[order], vals[order]
+        vals = self._to_base(spec, vals)
+        return times, vals
+
+    @staticmethod
+    def _to_base(spec: QuantitySpec, vals: Array) -> Array:
+        if spec.kind == "scalar":
+            return vals[:, 0] * spec.factor
+        xyz = vals[:, :3] * spec.factor
+        if spec.kind == "velocity":
+            return spec.frame.vectors(xyz)
+        if spec.tool_offset is not None:
+            xyz = xyz + rotate(vals[:, 3:7], np.asarray(spec.tool_offset))
+        return spec.frame.positions(xyz)
+
+    def _missing(self, name: str) -> str:
+        spec = self.mp.quantities.get(name)
+        if spec is None:
+            return f"{name} is not in the mapping"
+        if self.src.topics and spec.topic not in self.src.topics:
+            return f"missing topic {spec.topic} ({name})"
+        return f"no messages on topic {spec.topic} ({name})"
+
+    def _ticks(self, arrays: dict[str, tuple[NDArray[np.int64], Array]]) -> NDArray[np.int64]:
+        ck = self.mp.clock
+        if ck.topic is not None:
+            if not self.clock:
+                where = "missing topic" if self.src.topics and ck.topic not in self.src.topics \
+                    else "no messages on topic"
+                raise self.src.fail(f"{where} {ck.topic} (the control clock)")
+            ticks = np.unique(np.asarray(self.clock, dtype=np.int64))
+        else:
+            assert ck.rate_hz is not None
+            start = max(int(t[0]) for t, _ in arrays.values())
+            end = min(int(t[-1]) for t, _ in arrays.values())
+            if end < start:
+                raise self.src.fail("the mapped topics do not overlap in time")
+            period = 1e9 / ck.rate_hz
+            n = int(math.floor((end - start) / period + 1e-9)) + 1
+            ticks = start + np.round(np.arange(n) * period).astype(np.int64)
+        return ticks
+
+    def run(self) -> Session:
+        self._stream()
+        needed = [n for n, (_, req) in QUANTITIES.items() if req]
+        arrays: dict[str, tuple[NDArray[np.int64], Array]] = {}
+        for name in needed:
+            got = self._array(name)
+            if got is None:
+                why = self._missing(name)
+                hint = "; alpha cannot be derived" if name == "alpha" else \
+                    "; it cannot be derived from the other quantities"
+                raise self.src.fail(why + hint)
+            arrays[name] = got
+        command = self._array("command")
+        nominal = self._array("nominal_target")
+        derived: tuple[str, ...] = ()
+        if command is not None:
+            arrays["command"] = command
+        else:
+            derived = (f"command:{self.mp.derive_command}",)
+
+        ticks = self._ticks(arrays)
+        keep = np.ones(ticks.shape[0], dtype=bool)
+        held: dict[str, Array] = {}
+        for name, (times, vals) in arrays.items():
+            idx = np.searchsorted(times, ticks, side="right") - 1
+            keep &= idx >= 0
+            if self.mp.clock.max_age_s is not None:
+                age = ticks - times[np.maximum(idx, 0)]
+                keep &= age <= self.mp.clock.max_age_s * 1e9
+            held[name] = vals[np.maximum(idx, 0)]
+        if not keep.any():
+            raise self.src.fail("no control tick has a sample of every quantity "
+                                + ("within clock.max_age_s" if self.mp.clock.max_age_s
+                                   else "at or before it"))
+        ticks = ticks[keep]
+        held = {n: v[keep] for n, v in held.items()}
+        if nominal is not None:
+            idx = np.searchsorted(nominal[0], ticks, side="right") - 1
+            nom = np.where((idx >= 0)[:, None], nominal[1][np.maximum(idx, 0)], np.nan)
+        else:
+            nom = np.full((ticks.shape[0], 3), np.nan)
+
+        segment, approaches = self._segments(ticks)
+        true = held["true_target"]
+        if "command" in held:
+            m = held["command"]
+        elif self.mp.derive_command == "blend":
+            a = held["alpha"][:, None]
+            m = (1.0 - a) * held["human_input"] + a * held["robot_input"]
+        else:
+            seg = segment_steps(segment, true, bool(approaches), self.mp.target_change_tol)
+            tip_m = _tip_velocity(ticks, held["tip"], seg)
+            if tip_m is None:
+                raise self.src.fail("cannot derive the command from tool-tip positions: "
+                                    "fewer than two control ticks")
+            m = tip_m
+        return Session(
+            path=self.src.path, metadata=self._metadata(), t=(ticks - ticks[0]) / 1e9,
+            tip=held["tip"], x=held["human_input"], y=held["robot_input"], m=m,
+            alpha=held["alpha"], true=true, nominal=nom,
+            true_id=np.full(ticks.shape[0], np.nan), segment=segment,
+            approaches=approaches, derived=derived,
+            target_change_tol=self.mp.target_change_tol,
+        )
+
+    def _segments(self, ticks: NDArray[np.int64]) -> tuple[NDArray[np.int64], list[ApproachInfo]]:
+        segment = np.full(ticks.shape[0], -1, dtype=np.int64)
+        if self.mp.approach is None:
+            return segment, []
+        never = np.iinfo(np.int64).max
+        starts: list[int] = []
+        ends: list[int] = []
+        infos: list[ApproachInfo] = []
+        for t, kind, kv in sorted(self.events, key=lambda e: e[0]):
+            if kind == "start":
+                starts.append(t)
+                ends.append(never)
+                infos.append(ApproachInfo(index=len(infos), bolt=_int_or_none(kv.get("bolt"))))
+            elif infos and ends[-1] == never:  # an end without an open start is ignored
+                ends[-1] = t
+                old = infos[-1]
+                bolt = old.bolt if old.bolt is not None else _int_or_none(kv.get("bolt"))
+                infos[-1] = ApproachInfo(old.index, bolt, kv.get("outcome"), None)
+        if not infos:  # no boundaries in this file: the metrics segment on the true target
+            return segment, []
+        s = np.searchsorted(np.asarray(starts, dtype=np.int64), ticks, side="right") - 1
+        e = np.asarray(ends, dtype=np.int64)
+        inside = (s >= 0) & (ticks <= e[np.maximum(s, 0)])
+        segment[inside] = s[inside]
+        return segment, infos
+
+    def _metadata(self) -> dict[str, str]:
+        out: dict[str, str] = {"mapping": self.mp.name}
+        for key, ms in self.mp.metadata.items():
+            if ms.constant is not None:
+                out[key] = ms.constant
+            elif ms.record is not None:
+                rec = self.src.metadata.get(ms.record, {})
+                if ms.key in rec:
+                    out[key] = rec[ms.key]
+            elif key in self.meta_topic:
+                out[key] = self.meta_topic[key]
+        return out
+
+
+def _int_or_none(v: str | None) -> int | None:
+    try:
+        return int(v) if v is not None else None
+    except ValueError:
+        return None
+
+
+def _tip_velocity(ticks: NDArray[np.int64], tip: Array, seg: NDArray[np.int64]) -> Array | None:
+    """m_t = (tip_{t+1} - tip_t) / dt, the motion the command produced; backward at breaks."""
+    n = ticks.shape[0]
+    if n < 2:
+        return None
+    dt = np.diff(ticks) / 1e9
+    fwd = np.diff(tip, axis=0) / dt[:, None]
+    m = np.empty_like(tip)
+    m[:-1] = fwd
+    m[-1] = fwd[-1]
+    brk = np.flatnonzero(seg[1:] != seg[:-1])  # last tick of each approach
+    ok = brk >= 1
+    m[brk[ok]] = fwd[brk[ok] - 1]
+    return m

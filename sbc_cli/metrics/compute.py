@@ -1,0 +1,330 @@
+"""Per-approach metrics of any number of logs: success, time, helpfulness, friendliness.
+
+`compute_metrics` expands files and folders to MCAP logs (sorted, so the
+output order is deterministic), reads one file at a time (sbc's own format,
+or a foreign MCAP through a `Mapping`), segments it into approaches, and
+reduces each approach to one row of the documented column set
+(docs/metrics.md). Only the per-approach rows are kept across files, so
+memory stays bounded by one file plus the table; the per-step table is
+either streamed to a sink or, when asked for, collected. A file that cannot
+be used is skipped with its reason. This module owns the reduction; the
+measures themselves live in `measures.py`, file formats in `sbc_cli.logs`,
+and it must not print, write files or import click.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from sbc_cli.config import Config
+from sbc_cli.errors import LogError
+from sbc_cli.logs.mapping import Mapping
+from sbc_cli.logs.reader import LogReadError, Session, open_mcap, read_sbc_session, segment_steps
+from sbc_cli.logs.schema import SESSION_METADATA
+from sbc_cli.metrics.measures import friendliness, helpfulness
+
+__all__ = [
+    "APPROACH_COLUMNS",
+    "STEP_COLUMNS",
+    "MetricsResult",
+    "compute_metrics",
+    "find_logs",
+    "load_session",
+    "session_metrics",
+]
+
+APPROACH_COLUMNS: tuple[str, ...] = (
+    "source", "policy", "intent_level", "autonomy_level", "intent_tau_s", "autonomy_offset_m",
+    "set", "participant", "bolt", "approach", "n_steps", "success", "completion_time",
+    "helpfulness", "friendliness", "sim_outcome", "outcome_agrees", "derived", "seed",
+    "config_digest",
+)
+"""The per-approach column set (docs/metrics.md), in this order."""
+
+_VEC_STEP = ("tip", "x", "y", "m", "true", "nominal")
+STEP_COLUMNS: tuple[str, ...] = (
+    "source", "approach", "step", "t",
+    *(f"{v}_{c}" for v in _VEC_STEP[:4] for c in "xyz"), "alpha",
+    *(f"{v}_{c}" for v in _VEC_STEP[4:] for c in "xyz"),
+    "dist_true", "helpfulness", "friendliness",
+)
+"""The per-step column set (docs/metrics.md)."""
+
+_INT_COLUMNS = ("intent_level", "autonomy_level", "set", "bolt", "approach", "n_steps", "seed")
+_FLOAT_COLUMNS = ("intent_tau_s", "autonomy_offset_m", "completion_time", "helpfulness",
+                  "friendliness")
+_STR_COLUMNS = ("source", "policy", "participant", "sim_outcome", "derived", "config_digest")
+
+StepSink = Callable[[pd.DataFrame], None]
+
+
+@dataclass
+class MetricsResult:
+    """What `compute_metrics` returns.
+
+    Attributes:
+        approaches: one row per approach, columns `APPROACH_COLUMNS`.
+        steps: one row per step (columns `STEP_COLUMNS`) when asked for without a sink.
+        skipped: (file, reason) for every input that could not be used.
+        summary: counts and means, as documented in docs/metrics.md.
+    """
+
+    approaches: pd.DataFrame
+    steps: pd.DataFrame | None = None
+    skipped: list[tuple[Path, str]] = field(default_factory=list)
+    summary: dict[str, Any] = field(default_factory=dict)
+
+
+def find_logs(inputs: Iterable[str | Path]) -> tuple[list[Path], list[tuple[Path, str]]]:
+    """Expand files and folders (recursively, `*.mcap`, sorted) into log files.
+
+    Files named directly are taken whatever their extension; hidden files in
+    folders (such as a writer's temporary files) are not. Returns the files,
+    without duplicates, and (path, reason) for inputs that do not exist.
+    """
+    files: list[Path] = []
+    missing: list[tuple[Path, str]] = []
+    seen: set[Path] = set()
+    for raw in inputs:
+        p = Path(raw)
+        if p.is_dir():
+            found = sorted((f for f in p.rglob("*.mcap")
+                            if f.is_file() and not any(part.startswith(".")
+                                                       for part in f.relative_to(p).parts)),
+                           key=lambda f: f.relative_to(p).parts)
+        elif p.exists():
+            found = [p]
+        else:
+            missing.append((p, "no such file or directory"))
+            continue
+        for f in found:
+            key = f.resolve()
+            if key not in seen:
+                seen.add(key)
+                files.append(f)
+    return files, missing
+
+
+def load_session(path: str | Path, mapping: Mapping | None = None) -> Session:
+    """Read one log: sbc's format when it has `sbc.session` metadata, else through mapping.
+
+    Raises:
+        LogError: naming the file and the problem.
+    """
+    with open_mcap(path) as src:
+        if SESSION_METADATA in src.metadata or mapping is None:
+            return read_sbc_session(src)
+        return mapping.read(src)
+
+
+def _meta_value(meta: dict[str, str], key: str, kind: type, path: Path) -> Any:
+    raw = meta.get(key)
+    if raw is None or raw == "" or raw == "None":
+        return None
+    try:
+        value = kind(float(raw)) if kind is int and "." in raw else kind(raw)
+    except ValueError:
+        raise LogReadError(path, f"metadata {key}={raw!r} is not a "
+                                 f"{'number' if kind is float else 'integer'}") from None
+    if kind is float and not math.isfinite(value):
+        raise LogReadError(path, f"metadata {key}={raw!r} is not finite")
+    return value
+
+
+def session_metrics(session: Session, config: Config, per_step: bool = False
+                    ) -> tuple[list[dict[str, Any]], pd.DataFrame | None]:
+    """Per-approach rows (dicts keyed by `APPROACH_COLUMNS`) and optionally the step table."""
+    tol = config.metrics.zero_tol
+    meta, path = session.metadata, session.path
+    radius = _meta_value(meta, "success_radius", float, path)
+    if radius is None:
+        radius = config.trial.success_radius
+    if not radius > 0:
+        raise LogReadError(path, f"success radius {radius!r} is not > 0")
+    base = {
+        "source": str(path),
+        "policy": meta.get("policy", ""),
+        "intent_level": _meta_value(meta, "intent_level", int, path),
+        "autonomy_level": _meta_value(meta, "autonomy_level", int, path),
+        "intent_tau_s": _meta_value(meta, "intent_tau_s", float, path),
+        "autonomy_offset_m": _meta_value(meta, "autonomy_offset_m", float, path),
+        "set": _meta_value(meta, "set", int, path),
+        "participant": meta.get("participant", ""),
+        "seed": _meta_value(meta, "seed", int, path),
+        "config_digest": meta.get("config_digest", ""),
+        "derived": ",".join(session.derived),
+    }
+
+    v_cT = session.true - session.tip
+    H = helpfulness(session.alpha, session.y, v_cT, tol)
+    F = friendliness(session.x, session.m, tol)
+    dist = np.sqrt(np.einsum("ij,ij->i", v_cT, v_cT))
+    inside = dist <= radius
+    seg = segment_steps(session.segment, session.true, session.has_events,
+                        session.target_change_tol)
+    n_approaches = len(session.approaches) if session.has_events else \
+        (int(seg.max()) + 1 if seg.size else 0)
+
+    rows: list[dict[str, Any]] = []
+    step_frames: list[pd.DataFrame] = []
+    for k in range(n_approaches):
+        idx = np.flatnonzero(seg == k)
+        info = session.approaches[k] if session.has_events else None
+        n = int(idx.size)
+        hit = idx[inside[idx]]
+        success = bool(hit.size)
+        t0 = float(session.t[idx[0]]) if n else math.nan
+        if info is not None:
+            bolt: Any = info.bolt
+            index = info.index
+            outcome = info.outcome or ""
+        else:
+            tid = session.true_id[idx[0]] if n else math.nan
+            bolt = int(tid) if math.isfinite(tid) else None
+            index, outcome = k, ""
+        rows.append({
+            **base,
+            "bolt": bolt,
+            "approach": index,
+            "n_steps": n,
+            "success": success,
+            "completion_time": float(session.t[hit[0]]) - t0 if success else math.nan,
+            "helpfulness": float(H[idx].mean()) if n else math.nan,
+            "friendliness": float(F[idx].mean()) if n else math.nan,
+            "sim_outcome": outcome,
+            "outcome_agrees": (success == (outcome == "success")) if outcome else None,
+        })
+        if per_step and n:
+            cols: dict[str, Any] = {
+                "source": base["source"], "approach": index,
+                "step": np.arange(n), "t": session.t[idx] - t0,
+            }
+            for name in _VEC_STEP:
+                arr = getattr(session, name)[idx]
+                for j, c in enumerate("xyz"):
+                    cols[f"{name}_{c}"] = arr[:, j]
+            cols["alpha"] = session.alpha[idx]
+            cols["dist_true"] = dist[idx]
+            cols["helpfulness"] = H[idx]
+            cols["friendliness"] = F[idx]
+            step_frames.append(pd.DataFrame(cols, columns=list(STEP_COLUMNS)))
+    steps = None
+    if per_step:
+        steps = pd.concat(step_frames, ignore_index=True) if step_frames else _empty_steps()
+    return rows, steps
+
+
+def _empty_steps() -> pd.DataFrame:
+    df = pd.DataFrame({c: pd.Series(dtype="float64") for c in STEP_COLUMNS})
+    df["source"] = df["source"].astype(object)
+    return df
+
+
+def approaches_frame(rows: list[dict[str, Any]]) -> pd.DataFrame:
+    """The per-approach table with the documented column order and dtypes."""
+    df = pd.DataFrame(rows, columns=list(APPROACH_COLUMNS))
+    for c in _INT_COLUMNS:
+        df[c] = pd.array([None if v is None or (isinstance(v, float) and math.isnan(v)) else
+                          int(v) for v in df[c]], dtype="Int64")
+    for c in _FLOAT_COLUMNS:
+        df[c] = pd.to_numeric(df[c], errors="coerce").astype("float64")
+    for c in _STR_COLUMNS:
+        df[c] = df[c].fillna("").astype(str).astype(object)
+    df["success"] = df["success"].astype(bool)
+    df["outcome_agrees"] = pd.array(list(df["outcome_agrees"]), dtype="boolean")
+    return df
+
+
+def _mean(s: pd.Series) -> float | None:
+    v = s.dropna()
+    return float(v.mean()) if len(v) else None
+
+
+def _summary(df: pd.DataFrame, n_inputs: int, n_processed: int, n_steps: int,
+             skipped: list[tuple[Path, str]], derived: dict[str, int], tol: float
+             ) -> dict[str, Any]:
+    compared = df["outcome_agrees"].notna()
+
+    def block(d: pd.DataFrame) -> dict[str, Any]:
+        n = len(d)
+        return {
+            "approaches": n,
+            "successes": int(d["success"].sum()),
+            "success_rate": float(d["success"].mean()) if n else None,
+            "mean_completion_time": _mean(d.loc[d["success"], "completion_time"]),
+            "mean_helpfulness": _mean(d["helpfulness"]),
+            "mean_friendliness": _mean(d["friendliness"]),
+        }
+
+    return {
+        "inputs": n_inputs,
+        "processed": n_processed,
+        "skipped": len(skipped),
+        "steps": n_steps,
+        **block(df),
+        "outcomes_compared": int(compared.sum()),
+        "outcomes_agree": int(df.loc[compared, "outcome_agrees"].astype(bool).sum()),
+        "derived": dict(sorted(derived.items())),
+        "by_policy": {str(p): block(g) for p, g in df.groupby("policy", sort=True)},
+        "zero_tol": tol,
+        "skipped_files": [{"file": str(p), "reason": r} for p, r in skipped],
+    }
+
+
+def compute_metrics(inputs: list[Path], config: Config, mapping: Mapping | None = None,
+                    per_step: bool = False, *, step_sink: StepSink | None = None
+                    ) -> MetricsResult:
+    """Metrics of every approach in the given log files and folders.
+
+    Args:
+        inputs: files and folders (searched recursively for `*.mcap`).
+        config: supplies `metrics.zero_tol` and the fallback `trial.success_radius`.
+        mapping: how to read MCAP files that are not sbc logs; None reads sbc logs only.
+        per_step: also return the per-step table (collected in memory).
+        step_sink: instead of collecting it, hand each file's step table to this
+            callable as soon as the file is done (bounded memory).
+
+    Returns:
+        A MetricsResult; unusable files are listed in `skipped`, not raised.
+    """
+    files, skipped = find_logs(inputs)
+    n_inputs = len(files) + len(skipped)
+    want_steps = per_step or step_sink is not None
+    rows: list[dict[str, Any]] = []
+    steps: list[pd.DataFrame] = []
+    derived: dict[str, int] = {}
+    processed = n_steps = 0
+    for path in files:
+        try:
+            session = load_session(path, mapping)
+            file_rows, file_steps = session_metrics(session, config, want_steps)
+        except LogReadError as e:
+            skipped.append((path, e.problem))
+            continue
+        except LogError as e:
+            skipped.append((path, str(e)))
+            continue
+        processed += 1
+        n_steps += sum(r["n_steps"] for r in file_rows)
+        for d in session.derived:
+            derived[d] = derived.get(d, 0) + 1
+        del session
+        rows.extend(file_rows)
+        if file_steps is not None:
+            if step_sink is not None:
+                step_sink(file_steps)
+            else:
+                steps.append(file_steps)
+    df = approaches_frame(rows)
+    steps_df = None
+    if per_step and step_sink is None:
+        steps_df = pd.concat(steps, ignore_index=True) if steps else _empty_steps()
+    summary = _summary(df, n_inputs, processed, n_steps, skipped, derived, config.metrics.zero_tol)
+    return MetricsResult(df, steps_df, skipped, summary)
