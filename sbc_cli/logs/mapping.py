@@ -653,7 +653,9 @@ class _MappedReader:
         else:
             assert ck.rate_hz is not None
             start = max(int(t[0]) for t, _ in arrays.values())
-            end = min(int(t[-1]) for t, _ in arrays.values())
+            # on-change topics (targets) stop early and are held; the session
+            # runs until the last sample of any quantity
+            end = max(int(t[-1]) for t, _ in arrays.values())
             if end < start:
                 raise self.src.fail("the mapped topics do not overlap in time")
             period = 1e9 / ck.rate_hz
