@@ -1,0 +1,98 @@
+"""The Discussion's mini 2D policy illustration (paper Fig. 15, SPEC §4).
+
+The end effector starts at the origin, the true target is 200 mm away on
++Y, and only autonomy uncertainty is present: the robot perceives the
+target offset by a moderate amount (by default the L2 offset, 4 cm, along
++X, perpendicular to the approach). The human's path curves in the plane
+with the mean initial angle Theta = mu_theta. Every policy runs through the
+same approach loop as the 3D sweep, with an ideal point tip instead of the
+arm. This module returns data; the report draws it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sbc_cli.config import Config
+from sbc_cli.metrics.measures import friendliness, helpfulness
+from sbc_cli.model.policies import Estimates, resolve_policy
+from sbc_cli.sim.approach import ApproachPlan, InjectedIntent, PointMover, run_approach
+
+__all__ = ["IllustrationRun", "Illustration", "run_illustration"]
+
+
+@dataclass
+class IllustrationRun:
+    """One policy's approach in the 2D illustration."""
+
+    policy: str
+    outcome: str
+    duration: float
+    steps: dict[str, NDArray[Any]]
+    H: NDArray[np.float64]
+    F: NDArray[np.float64]
+
+    @property
+    def completion_time(self) -> float:
+        return self.duration if self.outcome == "success" else math.nan
+
+    def index_at_distance(self, distance: float) -> int:
+        """First step whose tip is within `distance` of the true target (0 = start)."""
+        if distance <= 0:
+            return 0
+        b = np.linalg.norm(self.steps["tip"] - self.target, axis=1)
+        hits = np.nonzero(b <= distance)[0]
+        return int(hits[0]) if len(hits) else len(b) - 1
+
+    target: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+
+
+@dataclass
+class Illustration:
+    """All policies of the illustration and its set-up."""
+
+    target: NDArray[np.float64]
+    nominal: NDArray[np.float64]
+    offset: float
+    Theta_deg: float
+    estimates: Estimates
+    runs: dict[str, IllustrationRun]
+
+
+def run_illustration(config: Config, policies: tuple[str, ...] = ("positive", "negative", "bell"),
+                     offset: float | None = None, direction: tuple[float, float] = (1.0, 0.0),
+                     distance: float = 0.200) -> Illustration:
+    """Run the 2D illustration for each policy (Fig. 15a-d)."""
+    if offset is None:
+        offset = config.trial.autonomy_levels_m[min(2, len(config.trial.autonomy_levels_m) - 1)]
+    target = np.array([0.0, distance, 0.0])
+    dvec = np.array([direction[0], direction[1], 0.0])
+    dvec = dvec / np.linalg.norm(dvec)
+    nominal = target + offset * dvec
+    bolts = target[None, :]
+    perceived = nominal[None, :]
+    Theta = math.radians(config.human.mu_theta_deg)
+    plan = ApproachPlan(bolt=0, bolts=bolts, perceived=perceived, wrong_id=None, tau=0.0,
+                        Theta=Theta, axis_hint=np.array([0.0, 0.0, 1.0]))
+    # The distance reading of SPEC §2: a fixed offset r has sigma_a^2 = r^2.
+    sigma_a = offset / math.sqrt(3.0) if config.estimate.reading == "per-axis" else offset
+    est = Estimates(sigma_n=0.0, sigma_a=sigma_a)
+    mover = PointMover(np.zeros(3))
+    tol = config.metrics.zero_tol
+    runs = {}
+    for name in policies:
+        res = run_approach(mover, plan, resolve_policy(name), est, config, InjectedIntent(),
+                           keep_steps=True, policy_name=name)
+        s = res.steps
+        v_ct = target[None, :] - s["tip"]
+        H = helpfulness(s["alpha"], s["y"], v_ct, tol)
+        F = friendliness(s["x"], s["m"], tol)
+        runs[name] = IllustrationRun(policy=name, outcome=res.outcome, duration=res.duration,
+                                     steps=s, H=H, F=F, target=target)
+    return Illustration(target=target, nominal=nominal, offset=offset,
+                        Theta_deg=config.human.mu_theta_deg, estimates=est, runs=runs)
