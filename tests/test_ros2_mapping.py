@@ -331,3 +331,49 @@ def test_cli_on_bag(tmp_path):
     r = CliRunner().invoke(metrics_command, [str(bag), "--out", str(tmp_path / "x.csv")])
     assert r.exit_code == 1
     assert "not an sbc log" in r.output
+
+
+def test_json_channels_with_list_fields(tmp_path):
+    """A JSON-encoded MCAP: one topic, float-second stamps, list fields, mm, a yawed frame."""
+    from mcap.writer import Writer as McapWriter
+
+    # tip (mm), human input in a frame yawed 90 deg (mm/s), robot input (m/s), alpha
+    rows = [
+        (0.00, (0, 0, 0), (0, -10, 0), (0.01, 0, 0), 0.5),    # x = +x: H = .5, F = 1
+        (0.05, (50, 0, 0), (10, 0, 0), (0, 0.01, 0), 0.4),    # x = +y, y perp.: H = 0, F = 1
+        (0.10, (95, 0, 0), (0, 0, 0), (-0.01, 0, 0), 1.0),    # 5 mm away; H = -1; x = 0: F = -1
+    ]
+    path = tmp_path / "teleop.mcap"
+    with open(path, "wb") as f:
+        w = McapWriter(f)
+        w.start()
+        ch = w.register_channel("/teleop/state", "json", 0)
+        for t, tip, human, robot, alpha in rows:
+            msg = {"stamp": t, "human": list(human), "robot": v3(robot), "alpha": alpha,
+                   "tip": {"pos": list(tip)}, "target": {"x": 100.0, "y": 0.0, "z": 0.0}}
+            ns = T0 + int(t * 1e9) + 7 * MS  # recorded 7 ms late; the stamp is the truth
+            w.add_message(ch, ns, json.dumps(msg).encode(), ns)
+        w.finish()
+    q = {"topic": "/teleop/state", "stamp": "stamp"}
+    mapping = mapping_from_dict({
+        "clock": {"topic": "/teleop/state", "stamp": "stamp"},
+        "frames": {"pad": {"rpy_deg": [0, 0, 90]}},
+        "quantities": {
+            "human_input": {**q, "field": ["human[0]", "human[1]", "human[2]"],
+                            "units": "mm/s", "frame": "pad"},
+            "robot_input": {**q, "field": "robot"},
+            "alpha": {**q, "field": "alpha"},
+            "tip": {**q, "field": "tip.pos", "units": "mm"},
+            "true_target": {**q, "field": "target", "units": "mm"},
+        },
+        "metadata": {"participant": "P01", "success_radius": 0.01},
+    })
+    res = compute_metrics([path], Config(), mapping, per_step=True)
+    assert res.skipped == []
+    row = res.approaches.iloc[0]
+    assert (row["n_steps"], row["success"], row["participant"]) == (3, True, "P01")
+    assert row["completion_time"] == pytest.approx(0.1, abs=1e-9)
+    assert row["helpfulness"] == pytest.approx((0.5 + 0 - 1) / 3, abs=1e-12)
+    assert row["friendliness"] == pytest.approx((1 + 1 - 1) / 3, abs=1e-12)
+    assert row["derived"] == "command:blend"
+    assert res.steps[["x_x", "x_y"]].to_numpy()[0].tolist() == pytest.approx([0.01, 0.0])

@@ -203,6 +203,9 @@ def metrics_command(inputs: tuple[Path, ...], out: Path, format_out: str | None,
         check_output(steps_out, force)
     config = load_config(config_path)
     mapping = load_mapping(mapping_path) if mapping_path is not None else None
+    for p in (out, steps_out):
+        if p is not None:
+            p.parent.mkdir(parents=True, exist_ok=True)
 
     sink = StepTableWriter(steps_out, steps_fmt) if steps_out is not None and steps_fmt \
         else None

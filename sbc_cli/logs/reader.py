@@ -216,8 +216,10 @@ def read_sbc_session(src: McapSource) -> Session:
     d: Any = None
     topic = STEP_TOPIC
     try:
+        # Write order is the format's order (start event, steps, end event) and is the
+        # log-time order of sbc's writer; it spares mcap's log-time heap (~30 % of the time).
         for _schema, channel, message in src.reader.iter_messages(
-                topics=[STEP_TOPIC, APPROACH_TOPIC]):
+                topics=[STEP_TOPIC, APPROACH_TOPIC], log_time_order=False):
             d = loads(message.data)
             topic = channel.topic
             if topic == STEP_TOPIC:
