@@ -404,3 +404,43 @@ def test_recomputed_outcomes_agree_with_the_simulator(tmp_path):
     assert len(df) == 18 and set(df["policy"]) == {"positive", "negative", "bell"}
     assert df["outcome_agrees"].all(), df[~df["outcome_agrees"]]
     assert df["sim_outcome"].isin(["success", "stuck", "timeout"]).all()
+
+
+def _unindexed(path: Path, corrupt: bool) -> Path:
+    from mcap.writer import IndexType
+
+    from sbc_cli.logs.schema import STEP_SCHEMA, STEP_TOPIC
+    with open(path, "wb") as f:
+        w = Writer(f, use_chunking=False, index_types=IndexType.NONE, use_statistics=False,
+                   use_summary_offsets=False, repeat_channels=False, repeat_schemas=False,
+                   enable_data_crcs=True)
+        w.start()
+        w.add_metadata(SESSION_METADATA, {"format": "sbc-log", "format_version": "1"})
+        ch = w.register_channel(STEP_TOPIC, "json", w.register_schema(
+            "sbc.ControlStep", "jsonschema", schema_bytes(STEP_SCHEMA)))
+        z, tr = vec((0, 0, 0)), vec((0.1, 0, 0))
+        for i in range(3):
+            rec = {"approach": 0, "t": i / RATE, "tip": z, "x": z, "y": z, "m": z,
+                   "alpha": 0.1, "true_id": 0, "true": tr, "nominal": tr}
+            w.add_message(ch, i, json.dumps(rec).encode(), i)
+        w.finish()
+    if corrupt:  # 0.1 -> 0.7 in the first message: still valid JSON, only the CRC can tell
+        data = bytearray(path.read_bytes())
+        data[data.find(b'"alpha": 0.1') + 11] = ord("7")
+        path.write_bytes(bytes(data))
+    return path
+
+
+def test_unindexed_file_still_crc_checked(tmp_path):
+    # without chunk indexes mcap falls back to a linear reader; CRCs must still be checked
+    s = read_session(_unindexed(tmp_path / "ok.mcap", corrupt=False))
+    assert s.alpha.tolist() == [0.1, 0.1, 0.1]
+    with pytest.raises(LogError, match="CRC check failed"):
+        read_session(_unindexed(tmp_path / "bad.mcap", corrupt=True))
+
+
+def test_help_has_an_example_and_exit_codes():
+    r = CliRunner().invoke(metrics_command, ["--help"])
+    assert r.exit_code == 0
+    assert "sbc metrics runs/smoke --out runs/smoke/metrics.csv" in r.output
+    assert "Exit codes" in r.output

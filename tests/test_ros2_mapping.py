@@ -377,3 +377,9 @@ def test_json_channels_with_list_fields(tmp_path):
     assert row["friendliness"] == pytest.approx((1 + 1 - 1) / 3, abs=1e-12)
     assert row["derived"] == "command:blend"
     assert res.steps[["x_x", "x_y"]].to_numpy()[0].tolist() == pytest.approx([0.01, 0.0])
+
+
+def test_docs_worked_example_is_the_sample_file():
+    text = (ROOT / "docs" / "mapping.md").read_text()
+    example = text.split("## Worked example")[1].split("```toml\n")[1].split("```")[0]
+    assert tomllib.loads(example) == tomllib.loads(MAPPING.read_text())

@@ -23,7 +23,7 @@ from typing import IO, Any
 import numpy as np
 from mcap.decoder import DecoderFactory
 from mcap.exceptions import McapError
-from mcap.reader import McapReader, make_reader
+from mcap.reader import McapReader, NonSeekingReader, make_reader
 from mcap.stream_reader import CRCValidationError
 from numpy.typing import NDArray
 
@@ -152,13 +152,17 @@ def open_mcap(path: str | Path,
     try:
         with open(p, "rb") as f:
             _check_container(p, f)
-            reader = make_reader(f, validate_crcs=True, decoder_factories=decoder_factories)
+            reader: McapReader = make_reader(f, validate_crcs=True,
+                                             decoder_factories=decoder_factories)
             summary = reader.get_summary()
             topics: dict[str, str] = {}
             if summary is not None:
                 for ch in summary.channels.values():
                     schema = summary.schemas.get(ch.schema_id)
                     topics[ch.topic] = schema.name if schema is not None else ""
+            if summary is None or not summary.chunk_indexes:
+                # mcap's own fallback for unindexed files drops validate_crcs
+                reader = _LinearReader(f)
             metadata = {rec.name: dict(rec.metadata) for rec in reader.iter_metadata()}
             yield McapSource(p, reader, metadata, topics)
     except LogError:
@@ -181,6 +185,27 @@ def open_mcap(path: str | Path,
         if type(e).__module__.startswith(("zstandard", "lz4")):
             raise LogReadError(p, f"corrupt chunk, decompression failed ({e})") from None
         raise
+
+
+class _LinearReader(NonSeekingReader):
+    """Reads an unindexed file front to back with CRC checks, once per query."""
+
+    def __init__(self, stream: IO[bytes]):
+        self._file = stream
+        super().__init__(stream, validate_crcs=True)
+
+    def _fresh(self) -> NonSeekingReader:
+        self._file.seek(0)
+        return NonSeekingReader(self._file, validate_crcs=True)
+
+    def iter_messages(self, *args: Any, **kwargs: Any) -> Iterator[Any]:  # type: ignore[override]
+        return self._fresh().iter_messages(*args, **kwargs)
+
+    def iter_metadata(self) -> Iterator[Any]:
+        return self._fresh().iter_metadata()
+
+    def get_summary(self) -> Any:
+        return self._fresh().get_summary()
 
 
 # Field order of the flat per-step row; vectors are (x, y, z).
