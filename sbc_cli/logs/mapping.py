@@ -32,7 +32,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-from sbc_cli.errors import ConfigError
+from sbc_cli.errors import ConfigError, LogError
 from sbc_cli.logs.reader import (
     ApproachInfo,
     McapSource,
@@ -594,8 +594,18 @@ class _MappedReader:
         for schema, channel, message in self.src.reader.iter_messages(topics=wanted):
             dec = decoders.get(channel.id)
             if dec is None:
-                dec = decoders[channel.id] = self._decoder(channel, schema, ros2)
-            obj = dec(message.data)
+                try:
+                    dec = decoders[channel.id] = self._decoder(channel, schema, ros2)
+                except LogError:
+                    raise
+                except Exception as e:
+                    raise self.src.fail(f"cannot decode topic {channel.topic}: bad schema "
+                                        f"{schema.name if schema else ''!r} ({e})") from None
+            try:
+                obj = dec(message.data)
+            except Exception as e:
+                raise self.src.fail(f"cannot decode a message on topic {channel.topic} "
+                                    f"({type(e).__name__}: {e})") from None
             for handle in handlers[channel.topic]:
                 handle(obj, message.log_time)
 
