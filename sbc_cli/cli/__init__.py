@@ -33,6 +33,8 @@ def _register() -> None:
     main.add_command(simulate_command)
     from sbc_cli.cli.metrics import metrics_command
     main.add_command(metrics_command)
+    from sbc_cli.cli.compare import compare_command
+    main.add_command(compare_command)
 
 
 _register()

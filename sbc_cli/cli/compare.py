@@ -1,0 +1,205 @@
+"""`sbc compare`: parse options, call `load_inputs` and `compare`, print or write the result.
+
+The command owns the option syntax, the three output formats (a text table,
+CSV of one table, the JSON of docs/compare.md) and the exit code: 0 when
+every input was used, 3 when some were skipped, 1 when no approach could be
+read, 2 for usage errors (unknown column, bad thresholds, an existing --out
+without --force). The statistics are `sbc_cli.stats.compare.compare`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import click
+import pandas as pd
+
+from sbc_cli.cli.common import check_output, config_option, fail, force_option, handle_errors, warn
+from sbc_cli.config import Config, load_config
+from sbc_cli.errors import EXIT_FAILURE, EXIT_OK, EXIT_PARTIAL, ConfigError
+from sbc_cli.logs.mapping import load_mapping
+from sbc_cli.model.policies import REFERENCE_POLICY
+from sbc_cli.stats.compare import (
+    CI_LEVEL,
+    CI_METHOD,
+    DEFAULT_GROUP_BY,
+    DEFAULT_MEASURES,
+    CompareResult,
+    compare,
+    load_inputs,
+)
+
+__all__ = ["compare_command", "parse_columns", "parse_thresholds", "text_output",
+           "json_output"]
+
+
+def parse_columns(values: tuple[str, ...] | str | None, default: tuple[str, ...]
+                  ) -> tuple[str, ...]:
+    """Comma-separated (and/or repeated) column names; None gives the default."""
+    if values is None or values == ():
+        return default
+    parts = [values] if isinstance(values, str) else list(values)
+    return tuple(c.strip() for part in parts for c in part.split(",") if c.strip())
+
+
+def parse_thresholds(text: str, config: Config) -> tuple[float, float]:
+    """'sim', 'exp' (the config's stats thresholds) or 'P1,P2'."""
+    key = text.strip().lower()
+    if key == "sim":
+        return config.stats.sim_thresholds
+    if key == "exp":
+        return config.stats.exp_thresholds
+    try:
+        t0, t1 = (float(v) for v in key.split(","))
+    except ValueError:
+        raise ConfigError(f"--thresholds: cannot read {text!r} (use sim, exp or e.g. "
+                          "0.01,0.05)") from None
+    if not 0 < t0 <= t1 <= 1:
+        raise ConfigError(f"--thresholds: need 0 < P1 <= P2 <= 1, got {text!r}")
+    return (t0, t1)
+
+
+def _cell(v: Any, spec: str) -> str:
+    if v is None or v is pd.NA:
+        return "-"
+    if isinstance(v, float):
+        return "-" if v != v else format(v, spec)
+    return str(v) if str(v) != "" else "''"
+
+
+def _text_table(df: pd.DataFrame, specs: dict[str, str]) -> str:
+    shown = pd.DataFrame({c: [_cell(v, specs.get(c, "")) for v in df[c]] for c in df.columns})
+    return shown.to_string(index=False)
+
+
+def text_output(result: CompareResult) -> str:
+    """The human tables printed on stdout."""
+    t0, t1 = result.thresholds
+    corr = ", Holm-adjusted" if result.correction == "holm" else ""
+    lines = [
+        f"Mann-Whitney U (two-sided) of each policy against {result.reference!r}{corr}; "
+        f"marker: dot p < {t0:g}, circle p < {t1:g}, else cross; none = no test",
+        "r = 1 - 2U/(n_policy n_reference): r > 0 when the policy's values are smaller",
+    ]
+    tests = result.tests.drop(columns=["reference"])
+    if result.correction is None:
+        tests = tests.drop(columns=["p_adjusted"])
+    specs = {"median_policy": ".4g", "median_reference": ".4g", "U": ".1f", "p": ".3g",
+             "p_adjusted": ".3g", "effect_size": ".3f"}
+    lines.append(_text_table(tests.rename(columns={"effect_size": "r"}),
+                             {("r" if k == "effect_size" else k): v for k, v in specs.items()})
+                 if len(tests) else "(no tests)")
+    lines.append("")
+    lines.append(f"Success rate with {CI_METHOD.capitalize()} {100 * CI_LEVEL:g} % interval")
+    lines.append(_text_table(result.success, {"rate": ".3f", "ci_low": ".3f",
+                                              "ci_high": ".3f"})
+                 if len(result.success) else "(no success column)")
+    return "\n".join(lines) + "\n"
+
+
+def json_output(result: CompareResult, inputs: list[Path], skipped: list[tuple[Path, str]],
+                exit_code: int) -> str:
+    """The JSON document: `CompareResult.to_json` plus the CLI's inputs and skipped files."""
+    doc = result.to_json()
+    doc["inputs"] = [str(p) for p in inputs]
+    doc["skipped_files"] = [{"file": str(p), "reason": r} for p, r in skipped]
+    doc["exit_code"] = exit_code
+    return json.dumps(doc, indent=2, allow_nan=False) + "\n"
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+@click.command("compare")
+@click.argument("inputs", nargs=-1, required=True,
+                type=click.Path(exists=True, path_type=Path))
+@click.option("--by", "by", default=",".join(DEFAULT_GROUP_BY), show_default=True,
+              help="Comma-separated columns of the table to group by; '' for none.")
+@click.option("--measure", "measures", multiple=True,
+              help="Column to compare (repeatable or comma-separated). "
+                   f"Default: {','.join(DEFAULT_MEASURES)}.")
+@click.option("--reference", default=REFERENCE_POLICY, show_default=True,
+              help="Policy every other policy is tested against.")
+@click.option("--thresholds", default="sim", show_default=True,
+              help="Marker thresholds: sim (0.001,0.01), exp (0.01,0.05) or P1,P2; "
+                   "sim/exp come from [stats] of the config.")
+@click.option("--holm", is_flag=True, help="Holm correction across all tests of the output.")
+@click.option("--format", "fmt", type=click.Choice(["text", "csv", "json"]), default="text",
+              show_default=True, help="Output format.")
+@click.option("--table", "which", type=click.Choice(["tests", "success"]), default="tests",
+              show_default=True, help="Which table --format csv writes.")
+@click.option("--out", "out", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Write the output to this file (atomically) instead of stdout.")
+@click.option("--mapping", "mapping_path",
+              type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
+              help="TOML mapping for MCAP inputs that are not sbc logs (docs/mapping.md).")
+@config_option
+@force_option
+@handle_errors
+def compare_command(inputs: tuple[Path, ...], by: str, measures: tuple[str, ...],
+                    reference: str, thresholds: str, holm: bool, fmt: str, which: str,
+                    out: Path | None, mapping_path: Path | None, config_path: Path | None,
+                    force: bool) -> None:
+    """Mann-Whitney U of each policy against the bell-shaped one, and success rates.
+
+    INPUTS are per-approach tables from `sbc metrics` (.csv, .parquet, .json)
+    or MCAP logs and folders, whose metrics are computed on the way. For every
+    group (default: every uncertainty condition), each measure and each
+    policy other than the reference: n, medians, U, p, the rank-biserial
+    effect size and the paper's marker. See docs/compare.md.
+
+    Exit codes: 0 ok, 1 no approach could be read, 2 usage error (including
+    an existing --out without --force), 3 some inputs were skipped.
+
+    \b
+    Examples:
+      sbc compare runs/smoke/metrics.csv
+      sbc compare runs/smoke --holm --format json --out runs/smoke/compare.json
+      sbc compare exp.csv --by intent_tau_s,autonomy_offset_m --thresholds exp
+      sbc compare m.csv --by participant --measure helpfulness --format csv
+    """
+    if out is not None:
+        check_output(out, force)
+        if any(out.resolve() == Path(p).resolve() for p in inputs):
+            raise ConfigError(f"{out}: --out names one of the inputs")
+    config = load_config(config_path)
+    levels = parse_thresholds(thresholds, config)
+    group_by = parse_columns(by, DEFAULT_GROUP_BY) if by.strip() else ()
+    chosen = parse_columns(measures, DEFAULT_MEASURES)
+    mapping = load_mapping(mapping_path) if mapping_path is not None else None
+
+    loaded = load_inputs(list(inputs), config, mapping)
+    for path, reason in loaded.skipped:
+        warn(f"skipped {path}: {reason}")
+    if len(loaded.table) == 0:
+        n = len(loaded.skipped)
+        fail("no approaches to compare" + (f" ({n} input(s) skipped)" if n else ""),
+             EXIT_FAILURE)
+    result = compare(loaded.table, measures=chosen, group_by=group_by, reference=reference,
+                     thresholds=levels, correction="holm" if holm else None)
+    for w in result.warnings:
+        warn(f"warning: {w}")
+    code = EXIT_PARTIAL if loaded.skipped else EXIT_OK
+
+    if fmt == "json":
+        text = json_output(result, list(inputs), loaded.skipped, code)
+    elif fmt == "csv":
+        text = (result.tests if which == "tests" else result.success).to_csv(index=False)
+    else:
+        text = text_output(result)
+    if out is not None:
+        _write_atomic(out, text)
+        warn(f"wrote {out} ({len(result.tests)} tests, {len(result.success)} success rows)")
+    else:
+        click.echo(text, nl=False)
+    if code:
+        click.get_current_context().exit(code)

@@ -1,0 +1,518 @@
+"""Mann-Whitney comparisons of each policy against the reference, and success rates.
+
+`compare` takes the per-approach table of `sbc metrics` (docs/metrics.md)
+and, for every group (by default every uncertainty condition), every measure
+and every non-reference policy, runs a two-sided `scipy.stats.mannwhitneyu`
+of that policy's approaches against the reference policy's, with medians,
+the rank-biserial effect size and the paper's significance marker; it also
+gives each policy's success rate with a binomial confidence interval.
+`load_tables` reads per-approach tables (CSV, Parquet, JSON) or computes
+them from MCAP logs. docs/compare.md is the long form, including the JSON
+schema of `CompareResult.to_json`. This module owns the statistics; it must
+not print, write files or import click, and it reads logs only through
+`sbc_cli.metrics.compute.compute_metrics`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from numpy.typing import ArrayLike, NDArray
+from scipy.stats import binomtest, mannwhitneyu
+
+from sbc_cli.config import Config
+from sbc_cli.errors import ConfigError
+from sbc_cli.logs.mapping import Mapping
+from sbc_cli.metrics.compute import APPROACH_COLUMNS, compute_metrics, find_logs
+from sbc_cli.model.policies import POLICY_LABELS, REFERENCE_POLICY
+
+__all__ = [
+    "CI_LEVEL",
+    "CI_METHOD",
+    "DEFAULT_GROUP_BY",
+    "DEFAULT_MEASURES",
+    "JSON_SCHEMA",
+    "MARKERS",
+    "SUCCESS_COLUMNS",
+    "SUCCESS_ONLY_MEASURES",
+    "TEST_COLUMNS",
+    "CompareError",
+    "CompareResult",
+    "LoadedTables",
+    "compare",
+    "holm",
+    "load_inputs",
+    "load_tables",
+    "marker",
+    "rank_biserial",
+]
+
+DEFAULT_MEASURES: tuple[str, ...] = ("completion_time", "helpfulness", "friendliness")
+DEFAULT_GROUP_BY: tuple[str, ...] = ("intent_level", "autonomy_level")
+SUCCESS_ONLY_MEASURES: frozenset[str] = frozenset({"completion_time"})
+"""Measures compared over successful approaches only (SPEC §4)."""
+
+MARKERS: tuple[str, ...] = ("dot", "circle", "cross", "none")
+"""p_adjusted < thresholds[0], < thresholds[1], otherwise, and "no test possible"."""
+
+CI_METHOD = "wilson"
+"""Binomial interval of the success rates: Wilson score (see docs/compare.md)."""
+CI_LEVEL = 0.95
+
+JSON_SCHEMA = "sbc.compare/1"
+"""The `schema` value of `CompareResult.to_json`; bumped on incompatible changes."""
+
+TEST_COLUMNS: tuple[str, ...] = (
+    "measure", "policy", "reference", "n_policy", "n_reference", "median_policy",
+    "median_reference", "U", "p", "p_adjusted", "effect_size", "marker",
+)
+"""Columns of `CompareResult.tests` after the group_by columns."""
+SUCCESS_COLUMNS: tuple[str, ...] = ("policy", "n", "successes", "rate", "ci_low", "ci_high")
+"""Columns of `CompareResult.success` after the group_by columns."""
+
+_CORRECTIONS = (None, "holm")
+_TABLE_SUFFIXES = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet", ".json": "json"}
+_TEXT_COLUMNS = ("source", "policy", "participant", "sim_outcome", "derived", "config_digest")
+
+
+class CompareError(ConfigError):
+    """An argument of `compare` that does not fit the table (unknown column, bad thresholds).
+
+    A ConfigError, so the CLI reports it as a usage error (exit 2).
+    """
+
+
+@dataclass
+class CompareResult:
+    """What `compare` returns.
+
+    Attributes:
+        tests: one row per group x measure x non-reference policy; columns are the
+            group_by columns then `TEST_COLUMNS`.
+        success: one row per group x policy present; group_by columns then
+            `SUCCESS_COLUMNS`.
+        measures, group_by, reference, thresholds, correction: the arguments used.
+        policies: the non-reference policies compared, in table order.
+        warnings: groups without the reference policy, ignored rows, and the like.
+    """
+
+    tests: pd.DataFrame
+    success: pd.DataFrame
+    measures: tuple[str, ...]
+    group_by: tuple[str, ...]
+    reference: str
+    thresholds: tuple[float, float]
+    correction: str | None
+    policies: tuple[str, ...] = ()
+    n_rows: int = 0
+    warnings: list[str] = field(default_factory=list)
+
+    def to_json(self) -> dict[str, Any]:
+        """JSON-ready dict (NaN becomes None), the schema of docs/compare.md."""
+        return {
+            "schema": JSON_SCHEMA,
+            "measures": list(self.measures),
+            "group_by": list(self.group_by),
+            "reference": self.reference,
+            "policies": list(self.policies),
+            "thresholds": [float(t) for t in self.thresholds],
+            "correction": self.correction,
+            "method": {
+                "test": "scipy.stats.mannwhitneyu",
+                "alternative": "two-sided",
+                "mannwhitneyu_method": "auto",
+                "effect_size": "rank-biserial r = 1 - 2 U / (n_policy n_reference)",
+                "ci_method": CI_METHOD,
+                "ci_level": CI_LEVEL,
+            },
+            "n_rows": int(self.n_rows),
+            "tests": _records(self.tests, self.group_by),
+            "success": _records(self.success, self.group_by),
+            "warnings": list(self.warnings),
+        }
+
+
+def _plain(v: Any) -> Any:
+    """A JSON-safe scalar: numpy types to Python, NaN/NA to None."""
+    if v is None or v is pd.NA or v is pd.NaT:
+        return None
+    if isinstance(v, (np.bool_, bool)):
+        return bool(v)
+    if isinstance(v, (np.integer, int)):
+        return int(v)
+    if isinstance(v, (np.floating, float)):
+        return None if not math.isfinite(float(v)) else float(v)
+    return v if isinstance(v, str) else str(v)
+
+
+def _records(df: pd.DataFrame, group_by: Sequence[str]) -> list[dict[str, Any]]:
+    rest = [c for c in df.columns if c not in group_by]
+    out = []
+    for row in df.to_dict(orient="records"):
+        rec: dict[str, Any] = {"group": {c: _plain(row[c]) for c in group_by}}
+        rec.update({c: _plain(row[c]) for c in rest})
+        out.append(rec)
+    return out
+
+
+def rank_biserial(U: float, n_policy: int, n_reference: int) -> float:
+    """Rank-biserial correlation r = 1 - 2U/(n1 n2), U the policy's Mann-Whitney statistic.
+
+    r = P(policy < reference) - P(policy > reference) over all pairs, so r > 0
+    means the policy's values tend to be smaller than the reference's.
+    """
+    return 1.0 - 2.0 * U / (n_policy * n_reference)
+
+
+def marker(p: float, thresholds: tuple[float, float]) -> str:
+    """The paper's marker: "dot" below thresholds[0], "circle" below thresholds[1], "cross"."""
+    if not math.isfinite(p):
+        return "none"
+    if p < thresholds[0]:
+        return "dot"
+    if p < thresholds[1]:
+        return "circle"
+    return "cross"
+
+
+def holm(p: ArrayLike) -> NDArray[np.float64]:
+    """Holm step-down adjusted p values; NaN entries stay NaN and do not count in m."""
+    arr = np.asarray(p, dtype=float)
+    out = np.full(arr.shape, np.nan)
+    ok = np.isfinite(arr)
+    values = arr[ok]
+    m = values.size
+    if m:
+        order = np.argsort(values, kind="stable")
+        scaled = (m - np.arange(m)) * values[order]
+        adjusted = np.minimum(1.0, np.maximum.accumulate(scaled))
+        res = np.empty(m)
+        res[order] = adjusted
+        out[ok] = res
+    return out
+
+
+def _policy_order(policies: Iterable[str]) -> list[str]:
+    """The paper's policies in the paper's order, then any others alphabetically."""
+    present = set(policies)
+    known = [p for p in POLICY_LABELS if p in present]
+    return known + sorted(present - set(known))
+
+
+def _as_bool(s: pd.Series) -> pd.Series:
+    """success as a nullable boolean (accepts bool, 0/1 and "true"/"false" text)."""
+    if pd.api.types.is_bool_dtype(s):
+        return s.astype("boolean")
+    words = {"true": True, "false": False, "1": True, "0": False, "1.0": True, "0.0": False}
+
+    def one(v: Any) -> Any:
+        if v is None or v is pd.NA or (isinstance(v, float) and math.isnan(v)):
+            return pd.NA
+        if isinstance(v, (bool, np.bool_)):
+            return bool(v)
+        word = str(v).strip().lower()
+        if word in words:
+            return words[word]
+        raise CompareError(f"column success has a value that is not a boolean: {v!r}")
+
+    return pd.Series(pd.array([one(v) for v in s], dtype="boolean"), index=s.index)
+
+
+def _numeric(table: pd.DataFrame, column: str) -> pd.Series:
+    s = table[column]
+    if pd.api.types.is_bool_dtype(s):
+        return s.astype(float)
+    num = pd.to_numeric(s, errors="coerce").astype(float)
+    bad = num.isna() & s.notna()
+    if bad.any():
+        example = s[bad].iloc[0]
+        raise CompareError(f"measure column {column!r} is not numeric (e.g. {example!r})")
+    return num
+
+
+def _check_args(table: pd.DataFrame, measures: tuple[str, ...], group_by: tuple[str, ...],
+                reference: str, thresholds: tuple[float, float], correction: str | None
+                ) -> None:
+    columns = [str(c) for c in table.columns]
+    listing = ", ".join(columns) or "(none)"
+    if "policy" not in table.columns:
+        raise CompareError(f"the table has no policy column (columns: {listing})")
+    if not measures:
+        raise CompareError("no measure to compare")
+    for what, names in (("measure", measures), ("group-by", group_by)):
+        if len(set(names)) != len(names):
+            raise CompareError(f"{what} columns repeat: {', '.join(names)}")
+        unknown = [c for c in names if c not in table.columns]
+        if unknown:
+            raise CompareError(f"unknown {what} column(s) {', '.join(map(repr, unknown))}; "
+                               f"the table has: {listing}")
+    reserved = {"policy", "success", *measures, *TEST_COLUMNS, *SUCCESS_COLUMNS}
+    clash = [c for c in group_by if c in reserved]
+    if clash:
+        raise CompareError(f"cannot group by {', '.join(map(repr, clash))}: it is compared, "
+                           "not a condition")
+    if not isinstance(reference, str) or not reference:
+        raise CompareError("the reference policy must be a non-empty name")
+    if len(thresholds) != 2:
+        raise CompareError(f"thresholds must be two p values, got {thresholds!r}")
+    t0, t1 = (float(t) for t in thresholds)
+    if not (0.0 < t0 <= t1 <= 1.0):
+        raise CompareError(f"thresholds must satisfy 0 < p1 <= p2 <= 1, got {t0:g}, {t1:g}")
+    if correction not in _CORRECTIONS:
+        raise CompareError(f"unknown correction {correction!r}; use None or 'holm'")
+
+
+def _empty(group_by: tuple[str, ...], columns: tuple[str, ...], table: pd.DataFrame
+           ) -> pd.DataFrame:
+    df = pd.DataFrame({c: pd.Series(dtype=table[c].dtype) for c in group_by})
+    for c in columns:
+        df[c] = pd.Series(dtype=object if c in ("measure", "policy", "reference", "marker")
+                          else "int64" if c in ("n_policy", "n_reference", "n", "successes")
+                          else "float64")
+    return df
+
+
+def _frame(rows: list[dict[str, Any]], group_by: tuple[str, ...], columns: tuple[str, ...],
+           table: pd.DataFrame) -> pd.DataFrame:
+    if not rows:
+        return _empty(group_by, columns, table)
+    df = pd.DataFrame(rows, columns=[*group_by, *columns])
+    for c in group_by:
+        # Keep object when the group values no longer fit the column's dtype.
+        with contextlib.suppress(TypeError, ValueError):
+            df[c] = df[c].astype(table[c].dtype)
+    return df
+
+
+def _group_label(group_by: tuple[str, ...], key: tuple[Any, ...]) -> str:
+    if not group_by:
+        return "the whole table"
+    return ", ".join(f"{c}={_plain(v)}" for c, v in zip(group_by, key, strict=True))
+
+
+def compare(table: pd.DataFrame,
+            measures: tuple[str, ...] = DEFAULT_MEASURES,
+            group_by: tuple[str, ...] = DEFAULT_GROUP_BY,
+            reference: str = REFERENCE_POLICY,
+            thresholds: tuple[float, float] = (0.001, 0.01),
+            correction: str | None = None) -> CompareResult:
+    """Each policy against the reference, per group and measure; success rates per policy.
+
+    Args:
+        table: per-approach rows (docs/metrics.md); needs `policy`, the measures
+            and the group_by columns, and `success` for completion time and rates.
+        measures: numeric columns to compare; completion_time over successes only.
+        group_by: any columns of the table; () compares over the whole table.
+        reference: the policy every other policy is tested against.
+        thresholds: (p1, p2) of the markers: dot below p1, circle below p2.
+        correction: None, or "holm" across every test of the result.
+
+    Returns:
+        A CompareResult. A group without the reference policy has no tests and a
+        warning; a policy absent from a group, or a sample with no value, gives a
+        row with marker "none" and NaN statistics.
+
+    Raises:
+        CompareError: unknown or unusable columns, bad thresholds or correction.
+    """
+    measures, group_by = tuple(measures), tuple(group_by)
+    thresholds = (float(thresholds[0]), float(thresholds[1])) if len(thresholds) == 2 \
+        else thresholds
+    _check_args(table, measures, group_by, reference, thresholds, correction)
+    warnings: list[str] = []
+
+    policy = table["policy"]
+    has_policy = policy.notna() & (policy.astype(str).str.strip() != "")
+    if not has_policy.all():
+        warnings.append(f"{int((~has_policy).sum())} row(s) without a policy ignored")
+    data = table.loc[has_policy, list(group_by)].copy()
+    data["policy"] = policy[has_policy].astype(str).to_numpy()
+    for m in measures:
+        data[f"__m_{m}"] = _numeric(table, m)[has_policy].to_numpy()
+    has_success = "success" in table.columns
+    if has_success:
+        data["__success"] = _as_bool(table.loc[has_policy, "success"])
+    else:
+        warnings.append("the table has no success column: no success rates, and "
+                        "completion_time uses every non-empty value")
+
+    all_policies = _policy_order(data["policy"].unique())
+    others = tuple(p for p in all_policies if p != reference)
+    if len(data) and reference not in all_policies:
+        warnings.append(f"reference policy {reference!r} is not in the table "
+                        f"(policies: {', '.join(all_policies)}); no tests")
+
+    test_rows: list[dict[str, Any]] = []
+    success_rows: list[dict[str, Any]] = []
+    groups = data.groupby(list(group_by), dropna=False, sort=True) if group_by \
+        else [((), data)]
+    for raw_key, g in groups:
+        key = raw_key if isinstance(raw_key, tuple) else (raw_key,)
+        gvals = dict(zip(group_by, key, strict=True))
+        by_policy = {str(p): sub for p, sub in g.groupby("policy", sort=False)}
+
+        if has_success:
+            for p in _policy_order(by_policy):
+                s = by_policy[p]["__success"].dropna().astype(bool)
+                n, k = int(s.size), int(s.sum())
+                if n:
+                    ci = binomtest(k, n).proportion_ci(confidence_level=CI_LEVEL,
+                                                       method=CI_METHOD)
+                    low, high, rate = float(ci.low), float(ci.high), k / n
+                else:
+                    low = high = rate = math.nan
+                success_rows.append({**gvals, "policy": p, "n": n, "successes": k,
+                                     "rate": rate, "ci_low": low, "ci_high": high})
+
+        if reference not in all_policies:
+            continue
+        if reference not in by_policy:
+            warnings.append(f"{_group_label(group_by, key)}: no {reference!r} approaches; "
+                            "its tests are left out")
+            continue
+        missing = [p for p in others if p not in by_policy]
+        if missing:
+            warnings.append(f"{_group_label(group_by, key)}: no approaches of "
+                            f"{', '.join(missing)}; marker none")
+        ref = by_policy[reference]
+        for m in measures:
+            y = _sample(ref, m, has_success)
+            for p in others:
+                x = _sample(by_policy[p], m, has_success) if p in by_policy else np.empty(0)
+                test_rows.append({**gvals, "measure": m, "policy": p, "reference": reference,
+                                  **_test(x, y)})
+
+    tests = _frame(test_rows, group_by, TEST_COLUMNS, table)
+    if correction == "holm":
+        tests["p_adjusted"] = holm(tests["p"].to_numpy(dtype=float))
+    else:
+        tests["p_adjusted"] = tests["p"].astype(float)
+    tests["marker"] = [marker(float(p), thresholds) for p in tests["p_adjusted"]]
+    success = _frame(success_rows, group_by, SUCCESS_COLUMNS, table)
+    return CompareResult(tests=tests, success=success, measures=measures, group_by=group_by,
+                         reference=reference, thresholds=thresholds, correction=correction,
+                         policies=others, n_rows=len(data), warnings=warnings)
+
+
+def _sample(rows: pd.DataFrame, measure: str, has_success: bool) -> NDArray[np.float64]:
+    values = rows[f"__m_{measure}"]
+    if measure in SUCCESS_ONLY_MEASURES and has_success:
+        values = values[rows["__success"].fillna(False).astype(bool).to_numpy()]
+    v = values.to_numpy(dtype=float)
+    return v[np.isfinite(v)]
+
+
+def _test(x: NDArray[np.float64], y: NDArray[np.float64]) -> dict[str, Any]:
+    """Two-sided Mann-Whitney U of x (the policy) against y (the reference)."""
+    row: dict[str, Any] = {"n_policy": int(x.size), "n_reference": int(y.size),
+                           "median_policy": float(np.median(x)) if x.size else math.nan,
+                           "median_reference": float(np.median(y)) if y.size else math.nan,
+                           "U": math.nan, "p": math.nan, "p_adjusted": math.nan,
+                           "effect_size": math.nan, "marker": "none"}
+    if x.size and y.size:
+        res = mannwhitneyu(x, y, alternative="two-sided")
+        U = float(res.statistic)
+        row.update(U=U, p=float(res.pvalue), effect_size=rank_biserial(U, x.size, y.size))
+    return row
+
+
+@dataclass
+class LoadedTables:
+    """What `load_inputs` returns: the concatenated table and the inputs it could not use."""
+
+    table: pd.DataFrame
+    skipped: list[tuple[Path, str]] = field(default_factory=list)
+    n_inputs: int = 0
+
+
+def _read_table(path: Path, kind: str) -> pd.DataFrame:
+    if kind == "csv":
+        header = pd.read_csv(path, nrows=0)
+        dtype = {c: str for c in _TEXT_COLUMNS if c in header.columns}
+        df = pd.read_csv(path, dtype=dtype)  # type: ignore[arg-type]
+    elif kind == "parquet":
+        df = pd.read_parquet(path)
+    else:
+        # json.load rather than pd.read_json: the latter would parse *_time columns as dates.
+        with open(path, encoding="utf-8") as fh:
+            data = json.load(fh)
+        if not isinstance(data, list) or not all(isinstance(r, dict) for r in data):
+            raise ValueError("not a JSON array of records")
+        df = pd.DataFrame.from_records(data) if data else pd.DataFrame(columns=["policy"])
+    if "policy" not in df.columns:
+        raise ValueError("no policy column; not a per-approach table (docs/metrics.md)")
+    for c in _TEXT_COLUMNS:
+        if c in df.columns:
+            df[c] = df[c].fillna("").astype(str).astype(object)
+    return df
+
+
+def load_inputs(paths: Sequence[str | Path], config: Config | None = None,
+                mapping: Mapping | None = None) -> LoadedTables:
+    """Per-approach rows of tables and logs, with the inputs that could not be used.
+
+    Files ending in .csv, .parquet/.pq or .json are read as per-approach tables;
+    .mcap files and folders (searched recursively for *.mcap) go through
+    `compute_metrics` with `config` (default: the documented defaults) and
+    `mapping`. Any other file, and any unreadable one, is skipped with its reason.
+    """
+    tables: list[pd.DataFrame] = []
+    skipped: list[tuple[Path, str]] = []
+    logs: list[Path] = []
+    seen: set[Path] = set()
+    n_inputs = 0
+    for raw in paths:
+        p = Path(raw)
+        if p.is_dir() or p.suffix.lower() == ".mcap" or not p.exists():
+            found, missing = find_logs([p])
+            if found or missing:
+                logs.append(p)
+            else:
+                n_inputs += 1
+                skipped.append((p, "no .mcap files found in this folder"))
+            continue
+        key = p.resolve()
+        if key in seen:
+            continue
+        seen.add(key)
+        n_inputs += 1
+        kind = _TABLE_SUFFIXES.get(p.suffix.lower())
+        if kind is None:
+            skipped.append((p, f"unknown table extension {p.suffix or '(none)'}; "
+                               "use .csv, .parquet, .json or .mcap"))
+            continue
+        try:
+            tables.append(_read_table(p, kind))
+        except (OSError, ValueError, TypeError) as e:
+            skipped.append((p, str(e).splitlines()[0] if str(e) else type(e).__name__))
+    if logs:
+        result = compute_metrics(logs, config if config is not None else Config(), mapping)
+        n_inputs += int(result.summary["inputs"])
+        skipped.extend(result.skipped)
+        tables.append(result.approaches)
+    frames = [t for t in tables if len(t)]
+    if frames:
+        table = pd.concat(frames, ignore_index=True, sort=False)
+    else:
+        table = pd.DataFrame({c: pd.Series(dtype=object) for c in APPROACH_COLUMNS})
+    return LoadedTables(table=table, skipped=skipped, n_inputs=n_inputs)
+
+
+def load_tables(paths: list[Path], config: Config | None = None,
+                mapping: Mapping | None = None) -> pd.DataFrame:
+    """The per-approach table of all inputs (tables by extension, MCAP logs, folders).
+
+    Unusable inputs are skipped, not raised; they are listed as (path, reason)
+    in `table.attrs["skipped"]`. See `load_inputs` for the rules.
+    """
+    loaded = load_inputs(paths, config, mapping)
+    loaded.table.attrs["skipped"] = list(loaded.skipped)
+    return loaded.table
