@@ -7,6 +7,7 @@ import json
 import sys
 import time
 from pathlib import Path
+from typing import TextIO
 
 import click
 
@@ -22,10 +23,10 @@ __all__ = ["simulate_command", "Progress", "parse_levels"]
 class Progress:
     """A progress bar with ETA on a terminal; plain lines otherwise (CI logs)."""
 
-    def __init__(self, label: str, stream: object = None, every_s: float = 10.0):
+    def __init__(self, label: str, stream: TextIO | None = None, every_s: float = 10.0):
         self.label = label
         self.stream = stream or sys.stderr
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.tty = self.stream.isatty()
         self.start = time.monotonic()
         self.last = 0.0
         self.every_s = every_s
@@ -39,11 +40,11 @@ class Progress:
             filled = int(width * done / total)
             bar = "#" * filled + "-" * (width - filled)
             msg = f"\r{self.label} [{bar}] {done}/{total} {elapsed:5.0f}s ETA {eta:5.0f}s"
-            print(msg, end="\n" if done == total else "", file=self.stream, flush=True)  # type: ignore[call-overload]
+            print(msg, end="\n" if done == total else "", file=self.stream, flush=True)
         elif done == total or now - self.last >= self.every_s:
             self.last = now
             print(f"{self.label}: {done}/{total} units, {elapsed:.0f}s elapsed, ETA {eta:.0f}s",
-                  file=self.stream, flush=True)  # type: ignore[call-overload]
+                  file=self.stream, flush=True)
 
 
 def parse_levels(text: str | None, n: int, what: str) -> list[int]:
@@ -60,7 +61,9 @@ def parse_levels(text: str | None, n: int, what: str) -> list[int]:
             else:
                 levels.append(int(part))
         except ValueError:
-            raise ConfigError(f"--{what}-levels: cannot read {part!r} (use e.g. 0,2,5 or 0-3)") from None
+            raise ConfigError(
+                f"--{what}-levels: cannot read {part!r} (use e.g. 0,2,5 or 0-3)"
+            ) from None
     bad = [v for v in levels if not 0 <= v < n]
     if bad:
         raise ConfigError(f"--{what}-levels: {bad} outside 0..{n - 1}")

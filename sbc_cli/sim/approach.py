@@ -11,6 +11,7 @@ draw) and no file I/O.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -114,10 +115,8 @@ class ApproachResult:
     steps: dict[str, Any] = field(default_factory=dict)
 
 
-class StepSink(Protocol):
-    """Receives each step's record (the `/sbc/step` message fields)."""
-
-    def __call__(self, i: int, record: dict[str, Any]) -> None: ...
+StepSink = Callable[..., None]
+"""Called as sink(i, record) with each step's `/sbc/step` message fields."""
 
 
 def _vec(v: Vec) -> dict[str, float]:
@@ -162,7 +161,7 @@ def run_approach(mover: Mover, plan: ApproachPlan, policy: Policy, estimates: Es
             ca = math.erf(d * k_au / estimates.sigma_a)
         else:
             ca = 1.0 if d > 0 else 0.0
-        alpha = float(policy(np.asarray(d), estimates, model))
+        alpha = float(np.asarray(policy(np.asarray(d), estimates, model)))
         if not 0.0 <= alpha <= 1.0:  # also false for NaN
             raise PolicyError(f"policy {policy_name!r} returned alpha = {alpha} at d = {d:.4g} m")
         m = (1.0 - alpha) * x + alpha * y

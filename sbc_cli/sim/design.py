@@ -52,7 +52,8 @@ def all_conditions(config: Config) -> list[Condition]:
 
 def stream(seed: int, kind: int, *key: int) -> np.random.Generator:
     """An independent Generator for (seed, kind, *key)."""
-    return np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(kind, *key))))
+    seq = np.random.SeedSequence(seed, spawn_key=(kind, *key))
+    return np.random.Generator(np.random.PCG64(seq))
 
 
 @dataclass(frozen=True)
