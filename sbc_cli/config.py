@@ -98,14 +98,23 @@ class SceneConfig:
 
     # MICO home pose from SPEC §9 (kinova-ros).
     home_q: tuple[float, ...] = (4.80469, 2.92482, 1.002, 4.20319, 1.4458, 1.3233)
-    # Our choice of layout: two parallel rows of three bolts, rows yawed 30
-    # degrees away from the robot frame's axes, two heights.
-    bolt_center: tuple[float, float, float] = (0.30, -0.38, 0.08)
-    row_yaw_deg: float = 30.0
+    # Our choice of layout: two parallel rows of three bolts 8 cm apart, rows
+    # 10 cm apart, the outer row at z = 0.14 m and the inner one 5 cm higher.
+    # With the tool pointing down the MICO's tip reaches only z <~ 0.27 m,
+    # and at z = 0.15-0.20 m only about 0.10-0.40 m from the base axis. This
+    # centre (0.31 m out, under the home tip's direction) keeps every point
+    # within 8 cm of a bolt reachable (of 10 cm offsets only upward ones leave
+    # the workspace) and puts every bolt 0.27-0.29 m from the home-pose tip,
+    # beyond D = 0.20 m, so each approach starts outside shared control. The
+    # rows run at 50 degrees, across the home direction, so neither is along
+    # an axis of the robot frame.
+    bolt_center: tuple[float, float, float] = (0.24, -0.19, 0.14)
+    row_yaw_deg: float = 50.0
     bolt_spacing: float = 0.08
     row_separation: float = 0.10
     row_heights: tuple[float, float] = (0.0, 0.05)
-    # Screwdriver length beyond the end-effector frame (our choice: 12 cm).
+    # Screwdriver length beyond the end-effector frame (our choice: 12 cm, a
+    # hand screwdriver's shaft and bit).
     tool_length: float = 0.12
 
 

@@ -1,0 +1,510 @@
+"""The headless PyBullet scene: a MICO arm with a screwdriver over six bolts.
+
+This module owns the bolt layout of SPEC §4, one PyBullet physics client per
+`MicoScene` (always DIRECT, never a GUI, so several scenes can live in one
+process), the 20 Hz tool-tip control step (IK with the tool pointing down,
+clamped to the joint and joint-speed limits of SPEC §9) and the TinyRenderer
+picture of the scene (the paper's Fig. 7a). It must not know about policies,
+trials or logs: the simulator decides where the tip should go, this module
+only moves it there as the arm can.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+import weakref
+from pathlib import Path
+from types import TracebackType
+
+import numpy as np
+import pybullet as pb
+
+from sbc_cli.config import SceneConfig
+from sbc_cli.errors import ConfigError
+from sbc_cli.scene.urdf import (
+    EE_LINK,
+    JOINT_EFFORT,
+    JOINT_LOWER,
+    JOINT_SPEED,
+    JOINT_UPPER,
+    LINK_NAMES,
+    TIP_LINK,
+    mico_urdf,
+)
+
+__all__ = ["MODES", "TOOL_DOWN", "MAX_TURN_RATE", "MAX_TIP_STEP", "bolt_layout", "MicoScene"]
+
+MODES = ("kinematic", "dynamic")
+"""Control modes of `MicoScene.move_tip_to`."""
+
+TOOL_DOWN = np.array([0.0, 0.0, -1.0])
+"""World direction of the screwdriver axis while it works on the bolts."""
+
+# Our choice: bolts are M8-like studs, 3 cm tall, sitting on one pedestal
+# block per row; the pedestals make the two heights visible in Fig. 7a.
+_BOLT_RADIUS = 0.008
+_BOLT_HEIGHT = 0.03
+_PEDESTAL_MARGIN = 0.04
+# Our choice, measured: pybullet's damped least squares with its default
+# joint damping (0.1) leaves 10-15 % of a 1.25 mm step undone after 20
+# iterations; with 0.001 it converges to under a micrometre in 5 iterations
+# (about 20 us) wherever the arm is well conditioned. The null-space variant
+# (joint limits, ranges and rest poses) is not used: it ignores the joint
+# damping and converges as slowly, and with a 6-D task on a 6-DOF arm there is
+# no null space, so its pull toward a rest pose such as home leaks into the
+# task (5-90 mm misses). The joint limits are enforced by clamping instead.
+_IK_DAMPING = 0.001
+_IK_ITERATIONS = 5
+_IK_RESIDUAL = 1e-6
+# Our choice: 2.5 mm per 50 ms (0.05 m/s, twice the human's 25 mm/s) is the
+# farthest a single step aims, so a far target is solved as a sequence of
+# local problems. Aiming farther lets the tip outrun the tool's turn from the
+# home pose and pin joint 3 at its lower limit with the tool still sideways
+# (measured at 5 mm a step); the simulator's commands (at most 1.25 mm a
+# step) never reach this bound.
+MAX_TIP_STEP = 0.0025
+# Our choice, measured: the home pose holds the tool sideways and its tip
+# lies above the tool-down workspace (z <~ 0.27 m). Turned at 0.2 rad/s the
+# tool needs about 7.6 s for the quarter turn to straight down; by then a
+# 25 mm/s approach has brought the tip into the workspace, and the tip stays
+# within 0.6 mm of every command on the way to each default bolt. Turning at
+# 0.4 rad/s drags the tip along the workspace's rim (up to 4.9 mm off its
+# command), at 0.8 rad/s up to 9 mm.
+MAX_TURN_RATE = 0.2
+# Our choice: the camera of Fig. 7a, looking at the arm and both rows.
+_CAMERA_DISTANCE = 1.2
+_CAMERA_YAW = 10.0
+_CAMERA_PITCH = -30.0
+# Our choice: dynamic-mode position-control gains; with 12 substeps at 240 Hz
+# they settle a step's command within the 50 ms control period.
+_POSITION_GAIN = 0.3
+_VELOCITY_GAIN = 1.0
+
+
+def bolt_layout(scene: SceneConfig) -> np.ndarray:
+    """Bolt head positions (6, 3) in the robot base frame.
+
+    Two parallel rows of three bolts, `bolt_spacing` apart along a row that is
+    yawed `row_yaw_deg` from the base x axis, rows `row_separation` apart and
+    at heights `bolt_center[2] + row_heights[k]`, centred on `bolt_center` in
+    the horizontal plane. Rows are bolts 0-2 and 3-5.
+    """
+    if len(scene.row_heights) != 2:
+        raise ConfigError(f"scene.row_heights must have 2 values, got {len(scene.row_heights)}")
+    yaw = math.radians(scene.row_yaw_deg)
+    along = np.array([math.cos(yaw), math.sin(yaw), 0.0])
+    across = np.array([-math.sin(yaw), math.cos(yaw), 0.0])
+    center = np.asarray(scene.bolt_center, dtype=float)
+    bolts = np.empty((6, 3))
+    for row, side in enumerate((-0.5, 0.5)):
+        for k, step in enumerate((-1.0, 0.0, 1.0)):
+            pos = center + side * scene.row_separation * across + step * scene.bolt_spacing * along
+            pos[2] = center[2] + scene.row_heights[row]
+            bolts[3 * row + k] = pos
+    return bolts
+
+
+def _quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product a*b of xyzw quaternions (rotation b, then a)."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return np.array(
+        [
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+            aw * bw - ax * bx - ay * by - az * bz,
+        ]
+    )
+
+
+def _tool_down_quaternion(quat: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    """`quat` turned by the smallest rotation taking the tool `axis` onto -z world."""
+    cross = np.cross(axis, TOOL_DOWN)
+    s, c = float(np.linalg.norm(cross)), float(np.dot(axis, TOOL_DOWN))
+    if s >= 1e-12:
+        k = cross / s
+    elif c < 0:
+        k = np.array([1.0, 0.0, 0.0])  # straight up: any horizontal axis serves
+    else:
+        return np.asarray(quat, dtype=float) / np.linalg.norm(quat)
+    half = math.atan2(s, c) / 2
+    turn = np.array([*(k * math.sin(half)), math.cos(half)])
+    out = _quat_multiply(turn, np.asarray(quat, dtype=float))
+    return out / np.linalg.norm(out)
+
+
+def _toward(q0: np.ndarray, q1: np.ndarray, max_angle: float) -> list[float]:
+    """Quaternion at most `max_angle` (rad) of rotation from q0 toward q1 (slerp)."""
+    d = float(np.dot(q0, q1))
+    if d < 0:
+        q1, d = -q1, -d
+    angle = 2 * math.acos(min(1.0, d))
+    if angle <= max_angle:
+        return q1.tolist()
+    half, t = angle / 2, max_angle / angle
+    out = (math.sin((1 - t) * half) * q0 + math.sin(t * half) * q1) / math.sin(half)
+    return out.tolist()
+
+
+class MicoScene:
+    """One headless PyBullet world with the MICO arm, a ground plane and six bolts.
+
+    Args:
+        scene: Layout, home pose and tool length.
+        mode: "kinematic" (IK, then set the joints) or "dynamic" (IK, then joint
+            position control and `substeps` physics steps per control step).
+        dt: Control period (s); the paper's 20 Hz gives 0.05.
+        substeps: Physics steps per control step in dynamic mode.
+        max_turn_rate: Fastest turn (rad/s) of the tool's orientation target
+            toward straight down; bounds how far the tip strays from its
+            command while the tool turns from the home pose.
+    """
+
+    def __init__(
+        self,
+        scene: SceneConfig,
+        mode: str = "kinematic",
+        dt: float = 0.05,
+        substeps: int = 12,
+        max_turn_rate: float = MAX_TURN_RATE,
+    ) -> None:
+        if mode not in MODES:
+            raise ConfigError(f"scene mode must be one of {MODES}, got {mode!r}")
+        if not dt > 0:
+            raise ConfigError(f"dt must be > 0, got {dt}")
+        if substeps < 1:
+            raise ConfigError(f"substeps must be >= 1, got {substeps}")
+        if not max_turn_rate > 0:
+            raise ConfigError(f"max_turn_rate must be > 0, got {max_turn_rate}")
+        if len(scene.home_q) != 6:
+            raise ConfigError(f"scene.home_q must have 6 joint angles, got {len(scene.home_q)}")
+        self.config = scene
+        self.mode = mode
+        self.dt = float(dt)
+        self.substeps = int(substeps)
+        self.bolts = bolt_layout(scene)
+        self.home_q = np.asarray(scene.home_q, dtype=float)
+        self._lower = np.array(JOINT_LOWER)
+        self._upper = np.array(JOINT_UPPER)
+        if not (np.all(self.home_q >= self._lower) and np.all(self.home_q <= self._upper)):
+            raise ConfigError(f"scene.home_q {scene.home_q} is outside the MICO joint limits")
+        self._step_limit = np.array(JOINT_SPEED) * self.dt
+        self._max_turn = float(max_turn_rate) * self.dt
+        self._cid = pb.connect(pb.DIRECT)
+        # Disconnects on close(), on garbage collection or at interpreter exit.
+        self._finalizer = weakref.finalize(self, pb.disconnect, physicsClientId=self._cid)
+        try:
+            self._build()
+        except Exception:
+            self.close()
+            raise
+
+    def _build(self) -> None:
+        cid = self._cid
+        pb.setGravity(0, 0, -9.81, physicsClientId=cid)
+        pb.setPhysicsEngineParameter(
+            fixedTimeStep=self.dt / self.substeps, numSubSteps=0, physicsClientId=cid
+        )
+        # The URDF is only read while loading, so the temporary directory is
+        # gone before the constructor returns.
+        with tempfile.TemporaryDirectory(prefix="sbc-mico-") as tmp:
+            path = Path(tmp) / "mico.urdf"
+            path.write_text(mico_urdf(self.config.tool_length), encoding="utf-8")
+            self.robot = pb.loadURDF(
+                str(path),
+                useFixedBase=True,
+                flags=pb.URDF_USE_INERTIA_FROM_FILE,
+                physicsClientId=cid,
+            )
+        n = pb.getNumJoints(self.robot, physicsClientId=cid)
+        names = [pb.getJointInfo(self.robot, j, physicsClientId=cid)[12].decode() for j in range(n)]
+        if ("base", *names) != LINK_NAMES:
+            raise RuntimeError(f"unexpected MICO link order: {names}")
+        self.tip_link = names.index(TIP_LINK)
+        self.ee_link = names.index(EE_LINK)
+        self._joints = list(range(6))
+        self._link_indices = list(range(n))
+        # The arm passes through everything: the study is about arbitration,
+        # and in dynamic mode a tip resting on a bolt head must not be pushed.
+        for link in range(-1, n):
+            pb.setCollisionFilterGroupMask(self.robot, link, 0, 0, physicsClientId=cid)
+        self._add_environment()
+
+        self._ik_kwargs = {
+            "jointDamping": [_IK_DAMPING] * 6,
+            "maxNumIterations": _IK_ITERATIONS,
+            "residualThreshold": _IK_RESIDUAL,
+            "physicsClientId": cid,
+        }
+        self._forces = list(JOINT_EFFORT)
+        self._kp = [_POSITION_GAIN] * 6
+        self._kd = [_VELOCITY_GAIN] * 6
+        self.home_tip = self.reset_home()
+        # Our choice: the screwdriver's roll about its own axis does not matter
+        # to the task (and is joint 6 alone), so the target keeps the home
+        # pose's roll: the smallest turn from the home direction to straight down.
+        self.tool_quaternion = _tool_down_quaternion(self._tip_quat, self.tip_axis())
+
+    def _add_environment(self) -> None:
+        cid = self._cid
+        half = [3.0, 3.0, 0.01]
+        self.ground = pb.createMultiBody(
+            0,
+            pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=cid),
+            pb.createVisualShape(
+                pb.GEOM_BOX, halfExtents=half, rgbaColor=[0.82, 0.82, 0.80, 1], physicsClientId=cid
+            ),
+            basePosition=[0, 0, -0.01],
+            physicsClientId=cid,
+        )
+        quat = pb.getQuaternionFromEuler(
+            [0, 0, math.radians(self.config.row_yaw_deg)], physicsClientId=cid
+        )
+        self.pedestals: list[int] = []
+        for row in (self.bolts[:3], self.bolts[3:]):
+            top = float(row[0, 2]) - _BOLT_HEIGHT
+            if top <= 0:
+                continue
+            half = [self.config.bolt_spacing + _PEDESTAL_MARGIN, _PEDESTAL_MARGIN, top / 2]
+            body = pb.createMultiBody(
+                0,
+                pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=cid),
+                pb.createVisualShape(
+                    pb.GEOM_BOX,
+                    halfExtents=half,
+                    rgbaColor=[0.55, 0.42, 0.30, 1],
+                    physicsClientId=cid,
+                ),
+                basePosition=[float(row[1, 0]), float(row[1, 1]), top / 2],
+                baseOrientation=quat,
+                physicsClientId=cid,
+            )
+            self.pedestals.append(body)
+        col = pb.createCollisionShape(
+            pb.GEOM_CYLINDER, radius=_BOLT_RADIUS, height=_BOLT_HEIGHT, physicsClientId=cid
+        )
+        vis = pb.createVisualShape(
+            pb.GEOM_CYLINDER,
+            radius=_BOLT_RADIUS,
+            length=_BOLT_HEIGHT,
+            rgbaColor=[0.70, 0.72, 0.75, 1],
+            physicsClientId=cid,
+        )
+        self.bolt_bodies = [
+            pb.createMultiBody(
+                0,
+                col,
+                vis,
+                basePosition=[float(b[0]), float(b[1]), float(b[2]) - _BOLT_HEIGHT / 2],
+                physicsClientId=cid,
+            )
+            for b in self.bolts
+        ]
+
+    # -- state ---------------------------------------------------------------
+
+    @property
+    def client_id(self) -> int:
+        """The pybullet physicsClientId of this scene (for read-only queries)."""
+        return self._cid
+
+    def _read_tip(self) -> np.ndarray:
+        state = pb.getLinkState(
+            self.robot, self.tip_link, computeForwardKinematics=True, physicsClientId=self._cid
+        )
+        self._tip = state[4]
+        self._tip_quat = np.array(state[5])
+        return np.array(self._tip)
+
+    def reset_home(self) -> np.ndarray:
+        """Put the arm at `scene.home_q` (at rest) and return the tool-tip position."""
+        home = self.home_q
+        pb.resetJointStatesMultiDof(
+            self.robot,
+            self._joints,
+            [[float(v)] for v in home],
+            targetVelocities=[[0.0]] * 6,
+            physicsClientId=self._cid,
+        )
+        if self.mode == "dynamic":
+            pb.setJointMotorControlArray(
+                self.robot,
+                self._joints,
+                pb.POSITION_CONTROL,
+                targetPositions=home.tolist(),
+                forces=self._forces,
+                positionGains=self._kp,
+                velocityGains=self._kd,
+                physicsClientId=self._cid,
+            )
+        self._q = home.copy()
+        return self._read_tip()
+
+    def joint_positions(self) -> np.ndarray:
+        """The six joint angles (rad)."""
+        if self.mode == "kinematic":
+            return self._q.copy()
+        states = pb.getJointStates(self.robot, self._joints, physicsClientId=self._cid)
+        return np.array([s[0] for s in states])
+
+    def tip_position(self) -> np.ndarray:
+        """Tool-tip position (3,) in the base frame."""
+        return self._read_tip()
+
+    def tip_axis(self) -> np.ndarray:
+        """Unit direction (3,) of the screwdriver, the end effector's approach axis."""
+        self._read_tip()
+        x, y, z, w = self._tip_quat
+        return np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
+
+    # -- control -------------------------------------------------------------
+
+    def move_tip_to(self, target: np.ndarray) -> np.ndarray:
+        """One control step toward a tool-tip position, tool pointing down.
+
+        The step aims at most `MAX_TIP_STEP` toward `target`, the orientation
+        target turns toward straight down by at most `max_turn_rate * dt`, and
+        the IK solution is scaled to the joint speed limits and clamped to the
+        joint limits, so a far target is approached over several steps.
+
+        Args:
+            target: Desired tool-tip position (3,) in the base frame.
+
+        Returns:
+            The tool-tip position (3,) after the step.
+        """
+        cid = self._cid
+        q = self._q if self.mode == "kinematic" else self.joint_positions()
+        tip = self._tip
+        dx, dy, dz = float(target[0]) - tip[0], float(target[1]) - tip[1], float(target[2]) - tip[2]
+        dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+        scale = MAX_TIP_STEP / dist if dist > MAX_TIP_STEP else 1.0
+        aim = [tip[0] + scale * dx, tip[1] + scale * dy, tip[2] + scale * dz]
+        orientation = _toward(self._tip_quat, self.tool_quaternion, self._max_turn)
+        sol = pb.calculateInverseKinematics(
+            self.robot,
+            self.tip_link,
+            aim,
+            orientation,
+            currentPositions=q.tolist(),
+            **self._ik_kwargs,
+        )
+        step = np.asarray(sol) - q
+        ratio = float(np.max(np.abs(step) / self._step_limit))
+        # Scale the whole step rather than clip joint by joint, so a saturated
+        # step still heads for the IK solution.
+        if ratio > 1.0:
+            step /= ratio
+        q_new = np.clip(q + step, self._lower, self._upper)
+        if self.mode == "kinematic":
+            pb.resetJointStatesMultiDof(
+                self.robot, self._joints, [[v] for v in q_new.tolist()], physicsClientId=cid
+            )
+            self._q = q_new
+        else:
+            pb.setJointMotorControlArray(
+                self.robot,
+                self._joints,
+                pb.POSITION_CONTROL,
+                targetPositions=q_new.tolist(),
+                forces=self._forces,
+                positionGains=self._kp,
+                velocityGains=self._kd,
+                physicsClientId=cid,
+            )
+            for _ in range(self.substeps):
+                pb.stepSimulation(physicsClientId=cid)
+        return self._read_tip()
+
+    def reach(
+        self, target: np.ndarray, steps: int = 400, tol: float = 1e-4, tilt_tol: float = 1e-3
+    ) -> np.ndarray:
+        """Repeat `move_tip_to(target)` until the tip is there with the tool down.
+
+        Args:
+            target: Tool-tip position (3,) in the base frame.
+            steps: Most control steps to take.
+            tol: Position tolerance (m).
+            tilt_tol: Tolerance (rad) on the tool's angle from straight down.
+
+        Returns:
+            The final tool-tip position (3,).
+        """
+        target = np.asarray(target, dtype=float)
+        tip = self._read_tip()
+        for _ in range(steps):
+            if np.linalg.norm(tip - target) <= tol and self.tool_tilt() <= tilt_tol:
+                break
+            tip = self.move_tip_to(target)
+        return tip
+
+    def tool_tilt(self) -> float:
+        """Angle (rad) between the screwdriver and straight down."""
+        return math.acos(max(-1.0, min(1.0, float(-self.tip_axis()[2]))))
+
+    # -- export and picture --------------------------------------------------
+
+    def link_poses(self) -> list[tuple[str, np.ndarray, np.ndarray]]:
+        """(link name, position, quaternion xyzw) in the base frame for every link.
+
+        Positions and orientations are the URDF link frames, root first.
+        """
+        cid = self._cid
+        pos, quat = pb.getBasePositionAndOrientation(self.robot, physicsClientId=cid)
+        out = [(LINK_NAMES[0], np.array(pos), np.array(quat))]
+        states = pb.getLinkStates(
+            self.robot, self._link_indices, computeForwardKinematics=True, physicsClientId=cid
+        )
+        for name, state in zip(LINK_NAMES[1:], states, strict=True):
+            out.append((name, np.array(state[4]), np.array(state[5])))
+        return out
+
+    def render(self, width: int = 640, height: int = 480) -> np.ndarray:
+        """RGB image (height, width, 3) uint8 of the arm and bolts (TinyRenderer, headless)."""
+        cid = self._cid
+        look_at = 0.5 * self.bolts.mean(axis=0) + 0.5 * np.array([0.0, 0.0, 0.25])
+        view = pb.computeViewMatrixFromYawPitchRoll(
+            cameraTargetPosition=look_at.tolist(),
+            distance=_CAMERA_DISTANCE,
+            yaw=_CAMERA_YAW,
+            pitch=_CAMERA_PITCH,
+            roll=0.0,
+            upAxisIndex=2,
+            physicsClientId=cid,
+        )
+        proj = pb.computeProjectionMatrixFOV(
+            fov=45.0, aspect=width / height, nearVal=0.05, farVal=5.0, physicsClientId=cid
+        )
+        img = pb.getCameraImage(
+            width,
+            height,
+            viewMatrix=view,
+            projectionMatrix=proj,
+            renderer=pb.ER_TINY_RENDERER,
+            lightDirection=[0.6, -0.4, 1.0],
+            shadow=1,
+            physicsClientId=cid,
+        )
+        rgba = np.asarray(img[2], dtype=np.uint8).reshape(height, width, 4)
+        return np.ascontiguousarray(rgba[:, :, :3])
+
+    # -- lifetime ------------------------------------------------------------
+
+    def close(self) -> None:
+        """Disconnect the physics client; safe to call more than once."""
+        finalizer = getattr(self, "_finalizer", None)
+        if finalizer is not None:
+            finalizer()
+
+    def __enter__(self) -> MicoScene:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
