@@ -212,3 +212,39 @@ def test_cli_simulate(tmp_path):
     assert bad.exit_code == 1 and "unknown policy" in bad.stderr
     levels = runner.invoke(main, ["simulate", "--out", str(out), "--intent-levels", "9"])
     assert levels.exit_code == 2 and "outside" in levels.stderr
+
+
+def test_fast_paths_equal_the_general_ones(tmp_path):
+    # the loop's closed-form alphas equal the policy functions on the logged distances
+    plan = _plan(np.array([0.03, 0.0, 0.0]), tau=1.0, wrong=1)
+    est = Estimates(0.06, 0.03)
+    cfg = Config()
+    for name, policy in BUILTIN_POLICIES.items():
+        res = run_approach(PointMover(np.zeros(3)), plan, policy, est, cfg, InjectedIntent(),
+                           keep_steps=True)
+        d = np.linalg.norm(res.steps["nominal"] - res.steps["tip"], axis=1)
+        assert np.allclose(res.steps["alpha"], policy(d, est, cfg.model), atol=1e-12), name
+        wrapped = run_approach(PointMover(np.zeros(3)), plan,
+                               lambda d, e, m, p=policy: p(d, e, m), est, cfg, InjectedIntent(),
+                               keep_steps=True)
+        assert np.allclose(wrapped.steps["alpha"], res.steps["alpha"], atol=1e-12)
+    # write_step produces the bytes step() produces from the equivalent record
+    from mcap.reader import make_reader as mk
+
+    from sbc_cli.logs.writer import SessionLogWriter, vec
+
+    vals = dict(tip=np.array([0.1, -0.2, 0.3]), x=np.array([1e-3, 2.5, -0.0]),
+                y=np.array([0.0, 0.1, 1 / 3]), m=np.array([7.0, 8.0, 9.0]),
+                nominal=np.array([0.5, 0.5, 0.5]), true=np.array([0.25, 0.125, 0.0]))
+    path = tmp_path / "w.mcap"
+    with SessionLogWriter(path, {"policy": "bell"}) as w:
+        w.write_step(0, 2, 0.05, vals["tip"], vals["x"], vals["y"], vals["m"], 0.25,
+                     np.float64(0.5), 1.0, 3, vals["nominal"], 4, vals["true"])
+        w.step(1, {"approach": 2, "t": 0.05, "tip": vec(vals["tip"]), "x": vec(vals["x"]),
+                   "y": vec(vals["y"]), "m": vec(vals["m"]), "alpha": 0.25, "conf_in": 0.5,
+                   "conf_au": 1.0, "nominal_id": 3, "nominal": vec(vals["nominal"]),
+                   "true_id": 4, "true": vec(vals["true"])})
+    with open(path, "rb") as f:
+        msgs = [m.data for _, _, m in mk(f).iter_messages(topics=["/sbc/step"])]
+    assert len(msgs) == 2 and msgs[0] == msgs[1]
+    assert json.loads(msgs[0])["y"]["z"] == 1 / 3

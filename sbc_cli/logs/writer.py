@@ -98,6 +98,21 @@ class SessionLogWriter:
         """Add one `/sbc/step` message (see STEP_SCHEMA for the fields)."""
         self._add(self._step, log_ns, record)
 
+    def write_step(self, log_ns: int, approach: int, t: float, tip: Any, x: Any, y: Any, m: Any,
+                   alpha: float, conf_in: float, conf_au: float, nominal_id: int, nominal: Any,
+                   true_id: int, true: Any) -> None:
+        """Add one `/sbc/step` message from raw values (the simulator's hot path).
+
+        Produces exactly the bytes `step()` would for the same record, with
+        a format string instead of json.dumps on nested dicts (5x faster).
+        """
+        data = _STEP_FORMAT % (approach, float(t), *_f3(tip), *_f3(x), *_f3(y), *_f3(m),
+                               float(alpha), float(conf_in), float(conf_au), nominal_id,
+                               *_f3(nominal), true_id, *_f3(true))
+        self._writer.add_message(self._step, log_time=log_ns, data=data.encode(),
+                                 publish_time=log_ns, sequence=self._seq)
+        self._seq += 1
+
     def approach_event(self, log_ns: int, record: dict[str, Any]) -> None:
         """Add one `/sbc/approach` start or end event."""
         self._add(self._approach, log_ns, record)
@@ -163,6 +178,23 @@ class SessionLogWriter:
             self.close()
         else:
             self.abort()
+
+
+def _vec_format(name: str) -> str:
+    return f'"{name}":{{"x":%r,"y":%r,"z":%r}}'
+
+
+# Field order and spelling as json.dumps(record, separators=(",", ":")) of
+# the dict the simulator used to build; repr(float) is what json uses too.
+_STEP_FORMAT = (
+    '{"approach":%d,"t":%r,' + _vec_format("tip") + "," + _vec_format("x") + ","
+    + _vec_format("y") + "," + _vec_format("m") + ',"alpha":%r,"conf_in":%r,"conf_au":%r,'
+    + '"nominal_id":%d,' + _vec_format("nominal") + ',"true_id":%d,' + _vec_format("true") + "}"
+)
+
+
+def _f3(v: Any) -> tuple[float, float, float]:
+    return float(v[0]), float(v[1]), float(v[2])
 
 
 def _text(value: Any) -> str:

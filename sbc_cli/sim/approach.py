@@ -21,7 +21,7 @@ from scipy.special import erfinv
 
 from sbc_cli.config import Config
 from sbc_cli.errors import PolicyError
-from sbc_cli.model.policies import Estimates, Policy
+from sbc_cli.model.policies import BUILTIN_POLICIES, Estimates, Policy
 from sbc_cli.sim.inputs import human_input, robot_input
 
 __all__ = [
@@ -116,11 +116,7 @@ class ApproachResult:
 
 
 StepSink = Callable[..., None]
-"""Called as sink(i, record) with each step's `/sbc/step` message fields."""
-
-
-def _vec(v: Vec) -> dict[str, float]:
-    return {"x": float(v[0]), "y": float(v[1]), "z": float(v[2])}
+"""Called as sink(i, t, tip, x, y, m, alpha, conf_in, conf_au, nominal_id, nominal)."""
 
 
 def run_approach(mover: Mover, plan: ApproachPlan, policy: Policy, estimates: Estimates,
@@ -142,6 +138,7 @@ def run_approach(mover: Mover, plan: ApproachPlan, policy: Policy, estimates: Es
     kept: dict[str, list[Any]] = {k: [] for k in ("t", "tip", "x", "y", "m", "alpha", "nominal_id",
                                                   "nominal", "conf_in", "conf_au")}
     prev_nid = -1
+    builtin = next((n for n, f in BUILTIN_POLICIES.items() if f is policy), None)
     i = 0
     while True:
         t = i * dt
@@ -161,15 +158,22 @@ def run_approach(mover: Mover, plan: ApproachPlan, policy: Policy, estimates: Es
             ca = math.erf(d * k_au / estimates.sigma_a)
         else:
             ca = 1.0 if d > 0 else 0.0
-        alpha = float(np.asarray(policy(np.asarray(d), estimates, model)))
-        if not 0.0 <= alpha <= 1.0:  # also false for NaN
-            raise PolicyError(f"policy {policy_name!r} returned alpha = {alpha} at d = {d:.4g} m")
+        # The built-in policies are the closed forms just computed (a test
+        # checks they equal sbc_cli.model.policies); others are called.
+        if builtin == "positive":
+            alpha = ci
+        elif builtin == "negative":
+            alpha = ca
+        elif builtin == "bell":
+            alpha = ci * ca
+        else:
+            alpha = float(np.asarray(policy(np.asarray(d), estimates, model)))
+            if not 0.0 <= alpha <= 1.0:  # also false for NaN
+                raise PolicyError(
+                    f"policy {policy_name!r} returned alpha = {alpha} at d = {d:.4g} m")
         m = (1.0 - alpha) * x + alpha * y
         if sink is not None:
-            sink(i, {"approach": approach_index, "t": t, "tip": _vec(tip), "x": _vec(x),
-                     "y": _vec(y), "m": _vec(m), "alpha": alpha, "conf_in": ci, "conf_au": ca,
-                     "nominal_id": int(nid), "nominal": _vec(npos), "true_id": int(plan.bolt),
-                     "true": _vec(true)})
+            sink(i, t, tip, x, y, m, alpha, ci, ca, nid, npos)
         if keep_steps:
             for key, val in (("t", t), ("tip", tip), ("x", x), ("y", y), ("m", m),
                              ("alpha", alpha), ("nominal_id", nid), ("nominal", npos),

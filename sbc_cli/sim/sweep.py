@@ -216,9 +216,12 @@ def run_unit(unit: WorkUnit) -> list[TrialRecord]:
                                         "t": 0.0, "true": true, "outcome": None,
                                         "duration": None})
 
-                def sink(i: int, rec: dict[str, Any], t0: int = t0, log: Any = log) -> None:
+                def sink(i: int, t: float, tip: Any, x: Any, y: Any, m: Any, alpha: float,
+                         ci: float, ca: float, nid: int, npos: Any, t0: int = t0,
+                         log: Any = log, k: int = k, plan: Any = plan) -> None:
                     ns = t0 + i * dt_ns
-                    log.step(ns, rec)
+                    log.write_step(ns, k, t, tip, x, y, m, alpha, ci, ca, nid, npos, plan.bolt,
+                                   plan.true)
                     if log.foxglove:
                         log.transforms(ns, scene.link_poses())
 
