@@ -116,6 +116,12 @@ class SceneConfig:
     # Screwdriver length beyond the end-effector frame (our choice: 12 cm, a
     # hand screwdriver's shaft and bit).
     tool_length: float = 0.12
+    # Fastest turn of the tool's orientation target toward straight down,
+    # rad/s. Our choice: at the SPEC home pose the screwdriver points
+    # sideways (87 deg from down) with its tip outside the tool-down
+    # workspace; turning at 0.2 rad/s keeps the tip within 0.6 mm of every
+    # command while the tool turns (about 7.6 s), faster turns make it stray.
+    max_turn_rate: float = 0.2
 
 
 @dataclass(frozen=True)
@@ -204,7 +210,7 @@ class Config:
     def check_sigma_n(self, sigma_n: float) -> None:
         """CIIU7 needs E > (sigma_n - D)^2 so that a > 0; raises ConfigError."""
         bound = (sigma_n - self.model.D) ** 2
-        if not self.model.E > bound:
+        if not bound < self.model.E:
             raise ConfigError(
                 f"model.E = {self.model.E} must exceed (sigma_n - D)^2 = {bound:.6g} "
                 f"for sigma_n = {sigma_n:.6g} m (CIIU7 would give a <= 0)"

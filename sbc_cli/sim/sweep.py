@@ -163,7 +163,8 @@ def _scene_for(config: Config) -> Any:
     scene = _SCENES.get(key)
     if scene is None:
         scene = MicoScene(config.scene, mode=config.trial.mode, dt=config.dt,
-                          substeps=config.trial.dynamic_substeps)
+                          substeps=config.trial.dynamic_substeps,
+                          max_turn_rate=config.scene.max_turn_rate)
         _SCENES[key] = scene
     return scene
 
