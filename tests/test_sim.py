@@ -268,3 +268,23 @@ def test_foxglove_channels(tmp_path):
         first = next(reader.iter_messages(topics=["/tf"]))[2]
         tf = json.loads(first.data)
         assert tf["parent_frame_id"] == "base" and set(tf["rotation"]) == {"x", "y", "z", "w"}
+
+
+def test_inferred_intent_model():
+    from sbc_cli.sim.inferred import InferredIntent
+
+    cfg = fast_config()
+    bolts = np.array([[0.0, 0.2, 0.0], [0.08, 0.2, 0.0], [-0.08, 0.2, 0.0]])
+    draw = draw_set(stream(0, 1, 3, 0, 0), cfg, bolts, 2.0, 0.0)
+    plan = draw.plans[0]
+    runs = []
+    for _ in range(2):
+        intent = InferredIntent(cfg, bolts, 0, Condition(3, 0), 0)
+        runs.append(run_approach(PointMover(np.zeros(3)), plan, BUILTIN_POLICIES["bell"],
+                                 Estimates(0.05, 0.0), cfg, intent, keep_steps=True))
+    nid = runs[0].steps["nominal_id"]
+    assert np.array_equal(nid, runs[1].steps["nominal_id"])  # deterministic
+    assert nid[-1] == plan.bolt  # the inference ends on the true bolt
+    early = nid[runs[0].steps["t"] < 1.0]
+    assert np.mean(early == plan.wrong_id) > 0.5  # the gaze glances mislead it at first
+    assert runs[0].outcome == "success"
