@@ -35,6 +35,8 @@ def _register() -> None:
     main.add_command(metrics_command)
     from sbc_cli.cli.compare import compare_command
     main.add_command(compare_command)
+    from sbc_cli.cli.report import report_command
+    main.add_command(report_command)
 
 
 _register()

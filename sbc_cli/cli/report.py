@@ -1,0 +1,70 @@
+"""`sbc report`: parse options, call `render_report`, print what was written.
+
+The command owns the options and the exit code only: 0 when every input
+was used, 3 when the report was written but some inputs were skipped or
+logs a sweep's manifest planned are not on disk, 1
+when no input held any approach (nothing written), 2 for usage errors (a bad
+config, an existing --out without --force). The report is
+`sbc_cli.report.render.render_report`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from sbc_cli.cli.common import config_option, force_option, handle_errors, warn
+from sbc_cli.config import load_config
+from sbc_cli.errors import EXIT_OK, EXIT_PARTIAL
+
+__all__ = ["report_command"]
+
+
+@click.command("report")
+@click.argument("inputs", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option("--out", "out", type=click.Path(dir_okay=False, path_type=Path), required=True,
+              help="The HTML file to write (one self-contained file).")
+@click.option("--title", default=None, help="Report title (default: names the inputs).")
+@config_option
+@force_option
+@handle_errors
+def report_command(inputs: tuple[Path, ...], out: Path, title: str | None,
+                   config_path: Path | None, force: bool) -> None:
+    """One self-contained HTML report with the paper's figures, tables and config.
+
+    INPUTS are run folders of `sbc simulate` (manifest.json, logs/, and
+    perhaps a metrics table from `sbc metrics`), MCAP logs, or per-approach
+    metrics tables (.csv, .parquet, .json). Metrics are computed from the
+    logs unless a folder's table covers all of its logs. Partial data is
+    drawn as far as it goes and the report says what is missing. Without
+    --config the config of the run's manifest is used.
+
+    Exit codes: 0 ok, 1 no input held any approach, 2 usage error (including
+    an existing --out without --force), 3 written but some inputs were skipped
+    or planned logs are missing.
+
+    \b
+    Examples:
+      sbc report runs/smoke --out runs/smoke/report.html
+      sbc report runs/smoke/metrics.csv --out report.html --title "Smoke sweep"
+    """
+    from sbc_cli.report.render import render_report
+
+    config = load_config(config_path) if config_path is not None else None
+    result = render_report(list(inputs), out, config=config, force=force, title=title)
+    for path, reason in result.skipped:
+        warn(f"skipped {path}: {reason}")
+    if result.missing_logs:
+        warn(f"{len(result.missing_logs)} planned log(s) not on disk, e.g. "
+             f"{result.missing_logs[0]}")
+    for note in result.warnings:
+        warn(f"note: {note}")
+    click.echo(f"wrote {out} ({result.n_approaches} approaches, {len(result.conditions)} "
+               f"condition(s), {len(result.figures)} figures)")
+    missing = [m for m in result.missing if not m.startswith("Input skipped")]
+    if missing:
+        click.echo(f"  {len(missing)} item(s) under 'What is missing' in the report")
+    code = EXIT_PARTIAL if result.partial else EXIT_OK
+    if code:
+        click.get_current_context().exit(code)
