@@ -81,7 +81,8 @@ def main() -> None:
         size_kib = float(np.mean(sizes)) / 1024
         files = list(Path(tmp).rglob("*.mcap"))
     print(f"floor: bare calculateInverseKinematics  {floor * 1e6:8.1f} us")
-    print(f"move_tip_to (IK, limits, set, FK)       {move * 1e6:8.1f} us  ratio {move / floor:5.2f}")
+    print(f"move_tip_to (IK, limits, set, FK)       {move * 1e6:8.1f} us  "
+          f"ratio {move / floor:5.2f}")
     print(f"full control step incl. MCAP record     {per_step * 1e6:8.1f} us  "
           f"ratio {per_step / floor:5.2f}  ({steps} steps, {len(files)} logs)")
     print(f"log size per approach                   {size_kib:8.1f} KiB "

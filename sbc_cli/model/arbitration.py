@@ -51,7 +51,7 @@ def conf_au(d: ArrayLike, sigma_a: ArrayLike, D: float, gamma: float) -> FloatAr
     dd = np.asarray(d, dtype=float)
     sa = np.asarray(sigma_a, dtype=float)
     k = float(erfinv(gamma))
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         arg = np.where(sa > 0, dd * k / np.where(sa > 0, sa, 1.0), np.where(dd > 0, np.inf, 0.0))
     value = erf(arg)
     return np.where(dd <= D, value, 0.0)

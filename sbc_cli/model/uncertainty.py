@@ -39,4 +39,5 @@ def encounter_probability(R: ArrayLike, sigma_a: float) -> NDArray[np.float64]:
     if sigma_a <= 0:
         return np.where(r <= 0, 1.0, 0.0)
     s2 = sigma_a**2
-    return 1.0 - erf(r / np.sqrt(2 * s2)) + np.sqrt(2 / (np.pi * s2)) * r * np.exp(-(r**2) / (2 * s2))
+    tail = 1.0 - erf(r / np.sqrt(2 * s2))
+    return tail + np.sqrt(2 / (np.pi * s2)) * r * np.exp(-(r**2) / (2 * s2))
