@@ -288,3 +288,12 @@ def test_inferred_intent_model():
     early = nid[runs[0].steps["t"] < 1.0]
     assert np.mean(early == plan.wrong_id) > 0.5  # the gaze glances mislead it at first
     assert runs[0].outcome == "success"
+
+
+def test_dynamic_mode_sweep(tmp_path):
+    cfg = fast_config(trial={"mode": "dynamic"})
+    res = simulate(tmp_path / "dyn", cfg, sets=1, seed=3, conditions=[Condition(0, 0)],
+                   policies=("bell",))
+    assert res.trials[0].outcomes == ("success",) * 6
+    meta = json.loads(res.manifest.read_text())
+    assert meta["config"]["trial"]["mode"] == "dynamic"
