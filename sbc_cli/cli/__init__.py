@@ -37,6 +37,12 @@ def _register() -> None:
     main.add_command(compare_command)
     from sbc_cli.cli.report import report_command
     main.add_command(report_command)
+    from sbc_cli.cli.check import check_command
+    main.add_command(check_command)
+    from sbc_cli.cli.reproduce import reproduce_command
+    main.add_command(reproduce_command)
+    from sbc_cli.cli.sensitivity import sensitivity_command
+    main.add_command(sensitivity_command)
 
 
 _register()

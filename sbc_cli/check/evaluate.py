@@ -1,0 +1,369 @@
+"""`check()`: evaluate the paper's findings on a run folder or metrics tables.
+
+`check` gathers the per-approach table (a run folder's `metrics.csv` when it
+is current, else its logs; or tables and logs named directly) and the config
+(the run's manifest, else the one given, else the defaults), runs
+`sbc_cli.stats.compare.compare` at the config's simulation thresholds and the
+2D policy illustration with that config, and evaluates every `Finding` of
+`sbc_cli.check.findings`. The `CheckResult` renders itself as a text table,
+as the JSON of docs/findings.md and as a section of the HTML report. This
+module owns the gathering and the rendering of findings; it must not print,
+run the 3D simulator or change what a finding's rule says.
+"""
+
+from __future__ import annotations
+
+import json
+import textwrap
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from sbc_cli import __version__
+from sbc_cli.check.findings import (
+    FINDINGS,
+    NOT_REPRODUCED,
+    VERDICTS,
+    Finding,
+    FindingResult,
+    evaluate_findings,
+)
+from sbc_cli.config import Config
+from sbc_cli.errors import EXIT_FAILURE, EXIT_OK, EXIT_PARTIAL, SbcError
+from sbc_cli.sim.illustration import Illustration, run_illustration
+from sbc_cli.stats.compare import DEFAULT_MEASURES, CompareResult, compare
+
+__all__ = ["JSON_SCHEMA", "CheckError", "CheckResult", "check", "placed_rows"]
+
+JSON_SCHEMA = "sbc.findings/1"
+"""The `schema` value of `CheckResult.to_json`; bumped on incompatible changes."""
+
+
+class CheckError(SbcError):
+    """The inputs hold no approach to evaluate the findings on."""
+
+
+@dataclass
+class CheckResult:
+    """What `check` returns: one `FindingResult` per finding, with the data's provenance.
+
+    Attributes:
+        findings: the results, in the order of `FINDINGS`.
+        inputs: the inputs as given.
+        skipped: (input, reason) for every input that could not be used.
+        warnings: notes on the inputs (mixed configs, ignored files, ...).
+        n_approaches: rows of the per-approach table with condition levels.
+        conditions: condition labels with data ("i0_a2", ...).
+        sets: sets per condition as the manifest or the table says ("2", "1-3", "unknown").
+        seed: the sweep seed(s), or "unknown".
+        config_digest: the config used for the thresholds and the illustration.
+        config_source: where that config came from.
+        thresholds: the significance thresholds of the compare result.
+        correction: the compare result's multiple-testing correction.
+        compare: the CompareResult the findings were evaluated on.
+        illustration: the Illustration, or None when it was not run.
+    """
+
+    findings: list[FindingResult]
+    inputs: list[str] = field(default_factory=list)
+    skipped: list[tuple[Path, str]] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    n_approaches: int = 0
+    conditions: list[str] = field(default_factory=list)
+    sets: str = "unknown"
+    seed: str = "unknown"
+    config_digest: str = ""
+    config_source: str = ""
+    thresholds: tuple[float, float] = (0.001, 0.01)
+    correction: str | None = None
+    compare: CompareResult | None = None
+    illustration: Illustration | None = None
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """Number of findings per verdict, every verdict listed."""
+        return {v: sum(1 for f in self.findings if f.verdict == v) for v in VERDICTS}
+
+    @property
+    def not_reproduced(self) -> list[FindingResult]:
+        """The findings with verdict "no" or "partly" (what --strict fails on)."""
+        return [f for f in self.findings if f.verdict in NOT_REPRODUCED]
+
+    @property
+    def partial(self) -> bool:
+        """True when some inputs were skipped (exit code 3)."""
+        return bool(self.skipped)
+
+    def exit_code(self, strict: bool = False) -> int:
+        """1 if strict and a finding is not reproduced, else 3 if inputs were skipped, else 0."""
+        if strict and self.not_reproduced:
+            return EXIT_FAILURE
+        return EXIT_PARTIAL if self.skipped else EXIT_OK
+
+    def get(self, finding_id: str) -> FindingResult:
+        """The result of one finding by id (KeyError if unknown)."""
+        for f in self.findings:
+            if f.id == finding_id:
+                return f
+        raise KeyError(finding_id)
+
+    # -- renderings --------------------------------------------------------------------------
+
+    def to_json(self) -> dict[str, Any]:
+        """JSON-ready dict, the schema of docs/findings.md."""
+        return {
+            "schema": JSON_SCHEMA,
+            "tool_version": __version__,
+            "inputs": list(self.inputs),
+            "skipped_files": [{"file": str(p), "reason": r} for p, r in self.skipped],
+            "warnings": list(self.warnings),
+            "data": {"approaches": int(self.n_approaches), "conditions": list(self.conditions),
+                     "sets": self.sets, "seed": self.seed},
+            "config_digest": self.config_digest,
+            "config_source": self.config_source,
+            "significance": {"thresholds": [float(t) for t in self.thresholds],
+                             "significant_below": float(self.thresholds[1]),
+                             "test": "two-sided Mann-Whitney U",
+                             "correction": self.correction},
+            "illustration": self.illustration is not None,
+            "counts": self.counts,
+            "strict_fails_on": sorted(NOT_REPRODUCED),
+            "reproduced_all": not self.not_reproduced,
+            "findings": [f.to_dict() for f in self.findings],
+        }
+
+    def json_text(self) -> str:
+        """`to_json` as indented JSON text with a final newline."""
+        return json.dumps(self.to_json(), indent=2, allow_nan=False) + "\n"
+
+    def header_lines(self) -> list[str]:
+        c = self.counts
+        return [
+            f"sbc check: {len(self.findings)} findings: {c['yes']} yes, {c['partly']} partly, "
+            f"{c['no']} no, {c['n/a']} n/a",
+            f"data: {self.n_approaches} approaches in {len(self.conditions)} conditions, "
+            f"{self.sets} set(s) per condition, seed {self.seed}; config {self.config_digest} "
+            f"({self.config_source})",
+            f"significant: p < {self.thresholds[1]:g} (two-sided Mann-Whitney U, correction "
+            f"{self.correction or 'none'}); --strict fails on: no, partly",
+        ]
+
+    def to_text(self, width: int = 100) -> str:
+        """The human table: a summary line per finding, then each finding in full."""
+        lines = self.header_lines()
+        lines += [f"note: {w}" for w in self.warnings]
+        lines += [f"skipped: {p}: {r}" for p, r in self.skipped]
+        lines.append("")
+        idw = max((len(f.id) for f in self.findings), default=2)
+        lines.append(f"{'verdict':<8} {'finding':<{idw}}  section")
+        for f in self.findings:
+            lines.append(f"{f.verdict:<8} {f.id:<{idw}}  {f.section.split('/')[-1]}")
+        for f in self.findings:
+            lines.append("")
+            lines.append(f"[{f.verdict}] {f.id} ({f.section})")
+            for label, text in (("paper", f.statement), ("rule", f.rule),
+                                ("ours", f.evidence), ("why", f.explanation)):
+                if text:
+                    lines.extend(textwrap.wrap(text, width=width, initial_indent=f"  {label}: ",
+                                               subsequent_indent=" " * (len(label) + 4)))
+        return "\n".join(lines) + "\n"
+
+    def report_section(self) -> Any:
+        """The findings as a `ReportSection` for `render_report(..., sections=[...])`."""
+        from sbc_cli.report.render import ReportSection, ReportTable
+
+        rows = [[f.id, f"{f.statement} ({f.section})", f.rule, f.verdict, f.evidence,
+                 f.explanation] for f in self.findings]
+        c = self.counts
+        return ReportSection(
+            id="findings", title="Findings of the paper: reproduced?",
+            paragraphs=[
+                f"{len(self.findings)} qualitative findings of the paper's simulation results "
+                f"and policy illustration, each evaluated on this run by sbc check "
+                f"({c['yes']} yes, {c['partly']} partly, {c['no']} no, {c['n/a']} n/a).",
+                "Verdicts: a claim over a set of cases is \"yes\" when it holds in every case, "
+                "\"partly\" when in at least half, \"no\" otherwise; \"most\" claims are "
+                "\"yes\" above one half and \"partly\" from one quarter; \"n/a\" when the "
+                "data needed is absent. \"Significant\" is p < "
+                f"{self.thresholds[1]:g} (two-sided Mann-Whitney U), \"the same\" is not "
+                "significant. Each row states its rule; docs/findings.md lists them all.",
+                f"Data: {self.n_approaches} approaches, {len(self.conditions)} conditions, "
+                f"{self.sets} set(s) per condition, seed {self.seed}, config "
+                f"{self.config_digest}.",
+            ],
+            tables=[ReportTable(
+                id="table-findings", title="Findings and verdicts",
+                caption="Each finding: the paper's statement, our verdict, the measured "
+                        "evidence and, where it does not reproduce, the model's mechanism.",
+                columns=["finding", "the paper (section)", "rule", "verdict",
+                         "our evidence", "why it differs"],
+                rows=rows)],
+            kind="findings")
+
+
+# --------------------------------------------------------------------------- gathering
+
+
+def placed_rows(table: pd.DataFrame) -> pd.DataFrame:
+    """Rows with numeric intent and autonomy levels (the simulation's conditions)."""
+    if not {"intent_level", "autonomy_level"} <= set(table.columns):
+        return table.iloc[0:0]
+    il = pd.to_numeric(table["intent_level"], errors="coerce")
+    al = pd.to_numeric(table["autonomy_level"], errors="coerce")
+    out = table.loc[il.notna() & al.notna()].copy()
+    out["intent_level"] = il[out.index].astype(int)
+    out["autonomy_level"] = al[out.index].astype(int)
+    return out.reset_index(drop=True)
+
+
+def _manifest_approaches(manifest: Path) -> int | None:
+    try:
+        data = json.loads(manifest.read_text(encoding="utf-8"))
+        return sum(len(w.get("outcomes", [])) for w in data.get("written", []))
+    except (OSError, ValueError, AttributeError, TypeError):
+        return None
+
+
+def _expand(inputs: Sequence[Path]) -> tuple[list[Path], list[str]]:
+    """Run folders with a current metrics.csv are read from it (and the manifest) alone.
+
+    A run folder written by `sbc reproduce` also holds compare.csv, findings.json and
+    the like; reading the folder as a whole would try those as tables. metrics.csv is
+    current when it is newer than the manifest (written after the last log) and has
+    one row per approach the manifest lists; otherwise the folder goes to the report's
+    gathering, which recomputes from the logs.
+    """
+    out: list[Path] = []
+    notes: list[str] = []
+    for p in inputs:
+        manifest, table = p / "manifest.json", p / "metrics.csv"
+        if p.is_dir() and manifest.is_file() and table.is_file():
+            n = _manifest_approaches(manifest)
+            try:
+                rows = sum(1 for _ in table.open(encoding="utf-8")) - 1
+            except OSError:
+                rows = -1
+            if table.stat().st_mtime >= manifest.stat().st_mtime and n is not None \
+                    and rows == n:
+                out.extend([manifest, table])
+                continue
+            notes.append(f"{table}: not current (older than the manifest or a different "
+                         "number of approaches); the logs are read instead")
+        out.append(p)
+    return out, notes
+
+
+def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = None,
+          config: Config | None = None, compare_result: CompareResult | None = None,
+          illustration: Illustration | None = None, run_illus: bool = True,
+          findings: Sequence[Finding] = FINDINGS) -> CheckResult:
+    """Evaluate the paper's findings on run folders, metrics tables or logs.
+
+    Args:
+        inputs: run folders (their manifest gives the config; a current metrics.csv
+            is read instead of the logs), metrics tables (.csv, .parquet, .json),
+            MCAP logs or folders of logs.
+        table: a per-approach table to use instead of (or added to) the inputs.
+        config: the config (thresholds, illustration); default the first manifest's,
+            else the documented defaults.
+        compare_result: a compare result of exactly this table, to skip recomputing it.
+        illustration: an Illustration to use instead of running it.
+        run_illus: run the policy illustration with the config when none is given.
+        findings: the findings to evaluate (default: all).
+
+    Returns:
+        A CheckResult.
+
+    Raises:
+        CheckError: no input gave an approach with condition levels.
+        ConfigError: a bad config.
+    """
+    from sbc_cli.report.render import gather_inputs
+
+    paths = [Path(p) for p in inputs]
+    skipped: list[tuple[Path, str]] = []
+    warnings: list[str] = []
+    frames: list[pd.DataFrame] = []
+    manifests: list[tuple[Path, dict[str, Any]]] = []
+    source = "the caller" if config is not None else "the documented defaults"
+    if paths:
+        expanded, notes = _expand(paths)
+        warnings.extend(notes)
+        run, config, source = gather_inputs(expanded, config)
+        skipped.extend(run.skipped)
+        warnings.extend(run.warnings)
+        warnings.extend(run.incomplete)
+        if run.missing_logs:
+            warnings.append(f"{len(run.missing_logs)} planned log(s) are not on disk")
+        manifests = run.manifests
+        if len(run.table):
+            frames.append(run.table)
+    if config is None:
+        config = Config()
+    config.validate()
+    if table is not None and len(table):
+        frames.append(table)
+    data = pd.concat(frames, ignore_index=True, sort=False) if frames else pd.DataFrame()
+    placed = placed_rows(data)
+    if placed.empty:
+        why = "; ".join(f"{p}: {r}" for p, r in skipped[:5]) or "no rows with intent and " \
+            "autonomy levels"
+        raise CheckError(f"no simulated approach to evaluate ({why})")
+    if len(placed) < len(data):
+        warnings.append(f"{len(data) - len(placed)} row(s) without condition levels ignored "
+                        "(e.g. experiment sessions)")
+
+    if compare_result is None:
+        measures = tuple(m for m in DEFAULT_MEASURES if m in placed.columns)
+        compare_result = compare(placed, measures=measures or DEFAULT_MEASURES,
+                                 thresholds=config.stats.sim_thresholds)
+    warnings.extend(compare_result.warnings)
+    if illustration is None and run_illus:
+        illustration = run_illustration(config)
+    results = evaluate_findings(placed, compare_result, illustration, findings)
+
+    conds = sorted({(int(i), int(a)) for i, a in
+                    zip(placed["intent_level"], placed["autonomy_level"], strict=True)})
+    manifest = manifests[0][1] if manifests else {}
+    if "sets" in manifest:
+        sets = str(manifest["sets"])
+    elif "set" in placed.columns:
+        per = placed.groupby(["intent_level", "autonomy_level", "policy"])["set"].nunique()
+        lo, hi = int(per.min()), int(per.max())
+        sets = str(hi) if lo == hi else f"{lo}-{hi}"
+    else:
+        sets = "unknown"
+    seeds: list[str] = []
+    if "seed" in manifest:
+        seeds = [str(manifest["seed"])]
+    elif "seed" in placed.columns:
+        seeds = sorted({str(s) for s in placed["seed"].dropna().tolist()})
+    n_all = len(config.trial.intent_levels_s) * len(config.trial.autonomy_levels_m)
+    if len(conds) < n_all:
+        warnings.append(f"only {len(conds)} of {n_all} conditions have data; each finding is "
+                        "evaluated on the conditions it needs that are present")
+    digests = sorted({str(d) for d in placed.get("config_digest", pd.Series(dtype=str))
+                      .dropna().tolist() if str(d)})
+    if digests and config.digest() not in digests:
+        warnings.append(f"the data's config digest ({', '.join(digests)}) differs from the "
+                        f"config used for the illustration ({config.digest()})")
+    return CheckResult(
+        findings=results, inputs=[str(p) for p in inputs], skipped=skipped,
+        warnings=_unique(warnings), n_approaches=len(placed),
+        conditions=[f"i{i}_a{a}" for i, a in conds], sets=sets,
+        seed=", ".join(seeds) if seeds else "unknown", config_digest=config.digest(),
+        config_source=source, thresholds=(float(compare_result.thresholds[0]),
+                                          float(compare_result.thresholds[1])),
+        correction=compare_result.correction, compare=compare_result,
+        illustration=illustration)
+
+
+def _unique(items: list[str]) -> list[str]:
+    out: list[str] = []
+    for s in items:
+        if s not in out:
+            out.append(s)
+    return out

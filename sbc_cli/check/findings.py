@@ -1,0 +1,1547 @@
+"""The paper's qualitative simulation findings as data, and their evaluation.
+
+Each `Finding` is one statement of the paper's "Results of the Simulations"
+or "Policy Illustration" sections: an id, the statement (quoted or closely
+paraphrased) with its section, the rule that decides the verdict (with every
+threshold stated), and an evaluation function over the per-approach metrics
+table (docs/metrics.md), the `CompareResult` of `sbc_cli.stats.compare` and
+the 2D `Illustration`. Evaluating one gives a `FindingResult`: the measured
+evidence with its numbers, a verdict ("yes", "partly", "no", or "n/a" when
+the data it needs is absent) and, for "no" and "partly", the mechanism of
+the model that makes our result differ.
+
+The verdict rules are fixed before looking at any result (docs/findings.md):
+a claim about a set of cases is "yes" when it holds in all of them, "partly"
+when it holds in at least half, "no" otherwise; a claim about "most" cases is
+"yes" above one half, "partly" from one quarter. "Significant" is
+p < thresholds[1] of the compare result (the paper's circle level, 0.01);
+"the same" is not significant at that level. This module evaluates; it must
+not read files, run the simulator or print.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from scipy.stats import mannwhitneyu, spearmanr
+
+from sbc_cli.sim.illustration import Illustration
+from sbc_cli.stats.compare import CompareResult
+
+__all__ = [
+    "VERDICTS",
+    "NOT_REPRODUCED",
+    "SECTION_SUCCESS",
+    "SECTION_HELPFULNESS",
+    "SECTION_FRIENDLINESS",
+    "SECTION_ILLUSTRATION",
+    "PAPER_MIN_SUCCESS",
+    "SLIGHT",
+    "HARDLY",
+    "Finding",
+    "FindingResult",
+    "FINDINGS",
+    "finding_ids",
+    "evaluate_findings",
+    "verdict_all",
+    "verdict_most",
+]
+
+VERDICTS: tuple[str, ...] = ("yes", "partly", "no", "n/a")
+"""Every verdict a finding can get, in report order."""
+NOT_REPRODUCED: frozenset[str] = frozenset({"no", "partly"})
+"""The verdicts that `sbc check --strict` counts as not reproduced."""
+
+SECTION_SUCCESS = "Results of the Simulations/Success Rate and Completion Time"
+SECTION_HELPFULNESS = "Results of the Simulations/Helpfulness"
+SECTION_FRIENDLINESS = "Results of the Simulations/Friendliness"
+SECTION_ILLUSTRATION = "Discussion/Policy Illustration"
+
+PAPER_MIN_SUCCESS = 0.20
+"""The paper discards completion times of a policy with a success rate below 20 %."""
+SLIGHT = 0.10
+"""A median difference in friendliness below 0.1 is "slight"/"small": the paper's own
+example of a numerically small friendliness difference (Discussion) is 0.1."""
+HARDLY = 0.05
+"""A friendliness decline below 0.05 (half of `SLIGHT`) is "hardly observable"."""
+GREAT = 0.10
+"""A friendliness drop of at least 0.1 (no longer `SLIGHT`) is "great"."""
+SPREAD_FACTOR = 2.0
+""""Greatly increased the distribution variance": the IQR at least doubles."""
+COUNT_TOLERANCE = 3
+"""The bell-faster count reproduces when within 3 of the paper's 22 (of 36 conditions)."""
+TIME_TOLERANCE = 0.10
+"""Illustration times reproduce within 10 % of the paper's 8.1 s and 8.8 s."""
+NEAR_ONE = 0.9
+"""Helpfulness "near 1": at least 0.9."""
+AROUND = 0.15
+"""A measure "around" a stated value: within 0.15 of it."""
+
+PAPER_POLICIES = ("positive", "negative", "bell")
+MEASURES = ("completion_time", "helpfulness", "friendliness")
+
+
+# --------------------------------------------------------------------------- result types
+
+
+@dataclass(frozen=True)
+class FindingResult:
+    """The verdict on one finding.
+
+    Attributes:
+        id: the finding's id.
+        statement: the paper's statement (quoted or closely paraphrased).
+        section: the paper's section, "Section/Subsection".
+        rule: how the verdict is decided, with its thresholds.
+        verdict: "yes", "partly", "no" or "n/a".
+        evidence: the measured numbers, in one short paragraph.
+        explanation: for "no"/"partly", the mechanism of the model that makes it
+            differ; for "n/a", what data is missing; empty for "yes".
+        details: the numbers behind the evidence, JSON-ready.
+    """
+
+    id: str
+    statement: str
+    section: str
+    rule: str
+    verdict: str
+    evidence: str
+    explanation: str = ""
+    details: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def reproduced(self) -> bool | None:
+        """True for "yes", False for "no"/"partly", None for "n/a"."""
+        if self.verdict == "n/a":
+            return None
+        return self.verdict == "yes"
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict (the `findings` items of docs/findings.md)."""
+        return {"id": self.id, "section": self.section, "statement": self.statement,
+                "rule": self.rule, "verdict": self.verdict, "evidence": self.evidence,
+                "explanation": self.explanation, "details": _jsonable(self.details)}
+
+
+@dataclass(frozen=True)
+class _Outcome:
+    verdict: str
+    evidence: str
+    explanation: str = ""
+    details: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Finding:
+    """One qualitative finding of the paper and how to evaluate it.
+
+    Attributes:
+        id: stable, kebab-case identifier.
+        section: the paper's section, "Section/Subsection".
+        statement: the paper's statement, quoted or closely paraphrased.
+        rule: the verdict rule with its thresholds.
+        needs: "sweep" (metrics and compare) or "illustration".
+    """
+
+    id: str
+    section: str
+    statement: str
+    rule: str
+    needs: str
+    _check: Callable[[_Data], _Outcome] = field(repr=False, compare=False)
+
+    def evaluate(self, metrics: pd.DataFrame, compare: CompareResult,
+                 illustration: Illustration | None) -> FindingResult:
+        """Evaluate on a per-approach table, its compare result and the illustration."""
+        return self._result(_Data(metrics, compare, illustration))
+
+    def _result(self, data: _Data) -> FindingResult:
+        if self.needs == "illustration" and data.illus is None:
+            out = _Outcome("n/a", "no illustration was run",
+                           "the policy illustration (run_illustration) is needed")
+        elif self.needs == "sweep" and data.empty:
+            out = _Outcome("n/a", "no approach with intent and autonomy levels",
+                           "a simulation sweep's metrics are needed")
+        else:
+            out = self._check(data)
+        if out.verdict not in VERDICTS:  # pragma: no cover - a programming error
+            raise ValueError(f"finding {self.id}: bad verdict {out.verdict!r}")
+        explanation = "" if out.verdict == "yes" else out.explanation
+        return FindingResult(id=self.id, statement=self.statement, section=self.section,
+                             rule=self.rule, verdict=out.verdict, evidence=out.evidence,
+                             explanation=explanation, details=out.details)
+
+
+# --------------------------------------------------------------------------- verdict rules
+
+
+def verdict_all(holds: Sequence[bool]) -> str:
+    """A claim over a set of cases: yes if all hold, partly if at least half, else no."""
+    if not holds:
+        return "n/a"
+    k = sum(bool(h) for h in holds)
+    if k == len(holds):
+        return "yes"
+    return "partly" if 2 * k >= len(holds) else "no"
+
+
+def verdict_most(k: int, n: int) -> str:
+    """A claim about "most" cases: yes above one half, partly from one quarter, else no."""
+    if n <= 0:
+        return "n/a"
+    if 2 * k > n:
+        return "yes"
+    return "partly" if 4 * k >= n else "no"
+
+
+# --------------------------------------------------------------------------- the data view
+
+
+@dataclass(frozen=True)
+class _Cell:
+    n: int
+    successes: int
+    rate: float
+    n_time: int
+    time: float  # median completion time of the successes
+    help: float
+    help_iqr: float
+    friend: float
+    outcomes: dict[str, int]
+
+
+def _as_bool(s: pd.Series) -> pd.Series:
+    if pd.api.types.is_bool_dtype(s):
+        return s.fillna(False).astype(bool)
+    words = {"true": True, "1": True, "1.0": True}
+    return s.map(lambda v: v is True or (isinstance(v, (bool, np.bool_)) and bool(v))
+                 or str(v).strip().lower() in words).astype(bool)
+
+
+def _median(v: pd.Series) -> float:
+    v = pd.to_numeric(v, errors="coerce").dropna()
+    return float(v.median()) if len(v) else math.nan
+
+
+class _Data:
+    """Per-condition, per-policy summaries and test lookups shared by all findings."""
+
+    def __init__(self, metrics: pd.DataFrame, compare: CompareResult,
+                 illustration: Illustration | None):
+        self.compare = compare
+        self.illus = illustration
+        self.t_sig = float(compare.thresholds[1])
+        self.t_strong = float(compare.thresholds[0])
+        self.cells: dict[tuple[int, int, str], _Cell] = {}
+        self.samples: dict[tuple[int, int, str, str], np.ndarray] = {}
+        self.tests: dict[tuple[int, int, str, str], dict[str, Any]] = {}
+        cols = set(metrics.columns)
+        if not {"intent_level", "autonomy_level", "policy"} <= cols:
+            self.table = pd.DataFrame()
+        else:
+            il = pd.to_numeric(metrics["intent_level"], errors="coerce")
+            al = pd.to_numeric(metrics["autonomy_level"], errors="coerce")
+            pol = metrics["policy"].astype(str)
+            keep = il.notna() & al.notna() & (pol.str.strip() != "")
+            t = pd.DataFrame({"i": il[keep].astype(int), "a": al[keep].astype(int),
+                              "policy": pol[keep]})
+            t["success"] = _as_bool(metrics.loc[keep, "success"]) if "success" in cols \
+                else False
+            for m in MEASURES:
+                t[m] = pd.to_numeric(metrics.loc[keep, m], errors="coerce") if m in cols \
+                    else math.nan
+            t["outcome"] = metrics.loc[keep, "sim_outcome"].astype(str) \
+                if "sim_outcome" in cols else ""
+            self.table = t.reset_index(drop=True)
+        self.empty = self.table.empty
+        if not self.empty:
+            for (i, a, p), g in self.table.groupby(["i", "a", "policy"], sort=True):
+                ok = g["success"].to_numpy(dtype=bool)
+                times = g.loc[ok, "completion_time"].dropna()
+                h = g["helpfulness"].dropna()
+                outcomes = {str(k): int(v) for k, v in g["outcome"].value_counts().items()
+                            if str(k)}
+                self.cells[(int(i), int(a), str(p))] = _Cell(
+                    n=len(g), successes=int(ok.sum()), rate=float(ok.mean()) if len(g) else 0,
+                    n_time=len(times), time=float(times.median()) if len(times) else math.nan,
+                    help=_median(h),
+                    help_iqr=float(h.quantile(0.75) - h.quantile(0.25)) if len(h) else math.nan,
+                    friend=_median(g["friendliness"]), outcomes=outcomes)
+                key = (int(i), int(a), str(p))
+                self.samples[(*key, "completion_time")] = times.to_numpy(dtype=float)
+                self.samples[(*key, "helpfulness")] = h.to_numpy(dtype=float)
+                self.samples[(*key, "friendliness")] = \
+                    g["friendliness"].dropna().to_numpy(dtype=float)
+        gb = tuple(compare.group_by)
+        if gb == ("intent_level", "autonomy_level") and len(compare.tests):
+            for row in compare.tests.to_dict(orient="records"):
+                try:
+                    key2 = (int(row["intent_level"]), int(row["autonomy_level"]),
+                            str(row["measure"]), str(row["policy"]))
+                except (TypeError, ValueError):
+                    continue
+                self.tests[key2] = row
+        self.intents = sorted({k[0] for k in self.cells})
+        self.autonomies = sorted({k[1] for k in self.cells})
+
+    # -- lookups ---------------------------------------------------------------------------
+
+    def cell(self, i: int, a: int, p: str) -> _Cell | None:
+        return self.cells.get((i, a, p))
+
+    def conditions(self, policies: Iterable[str] = PAPER_POLICIES,
+                   intent: Callable[[int], bool] = lambda i: True,
+                   autonomy: Callable[[int], bool] = lambda a: True) -> list[tuple[int, int]]:
+        """Conditions present with every given policy, filtered by level predicates."""
+        pols = tuple(policies)
+        return [(i, a) for i in self.intents for a in self.autonomies
+                if intent(i) and autonomy(a) and all((i, a, p) in self.cells for p in pols)]
+
+    def p(self, i: int, a: int, measure: str, policy: str) -> float:
+        """p_adjusted of policy vs the reference (bell), NaN when no test."""
+        row = self.tests.get((i, a, measure, policy))
+        if row is None:
+            return math.nan
+        v = row.get("p_adjusted")
+        return float(v) if v is not None and not pd.isna(v) else math.nan
+
+    def significant(self, p: float) -> bool:
+        return math.isfinite(p) and p < self.t_sig
+
+    def same(self, p: float) -> bool:
+        """Not significantly different (a test was possible)."""
+        return math.isfinite(p) and p >= self.t_sig
+
+    def mwu(self, i: int, a: int, measure: str, x: str, y: str) -> float:
+        """Two-sided Mann-Whitney p of policy x vs policy y (tests the compare lacks)."""
+        sx = self.samples.get((i, a, x, measure), np.empty(0))
+        sy = self.samples.get((i, a, y, measure), np.empty(0))
+        if not len(sx) or not len(sy):
+            return math.nan
+        if self.compare.correction is not None:
+            # The compare result's p values are adjusted; an unadjusted extra test would
+            # not be comparable, so it is not made.
+            return math.nan
+        return float(mannwhitneyu(sx, sy, alternative="two-sided").pvalue)
+
+    def time_shown(self, i: int, a: int, p: str) -> bool:
+        """The paper draws a completion-time box only at >= 20 % success."""
+        c = self.cell(i, a, p)
+        return c is not None and c.n_time > 0 and c.rate >= PAPER_MIN_SUCCESS
+
+
+# --------------------------------------------------------------------------- formatting
+
+
+def _c(i: int, a: int) -> str:
+    return f"i{i}_a{a}"
+
+
+def _pct(r: float) -> str:
+    return "-" if not math.isfinite(r) else f"{100 * r:.0f} %" if r in (0.0, 1.0) \
+        else f"{100 * r:.1f} %"
+
+
+def _f(v: float, spec: str = ".3f") -> str:
+    return "-" if v is None or not math.isfinite(v) else format(v, spec)
+
+
+def _pv(p: float) -> str:
+    return "no test" if not math.isfinite(p) else f"p={p:.2g}"
+
+
+def _list(items: Sequence[str], limit: int = 6) -> str:
+    if len(items) <= limit:
+        return ", ".join(items)
+    return ", ".join(items[:limit]) + f", ... ({len(items) - limit} more)"
+
+
+def _count(holds: Sequence[bool]) -> str:
+    return f"{sum(bool(h) for h in holds)}/{len(holds)}"
+
+
+def _jsonable(v: Any) -> Any:
+    if isinstance(v, dict):
+        return {str(k): _jsonable(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_jsonable(x) for x in v]
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    if isinstance(v, (int, np.integer)):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        return float(v) if math.isfinite(float(v)) else None
+    return v
+
+
+def _na(what: str) -> _Outcome:
+    return _Outcome("n/a", f"no data: {what}", f"not simulated or not in the inputs: {what}")
+
+
+def _outcome_counts(data: _Data, keys: Iterable[tuple[int, int, str]]) -> str:
+    total: dict[str, int] = {}
+    for k in keys:
+        c = data.cells.get(k)
+        if c is None:
+            continue
+        for name, n in c.outcomes.items():
+            if name != "success":
+                total[name] = total.get(name, 0) + n
+    return ", ".join(f"{n} {name}" for name, n in sorted(total.items())) or "none recorded"
+
+
+# --------------------------------------------------------------------------- success rate
+
+
+def _success_cells(data: _Data, policies: Sequence[str], want: Callable[[float], bool],
+                   intent: Callable[[int], bool], autonomy: Callable[[int], bool]
+                   ) -> tuple[list[tuple[int, int, str]], list[bool]]:
+    keys = [(i, a, p) for i in data.intents for a in data.autonomies for p in policies
+            if intent(i) and autonomy(a) and (i, a, p) in data.cells]
+    return keys, [want(data.cells[k].rate) for k in keys]
+
+
+def _describe_cells(data: _Data, keys: list[tuple[int, int, str]], holds: list[bool]) -> str:
+    bad = [f"{p} {_c(i, a)} {_pct(data.cells[(i, a, p)].rate)}"
+           for (i, a, p), h in zip(keys, holds, strict=True) if not h]
+    return _list(bad)
+
+
+def _check_all_100_no_autonomy(data: _Data) -> _Outcome:
+    keys, holds = _success_cells(data, PAPER_POLICIES, lambda r: r == 1.0,
+                                 lambda i: i < 5, lambda a: a == 0)
+    if not keys:
+        return _na("autonomy L0 with intent L0-L4")
+    ev = f"{_count(holds)} (condition, policy) cells at 100 %"
+    if not all(holds):
+        ev += f"; below: {_describe_cells(data, keys, holds)}"
+    failed = [k for k, h in zip(keys, holds, strict=True) if not h]
+    expl = (f"Failed approaches: {_outcome_counts(data, failed)}. At autonomy L0 the "
+            "robot's target is the true bolt once the wrong-target period is over, so a "
+            "failure means the period's pull toward the wrong bolt kept the tip from making "
+            "progress for the stuck window (stuck), or the approach outlasted the time "
+            "limit (timeout).")
+    return _Outcome(verdict_all(holds), ev, expl,
+                    {"cells": len(keys), "at_100": sum(holds)})
+
+
+def _check_neg_bell_100(data: _Data) -> _Outcome:
+    keys, holds = _success_cells(data, ("negative", "bell"), lambda r: r == 1.0,
+                                 lambda i: i < 5, lambda a: a >= 1)
+    if not keys:
+        return _na("autonomy L1-L5 with intent L0-L4")
+    ev = f"{_count(holds)} (condition, policy) cells at 100 %"
+    if not all(holds):
+        ev += f"; below: {_describe_cells(data, keys, holds)}"
+    failed = [k for k, h in zip(keys, holds, strict=True) if not h]
+    expl = (f"Failed approaches: {_outcome_counts(data, failed)}. Both policies hand control "
+            "back near the perceived bolt (conf_au < Gamma inside sigma_a of it), so a "
+            "failure means the tip stalled where (1 - alpha) x_t and alpha y_t cancel, "
+            "outside the success radius, for the stuck window.")
+    return _Outcome(verdict_all(holds), ev, expl, {"cells": len(keys), "at_100": sum(holds)})
+
+
+def _check_positive_under_20(data: _Data) -> _Outcome:
+    keys, holds = _success_cells(data, ("positive",), lambda r: r < PAPER_MIN_SUCCESS,
+                                 lambda i: i < 5, lambda a: a >= 1)
+    if not keys:
+        return _na("the positive policy at autonomy L1-L5 with intent L0-L4")
+    rates = [data.cells[k].rate for k in keys]
+    ev = (f"{_count(holds)} cells under 20 % (mean {_pct(float(np.mean(rates)))}, max "
+          f"{_pct(max(rates))})")
+    if not all(holds):
+        ev += f"; at or above 20 %: {_describe_cells(data, keys, holds)}"
+    stuck = _outcome_counts(data, keys)
+    expl = (f"Positive-policy failures: {stuck}. The positive policy succeeds when the "
+            "curved human path brings the tip within the success radius of the true bolt "
+            "before conf_in reaches 1 near the perceived bolt; small offsets (L1, 2 cm) "
+            "leave the true bolt close to the stall point.")
+    return _Outcome(verdict_all(holds), ev, expl,
+                    {"cells": len(keys), "under_20": sum(holds), "mean_rate": np.mean(rates)})
+
+
+def _check_l5_lowers(data: _Data) -> _Outcome:
+    if 5 not in data.intents or 0 not in data.autonomies:
+        return _na("intent L5 at autonomy L0")
+    lower = [i for i in data.intents if i < 5]
+    if not lower:
+        return _na("an intent level below L5")
+    ref = max(lower)
+    holds, parts = [], []
+    for p in PAPER_POLICIES:
+        hi, lo = data.cell(5, 0, p), data.cell(ref, 0, p)
+        if hi is None or lo is None:
+            continue
+        holds.append(hi.rate < lo.rate)
+        parts.append(f"{p} {_pct(lo.rate)} at L{ref} -> {_pct(hi.rate)} at L5")
+    if not holds:
+        return _na("the policies at intent L5 and a lower level, autonomy L0")
+    ev = "autonomy L0: " + "; ".join(parts)
+    expl = ("Our wrong-target period does not make approaches fail: the tip enters the "
+            "range D of the wrong bolt only after about (start distance - D)/A' s and then "
+            "needs another D/A' s (8 s with the default D = 0.2 m, A' = 25 mm/s) to reach it, so "
+            "even the "
+            "L5 period (10 s) ends before the robot has held the tip at the wrong bolt for "
+            "the stuck window; once the robot re-infers, every policy brings the tip to the "
+            "true bolt. The wrong period only lengthens the approach (see the completion "
+            "times). In this model the paper's L5 failures would need the tip to stall at "
+            "the wrong bolt, and with our speeds and stuck criterion it never gets there. "
+            "Failed approaches at i5_a0: "
+            f"{_outcome_counts(data, [(5, 0, p) for p in PAPER_POLICIES])}.")
+    return _Outcome(verdict_all(holds), ev, expl, {"reference_level": ref})
+
+
+def _check_bell_best(data: _Data) -> _Outcome:
+    conds = data.conditions()
+    if not conds:
+        return _na("conditions with all three policies")
+    holds, bad = [], []
+    for i, a in conds:
+        b = data.cells[(i, a, "bell")].rate
+        best = max(data.cells[(i, a, p)].rate for p in ("positive", "negative"))
+        holds.append(b >= best)
+        if b < best:
+            bad.append(f"{_c(i, a)} bell {_pct(b)} < {_pct(best)}")
+    ev = f"bell's rate >= both others' in {_count(holds)} conditions"
+    if bad:
+        ev += f"; beaten in {_list(bad)}"
+    expl = ("Where another policy beats the bell-shaped one, the bell-shaped policy's stall "
+            "point (where (1-alpha) x_t and alpha y_t cancel) lies outside the success "
+            "radius and the human cannot leave it within the stuck window.")
+    return _Outcome(verdict_all(holds), ev, expl, {"conditions": len(conds)})
+
+
+def _check_l5_bell_more(data: _Data) -> _Outcome:
+    conds = data.conditions(intent=lambda i: i == 5)
+    if not conds:
+        return _na("intent L5 with all three policies")
+    holds, parts = [], []
+    for i, a in conds:
+        b = data.cells[(i, a, "bell")].rate
+        others = {p: data.cells[(i, a, p)].rate for p in ("positive", "negative")}
+        holds.append(all(b > r for r in others.values()))
+        parts.append(f"a{a}: bell {_pct(b)}, neg {_pct(others['negative'])}, pos "
+                     f"{_pct(others['positive'])}")
+    ev = (f"intent L5: bell strictly more successful than both others in {_count(holds)} "
+          f"autonomy levels ({_list(parts, 6)})")
+    ties = sum(1 for i, a in conds if data.cells[(i, a, "bell")].rate
+               == data.cells[(i, a, "negative")].rate == 1.0)
+    expl = (f"In {ties} of {len(conds)} L5 conditions the bell-shaped and negative policies "
+            "both succeed in every approach, so neither can be more successful: the L5 "
+            "wrong-target period (10 s) does not cause failures in our model (see "
+            "success-intent-l5-lowers), and the positive policy's success at L5 depends on "
+            "the autonomy offset, not on the intent period.")
+    return _Outcome(verdict_all(holds), ev, expl, {"conditions": len(conds), "ties_at_100": ties})
+
+
+def _check_l5_rises_with_autonomy(data: _Data) -> _Outcome:
+    if 5 not in data.intents:
+        return _na("intent L5")
+    holds, parts, details = [], [], {}
+    lowest: list[float] = []
+    for p in ("negative", "bell"):
+        levels = [a for a in data.autonomies if (5, a, p) in data.cells]
+        if len(levels) < 2:
+            continue
+        rates = [data.cells[(5, a, p)].rate for a in levels]
+        rho = _spearman(levels, rates)
+        ok = rates[-1] > rates[0] and math.isfinite(rho) and rho > 0
+        holds.append(ok)
+        parts.append(f"{p}: " + ", ".join(f"a{a} {_pct(r)}" for a, r in
+                                          zip(levels, rates, strict=True))
+                     + f" (Spearman rho {_f(rho, '.2f')})")
+        details[p] = {"levels": levels, "rates": rates, "rho": rho}
+        lowest.append(min(rates))
+    if not holds:
+        return _na("two or more autonomy levels at intent L5")
+    ev = "intent L5: " + "; ".join(parts)
+    flat = all(r == 1.0 for r in lowest)
+    expl = ("At intent L5 both policies already succeed in every approach at every autonomy "
+            "level, so there is nothing to increase: the paper's L5 failures (the premise of "
+            "this finding) do not occur in our model (see success-intent-l5-lowers)."
+            if flat else
+            "The rates do not rise with the autonomy offset. In our model the offset changes "
+            "where the robot pulls the tip (the perceived bolt), not how long it follows the "
+            "wrong bolt, so it does not rescue approaches from the wrong-target period.")
+    return _Outcome(verdict_all(holds), ev, expl, details)
+
+
+def _spearman(x: Sequence[float], y: Sequence[float]) -> float:
+    if len(x) < 2 or len(set(y)) < 2 or len(set(x)) < 2:
+        return math.nan
+    return float(spearmanr(x, y).statistic)
+
+
+# --------------------------------------------------------------------------- completion time
+
+
+def _steps(levels: list[int]) -> list[tuple[int, int]]:
+    return list(zip(levels[:-1], levels[1:], strict=True))
+
+
+def _trend(data: _Data, p: str, direction: str, value: Callable[[_Cell], float],
+           shown: Callable[[int, int, str], bool]) -> tuple[int, int]:
+    """(rising steps, steps) of value along intent (fixed autonomy) or autonomy (fixed intent)."""
+    rises = total = 0
+    outer = data.autonomies if direction == "intent" else data.intents
+    inner = data.intents if direction == "intent" else data.autonomies
+    for o in outer:
+        for lo, hi in _steps(inner):
+            k1 = (lo, o) if direction == "intent" else (o, lo)
+            k2 = (hi, o) if direction == "intent" else (o, hi)
+            if not (shown(*k1, p) and shown(*k2, p)):
+                continue
+            v1, v2 = value(data.cells[(*k1, p)]), value(data.cells[(*k2, p)])
+            if not (math.isfinite(v1) and math.isfinite(v2)):
+                continue
+            total += 1
+            rises += v2 > v1
+    return rises, total
+
+
+def _check_time_rises(data: _Data) -> _Outcome:
+    holds, parts = [], []
+    for p in PAPER_POLICIES:
+        for direction in ("intent", "autonomy"):
+            r, n = _trend(data, p, direction, lambda c: c.time, data.time_shown)
+            if n == 0:
+                parts.append(f"{p}/{direction}: no steps")
+                continue
+            holds.append(2 * r > n)
+            parts.append(f"{p}/{direction}: {r}/{n} steps rise")
+    if not holds:
+        return _na("adjacent levels with completion times (success >= 20 %)")
+    ev = "median completion time between adjacent levels: " + "; ".join(parts)
+    expl = ("Along the intent levels the times rise less consistently than along the "
+            "autonomy levels: while the tip is farther than D from the wrong bolt (the first "
+            "~3 s from the home pose) the robot does not act (alpha = 0), so the L1 period "
+            "(2 s) changes nothing, and the bell-shaped policy's pull toward the wrong bolt "
+            "is weak (conf_in rises slowly for the large sigma_n of the high levels), so "
+            "its times change by a few control steps, within the set-to-set spread.")
+    return _Outcome(verdict_all(holds), ev, expl)
+
+
+def _check_negative_faster_low(data: _Data) -> _Outcome:
+    conds = data.conditions(("negative", "bell"), lambda i: i <= 1, lambda a: a <= 1)
+    if not conds:
+        return _na("intent and autonomy L0-L1")
+    holds, parts = [], []
+    for i, a in conds:
+        tn, tb = data.cells[(i, a, "negative")].time, data.cells[(i, a, "bell")].time
+        p = data.p(i, a, "completion_time", "negative")
+        ok = math.isfinite(tn) and math.isfinite(tb) and tn < tb and data.significant(p)
+        holds.append(ok)
+        parts.append(f"{_c(i, a)} neg {_f(tn, '.2f')} s vs bell {_f(tb, '.2f')} s ({_pv(p)})")
+    ev = f"negative faster and significant in {_count(holds)}: " + "; ".join(parts)
+    n_faster = sum(1 for i, a in conds if data.cells[(i, a, "negative")].time
+                   < data.cells[(i, a, "bell")].time)
+    expl = (f"The negative policy's median is faster in {n_faster} of {len(conds)} of these "
+            "conditions, by a few control steps only: both policies act only inside D of "
+            "the perceived bolt, and there, at low uncertainty, the bell-shaped alpha "
+            "(conf_in with a = 1 - (sigma_n - D)^2 / E, 0.2 at sigma_n = 0 by default, times "
+            "conf_au near 1) is close to 1 everywhere except the outer few centimetres of "
+            "D, so the negative policy's head start is a fraction of a second, too small "
+            "for p < 0.01 at this number of approaches.")
+    return _Outcome(verdict_all(holds), ev, expl)
+
+
+def _bell_vs_negative_times(data: _Data) -> tuple[list[tuple[int, int]], list[bool]]:
+    conds = [(i, a) for i, a in data.conditions(("negative", "bell"))
+             if data.time_shown(i, a, "negative") and data.time_shown(i, a, "bell")]
+    faster = [data.cells[(i, a, "bell")].time < data.cells[(i, a, "negative")].time
+              for i, a in conds]
+    return conds, faster
+
+
+def _check_bell_faster_count(data: _Data) -> _Outcome:
+    conds, faster = _bell_vs_negative_times(data)
+    if not conds:
+        return _na("conditions with completion times of both policies")
+    n, k = len(conds), sum(faster)
+    expected = 22 / 36 * n
+    tol = COUNT_TOLERANCE / 36 * n
+    if abs(k - expected) <= tol:
+        verdict = "yes"
+    elif 2 * k > n:
+        verdict = "partly"
+    else:
+        verdict = "no"
+    ev = (f"bell's median completion time shorter than negative's in {k} of {n} conditions "
+          f"(paper: 22 of 36; {22 / 36 * n:.1f} expected of {n})")
+    expl = ("The bell-shaped policy is faster in fewer conditions than in the paper: in "
+            "our model the negative policy's pull toward the perceived or the wrong bolt "
+            "costs it less time (the wrong-target period ends before the tip reaches the "
+            "wrong bolt), and at low uncertainty the two policies' medians differ by a few "
+            "control steps, so their order there is decided by the set-to-set spread."
+            if k < expected else
+            "The bell-shaped policy is faster in more conditions than in the paper: at low "
+            "uncertainty the negative policy's advantage is a few control steps (see "
+            "time-negative-faster-when-low), so conditions where the paper's negative policy "
+            "was faster become ties decided by the set-to-set spread; at higher uncertainty "
+            "the negative policy's strong pull toward the perceived or the wrong bolt "
+            "(alpha = conf_au, near 1 far from it) costs it time, as in the paper.")
+    return _Outcome(verdict, ev, expl, {"bell_faster": k, "conditions": n,
+                                        "expected": expected, "tolerance": tol})
+
+
+def _check_bell_efficient_overall(data: _Data) -> _Outcome:
+    t = data.table
+    ok = t["success"] & t["completion_time"].notna()
+    tb = t.loc[ok & (t["policy"] == "bell"), "completion_time"]
+    tn = t.loc[ok & (t["policy"] == "negative"), "completion_time"]
+    if not len(tb) or not len(tn):
+        return _na("completion times of the bell-shaped and negative policies")
+    mb, mn = float(tb.median()), float(tn.median())
+    p = float(mannwhitneyu(tb, tn, alternative="two-sided").pvalue)
+    verdict = "yes" if mb < mn else "no"
+    ev = (f"median over all successful approaches: bell {mb:.2f} s (n={len(tb)}), negative "
+          f"{mn:.2f} s (n={len(tn)}); pooled two-sided Mann-Whitney p={p:.2g}")
+    expl = ("Pooled over the conditions, the negative policy is as fast or faster: its "
+            "straight pull toward the perceived bolt saves time far from the target and "
+            "costs little near it, because conf_au returns control within about sigma_a.")
+    return _Outcome(verdict, ev, expl, {"bell": mb, "negative": mn, "p": p})
+
+
+def _check_negative_advantage_shrinks(data: _Data) -> _Outcome:
+    def gap(i: int, a: int) -> float:
+        if not (data.time_shown(i, a, "bell") and data.time_shown(i, a, "negative")):
+            return math.nan
+        return data.cells[(i, a, "bell")].time - data.cells[(i, a, "negative")].time
+
+    holds, parts = [], []
+    for i in data.intents:
+        levels = [a for a in data.autonomies if math.isfinite(gap(i, a))]
+        if len(levels) >= 2:
+            g0, g1 = gap(i, levels[0]), gap(i, levels[-1])
+            holds.append(g1 < g0)
+            parts.append(f"i{i}: a{levels[0]} {g0:+.2f} -> a{levels[-1]} {g1:+.2f}")
+    for a in data.autonomies:
+        levels = [i for i in data.intents if math.isfinite(gap(i, a))]
+        if len(levels) >= 2:
+            g0, g1 = gap(levels[0], a), gap(levels[-1], a)
+            holds.append(g1 < g0)
+            parts.append(f"a{a}: i{levels[0]} {g0:+.2f} -> i{levels[-1]} {g1:+.2f}")
+    if not holds:
+        return _na("two or more levels with both policies' completion times")
+    ev = (f"bell minus negative median time (s) shrinks from the lowest to the highest level "
+          f"in {_count(holds)} rows/columns: {_list(parts, 12)}")
+    expl = ("Where the gap does not shrink, the two medians differ by a few control steps "
+            "(0.05 s each) and the difference is within the set-to-set spread of Theta.")
+    return _Outcome(verdict_all(holds), ev, expl)
+
+
+def _larger_high_intent_steps(data: _Data, policies: Sequence[str], value: Callable[[_Cell], float],
+                              shown: Callable[[int, int, str], bool], sign: float,
+                              what: str) -> _Outcome:
+    need = {0, 1, 2, 3, 4, 5}
+    if not need <= set(data.intents):
+        return _na("all six intent levels (L0-L5)")
+    holds, parts = [], []
+    details: dict[str, Any] = {}
+    for p in policies:
+        inc = []
+        for lo in range(5):
+            diffs = [sign * (value(data.cells[(lo + 1, a, p)]) - value(data.cells[(lo, a, p)]))
+                     for a in data.autonomies
+                     if shown(lo, a, p) and shown(lo + 1, a, p)]
+            diffs = [d for d in diffs if math.isfinite(d)]
+            inc.append(float(np.mean(diffs)) if diffs else math.nan)
+        if not all(math.isfinite(v) for v in inc):
+            continue
+        early = max(inc[:3])
+        holds.extend([inc[3] > early, inc[4] > early])
+        details.setdefault("failing", []).extend(
+            f"{p} L{k}->L{k + 1}" for k in (3, 4) if not inc[k] > early)
+        parts.append(f"{p}: " + ", ".join(f"L{k}->L{k + 1} {v:+.3f}" for k, v in enumerate(inc)))
+        details[p] = inc
+    details.setdefault("failing", [])
+    if not holds:
+        return _na(f"{what} at every intent level")
+    ev = (f"mean {what} per intent step (over autonomy levels): " + "; ".join(parts)
+          + f"; L3->L4 and L4->L5 exceed every earlier step in {_count(holds)}")
+    return _Outcome(verdict_all(holds), ev, "", details)
+
+
+def _check_time_steps_high_intent(data: _Data) -> _Outcome:
+    out = _larger_high_intent_steps(data, ("negative", "bell"), lambda c: c.time,
+                                    data.time_shown, 1.0, "completion-time increase (s)")
+    failing = out.details.get("failing", [])
+    expl = (f"Not larger: {_list(failing) or 'none'}. The bell-shaped policy adapts to the "
+            "intent uncertainty: the calibrated sigma_n grows with the level, so "
+            "a = 1 - (sigma_n - D)^2 / E grows (with the defaults about 0.2 at L0, 0.87 at L5) "
+            "and conf_in "
+            "rises more slowly, which weakens its pull toward the wrong bolt exactly at the "
+            "high levels; its completion time then changes by a few control steps per level, "
+            "within the set-to-set spread. The negative policy (alpha = conf_au, blind to "
+            "sigma_n) follows the wrong bolt fully inside D, and its increments do grow at "
+            "the high levels.")
+    return _Outcome(out.verdict, out.evidence, expl if out.verdict != "n/a"
+                    else out.explanation, out.details)
+
+
+# --------------------------------------------------------------------------- helpfulness
+
+_STALL_HELP = (
+    "With autonomy uncertainty the positive policy stalls at the perceived bolt. For "
+    "sigma_n > 0, conf_in(0) = erf(1/a) < 1 leaves the human a small share, so the tip "
+    "stops a fraction of a millimetre from the perceived bolt, where alpha y_t cancels "
+    "(1 - alpha) x_t: the robot's input points against the human's, who points roughly "
+    "at the true bolt. H_t = alpha cos(y_t, v_cT) ignores the input's magnitude (under "
+    "1 mm/s there), so it is about -alpha, near -1, for the whole stuck window, and the "
+    "positive policy's mean helpfulness falls below the bell-shaped one's. (At intent L0, "
+    "a = 0.2 (the defaults) gives alpha = 1 at the bolt, y_t = 0 and H_t = 0 instead.)")
+
+
+def _check_help_negative_highest(data: _Data) -> _Outcome:
+    conds = data.conditions()
+    if not conds:
+        return _na("conditions with all three policies")
+    holds, bad = [], []
+    for i, a in conds:
+        n = data.cells[(i, a, "negative")].help
+        o = max(data.cells[(i, a, p)].help for p in ("positive", "bell"))
+        holds.append(n > o)
+        if not n > o:
+            bad.append(f"{_c(i, a)} neg {_f(n)} vs {_f(o)}")
+    ev = f"negative's median helpfulness above both others' in {_count(holds)} conditions"
+    if bad:
+        ev += f"; not in {_list(bad)}"
+    expl = ("Where the negative policy is not the most helpful, the positive one is, at low "
+            "intent levels: with sigma_n = 0, conf_in (a = 0.2 by default) is close to 1 over most "
+            "of D, "
+            "and the positive policy's stall is then exactly at the perceived bolt, where "
+            "y_t = 0 and H_t = 0 (not negative), so its helpfulness before the stall is that "
+            "of a robot in full control, while the negative policy's alpha falls below "
+            "Gamma within sigma_a of the perceived bolt.")
+    return _Outcome(verdict_all(holds), ev, expl)
+
+
+def _check_help_bell_lowest(data: _Data) -> _Outcome:
+    conds = data.conditions()
+    if not conds:
+        return _na("conditions with all three policies")
+    lowest = [data.cells[(i, a, "bell")].help
+              <= min(data.cells[(i, a, p)].help for p in ("positive", "negative"))
+              for i, a in conds]
+    k = sum(lowest)
+    pos_lowest = [(i, a) for i, a in conds
+                  if data.cells[(i, a, "positive")].help < data.cells[(i, a, "bell")].help]
+    ev = (f"bell's median helpfulness the lowest (ties count) in {k} of {len(conds)} "
+          f"conditions; the positive policy is lower than bell in {len(pos_lowest)}")
+    if pos_lowest:
+        i, a = pos_lowest[0]
+        ev += (f" (e.g. {_c(i, a)}: positive {_f(data.cells[(i, a, 'positive')].help)}, bell "
+               f"{_f(data.cells[(i, a, 'bell')].help)})")
+    expl = _STALL_HELP
+    return _Outcome(verdict_most(k, len(conds)), ev, expl,
+                    {"bell_lowest": k, "conditions": len(conds),
+                     "positive_below_bell": len(pos_lowest)})
+
+
+def _check_help_positive_equals_bell(data: _Data) -> _Outcome:
+    conds = data.conditions(autonomy=lambda a: a == 0)
+    if not conds:
+        return _na("autonomy L0 with all three policies")
+    holds, parts = [], []
+    for i, a in conds:
+        pp = data.p(i, a, "helpfulness", "positive")
+        pn = data.p(i, a, "helpfulness", "negative")
+        hn, hb = data.cells[(i, a, "negative")].help, data.cells[(i, a, "bell")].help
+        holds.append(data.same(pp))
+        holds.append(hn > hb and data.significant(pn))
+        parts.append(f"i{i}: pos vs bell {_pv(pp)}, neg {_f(hn)} vs bell {_f(hb)} {_pv(pn)}")
+    ev = (f"autonomy L0: positive = bell and negative significantly higher in "
+          f"{_count(holds)} checks; " + _list(parts, 6))
+    expl = ("With sigma_a = 0, conf_au = 1 for every d > 0, so the positive and bell-shaped "
+            "policies are the same function and equal by construction; where the negative "
+            "policy is not significantly more helpful, its extra pull (alpha = 1 inside D) "
+            "adds little because the tip is inside D only for the last D/A' seconds.")
+    return _Outcome(verdict_all(holds), ev, expl)
+
+
+def _check_help_autonomy_lowers(data: _Data) -> _Outcome:
+    if 0 not in data.autonomies or len(data.autonomies) < 2:
+        return _na("autonomy L0 and a higher level")
+    holds, bad = [], []
+    for p in PAPER_POLICIES:
+        for i in data.intents:
+            base = data.cell(i, 0, p)
+            if base is None:
+                continue
+            for a in data.autonomies[1:]:
+                c = data.cell(i, a, p)
+                if c is None:
+                    continue
+                holds.append(c.help < base.help)
+                if not c.help < base.help:
+                    bad.append(f"{p} {_c(i, a)} {_f(c.help)} vs a0 {_f(base.help)}")
+    if not holds:
+        return _na("cells at autonomy L0 and above")
+    ev = f"median helpfulness below the autonomy-L0 value in {_count(holds)} cells"
+    if bad:
+        ev += f"; not in {_list(bad)}"
+    expl = ("Where helpfulness does not fall, the wrong-target period dominates (high intent "
+            "levels): the robot's pull toward the wrong bolt already lowers H_t at autonomy "
+            "L0, and a small offset adds less to that than the set-to-set spread.")
+    return _Outcome(verdict_all(holds), ev, expl)
+
+
+def _check_help_gap_shrinks(data: _Data) -> _Outcome:
+    holds, parts = [], []
+    for i in data.intents:
+        levels = [a for a in data.autonomies if all((i, a, p) in data.cells
+                                                    for p in ("negative", "bell"))]
+        if len(levels) < 2 or levels[0] != 0:
+            continue
+
+        def g(a: int, i: int = i) -> float:
+            return data.cells[(i, a, "negative")].help - data.cells[(i, a, "bell")].help
+
+        holds.append(g(levels[-1]) < g(0))
+        parts.append(f"i{i}: a0 {g(0):+.3f} -> a{levels[-1]} {g(levels[-1]):+.3f}")
+    if not holds:
+        return _na("autonomy L0 and a higher level with both policies")
+    ev = f"negative minus bell median helpfulness shrinks in {_count(holds)}: " + \
+        _list(parts, 6)
+    expl = ("Where the gap grows, the negative policy's pull (alpha = conf_au, large far "
+            "from the perceived bolt) still points roughly at the true bolt, while the "
+            "bell-shaped policy's alpha is cut by conf_in far from it, so its H_t stays "
+            "small whatever the offset.")
+    return _Outcome(verdict_all(holds), ev, expl)
+
+
+def _check_help_same_low(data: _Data) -> _Outcome:
+    conds = data.conditions(("positive", "bell"), lambda i: i <= 1, lambda a: a <= 1)
+    if not conds:
+        return _na("intent and autonomy L0-L1")
+    holds, parts = [], []
+    for i, a in conds:
+        p = data.p(i, a, "helpfulness", "positive")
+        holds.append(data.same(p))
+        parts.append(f"{_c(i, a)} {_pv(p)}")
+    ev = f"positive vs bell helpfulness not significant in {_count(holds)}: " + ", ".join(parts)
+    expl = ("At autonomy L1 (2 cm offset) the positive policy already stalls near the "
+            "perceived bolt (see success-positive-under-20), and the stall's H_t of about -1 "
+            "(robot input against the human's) separates it from the bell-shaped policy.")
+    return _Outcome(verdict_all(holds), ev, expl)
+
+
+def _check_help_bell_below_positive(data: _Data) -> _Outcome:
+    conds = data.conditions(("positive", "bell"), lambda i: True, lambda a: a >= 1)
+    conds = [(i, a) for i, a in conds if i >= 2 or a >= 2]
+    if not conds:
+        return _na("conditions with autonomy >= L1 outside the low block (both < L2)")
+    holds = [data.cells[(i, a, "bell")].help < data.cells[(i, a, "positive")].help
+             for i, a in conds]
+    ex = conds[-1]
+    ev = (f"bell's median helpfulness below positive's in {_count(holds)} conditions "
+          f"(e.g. {_c(*ex)}: bell {_f(data.cells[(*ex, 'bell')].help)}, positive "
+          f"{_f(data.cells[(*ex, 'positive')].help)})")
+    expl = _STALL_HELP
+    return _Outcome(verdict_all(holds), ev, expl)
+
+
+def _check_help_spread(data: _Data) -> _Outcome:
+    if 0 not in data.autonomies or len(data.autonomies) < 2:
+        return _na("autonomy L0 and a higher level")
+    holds, parts = [], []
+    for p in PAPER_POLICIES:
+        ratios = []
+        for i in data.intents:
+            base = data.cell(i, 0, p)
+            higher = [data.cells[(i, a, p)].help_iqr for a in data.autonomies[1:]
+                      if (i, a, p) in data.cells]
+            if base is None or not higher:
+                continue
+            m = float(np.mean(higher))
+            ok = m >= SPREAD_FACTOR * base.help_iqr and m > 0
+            holds.append(ok)
+            ratios.append(m / base.help_iqr if base.help_iqr > 0 else math.inf)
+        if ratios:
+            parts.append(f"{p}: IQR ratio " + ", ".join(_f(r, '.1f') if math.isfinite(r)
+                                                         else "inf" for r in ratios))
+    if not holds:
+        return _na("helpfulness spreads at autonomy L0 and above")
+    ev = (f"mean IQR of helpfulness at autonomy L1-L5 >= {SPREAD_FACTOR:g} x the L0 IQR in "
+          f"{_count(holds)} (policy, intent) pairs; " + "; ".join(parts))
+    expl = ("The offset's random direction turns the robot's input away from the true bolt "
+            "by only about atan(offset / distance), which is small while alpha is large (far "
+            "from the bolt), and near the bolt conf_au < Gamma cuts alpha; the per-approach "
+            "mean helpfulness therefore spreads less than twofold in part of the (policy, "
+            "intent) pairs, where Theta (per set) and, at intent >= L2, the choice of wrong "
+            "bolt already spread it at autonomy L0.")
+    return _Outcome(verdict_all(holds), ev, expl)
+
+
+# --------------------------------------------------------------------------- friendliness
+
+
+def _check_friend_bell_highest(data: _Data) -> _Outcome:
+    conds = data.conditions()
+    if not conds:
+        return _na("conditions with all three policies")
+    holds, bad = [], []
+    for i, a in conds:
+        fb = data.cells[(i, a, "bell")].friend
+        for p in ("positive", "negative"):
+            if p == "positive" and a == 0:
+                continue  # the paper: the same at autonomy L0 (see friend-positive-equals-bell)
+            fo = data.cells[(i, a, p)].friend
+            pv = data.p(i, a, "friendliness", p)
+            ok = fb > fo and data.significant(pv)
+            holds.append(ok)
+            if not ok:
+                bad.append(f"{_c(i, a)} bell {_f(fb)} vs {p} {_f(fo)} ({_pv(pv)})")
+    if not holds:
+        return _na("comparisons of bell with another policy")
+    ev = f"bell higher and significantly different in {_count(holds)} comparisons"
+    if bad:
+        ev += f"; not in {_list(bad)}"
+    n_ap = min((c.n for c in data.cells.values()), default=0)
+    expl = ("Where the difference to the negative policy is not significant, both policies "
+            "follow the human almost everywhere (medians near 1) and differ by a few "
+            "hundredths: the negative policy overrides the human only inside D of the "
+            "perceived bolt, where the robot's straight path and the human's curved one "
+            "nearly agree (theta_t shrinks with the distance), and gives control back within "
+            f"sigma_a. With {n_ap} approaches per policy and condition such differences "
+            "do not reach p < 0.01.")
+    return _Outcome(verdict_all(holds), ev, expl)
+
+
+def _check_friend_positive_equals_bell(data: _Data) -> _Outcome:
+    conds = data.conditions(autonomy=lambda a: a == 0)
+    if not conds:
+        return _na("autonomy L0 with all three policies")
+    holds, parts = [], []
+    for i, a in conds:
+        pp = data.p(i, a, "friendliness", "positive")
+        pn = data.p(i, a, "friendliness", "negative")
+        fb, fn = data.cells[(i, a, "bell")].friend, data.cells[(i, a, "negative")].friend
+        holds.append(data.same(pp))
+        holds.append(fb > fn and fb - fn < SLIGHT and data.significant(pn))
+        parts.append(f"i{i}: pos vs bell {_pv(pp)}; bell {_f(fb)} - neg {_f(fn)} = "
+                     f"{fb - fn:+.3f} ({_pv(pn)})")
+    ev = (f"autonomy L0: positive = bell, and both slightly (< {SLIGHT:g}) and significantly "
+          f"above negative, in {_count(holds)} checks; " + _list(parts, 6))
+    expl = ("Without autonomy offset the negative policy (alpha = conf_au = 1 inside D) "
+            "overrides the human only inside D, where the straight robot path and the "
+            "human's curved path still almost agree (theta_t shrinks with the distance), "
+            "so its friendliness is within a few hundredths of the bell-shaped policy's "
+            "and needs many approaches to differ significantly; at high intent levels the "
+            "wrong-target pull makes the gap larger than slight.")
+    return _Outcome(verdict_all(holds), ev, expl)
+
+
+def _check_friend_autonomy_drops_positive(data: _Data) -> _Outcome:
+    if 0 not in data.autonomies or len(data.autonomies) < 2:
+        return _na("autonomy L0 and a higher level")
+    holds, parts = [], []
+    for i in data.intents:
+        levels = [a for a in data.autonomies if (i, a, "positive") in data.cells]
+        if len(levels) < 2 or levels[0] != 0:
+            continue
+        f = [data.cells[(i, a, "positive")].friend for a in levels]
+        first = f[0] - f[1]
+        later = [f[k] - f[k + 1] for k in range(1, len(f) - 1)]
+        holds.append(first >= GREAT)
+        holds.append(all(d < first for d in later))
+        parts.append(f"i{i}: a0->a{levels[1]} -{first:.3f}, later steps "
+                     + (", ".join(f"{-d:+.3f}" for d in later) or "none"))
+    if not holds:
+        return _na("the positive policy at autonomy L0 and above")
+    ev = (f"positive's median friendliness drops >= {GREAT:g} at the first autonomy level and "
+          f"less after, in {_count(holds)} checks; " + _list(parts, 6))
+    expl = ("The positive policy's friendliness falls wherever it stalls: during the stall "
+            "m_t is about 0 while the human pushes, so F_t = -1 for the stuck window; the "
+            "later levels add further drops because a larger offset makes the stall begin "
+            "earlier in the approach.")
+    return _Outcome(verdict_all(holds), ev, expl)
+
+
+def _check_friend_flat_neg_bell(data: _Data) -> _Outcome:
+    if 0 not in data.autonomies or len(data.autonomies) < 2:
+        return _na("autonomy L0 and a higher level")
+    holds, bad, worst = [], [], 0.0
+    for p in ("negative", "bell"):
+        for i in data.intents:
+            if i > 4 or (i, 0, p) not in data.cells:
+                continue
+            base = data.cells[(i, 0, p)].friend
+            vals = [data.cells[(i, a, p)].friend for a in data.autonomies[1:]
+                    if (i, a, p) in data.cells]
+            if not vals:
+                continue
+            decline = base - min(vals)
+            worst = max(worst, decline)
+            holds.append(decline < HARDLY)
+            if decline >= HARDLY:
+                bad.append(f"{p} i{i} -{decline:.3f}")
+    if not holds:
+        return _na("negative/bell at intent L0-L4 and several autonomy levels")
+    ev = (f"largest decline of the median from autonomy L0 below {HARDLY:g} in "
+          f"{_count(holds)} (policy, intent) pairs (largest {worst:.3f})")
+    if bad:
+        ev += f"; not in {_list(bad)}"
+    expl = ("Where the decline is visible, the negative policy pulls the tip toward the "
+            "perceived bolt inside D and the human's input points elsewhere for more steps "
+            "the larger the offset, so F_t = cos(x_t, m_t) falls with the offset.")
+    return _Outcome(verdict_all(holds), ev, expl)
+
+
+def _check_friend_positive_least(data: _Data) -> _Outcome:
+    conds = data.conditions(autonomy=lambda a: a >= 1)
+    if not conds:
+        return _na("autonomy L1-L5 with all three policies")
+    holds, bad = [], []
+    for i, a in conds:
+        fp = data.cells[(i, a, "positive")].friend
+        pb = data.p(i, a, "friendliness", "positive")
+        pn = data.mwu(i, a, "friendliness", "positive", "negative")
+        for other, pv in (("bell", pb), ("negative", pn)):
+            fo = data.cells[(i, a, other)].friend
+            ok = fp < fo and data.significant(pv)
+            holds.append(ok)
+            if not ok:
+                bad.append(f"{_c(i, a)} pos {_f(fp)} vs {other} {_f(fo)} ({_pv(pv)})")
+    ev = (f"positive less friendly than bell and negative, significantly (positive vs "
+          f"negative: an extra two-sided Mann-Whitney U), in {_count(holds)} comparisons")
+    if bad:
+        ev += f"; not in {_list(bad)}"
+    n_ap = min((c.n for c in data.cells.values()), default=0)
+    expl = ("The positive policy's median is the lowest in these conditions, but with "
+            f"{n_ap} approaches per policy and condition the Mann-Whitney p does not always "
+            "reach 0.01: its per-approach friendliness depends on when the stall starts "
+            "(F_t = -1 while m_t is about 0), which varies widely with Theta and the offset "
+            "direction.")
+    return _Outcome(verdict_all(holds), ev, expl)
+
+
+def _check_friend_steps_high_intent(data: _Data) -> _Outcome:
+    out = _larger_high_intent_steps(data, PAPER_POLICIES, lambda c: c.friend,
+                                    lambda i, a, p: (i, a, p) in data.cells, -1.0,
+                                    "friendliness decline")
+    failing = out.details.get("failing", [])
+    expl = (f"Not larger: {_list(failing) or 'none'}. The friendliness declines with the "
+            "intent period come from the robot pulling toward the wrong bolt inside D. The "
+            "bell-shaped and positive policies weaken that pull as the calibrated sigma_n "
+            "grows (conf_in with a larger a rises more slowly), so their declines per level "
+            "are a few thousandths; the positive policy's friendliness at autonomy >= L1 is "
+            "set by its stall at the perceived bolt, not by the intent period. The negative "
+            "policy, blind to sigma_n, shows the larger declines at the high levels.")
+    return _Outcome(out.verdict, out.evidence, expl if out.verdict != "n/a"
+                    else out.explanation, out.details)
+
+
+def _check_friend_advantage_grows(data: _Data) -> _Outcome:
+    holds, parts = [], []
+    for a in data.autonomies:
+        levels = [i for i in data.intents if all((i, a, p) in data.cells
+                                                 for p in ("negative", "bell"))]
+        if len(levels) < 2:
+            continue
+
+        def g(i: int, a: int = a) -> float:
+            return data.cells[(i, a, "bell")].friend - data.cells[(i, a, "negative")].friend
+
+        holds.append(g(levels[-1]) > g(levels[0]))
+        parts.append(f"a{a}: i{levels[0]} {g(levels[0]):+.3f} -> i{levels[-1]} "
+                     f"{g(levels[-1]):+.3f}")
+    if not holds:
+        return _na("two or more intent levels with both policies")
+    lo = (data.intents[0], data.autonomies[0])
+    if all((*lo, p) in data.cells for p in ("negative", "bell")):
+        g0 = data.cells[(*lo, "bell")].friend - data.cells[(*lo, "negative")].friend
+        holds.append(abs(g0) < SLIGHT)
+        parts.insert(0, f"small at {_c(*lo)}: {g0:+.3f}")
+    ev = (f"bell minus negative median friendliness small at low uncertainty and larger at "
+          f"the highest intent level in {_count(holds)}: " + _list(parts, 8))
+    expl = ("Where the advantage does not grow with the intent period, the negative "
+            "policy's pull toward the wrong bolt is cut short by re-inference before it "
+            "makes many steps disagree with the human (see success-intent-l5-lowers).")
+    return _Outcome(verdict_all(holds), ev, expl)
+
+
+# --------------------------------------------------------------------------- illustration
+
+
+def _check_illus_positive_stuck(data: _Data) -> _Outcome:
+    illus = data.illus
+    assert illus is not None
+    run = illus.runs.get("positive")
+    if run is None:
+        return _na("the positive policy in the illustration")
+    end = np.asarray(run.steps["tip"])[-1]
+    to_nominal = float(np.linalg.norm(end - illus.nominal))
+    to_true = float(np.linalg.norm(end - illus.target))
+    holds = [run.outcome == "stuck", to_nominal < to_true]
+    ev = (f"positive: {run.outcome} after {run.duration:.2f} s, ending {1000 * to_nominal:.1f} "
+          f"mm from the nominal and {1000 * to_true:.1f} mm from the true target")
+    expl = ("The positive policy does not stall at the nominal target here: the human's "
+            "input wins before conf_in approaches 1.")
+    return _Outcome(verdict_all(holds), ev, expl,
+                    {"outcome": run.outcome, "to_nominal_m": to_nominal, "to_true_m": to_true})
+
+
+def _check_illus_times(data: _Data) -> _Outcome:
+    illus = data.illus
+    assert illus is not None
+    neg, bell = illus.runs.get("negative"), illus.runs.get("bell")
+    if neg is None or bell is None:
+        return _na("the negative and bell-shaped policies in the illustration")
+    tn, tb = neg.completion_time, bell.completion_time
+    holds = [neg.outcome == "success", bell.outcome == "success",
+             math.isfinite(tn) and math.isfinite(tb) and tn < tb,
+             math.isfinite(tn) and abs(tn - 8.1) <= TIME_TOLERANCE * 8.1,
+             math.isfinite(tb) and abs(tb - 8.8) <= TIME_TOLERANCE * 8.8]
+    ev = (f"negative {neg.outcome} in {neg.duration:.2f} s, bell {bell.outcome} in "
+          f"{bell.duration:.2f} s (paper: 8.1 s and 8.8 s); {_count(holds)} checks hold")
+    start_d = float(np.linalg.norm(illus.nominal))
+    a_neg0 = float(neg.steps["alpha"][0])
+    if a_neg0 == 0.0:
+        start = (f"The nominal target is {1000 * start_d:.0f} mm from the start, beyond D "
+                 "(0.2 m by default, the largest D that gives the positive and bell-shaped "
+                 "policies alpha = 0 at the start, as the paper's Fig. 15b shows), so the "
+                 "negative policy also starts with alpha = 0 and gets no head start; ")
+    else:
+        start = (f"D exceeds the start distance to the nominal target ({1000 * start_d:.0f} "
+                 f"mm), so the negative policy acts from the start (alpha {a_neg0:.2f}), and "
+                 "so do the others; ")
+    expl = (start + "inside D the negative alpha (conf_au) and the bell-shaped one "
+            "(conf_in x conf_au) both follow the robot's straight path, and their times "
+            f"differ by {abs(tn - tb) if math.isfinite(tn - tb) else math.nan:.2f} s. A' was "
+            "chosen so that this approach takes about 8-9 s with the defaults, so the "
+            "absolute times are a calibration, not a test.")
+    return _Outcome(verdict_all(holds), ev, expl, {"negative_s": tn, "bell_s": tb})
+
+
+def _check_illus_start(data: _Data) -> _Outcome:
+    illus = data.illus
+    assert illus is not None
+    runs = illus.runs
+    if not all(p in runs for p in PAPER_POLICIES):
+        return _na("all three policies in the illustration")
+    a_pos, a_bell = float(runs["positive"].steps["alpha"][0]), float(runs["bell"].steps["alpha"][0])
+    h_neg, f_neg = float(runs["negative"].H[0]), float(runs["negative"].F[0])
+    holds = [a_pos == 0.0, a_bell == 0.0, h_neg >= NEAR_ONE, abs(f_neg - 0.5) <= AROUND]
+    ev = (f"at the start: alpha positive {a_pos:.3f}, bell {a_bell:.3f}; negative "
+          f"H {h_neg:.3f} (paper: near 1), F {f_neg:.3f} (paper: about 0.5)")
+    start_d = float(np.linalg.norm(illus.nominal))
+    a_neg0 = float(runs["negative"].steps["alpha"][0])
+    if a_neg0 == 0.0:
+        start = (f"At the start the nominal target is {1000 * start_d:.0f} mm away, beyond D "
+                 "(0.2 m by default), so every policy (the negative one too) gives alpha = 0: "
+                 "the robot does not act, H = 0 and F = 1. The paper's negative policy acting "
+                 "at the start needs D above the start distance, which would also make the "
+                 "positive and bell-shaped alphas positive there, against the same figure. ")
+    else:
+        start = (f"D exceeds the start distance to the nominal target ({1000 * start_d:.0f} "
+                 f"mm), so the positive and bell-shaped policies also act at the start (alpha "
+                 f"{a_pos:.2f} and {a_bell:.2f}), against the paper's figure. ")
+    expl = (start + "Even with the robot in full control at the start, F = cos(x_t, m_t) "
+            "with m_t = y_t would be cos(Theta -/+ the offset's angle), "
+            f"{_cos_pair(illus.Theta_deg, illus.offset)} for Theta = mu_theta, not 0.5 (which "
+            "needs a 60 degree angle between the inputs).")
+    return _Outcome(verdict_all(holds), ev, expl,
+                    {"alpha_positive": a_pos, "alpha_bell": a_bell, "H_negative": h_neg,
+                     "F_negative": f_neg})
+
+
+def _cos_pair(theta_deg: float, offset: float) -> str:
+    off = math.atan2(offset, 0.2)
+    lo, hi = sorted(math.cos(math.radians(theta_deg) + s * off) for s in (1.0, -1.0))
+    return f"{lo:.2f}-{hi:.2f}"
+
+
+def _check_illus_friendliness_gap(data: _Data) -> _Outcome:
+    illus = data.illus
+    assert illus is not None
+    neg, bell = illus.runs.get("negative"), illus.runs.get("bell")
+    if neg is None or bell is None:
+        return _na("the negative and bell-shaped policies in the illustration")
+    gap = float(np.mean(bell.F)) - float(np.mean(neg.F))
+    holds = [abs(gap - 0.1) <= 0.05]
+    ev = (f"mean friendliness bell {float(np.mean(bell.F)):.3f}, negative "
+          f"{float(np.mean(neg.F)):.3f}: difference {gap:+.3f} (paper: 0.1, within 0.05)")
+    expl = ("Our negative policy starts with alpha = 0 (the nominal target is beyond D at "
+            "the start, see illus-start-step), so it overrides the human for fewer steps "
+            "than the paper's and its friendliness is close to the bell-shaped policy's.")
+    return _Outcome(verdict_all(holds), ev, expl, {"gap": gap})
+
+
+# --------------------------------------------------------------------------- the list
+
+
+def _finding(id: str, section: str, statement: str, rule: str,
+             check: Callable[[_Data], _Outcome], needs: str = "sweep") -> Finding:
+    return Finding(id=id, section=section, statement=statement, rule=rule, needs=needs,
+                   _check=check)
+
+
+_ALL = ("yes if it holds in every case, partly if in at least half, else no")
+
+FINDINGS: tuple[Finding, ...] = (
+    _finding(
+        "success-100-no-autonomy", SECTION_SUCCESS,
+        "\"When no autonomy uncertainty was present and the intent uncertainty was not high "
+        "(less than L5), three policies achieved a success rate of 100%.\"",
+        f"Each policy's success rate is exactly 100 % at autonomy L0, intent L0-L4; cases: "
+        f"(condition, policy) cells; {_ALL}.",
+        _check_all_100_no_autonomy),
+    _finding(
+        "success-100-negative-bell-with-autonomy", SECTION_SUCCESS,
+        "\"The negative and bell-shaped policies continued to have a success rate of 100% "
+        "when the autonomy uncertainty increased from L1 to L5.\" (intent < L5)",
+        f"Negative and bell success rates exactly 100 % at autonomy L1-L5, intent L0-L4; "
+        f"cases: (condition, policy) cells; {_ALL}.",
+        _check_neg_bell_100),
+    _finding(
+        "success-positive-under-20", SECTION_SUCCESS,
+        "\"The positive policy resulted in the robot's end-effector stuck at the nominal "
+        "target due to the autonomy uncertainty and had success rates lower than 20%.\"",
+        f"Positive success rate < 20 % at autonomy L1-L5, intent L0-L4; cases: conditions; "
+        f"{_ALL}.",
+        _check_positive_under_20),
+    _finding(
+        "success-intent-l5-lowers", SECTION_SUCCESS,
+        "\"The L5 intent uncertainty undermined all three policies' success rates.\"",
+        "At autonomy L0 (where all three reach 100 % below L5), each policy's success rate "
+        f"at intent L5 is below its rate at L4 (the highest lower level present); cases: "
+        f"policies; {_ALL}.",
+        _check_l5_lowers),
+    _finding(
+        "success-bell-best", SECTION_SUCCESS,
+        "\"The bell-shaped policy had the best success rate [in] all conditions.\"",
+        "In each condition the bell-shaped policy's success rate is >= both others' (ties "
+        f"count as best); cases: conditions; {_ALL}.",
+        _check_bell_best),
+    _finding(
+        "success-l5-bell-more-successful", SECTION_SUCCESS,
+        "\"The L5 intent uncertainty undermined all three policies' success rates, but the "
+        "bell-shaped policy was consistently more successful than the other policies.\"",
+        "At intent L5 the bell-shaped policy's success rate is strictly above both others' "
+        f"in each autonomy level; cases: autonomy levels; {_ALL}.",
+        _check_l5_bell_more),
+    _finding(
+        "success-l5-rises-with-autonomy", SECTION_SUCCESS,
+        "\"At L5 intent uncertainty, the success rate of applying the negative and "
+        "bell-shaped policies increased with the increase of the autonomy uncertainty.\"",
+        "At intent L5, for the negative and bell-shaped policies: the rate at the highest "
+        "autonomy level is above the rate at the lowest, and the Spearman correlation of "
+        f"rate with level is > 0; cases: the two policies; {_ALL}.",
+        _check_l5_rises_with_autonomy),
+    _finding(
+        "time-rises-with-uncertainty", SECTION_SUCCESS,
+        "\"The completion times of applying three policies increased gradually when "
+        "increasing the uncertainty levels.\"",
+        "Median completion time (successes; cells with >= 20 % success, as the paper "
+        "shows) rises in more than half of the steps between adjacent levels, along intent "
+        f"(fixed autonomy) and along autonomy (fixed intent); cases: (policy, direction); "
+        f"{_ALL}.",
+        _check_time_rises),
+    _finding(
+        "time-negative-faster-when-low", SECTION_SUCCESS,
+        "\"When both types of uncertainty were low, using the negative policy could "
+        "accomplish the task quicker, and their difference was statistically significant.\"",
+        "Low = intent and autonomy L0-L1 (the paper's \"less than L2\"); in each such "
+        "condition the negative policy's median completion time is below the bell-shaped "
+        f"one's with p < 0.01 (two-sided Mann-Whitney); cases: conditions; {_ALL}.",
+        _check_negative_faster_low),
+    _finding(
+        "time-bell-faster-22-of-36", SECTION_SUCCESS,
+        "\"In 22 out of 36 uncertainty conditions, the bell-shaped policy's completion was "
+        "shorter.\"",
+        "Count the conditions (with both policies' times shown) where the bell-shaped "
+        "median completion time is below the negative one's: yes within 3 of 22 (per 36 "
+        "conditions, scaled to the conditions present), partly if otherwise bell is faster "
+        "in more than half, else no.",
+        _check_bell_faster_count),
+    _finding(
+        "time-bell-efficient-overall", SECTION_SUCCESS,
+        "\"The bell-shaped policy was more efficient in overall.\"",
+        "The median completion time over all successful approaches of all conditions is "
+        "lower for the bell-shaped than for the negative policy (the paper compares these "
+        "two; a pooled Mann-Whitney p is reported, not required).",
+        _check_bell_efficient_overall),
+    _finding(
+        "time-negative-advantage-shrinks", SECTION_SUCCESS,
+        "\"The negative policy's advantage becomes smaller with increases of uncertainty in "
+        "either intent or autonomy [...] and eventually overpassed its.\"",
+        "The gap (bell minus negative median completion time) is smaller at the highest "
+        f"level than at the lowest, for each intent row and each autonomy column; {_ALL}.",
+        _check_negative_advantage_shrinks),
+    _finding(
+        "time-larger-steps-at-high-intent", SECTION_SUCCESS,
+        "\"Both policies' completion time had larger increases when the intent uncertainty "
+        "rose from L3 to L4 and from L4 to L5.\"",
+        "For negative and bell, the mean (over autonomy levels) increase of the median "
+        "completion time at L3->L4 and at L4->L5 each exceed every earlier step's "
+        f"(L0->L1, L1->L2, L2->L3); needs all six intent levels; cases: (policy, step); "
+        f"{_ALL}.",
+        _check_time_steps_high_intent),
+    _finding(
+        "help-negative-highest", SECTION_HELPFULNESS,
+        "\"The negative policy had the highest helpfulness across all uncertainty "
+        "conditions.\"",
+        f"The negative policy's median helpfulness is above both others' in each condition; "
+        f"{_ALL}.",
+        _check_help_negative_highest),
+    _finding(
+        "help-bell-lowest-in-most", SECTION_HELPFULNESS,
+        "\"The bell-shaped policy had the lowest helpfulness in most of the conditions.\"",
+        "Conditions where the bell-shaped median helpfulness is <= both others' (ties "
+        "count): yes in more than half of the conditions, partly in at least a quarter, "
+        "else no.",
+        _check_help_bell_lowest),
+    _finding(
+        "help-positive-equals-bell-no-autonomy", SECTION_HELPFULNESS,
+        "\"When no autonomy uncertainty was presented, the positive policy and the "
+        "bell-shaped policy had the same helpfulness, which was significantly lower than "
+        "the negative policy.\"",
+        "At autonomy L0, per intent level: positive vs bell not significant (p >= 0.01: "
+        "\"the same\"), and negative's median above bell's with p < 0.01; cases: the two "
+        f"checks per level; {_ALL}.",
+        _check_help_positive_equals_bell),
+    _finding(
+        "help-autonomy-lowers", SECTION_HELPFULNESS,
+        "\"While adding the autonomy uncertainty, the helpfulness of the three policies "
+        "became lower.\"",
+        "Each policy's median helpfulness at each autonomy level >= L1 is below its value "
+        f"at L0 (same intent level); cases: (policy, condition); {_ALL}.",
+        _check_help_autonomy_lowers),
+    _finding(
+        "help-negative-bell-gap-shrinks", SECTION_HELPFULNESS,
+        "\"[With autonomy uncertainty] the difference between the negative policy and the "
+        "bell-shaped policy was reducing.\"",
+        "Negative minus bell median helpfulness is smaller at the highest autonomy level "
+        f"than at L0, for each intent level; {_ALL}.",
+        _check_help_gap_shrinks),
+    _finding(
+        "help-positive-bell-same-when-low", SECTION_HELPFULNESS,
+        "\"When both uncertainties were low (less than L2), the helpfulness of bell-shaped "
+        "and positive policies were not statistically different.\"",
+        f"At intent and autonomy L0-L1: positive vs bell helpfulness p >= 0.01; {_ALL}.",
+        _check_help_same_low),
+    _finding(
+        "help-bell-below-positive-at-higher", SECTION_HELPFULNESS,
+        "\"The helpfulness of the bell-shaped policy became lower than the positive policy "
+        "when increasing the uncertainties.\"",
+        "In conditions with autonomy >= L1 outside the low block (intent or autonomy >= L2) "
+        f"the bell-shaped median helpfulness is below the positive one's; {_ALL}.",
+        _check_help_bell_below_positive),
+    _finding(
+        "help-autonomy-widens-spread", SECTION_HELPFULNESS,
+        "\"The autonomy uncertainty greatly increased the distribution variance of the "
+        "helpfulness.\"",
+        f"\"Greatly\" = the mean interquartile range at autonomy L1-L5 is at least "
+        f"{SPREAD_FACTOR:g} x the IQR at L0; cases: (policy, intent level); {_ALL}.",
+        _check_help_spread),
+    _finding(
+        "friend-bell-highest-significant", SECTION_FRIENDLINESS,
+        "\"Among all the uncertainty conditions, the bell-shaped policy had the highest "
+        "friendliness, and its friendliness was statistically different from others.\"",
+        "In each condition the bell-shaped median friendliness is above the other policy's "
+        "with p < 0.01, for negative everywhere and for positive at autonomy >= L1 (the "
+        "paper itself says positive = bell at L0); cases: (condition, policy); "
+        f"{_ALL}.",
+        _check_friend_bell_highest),
+    _finding(
+        "friend-positive-equals-bell-no-autonomy", SECTION_FRIENDLINESS,
+        "\"When no autonomy uncertainty was presented, the positive policy and the "
+        "bell-shaped policy had the same friendliness. Both [...] slightly higher than the "
+        "negative policy, and this difference was statistically significant.\"",
+        f"At autonomy L0, per intent level: positive vs bell p >= 0.01; and bell's median "
+        f"above negative's by less than {SLIGHT:g} (\"slightly\") with p < 0.01; cases: the "
+        f"two checks per level; {_ALL}.",
+        _check_friend_positive_equals_bell),
+    _finding(
+        "friend-autonomy-drops-positive", SECTION_FRIENDLINESS,
+        "\"Presence of the autonomy uncertainty could cause great drops to the positive "
+        "policy's friendliness, however, continuously increasing the autonomy uncertainty "
+        "only led to mild decreases.\"",
+        f"Per intent level: the positive median friendliness drops by >= {GREAT:g} from "
+        "autonomy L0 to the next level, and every later step's decline is smaller than "
+        f"that drop; cases: the two checks per level; {_ALL}.",
+        _check_friend_autonomy_drops_positive),
+    _finding(
+        "friend-negative-bell-flat-with-autonomy", SECTION_FRIENDLINESS,
+        "\"The friendliness decreases of the negative and bell-shaped policies were hardly "
+        "observable when only increasing the autonomy uncertainty at lower levels of intent "
+        "uncertainty (L4 or lower).\"",
+        f"For negative and bell at intent L0-L4: the median's largest decline from autonomy "
+        f"L0 to any higher level is below {HARDLY:g}; cases: (policy, intent); {_ALL}.",
+        _check_friend_flat_neg_bell),
+    _finding(
+        "friend-positive-least-friendly", SECTION_FRIENDLINESS,
+        "\"This made the positive policy significantly unfriendly compared to the other "
+        "policies.\" (with autonomy uncertainty)",
+        "At autonomy >= L1 the positive median friendliness is below bell's and negative's, "
+        "each with p < 0.01 (positive vs negative by an extra two-sided Mann-Whitney U); "
+        f"cases: (condition, other policy); {_ALL}.",
+        _check_friend_positive_least),
+    _finding(
+        "friend-larger-declines-at-high-intent", SECTION_FRIENDLINESS,
+        "\"Three policies' friendliness had larger declines when the intent uncertainty rose "
+        "from L3 to L4 and from L4 to L5.\"",
+        "For each policy, the mean (over autonomy levels) decline of median friendliness at "
+        "L3->L4 and at L4->L5 each exceed every earlier step's; needs all six intent "
+        f"levels; cases: (policy, step); {_ALL}.",
+        _check_friend_steps_high_intent),
+    _finding(
+        "friend-bell-advantage-grows-with-intent", SECTION_FRIENDLINESS,
+        "\"When the uncertainties were low, the friendliness advantage of the bell-shaped "
+        "policy was small but grew larger when the intent uncertainty was high.\"",
+        f"Bell minus negative median friendliness is below {SLIGHT:g} in magnitude at the "
+        "lowest condition, and larger at the highest intent level than at the lowest, for "
+        f"each autonomy level; {_ALL}.",
+        _check_friend_advantage_grows),
+    _finding(
+        "illus-positive-stuck", SECTION_ILLUSTRATION,
+        "\"When using the positive policy, the approaching task failed with the end effector "
+        "stuck at the nominal target.\"",
+        f"The positive policy's illustration run ends stuck, closer to the nominal than to "
+        f"the true target; {_ALL}.",
+        _check_illus_positive_stuck, "illustration"),
+    _finding(
+        "illus-negative-faster-than-bell", SECTION_ILLUSTRATION,
+        "\"Applying the negative and bell-shaped policies successfully accomplished the "
+        "task, and the negative policy (8.1s) had a shorter completion time than the "
+        "bell-shaped policy (8.8s).\"",
+        f"Checks: both succeed; negative faster than bell; each time within "
+        f"{100 * TIME_TOLERANCE:g} % of the paper's; {_ALL}.",
+        _check_illus_times, "illustration"),
+    _finding(
+        "illus-start-step", SECTION_ILLUSTRATION,
+        "\"The positive and bell-shaped policies both assigned 0 to the robotic agent [at "
+        "the start] [...] the negative policy had the final motion command along the robotic "
+        "agent's input, which resulted in helpfulness near 1 [...] the robotic agent's "
+        "friendliness was around 0.5.\"",
+        f"At the first step: positive and bell alpha = 0; negative H >= {NEAR_ONE:g}; "
+        f"negative F within {AROUND:g} of 0.5; {_ALL}.",
+        _check_illus_start, "illustration"),
+    _finding(
+        "illus-friendliness-gap-small", SECTION_ILLUSTRATION,
+        "\"The bell-shaped policy's trajectory was much closer to the human's than the "
+        "negative policy [...], but their friendliness difference was only 0.1.\" "
+        "(Discussion/Friendliness and Helpfulness, on Fig. 15)",
+        "Mean friendliness of bell minus negative in the illustration within 0.05 of 0.1.",
+        _check_illus_friendliness_gap, "illustration"),
+)
+"""Every finding, in the paper's order."""
+
+
+def finding_ids() -> list[str]:
+    """The ids of `FINDINGS`, in order."""
+    return [f.id for f in FINDINGS]
+
+
+def evaluate_findings(metrics: pd.DataFrame, compare: CompareResult,
+                      illustration: Illustration | None,
+                      findings: Sequence[Finding] = FINDINGS) -> list[FindingResult]:
+    """Evaluate every finding on one table, its compare result and the illustration."""
+    data = _Data(metrics, compare, illustration)
+    return [f._result(data) for f in findings]

@@ -1,0 +1,84 @@
+"""`sbc check`: evaluate the paper's findings on a run; print a text table or JSON.
+
+The command owns the options and the exit-code contract: 0 by default (also
+when findings are not reproduced), 1 with `--strict` when any finding is
+"no" or "partly" ("n/a" does not fail), or when no approach could be read;
+2 for usage errors (a bad config, an existing --out without --force); 3
+when the findings were evaluated but some inputs were skipped (1 wins over 3
+with --strict). The evaluation is `sbc_cli.check.evaluate.check`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from sbc_cli.cli.common import check_output, config_option, force_option, handle_errors, warn
+from sbc_cli.config import load_config
+from sbc_cli.errors import ConfigError
+from sbc_cli.logs.writer import atomic_write_text
+
+__all__ = ["check_command"]
+
+
+@click.command("check")
+@click.argument("inputs", nargs=-1, required=True, type=click.Path(path_type=Path))
+@click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
+              show_default=True, help="Output format (JSON: docs/findings.md).")
+@click.option("--strict", is_flag=True,
+              help="Exit 1 when any finding is not reproduced (verdict no or partly; n/a "
+                   "does not fail). For CI gates.")
+@click.option("--out", "out", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Write the output to this file (atomically) instead of stdout.")
+@config_option
+@force_option
+@handle_errors
+def check_command(inputs: tuple[Path, ...], fmt: str, strict: bool, out: Path | None,
+                  config_path: Path | None, force: bool) -> None:
+    """Say, finding by finding, whether a sweep reproduces the paper.
+
+    INPUTS are run folders (of `sbc simulate` or `sbc reproduce`: the
+    manifest gives the config, a current metrics.csv is read instead of the
+    logs), per-approach metrics tables (.csv, .parquet, .json) or MCAP logs.
+    Each of the paper's qualitative simulation findings (success rates,
+    completion times, helpfulness, friendliness, the policy illustration) gets
+    a verdict yes / partly / no / n/a with the measured numbers and, where it
+    does not reproduce, the mechanism of the model that makes it differ. The
+    rules are in docs/findings.md.
+
+    Exit codes: 0 ok (whatever the verdicts), 1 with --strict when a finding
+    is "no" or "partly", or when no approach could be read, 2 usage error, 3
+    some inputs were skipped.
+
+    \b
+    Examples:
+      sbc check runs/quick
+      sbc check runs/quick/metrics.csv --format json --out findings.json
+      sbc check runs/full --strict
+    """
+    from sbc_cli.check.evaluate import check
+
+    if out is not None:
+        check_output(out, force)
+        if any(out.resolve() == Path(p).resolve() for p in inputs):
+            raise ConfigError(f"{out}: --out names one of the inputs")
+    config = load_config(config_path) if config_path is not None else None
+    result = check(list(inputs), config=config)
+    for path, reason in result.skipped:
+        warn(f"skipped {path}: {reason}")
+    for note in result.warnings:
+        warn(f"note: {note}")
+    text = result.json_text() if fmt == "json" else result.to_text()
+    if out is not None:
+        atomic_write_text(out, text)
+        warn(f"wrote {out}")
+        click.echo(result.header_lines()[0])
+    else:
+        click.echo(text, nl=False)
+    code = result.exit_code(strict)
+    if strict and result.not_reproduced:
+        warn(f"--strict: {len(result.not_reproduced)} finding(s) not reproduced: "
+             + ", ".join(f.id for f in result.not_reproduced))
+    if code:
+        click.get_current_context().exit(code)

@@ -1,0 +1,84 @@
+"""`sbc reproduce`: simulate, metrics, compare, check and report into one run folder.
+
+The command parses the options, calls `sbc_cli.check.reproduce.reproduce`
+and prints the verdict counts and the files. Exit codes: 0 ok, 1 failure,
+2 usage error (including an existing run folder without --force), 3 when
+some logs could not be read back.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import click
+
+from sbc_cli.cli.common import config_option, force_option, handle_errors, warn
+from sbc_cli.cli.simulate import Progress, parse_levels
+from sbc_cli.config import load_config
+from sbc_cli.errors import EXIT_OK, EXIT_PARTIAL
+
+__all__ = ["reproduce_command"]
+
+
+@click.command("reproduce")
+@click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path), required=True,
+              help="The run folder (logs/, manifest.json, metrics.csv, compare.*, "
+                   "findings.*, report.html, reproduce.json).")
+@click.option("--sets", type=click.IntRange(min=1), default=None,
+              help="Sets per condition [default: 100, the paper's; 8 with --quick].")
+@click.option("--quick", is_flag=True,
+              help="A first look: all 36 conditions with 8 sets each (a few minutes on two "
+                   "cores).")
+@click.option("--jobs", "-j", type=click.IntRange(min=1), default=None,
+              help="Worker processes for the sweep and the metrics [default: os.cpu_count()].")
+@click.option("--seed", type=int, default=0, show_default=True, help="Sweep seed.")
+@click.option("--intent-levels", default=None, hidden=True,
+              help="Intent levels to run (a partial look; tests).")
+@click.option("--autonomy-levels", default=None, hidden=True,
+              help="Autonomy levels to run (a partial look; tests).")
+@config_option
+@force_option
+@handle_errors
+def reproduce_command(out: Path, sets: int | None, quick: bool, jobs: int | None, seed: int,
+                      intent_levels: str | None, autonomy_levels: str | None,
+                      config_path: Path | None, force: bool) -> None:
+    """Reproduce the paper's simulation results and say which findings hold.
+
+    Runs the sweep (all 36 conditions, three policies), computes the metrics,
+    the Mann-Whitney comparisons and the success rates, evaluates the paper's
+    findings (`sbc check`) and renders the HTML report with a findings
+    section, all into OUT. See docs/findings.md.
+
+    Exit codes: 0 ok, 1 failure, 2 usage error (an existing OUT needs
+    --force), 3 finished but some logs could not be read back.
+
+    \b
+    Examples:
+      sbc reproduce --quick --out runs/quick
+      sbc reproduce --out runs/full --jobs 2
+    """
+    from sbc_cli.check.reproduce import reproduce
+    from sbc_cli.sim.design import Condition
+
+    config = load_config(config_path)
+    conditions = None
+    if intent_levels is not None or autonomy_levels is not None:
+        il = parse_levels(intent_levels, len(config.trial.intent_levels_s), "intent")
+        al = parse_levels(autonomy_levels, len(config.trial.autonomy_levels_m), "autonomy")
+        conditions = [Condition(i, a) for i in il for a in al]
+    result = reproduce(out, config, sets=sets, quick=quick,
+                       jobs=jobs if jobs is not None else (os.cpu_count() or 1), seed=seed,
+                       force=force, conditions=conditions, progress=Progress("simulate"),
+                       log=lambda msg: warn(msg))
+    for path, reason in result.skipped:
+        warn(f"skipped {path}: {reason}")
+    c = result.check.counts
+    click.echo(f"reproduced into {out} in {result.elapsed_s:.0f} s: {len(result.table)} "
+               f"approaches, {len(result.check.conditions)} conditions, {result.sets} set(s)")
+    click.echo(f"  findings: {c['yes']} yes, {c['partly']} partly, {c['no']} no, "
+               f"{c['n/a']} n/a (details: {out / 'findings.txt'})")
+    click.echo(f"  report:   {result.report}")
+    code = EXIT_PARTIAL if result.skipped else EXIT_OK
+    if code:
+        click.get_current_context().exit(code)

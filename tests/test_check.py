@@ -1,0 +1,436 @@
+"""`sbc check`, `sbc reproduce` and `sbc sensitivity` on tables and runs built in tmp_path.
+
+The findings are evaluated on constructed per-approach tables whose verdict
+is known both ways: a "paper world" built to satisfy every simulation
+finding, and an "anti world" built to violate them; plus n/a on missing
+conditions and constructed illustrations. The CLI is driven through
+CliRunner for the formats, the exit codes and the JSON keys documented in
+docs/findings.md; `reproduce` runs end to end on a tiny configuration.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import pytest
+from click.testing import CliRunner
+
+from sbc_cli.check import FINDINGS, VERDICTS, CheckResult, check, evaluate_findings
+from sbc_cli.check.evaluate import JSON_SCHEMA, CheckError
+from sbc_cli.check.findings import FindingResult, verdict_all, verdict_most
+from sbc_cli.cli import main
+from sbc_cli.config import Config
+from sbc_cli.model.policies import Estimates
+from sbc_cli.sim.illustration import Illustration, IllustrationRun
+from sbc_cli.stats.compare import compare
+
+ROOT = Path(__file__).resolve().parents[1]
+POLICIES = ("positive", "negative", "bell")
+Spec = Callable[[int, int, str], dict[str, float]]
+
+
+def make_table(spec: Spec, intents: range | tuple[int, ...] = range(6),
+               autonomies: range | tuple[int, ...] = range(6), n: int = 20) -> pd.DataFrame:
+    """n approaches per (condition, policy) with the spec's rate and medians.
+
+    Values spread deterministically around the medians (the same pattern for
+    every policy), so a shift larger than the spread is significant and equal
+    specs give identical samples (Mann-Whitney p = 1).
+    """
+    rows: list[dict[str, Any]] = []
+    for i in intents:
+        for a in autonomies:
+            for p in POLICIES:
+                s = {"rate": 1.0, "time": 12.0, "help": 0.3, "friend": 0.9, "hs": 1.0}
+                s.update(spec(i, a, p))
+                k = round(s["rate"] * n)
+                for j in range(n):
+                    ok = j < k
+                    jit = (j - (n - 1) / 2) / (n - 1)  # -0.5 .. 0.5
+                    rows.append({
+                        "source": f"i{i}_a{a}/set{j}_{p}.mcap", "policy": p, "intent_level": i,
+                        "autonomy_level": a, "set": j, "approach": 0, "success": ok,
+                        "completion_time": s["time"] + 0.2 * jit if ok else math.nan,
+                        "helpfulness": s["help"] + 0.01 * s["hs"] * jit,
+                        "friendliness": s["friend"] + 0.002 * jit,
+                        "sim_outcome": "success" if ok else "stuck",
+                    })
+    return pd.DataFrame(rows)
+
+
+_STEP = [0.0, 0.1, 0.2, 0.3, 1.0, 2.0]       # completion time per intent level: big L3->L5
+_FDECL = [0.0, 0.005, 0.01, 0.015, 0.04, 0.08]  # friendliness decline per intent level
+
+
+def paper_world(i: int, a: int, p: str) -> dict[str, float]:
+    """Every simulation finding of the paper holds (by construction)."""
+    if i < 5:
+        rate = 1.0 if (a == 0 or p != "positive") else 0.1
+    else:
+        rate = {"positive": 0.6 if a == 0 else 0.05, "negative": 0.7 + 0.04 * a,
+                "bell": 0.8 + 0.03 * a}[p]
+    t_bell = 10.0 + 0.3 * a + _STEP[i]
+    gap = 1.1 - 0.25 * (i + a)  # bell minus negative: negative faster when both are low
+    time = {"bell": t_bell, "positive": t_bell, "negative": t_bell - gap}[p]
+    h_bell = 0.3 - 0.04 * a
+    low = i <= 1 and a <= 1
+    help_ = {"negative": 0.6 - 0.08 * a, "bell": h_bell,
+             "positive": h_bell if (a == 0 or low) else h_bell + 0.02}[p]
+    f_bell = 0.95 - _FDECL[i]
+    friend = {"bell": f_bell, "negative": f_bell - 0.02 - 0.01 * i,
+              "positive": f_bell if a == 0 else f_bell - 0.3 - 0.02 * (a - 1)}[p]
+    return {"rate": rate, "time": time, "help": help_, "friend": friend,
+            "hs": 1.0 if a == 0 else 3.0}
+
+
+def anti_world(i: int, a: int, p: str) -> dict[str, float]:
+    """Every simulation finding is violated where a table can violate it."""
+    rate = {"positive": 1.0, "negative": 0.5, "bell": 0.4}[p] if a or i == 5 else 0.5
+    if i == 5:
+        rate = {"positive": 1.0, "negative": 0.9 - 0.1 * a, "bell": 0.9 - 0.1 * a}[p]
+    t = 20.0 - 0.5 * a - 0.5 * i - {4: 1.0, 5: 2.0}.get(i, 0.0)
+    low = i <= 1 and a <= 1
+    time = {"bell": t, "positive": t - 1.0, "negative": t + 1.0 if low else t - 1.0}[p]
+    help_ = {"bell": 0.6 + 0.05 * a, "negative": 0.1 + 0.1 * a, "positive": 0.2}[p]
+    friend = {"bell": 0.5 - 0.03 * a, "negative": 0.8 - 0.05 * a + 0.01 * i,
+              "positive": 0.95}[p]
+    return {"rate": rate, "time": time, "help": help_, "friend": friend,
+            "hs": 1.0 if a else 3.0}
+
+
+SWEEP_IDS = [f.id for f in FINDINGS if f.needs == "sweep"]
+ILLUS_IDS = [f.id for f in FINDINGS if f.needs == "illustration"]
+
+
+def results(table: pd.DataFrame, illus: Illustration | None = None) -> dict[str, FindingResult]:
+    return {r.id: r for r in evaluate_findings(table, compare(table), illus)}
+
+
+# ---- verdict rules ----------------------------------------------------------------------
+
+def test_verdict_rules():
+    assert verdict_all([]) == "n/a"
+    assert verdict_all([True, True]) == "yes"
+    assert verdict_all([True, False]) == "partly"
+    assert verdict_all([True, False, False]) == "no"
+    assert verdict_most(0, 0) == "n/a"
+    assert verdict_most(19, 36) == "yes"
+    assert verdict_most(18, 36) == "partly"
+    assert verdict_most(9, 36) == "partly"
+    assert verdict_most(8, 36) == "no"
+
+
+def test_findings_are_data():
+    ids = [f.id for f in FINDINGS]
+    assert len(ids) == len(set(ids)) >= 18
+    for f in FINDINGS:
+        assert re.fullmatch(r"[a-z0-9-]+", f.id)
+        assert f.section.startswith(("Results of the Simulations/", "Discussion/"))
+        assert f.statement and f.rule and f.needs in ("sweep", "illustration")
+
+
+# ---- the findings both ways -------------------------------------------------------------
+
+def test_paper_world_reproduces_every_simulation_finding():
+    res = results(make_table(paper_world))
+    wrong = {k: (r.verdict, r.evidence) for k, r in res.items()
+             if k in SWEEP_IDS and r.verdict != "yes"}
+    assert not wrong
+    assert all(res[k].verdict == "n/a" for k in ILLUS_IDS)
+    assert all(res[k].explanation == "" for k in SWEEP_IDS)
+
+
+ANTI_NO = [
+    "success-100-no-autonomy", "success-100-negative-bell-with-autonomy",
+    "success-positive-under-20", "success-intent-l5-lowers", "success-bell-best",
+    "success-l5-bell-more-successful", "success-l5-rises-with-autonomy",
+    "time-rises-with-uncertainty", "time-negative-faster-when-low", "time-bell-faster-22-of-36",
+    "time-bell-efficient-overall", "time-negative-advantage-shrinks",
+    "time-larger-steps-at-high-intent", "help-negative-highest", "help-autonomy-lowers",
+    "help-negative-bell-gap-shrinks", "friend-larger-declines-at-high-intent",
+    "help-bell-lowest-in-most", "help-positive-equals-bell-no-autonomy",
+    "help-positive-bell-same-when-low", "help-bell-below-positive-at-higher",
+    "help-autonomy-widens-spread", "friend-bell-highest-significant",
+    "friend-positive-equals-bell-no-autonomy", "friend-autonomy-drops-positive",
+    "friend-negative-bell-flat-with-autonomy",
+    "friend-positive-least-friendly", "friend-bell-advantage-grows-with-intent",
+]
+
+
+def test_anti_world_violates_them():
+    res = results(make_table(anti_world))
+    wrong = {k: (res[k].verdict, res[k].evidence) for k in ANTI_NO if res[k].verdict != "no"}
+    assert not wrong
+    for k in ANTI_NO:
+        assert res[k].explanation, k  # a "no" always says why
+        assert re.search(r"\d", res[k].evidence), k  # with the numbers
+
+
+def test_partly_when_half_the_cases_hold():
+    def spec(i: int, a: int, p: str) -> dict[str, float]:
+        s = paper_world(i, a, p)
+        if p == "positive" and i < 5 and a >= 1 and a <= 3:  # 15 of 25 cells fail
+            s["rate"] = 0.5
+        return s
+
+    r = results(make_table(spec))["success-positive-under-20"]
+    assert r.verdict == "no"  # 10/25 hold: fewer than half
+
+    def spec2(i: int, a: int, p: str) -> dict[str, float]:
+        s = paper_world(i, a, p)
+        if p == "positive" and i < 5 and a == 1:  # 5 of 25 fail
+            s["rate"] = 0.5
+        return s
+
+    r2 = results(make_table(spec2))["success-positive-under-20"]
+    assert r2.verdict == "partly" and "20/25" in r2.evidence and r2.explanation
+
+
+def test_count_finding_uses_the_stated_tolerance():
+    def spec(bell_faster: int) -> Spec:
+        conds = [(i, a) for i in range(6) for a in range(6)]
+        faster = set(conds[-bell_faster:]) if bell_faster else set()
+
+        def f(i: int, a: int, p: str) -> dict[str, float]:
+            t = 12.0
+            if p == "negative":
+                t += 0.5 if (i, a) in faster else -0.5
+            return {"time": t}
+        return f
+
+    assert results(make_table(spec(25)))["time-bell-faster-22-of-36"].verdict == "yes"
+    assert results(make_table(spec(19)))["time-bell-faster-22-of-36"].verdict == "yes"
+    r = results(make_table(spec(30)))["time-bell-faster-22-of-36"]
+    assert r.verdict == "partly" and "30 of 36" in r.evidence
+    assert results(make_table(spec(18)))["time-bell-faster-22-of-36"].verdict == "no"
+
+
+def test_missing_conditions_give_na():
+    res = results(make_table(paper_world, intents=(0,), autonomies=(0,)))
+    for k in ("success-intent-l5-lowers", "success-l5-rises-with-autonomy",
+              "success-positive-under-20", "time-larger-steps-at-high-intent",
+              "help-autonomy-lowers"):
+        assert res[k].verdict == "n/a", (k, res[k].evidence)
+        assert res[k].explanation
+    assert res["success-100-no-autonomy"].verdict == "yes"
+
+
+def test_no_reference_policy_gives_na_not_no():
+    t = make_table(paper_world)
+    res = results(t[t["policy"] != "bell"].reset_index(drop=True))
+    assert {res[k].verdict for k in SWEEP_IDS} <= {"n/a", "yes"}
+
+
+def _run(policy: str, outcome: str, duration: float, tips: np.ndarray, alpha0: float,
+         H0: float, F0: float, F_mean: float) -> IllustrationRun:
+    n = len(tips)
+    alpha = np.full(n, 0.5)
+    alpha[0] = alpha0
+    H = np.full(n, 0.3)
+    H[0] = H0
+    F = np.full(n, F_mean)
+    F[0] = F0
+    return IllustrationRun(policy=policy, outcome=outcome, duration=duration,
+                           steps={"tip": tips, "alpha": alpha}, H=H, F=F,
+                           target=np.array([0.0, 0.2, 0.0]))
+
+
+def make_illustration(paper: bool) -> Illustration:
+    target, nominal = np.array([0.0, 0.2, 0.0]), np.array([0.04, 0.2, 0.0])
+    path = np.linspace([0.0, 0.0, 0.0], target, 50)
+    stuck = np.linspace([0.0, 0.0, 0.0], nominal if paper else target, 50)
+    runs = {
+        "positive": _run("positive", "stuck" if paper else "success", 12.0, stuck,
+                         0.0 if paper else 0.3, 0.0, 1.0, 0.2),
+        "negative": _run("negative", "success" if paper else "stuck", 8.1 if paper else 9.5,
+                         path,
+                         1.0 if paper else 0.0, 0.97 if paper else 0.0,
+                         0.5 if paper else 1.0, 0.78),
+        "bell": _run("bell", "success", 8.8 if paper else 9.0, path, 0.0 if paper else 0.3,
+                     0.0, 1.0,
+                     0.88 if paper else 0.80),
+    }
+    return Illustration(target=target, nominal=nominal, offset=0.04, Theta_deg=20.0,
+                        estimates=Estimates(sigma_n=0.0, sigma_a=0.04), runs=runs)
+
+
+def test_illustration_findings_both_ways():
+    t = make_table(paper_world, intents=(0,), autonomies=(0,))
+    good = results(t, make_illustration(True))
+    assert {k: good[k].verdict for k in ILLUS_IDS} == {k: "yes" for k in ILLUS_IDS}
+    bad = results(t, make_illustration(False))
+    assert {k: bad[k].verdict for k in ILLUS_IDS} == {k: "no" for k in ILLUS_IDS}
+    assert "9.50 s" in bad["illus-negative-faster-than-bell"].evidence
+
+
+# ---- check(), its JSON and the CLI --------------------------------------------------------
+
+def _csv(tmp_path: Path, spec: Spec = paper_world, name: str = "metrics.csv") -> Path:
+    path = tmp_path / name
+    make_table(spec).to_csv(path, index=False)
+    return path
+
+
+def test_check_library_json_schema(tmp_path: Path):
+    res = check([_csv(tmp_path)])
+    assert isinstance(res, CheckResult)
+    doc = res.to_json()
+    assert doc["schema"] == JSON_SCHEMA
+    json.dumps(doc, allow_nan=False)
+    assert set(doc["counts"]) == set(VERDICTS)
+    assert sum(doc["counts"].values()) == len(FINDINGS) == len(doc["findings"])
+    assert doc["data"]["approaches"] == 36 * 3 * 20
+    for item in doc["findings"]:
+        assert set(item) == {"id", "section", "statement", "rule", "verdict", "evidence",
+                             "explanation", "details"}
+        assert item["verdict"] in VERDICTS
+    # every key of the JSON is documented in docs/findings.md
+    text = (ROOT / "docs" / "findings.md").read_text()
+    for key in [*doc, *doc["findings"][0], *doc["data"], *doc["significance"]]:
+        assert f"`{key}`" in text, key
+
+
+def test_check_exit_codes_on_results():
+    ok = FindingResult("a", "s", "sec", "r", "yes", "1")
+    bad = FindingResult("b", "s", "sec", "r", "partly", "1", "why")
+    na = FindingResult("c", "s", "sec", "r", "n/a", "-", "missing")
+    assert CheckResult([ok, na]).exit_code(strict=True) == 0
+    assert CheckResult([ok, bad]).exit_code(strict=False) == 0
+    assert CheckResult([ok, bad]).exit_code(strict=True) == 1
+    assert CheckResult([ok], skipped=[(Path("x"), "gone")]).exit_code() == 3
+    assert CheckResult([bad], skipped=[(Path("x"), "gone")]).exit_code(strict=True) == 1
+
+
+def test_check_raises_without_simulated_rows(tmp_path: Path):
+    path = tmp_path / "exp.csv"
+    pd.DataFrame({"policy": ["bell"], "success": [True], "participant": ["p1"]}).to_csv(path)
+    with pytest.raises(CheckError):
+        check([path])
+
+
+def test_cli_text_json_strict_and_exit_codes(tmp_path: Path):
+    runner = CliRunner()
+    table = _csv(tmp_path)
+    text = runner.invoke(main, ["check", str(table)])
+    assert text.exit_code == 0, text.output
+    assert text.stdout.startswith("sbc check: ")
+    assert "success-100-no-autonomy" in text.output
+    js = runner.invoke(main, ["check", str(table), "--format", "json"])
+    assert js.exit_code == 0, js.output
+    doc = json.loads(js.stdout)
+    assert doc["findings"][0]["id"] == FINDINGS[0].id
+    # the real illustration does not reproduce every statement: --strict fails
+    strict = runner.invoke(main, ["check", str(table), "--strict"])
+    assert strict.exit_code == 1, strict.output
+    assert "not reproduced" in strict.output
+    anti = _csv(tmp_path, anti_world, "anti.csv")
+    assert runner.invoke(main, ["check", str(anti)]).exit_code == 0
+    assert runner.invoke(main, ["check", str(anti), "--strict"]).exit_code == 1
+    # a skipped input: exit 3
+    skipped = runner.invoke(main, ["check", str(table), str(tmp_path / "missing.csv")])
+    assert skipped.exit_code == 3, skipped.output
+    # --out, and no overwrite without --force (usage error)
+    out = tmp_path / "findings.json"
+    assert runner.invoke(main, ["check", str(table), "--format", "json", "--out",
+                                str(out)]).exit_code == 0
+    assert json.loads(out.read_text())["schema"] == JSON_SCHEMA
+    again = runner.invoke(main, ["check", str(table), "--out", str(out)])
+    assert again.exit_code == 2 and "--force" in again.output
+    assert runner.invoke(main, ["check", str(table), "--out", str(out),
+                                "--force"]).exit_code == 0
+    assert runner.invoke(main, ["check", str(table), "--format", "xml"]).exit_code == 2
+    nothing = tmp_path / "exp.csv"
+    pd.DataFrame({"policy": ["bell"], "participant": ["p1"]}).to_csv(nothing)
+    assert runner.invoke(main, ["check", str(nothing)]).exit_code == 1
+
+
+# ---- reproduce and sensitivity end to end ------------------------------------------------
+
+@pytest.fixture()
+def tiny_config(tmp_path: Path) -> Path:
+    path = tmp_path / "tiny.toml"
+    path.write_text("[estimate]\ncalibration_sets = 2\n")
+    return path
+
+
+@pytest.mark.slow
+def test_reproduce_end_to_end(tmp_path: Path, tiny_config: Path):
+    runner = CliRunner()
+    out = tmp_path / "run"
+    args = ["reproduce", "--out", str(out), "--sets", "1", "--jobs", "1", "--config",
+            str(tiny_config), "--intent-levels", "0", "--autonomy-levels", "0,1"]
+    res = runner.invoke(main, args)
+    assert res.exit_code == 0, res.output
+    for name in ("manifest.json", "metrics.csv", "compare.json", "compare.csv",
+                 "findings.json", "findings.txt", "report.html", "reproduce.json"):
+        assert (out / name).is_file(), name
+    assert len(pd.read_csv(out / "metrics.csv")) == 2 * 3 * 6
+    findings = json.loads((out / "findings.json").read_text())
+    assert findings["schema"] == JSON_SCHEMA and len(findings["findings"]) == len(FINDINGS)
+    html = (out / "report.html").read_text()
+    assert 'id="findings"' in html and "success-100-no-autonomy" in html
+    summary = json.loads((out / "reproduce.json").read_text())
+    assert set(summary["timings_s"]) == {"simulate", "metrics", "compare", "check", "report"}
+    assert "findings:" in res.output
+    # the run folder is refused without --force
+    again = runner.invoke(main, args)
+    assert again.exit_code == 2 and "--force" in again.output
+    # sbc check reads the run folder back to the same verdicts
+    back = check([out])
+    assert {f.id: f.verdict for f in back.findings} == summary["verdicts"]
+    assert not back.skipped
+
+
+def test_reproduce_options_are_checked(tmp_path: Path):
+    res = CliRunner().invoke(main, ["reproduce", "--out", str(tmp_path / "x"), "--quick",
+                                    "--sets", "7"])
+    assert res.exit_code == 2 and "--quick" in res.output
+
+
+@pytest.mark.slow
+def test_sensitivity_small_study(tmp_path: Path):
+    from sbc_cli.check.sensitivity import Variant, default_variants, sensitivity
+
+    config = Config()
+    names = [v.name for v in default_variants(config)]
+    assert "reading-per-axis" in names and len(names) == 17
+    for v in default_variants(config):
+        v.apply(config)  # every default variant is a valid config
+    tiny = Config().to_dict()
+    tiny["estimate"]["calibration_sets"] = 2
+    from sbc_cli.config import config_from_dict
+
+    study = sensitivity(tmp_path / "sens", config_from_dict(tiny), sets=1, jobs=1,
+                        intent_levels=(0,), autonomy_levels=(0,),
+                        variants=[Variant("gamma-low", "Gamma", "Gamma = 0.3",
+                                          {"model": {"gamma": 0.3}})])
+    table = study.table()
+    assert list(table.columns) == ["finding", "baseline", "gamma-low", "survives"]
+    assert len(table) == len(FINDINGS)
+    assert set(table["baseline"]) <= set(VERDICTS)
+    assert (tmp_path / "sens" / "sensitivity.md").read_text().startswith("| finding |")
+    data = json.loads((tmp_path / "sens" / "sensitivity.json").read_text())
+    assert data["variants"][0]["name"] == "gamma-low" and not data["variants"][0]["error"]
+
+
+def test_docs_list_every_finding_and_parameter():
+    findings_doc = (ROOT / "docs" / "findings.md").read_text()
+    for f in FINDINGS:
+        assert f"| `{f.id}` |" in findings_doc, f.id
+    calibration = (ROOT / "docs" / "calibration.md").read_text()
+    for key in ("model.D", "model.E", "model.gamma", "human.speed", "human.mu_theta_deg",
+                "human.sigma_theta_deg", "trial.success_radius", "trial.stuck_window",
+                "trial.stuck_progress", "trial.time_limit", "trial.rate_hz",
+                "estimate.reading", "scene.home_q", "scene.tool_length", "scene.bolt_center"):
+        assert f"`{key}`" in calibration, key
+    from sbc_cli.check.sensitivity import default_variants
+
+    for v in default_variants(Config()):
+        assert f"| {v.name} " in calibration or f" {v.name} |" in calibration, v.name
