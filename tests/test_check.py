@@ -382,6 +382,15 @@ def test_reproduce_end_to_end(tmp_path: Path, tiny_config: Path):
     # the run folder is refused without --force
     again = runner.invoke(main, args)
     assert again.exit_code == 2 and "--force" in again.output
+    # the metrics split over processes give exactly the serial table
+    from sbc_cli.check.reproduce import parallel_metrics
+    from sbc_cli.config import load_config
+    from sbc_cli.metrics.compute import compute_metrics
+
+    cfg = load_config(tiny_config)
+    split, skipped = parallel_metrics(out / "logs", cfg, jobs=2)
+    assert not skipped
+    pd.testing.assert_frame_equal(split, compute_metrics([out / "logs"], cfg).approaches)
     # sbc check reads the run folder back to the same verdicts
     back = check([out])
     assert {f.id: f.verdict for f in back.findings} == summary["verdicts"]

@@ -97,7 +97,10 @@ def _metrics_chunk(args: tuple[list[str], str]) -> tuple[list[dict[str, Any]],
 
     config = config_from_dict(json.loads(config_json))
     res = compute_metrics([Path(f) for f in files], config)
-    return res.approaches.to_dict(orient="records"), [(str(p), r) for p, r in res.skipped]
+    # pd.NA (nullable ints and booleans) does not survive approaches_frame's int(); None does.
+    rows = [{k: None if v is pd.NA else v for k, v in r.items()}
+            for r in res.approaches.to_dict(orient="records")]
+    return rows, [(str(p), r) for p, r in res.skipped]
 
 
 def parallel_metrics(folder: Path, config: Config, jobs: int = 1
