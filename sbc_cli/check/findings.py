@@ -925,9 +925,12 @@ def _check_help_same_low(data: _Data) -> _Outcome:
         holds.append(data.same(p))
         parts.append(f"{_c(i, a)} {_pv(p)}")
     ev = f"positive vs bell helpfulness not significant in {_count(holds)}: " + ", ".join(parts)
-    expl = ("At autonomy L1 (2 cm offset) the positive policy already stalls near the "
-            "perceived bolt (see success-positive-under-20), and the stall's H_t of about -1 "
-            "(robot input against the human's) separates it from the bell-shaped policy.")
+    expl = ("At autonomy L1 (2 cm offset) the positive policy already stalls at the "
+            "perceived bolt for the stuck window (see success-positive-under-20), with H_t "
+            "about -alpha at intent L1 (the robot's input against the human's) and H_t = 0 "
+            "at intent L0 (alpha = 1, y_t = 0), while the bell-shaped policy hands control "
+            "back within sigma_a and keeps helping; the difference is small at intent L0 "
+            "and becomes significant with enough approaches.")
     return _Outcome(verdict_all(holds), ev, expl)
 
 
