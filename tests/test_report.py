@@ -481,3 +481,23 @@ def test_wheel_ships_the_templates(tmp_path: Path):
     assert "<title>from the wheel</title>" in text
     assert text.count("data:image/png;base64,") == len(FIGURE_IDS)
     assert network_refs(text) == []
+
+
+def test_folder_tables_skip_other_outputs_and_cover_is_by_path_suffix(tmp_path):
+    from sbc_cli.report.render import _folder_tables, _table_covers
+
+    for name in ("compare.csv", "findings.json", "reproduce.json", "a.csv", "metrics.csv"):
+        (tmp_path / name).write_text("x\n")
+    assert [p.name for p in _folder_tables(tmp_path)] == ["metrics.csv", "a.csv"]
+    logs = [tmp_path / "logs" / "i0_a0" / f"set{i:04d}_bell.mcap" for i in range(3)]
+    for f in logs:
+        f.parent.mkdir(parents=True, exist_ok=True)
+        f.write_bytes(b"")
+    table_path = tmp_path / "metrics.csv"
+    table_path.touch()
+    rows = pd.DataFrame({"source": [f"/elsewhere/run/logs/i0_a0/set{i:04d}_bell.mcap"
+                                    for i in range(3)]})
+    assert _table_covers(rows, table_path, tmp_path, logs) is None
+    partial = pd.DataFrame({"source": ["/x/logs/i0_a0/set0000_bell.mcap",
+                                       "/x/logs/i0_a0/xset0001_bell.mcap"]})
+    assert "2 log(s)" in _table_covers(partial, table_path, tmp_path, logs)

@@ -208,10 +208,16 @@ def _read_manifest(path: Path) -> dict[str, Any]:
     return data
 
 
+# Outputs that other commands write into a run folder; they are not tables.
+_NOT_TABLES = {"manifest", "compare", "findings", "reproduce", "sensitivity"}
+
+
 def _folder_tables(folder: Path) -> list[Path]:
-    return sorted(f for f in folder.iterdir()
-                  if f.is_file() and f.suffix.lower() in TABLE_SUFFIXES
-                  and f.name != "manifest.json" and not f.name.startswith("."))
+    """Candidate per-approach tables at a folder's top level, `metrics.*` first."""
+    found = [f for f in folder.iterdir()
+             if f.is_file() and f.suffix.lower() in TABLE_SUFFIXES
+             and f.stem not in _NOT_TABLES and not f.name.startswith(".")]
+    return sorted(found, key=lambda f: (f.stem != "metrics", f.name))
 
 
 def _folder_logs(folder: Path) -> list[Path]:
@@ -225,9 +231,14 @@ def _table_covers(table: pd.DataFrame, table_path: Path, folder: Path, logs: lis
     """Why a folder's table cannot stand in for its logs, or None when it can."""
     if not logs:
         return None
-    sources = {str(s).replace("\\", "/") for s in table.get("source", pd.Series(dtype=str))}
-    uncovered = [f for f in logs
-                 if not any(s.endswith(f.relative_to(folder).as_posix()) for s in sources)]
+    # A log is covered when some row's source ends with its path inside the
+    # folder; index every path-component suffix of the sources (linear, not
+    # logs x sources: a 100-set sweep has 10,800 logs).
+    tails: set[str] = set()
+    for src in set(table.get("source", pd.Series(dtype=str)).astype(str)):
+        parts = src.replace("\\", "/").split("/")
+        tails.update("/".join(parts[i:]) for i in range(len(parts)))
+    uncovered = [f for f in logs if f.relative_to(folder).as_posix() not in tails]
     if uncovered:
         return f"it has no rows of {len(uncovered)} log(s) in the folder"
     newest = max(f.stat().st_mtime for f in logs)
