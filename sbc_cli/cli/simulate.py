@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -76,8 +77,8 @@ def parse_levels(text: str | None, n: int, what: str) -> list[int]:
 @click.option("--sets", type=click.IntRange(min=1), default=100, show_default=True,
               help="Sets per condition (the paper: 100).")
 @click.option("--seed", type=int, default=0, show_default=True, help="Sweep seed.")
-@click.option("--jobs", "-j", type=click.IntRange(min=1), default=1, show_default=True,
-              help="Worker processes.")
+@click.option("--jobs", "-j", type=click.IntRange(min=1), default=None,
+              help="Worker processes [default: os.cpu_count()]; results do not depend on it.")
 @click.option("--policy", "policies", multiple=True,
               help="Policy to run (repeatable): positive, negative, bell, an 'sbc.policies' "
                    "entry point or module:function. Default: the paper's three.")
@@ -94,7 +95,7 @@ def parse_levels(text: str | None, n: int, what: str) -> list[int]:
 @config_option
 @force_option
 @handle_errors
-def simulate_command(out: Path, sets: int, seed: int, jobs: int, policies: tuple[str, ...],
+def simulate_command(out: Path, sets: int, seed: int, jobs: int | None, policies: tuple[str, ...],
                      intent_levels: str | None, autonomy_levels: str | None, mode: str | None,
                      intent_model: str, foxglove: bool, fmt: str, config_path: Path | None,
                      force: bool) -> None:
@@ -104,7 +105,7 @@ def simulate_command(out: Path, sets: int, seed: int, jobs: int, policies: tuple
     each trial approaches all six bolts and is written as one MCAP log under
     OUT/logs/, with OUT/manifest.json listing what was planned and written.
 
-    Example: sbc simulate --sets 2 --out runs/smoke --jobs 2
+    Example: sbc simulate --sets 2 --out runs/smoke
     """
     config = load_config(config_path)
     if mode is not None:
@@ -115,7 +116,8 @@ def simulate_command(out: Path, sets: int, seed: int, jobs: int, policies: tuple
                   and c.autonomy_level in al]
     conditions = [Condition(c.intent_level, c.autonomy_level) for c in conditions]
     result = simulate(out, config, sets=sets, seed=seed, conditions=conditions,
-                      policies=policies or ("positive", "negative", "bell"), jobs=jobs,
+                      policies=policies or ("positive", "negative", "bell"),
+                      jobs=jobs or os.cpu_count() or 1,
                       foxglove=foxglove, intent_model=intent_model, force=force,
                       progress=Progress("simulate"))
     summary = result.summary()
