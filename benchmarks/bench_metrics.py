@@ -27,10 +27,10 @@ import json
 import pstats
 import tempfile
 import time
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+from _timing import best
 from mcap.reader import make_reader
 
 from sbc_cli.config import Config
@@ -87,14 +87,6 @@ def floor(paths: list[Path], validate_crcs: bool = True, log_time_order: bool = 
     return n
 
 
-def best(fn: Callable[[], object], repeat: int) -> float:
-    """Best wall time of `repeat` calls."""
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return min(times)
 
 
 def main() -> None:

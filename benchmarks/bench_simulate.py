@@ -15,24 +15,15 @@ from __future__ import annotations
 
 import argparse
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
 import pybullet as pb
+from _timing import best
 
 from sbc_cli.config import Config
 from sbc_cli.sim.design import Condition
 from sbc_cli.sim.sweep import WorkUnit, _scene_for, run_unit
-
-
-def best(fn, repeat: int) -> float:
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return min(times)
 
 
 def main() -> None:
