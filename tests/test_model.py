@@ -165,3 +165,17 @@ def test_config_roundtrip_and_digest():
     assert again == cfg and again.digest() == cfg.digest()
     other = config_from_dict({"trial": {"success_radius": 0.02}})
     assert other.digest() != cfg.digest()
+
+
+def test_resolve_policy_from_entry_point(monkeypatch):
+    from importlib.metadata import EntryPoint
+
+    import sbc_cli.model.policies as policies
+
+    eps = [EntryPoint("neg2", "sbc_cli.model.policies:negative", "sbc.policies"),
+           EntryPoint("broken", "no_such_module_xyz:f", "sbc.policies")]
+    monkeypatch.setattr(policies, "entry_points",
+                        lambda group: [e for e in eps if e.group == group])
+    assert resolve_policy("neg2") is negative
+    with pytest.raises(PolicyError, match="entry point failed to load"):
+        resolve_policy("broken")
