@@ -297,3 +297,14 @@ def test_dynamic_mode_sweep(tmp_path):
     assert res.trials[0].outcomes == ("success",) * 6
     meta = json.loads(res.manifest.read_text())
     assert meta["config"]["trial"]["mode"] == "dynamic"
+
+
+def test_bad_user_policy_is_refused_in_the_loop():
+    from sbc_cli.errors import PolicyError
+
+    def too_big(d, est, model):
+        return np.full_like(d, 1.5)
+
+    with pytest.raises(PolicyError, match="alpha = 1.5"):
+        run_approach(PointMover(np.zeros(3)), _plan(np.zeros(3)), too_big, Estimates(0, 0),
+                     Config(), InjectedIntent(), policy_name="too_big")

@@ -15,7 +15,7 @@ import click
 from sbc_cli.cli.common import config_option, force_option, handle_errors
 from sbc_cli.config import load_config
 from sbc_cli.errors import ConfigError
-from sbc_cli.sim.design import Condition, all_conditions
+from sbc_cli.sim.design import all_conditions
 from sbc_cli.sim.sweep import INTENT_MODELS, simulate
 
 __all__ = ["simulate_command", "Progress", "parse_levels"]
@@ -114,7 +114,6 @@ def simulate_command(out: Path, sets: int, seed: int, jobs: int | None, policies
     al = parse_levels(autonomy_levels, len(config.trial.autonomy_levels_m), "autonomy")
     conditions = [c for c in all_conditions(config) if c.intent_level in il
                   and c.autonomy_level in al]
-    conditions = [Condition(c.intent_level, c.autonomy_level) for c in conditions]
     result = simulate(out, config, sets=sets, seed=seed, conditions=conditions,
                       policies=policies or ("positive", "negative", "bell"),
                       jobs=jobs or os.cpu_count() or 1,

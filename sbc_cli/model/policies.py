@@ -119,6 +119,9 @@ def evaluate_policy(policy: Policy, d: ArrayLike, est: Estimates, model: ModelCo
     alpha = np.asarray(policy(dd, est, model), dtype=float)
     if alpha.shape != dd.shape:
         alpha = np.broadcast_to(alpha, dd.shape).astype(float)
-    if not np.all(np.isfinite(alpha)) or np.any(alpha < 0) or np.any(alpha > 1):
-        raise PolicyError(f"policy {name!r} returned alpha outside [0, 1] or not finite")
+    bad = ~(np.isfinite(alpha) & (alpha >= 0) & (alpha <= 1))
+    if np.any(bad):
+        i = np.flatnonzero(bad)[0]
+        raise PolicyError(f"policy {name!r} returned alpha = {alpha.flat[i]} at "
+                          f"d = {dd.flat[i]:.4g} m, outside [0, 1] or not finite")
     return alpha

@@ -20,8 +20,7 @@ from numpy.typing import NDArray
 from scipy.special import erfinv
 
 from sbc_cli.config import Config
-from sbc_cli.errors import PolicyError
-from sbc_cli.model.policies import BUILTIN_POLICIES, Estimates, Policy
+from sbc_cli.model.policies import BUILTIN_POLICIES, Estimates, Policy, evaluate_policy
 from sbc_cli.sim.inputs import human_input, robot_input
 
 __all__ = [
@@ -167,10 +166,7 @@ def run_approach(mover: Mover, plan: ApproachPlan, policy: Policy, estimates: Es
         elif builtin == "bell":
             alpha = ci * ca
         else:
-            alpha = float(np.asarray(policy(np.asarray(d), estimates, model)))
-            if not 0.0 <= alpha <= 1.0:  # also false for NaN
-                raise PolicyError(
-                    f"policy {policy_name!r} returned alpha = {alpha} at d = {d:.4g} m")
+            alpha = float(evaluate_policy(policy, d, estimates, model, policy_name))
         m = (1.0 - alpha) * x + alpha * y
         if sink is not None:
             sink(i, t, tip, x, y, m, alpha, ci, ca, nid, npos)

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from sbc_cli.config import Config
 from sbc_cli.model.policies import Estimates
-from sbc_cli.sim.approach import IntentSource, PointMover, run_approach
+from sbc_cli.sim.approach import InjectedIntent, IntentSource, PointMover, run_approach
 from sbc_cli.sim.design import STREAM_CALIBRATION, Condition, draw_set, stream
 
 __all__ = ["Calibration", "calibrate", "unassisted"]
@@ -63,8 +63,6 @@ def calibrate(config: Config, bolts: NDArray[np.float64], home_tip: NDArray[np.f
         intent_factory: callable (condition, set) -> IntentSource; default the
             paper's injected wrong-target period.
     """
-    from sbc_cli.sim.approach import InjectedIntent
-
     est = config.estimate
     n_sets = est.calibration_sets
     cseed = seed + est.calibration_seed_offset

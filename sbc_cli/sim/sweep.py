@@ -169,12 +169,14 @@ def _scene_for(config: Config) -> Any:
     return scene
 
 
-def _intent_source(unit: WorkUnit, config: Config, bolts: np.ndarray, policy: str) -> IntentSource:
-    if unit.intent_model == "injected":
+def _intent_source(intent_model: str, config: Config, bolts: np.ndarray, seed: int,
+                   condition: Condition, set_index: int) -> IntentSource:
+    """The robot's intent front end for one set: injected (the paper's) or inferred."""
+    if intent_model == "injected":
         return InjectedIntent()
     from sbc_cli.sim.inferred import InferredIntent
 
-    return InferredIntent(config, bolts, unit.seed, unit.condition, unit.set_index)
+    return InferredIntent(config, bolts, seed, condition, set_index)
 
 
 def run_unit(unit: WorkUnit) -> list[TrialRecord]:
@@ -205,7 +207,8 @@ def run_unit(unit: WorkUnit) -> list[TrialRecord]:
             "rate_hz": config.trial.rate_hz, "success_radius": config.trial.success_radius,
             "bolts": bolts.tolist(), "config": config.to_json(), "config_digest": config.digest(),
         }
-        intent = _intent_source(unit, config, bolts, name)
+        intent = _intent_source(unit.intent_model, config, bolts, unit.seed, cond,
+                                unit.set_index)
         outcomes, n_steps = [], 0
         clock = 0
         with SessionLogWriter(path, meta, foxglove=unit.foxglove) as log:
@@ -231,7 +234,7 @@ def run_unit(unit: WorkUnit) -> list[TrialRecord]:
                     if log.foxglove:
                         log.scene_update(t0 + i * dt_ns, bolts, plan.perceived[nid], plan.true)
 
-                res = run_approach(_Mover(scene), plan, policy, est, config, intent,
+                res = run_approach(scene, plan, policy, est, config, intent,
                                    approach_index=k, sink=sink, policy_name=name,
                                    on_nominal_change=nominal_changed)
                 end = t0 + (res.n_steps - 1) * dt_ns
@@ -247,19 +250,6 @@ def run_unit(unit: WorkUnit) -> list[TrialRecord]:
                                    outcomes=tuple(outcomes), n_steps=n_steps, size=len(data),
                                    sha256=hashlib.sha256(data).hexdigest()))
     return records
-
-
-class _Mover:
-    """Adapts the scene to the loop's Mover protocol."""
-
-    def __init__(self, scene: Any):
-        self.scene = scene
-
-    def reset_home(self) -> np.ndarray:
-        return np.asarray(self.scene.reset_home(), dtype=float)
-
-    def move_tip_to(self, target: np.ndarray) -> np.ndarray:
-        return np.asarray(self.scene.move_tip_to(target), dtype=float)
 
 
 def simulate(out: str | Path, config: Config, sets: int = 100, seed: int = 0,
@@ -307,13 +297,11 @@ def simulate(out: str | Path, config: Config, sets: int = 100, seed: int = 0,
     scene = _scene_for(config)
     bolts = np.asarray(scene.bolts, dtype=float)
     home_tip = np.asarray(scene.home_tip, dtype=float)
-    intent_factory = None
-    if intent_model == "inferred":
-        from sbc_cli.sim.inferred import InferredIntent
+    cal_seed = seed + config.estimate.calibration_seed_offset
 
-        def intent_factory(cond: Condition, s: int) -> IntentSource:
-            return InferredIntent(config, bolts, seed + config.estimate.calibration_seed_offset,
-                                  cond, s)
+    def intent_factory(cond: Condition, s: int) -> IntentSource:
+        return _intent_source(intent_model, config, bolts, cal_seed, cond, s)
+
     cal = calibrate(config, bolts, home_tip, seed, intent_factory)
 
     units = [WorkUnit(condition=c, set_index=s, policies=tuple(policies),
