@@ -23,7 +23,7 @@ from _timing import best
 
 from sbc_cli.config import Config
 from sbc_cli.sim.design import Condition
-from sbc_cli.sim.sweep import WorkUnit, _scene_for, run_unit
+from sbc_cli.sim.unit import WorkUnit, run_unit, scene_for
 
 
 def main() -> None:
@@ -31,7 +31,7 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     cfg = Config()
-    scene = _scene_for(cfg)
+    scene = scene_for(cfg)
     target = scene.bolts[0]
     n_ik = 2000
     scene.reset_home()

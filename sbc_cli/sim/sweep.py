@@ -12,10 +12,8 @@ written. This module owns the sweep's bookkeeping and files, not the math.
 from __future__ import annotations
 
 import concurrent.futures as cf
-import hashlib
 import json
 import multiprocessing as mp
-import re
 import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
@@ -25,13 +23,14 @@ from typing import Any, Protocol
 import numpy as np
 
 from sbc_cli import __version__
-from sbc_cli.config import Config, config_from_dict
+from sbc_cli.config import Config
 from sbc_cli.errors import ConfigError, OutputExistsError
-from sbc_cli.logs.writer import SessionLogWriter, atomic_write_text
+from sbc_cli.logs.writer import atomic_write_text
 from sbc_cli.model.policies import resolve_policy
-from sbc_cli.sim.approach import InjectedIntent, IntentSource, run_approach
+from sbc_cli.sim.approach import IntentSource
 from sbc_cli.sim.calibration import Calibration, calibrate
-from sbc_cli.sim.design import STREAM_SET, Condition, all_conditions, draw_set, stream
+from sbc_cli.sim.design import Condition, all_conditions
+from sbc_cli.sim.unit import TrialRecord, WorkUnit, intent_source, log_relpath, run_unit, scene_for
 
 __all__ = [
     "Executor",
@@ -81,36 +80,6 @@ class ProcessExecutor:
                 raise
 
 
-@dataclass(frozen=True)
-class WorkUnit:
-    """One (condition, set) of a sweep, with what a worker needs to run it."""
-
-    condition: Condition
-    set_index: int
-    policies: tuple[str, ...]
-    config_json: str
-    seed: int
-    out: str
-    calibration: dict[str, Any]
-    foxglove: bool
-    intent_model: str
-
-
-@dataclass(frozen=True)
-class TrialRecord:
-    """One written log: what it holds and its checksum."""
-
-    path: str
-    policy: str
-    intent_level: int
-    autonomy_level: int
-    set: int
-    outcomes: tuple[str, ...]
-    n_steps: int
-    size: int
-    sha256: str
-
-
 @dataclass
 class SweepResult:
     """What `simulate()` did."""
@@ -141,115 +110,6 @@ class SweepResult:
                 "approaches": self.n_approaches, "steps": self.n_steps,
                 "elapsed_s": round(self.elapsed_s, 3), "success_rate": self.success_rates(),
                 "calibration": self.calibration.to_dict()}
-
-
-def _safe(name: str) -> str:
-    return re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
-
-
-def log_relpath(condition: Condition, set_index: int, policy: str) -> str:
-    """Where a trial's log goes inside the sweep folder."""
-    return f"logs/{condition.label}/set{set_index:04d}_{_safe(policy)}.mcap"
-
-
-# One scene per worker process, reused across units (building it costs ~ms).
-_SCENES: dict[tuple[str, str], Any] = {}
-
-
-def _scene_for(config: Config) -> Any:
-    from sbc_cli.scene.mico import MicoScene
-
-    key = (json.dumps(config.to_dict()["scene"], sort_keys=True), config.trial.mode)
-    scene = _SCENES.get(key)
-    if scene is None:
-        scene = MicoScene(config.scene, mode=config.trial.mode, dt=config.dt,
-                          substeps=config.trial.dynamic_substeps,
-                          max_turn_rate=config.scene.max_turn_rate)
-        _SCENES[key] = scene
-    return scene
-
-
-def _intent_source(intent_model: str, config: Config, bolts: np.ndarray, seed: int,
-                   condition: Condition, set_index: int) -> IntentSource:
-    """The robot's intent front end for one set: injected (the paper's) or inferred."""
-    if intent_model == "injected":
-        return InjectedIntent()
-    from sbc_cli.sim.inferred import InferredIntent
-
-    return InferredIntent(config, bolts, seed, condition, set_index)
-
-
-def run_unit(unit: WorkUnit) -> list[TrialRecord]:
-    """Run every policy of one (condition, set) and write their logs."""
-    config = config_from_dict(json.loads(unit.config_json))
-    scene = _scene_for(config)
-    bolts = np.asarray(scene.bolts, dtype=float)
-    cond = unit.condition
-    tau, offset = cond.tau(config), cond.offset(config)
-    draw = draw_set(stream(unit.seed, STREAM_SET, cond.intent_level, cond.autonomy_level,
-                           unit.set_index), config, bolts, tau, offset)
-    cal = Calibration(reading=unit.calibration["reading"],
-                      sigma_n=tuple(unit.calibration["sigma_n"]),
-                      sigma_a=tuple(unit.calibration["sigma_a"]), sets=unit.calibration["sets"])
-    est = cal.estimates(cond)
-    dt_ns = round(1e9 / config.trial.rate_hz)
-    records = []
-    for name in unit.policies:
-        policy = resolve_policy(name)
-        rel = log_relpath(cond, unit.set_index, name)
-        path = Path(unit.out) / rel
-        meta = {
-            "source": "sbc simulate", "policy": name, "intent_level": cond.intent_level,
-            "autonomy_level": cond.autonomy_level, "intent_tau_s": tau,
-            "autonomy_offset_m": offset, "set": unit.set_index, "seed": unit.seed,
-            "theta_deg": float(np.degrees(draw.Theta)), "sigma_n": est.sigma_n,
-            "sigma_a": est.sigma_a, "intent_model": unit.intent_model, "mode": config.trial.mode,
-            "rate_hz": config.trial.rate_hz, "success_radius": config.trial.success_radius,
-            "bolts": bolts.tolist(), "config": config.to_json(), "config_digest": config.digest(),
-        }
-        intent = _intent_source(unit.intent_model, config, bolts, unit.seed, cond,
-                                unit.set_index)
-        outcomes, n_steps = [], 0
-        clock = 0
-        with SessionLogWriter(path, meta, foxglove=unit.foxglove) as log:
-            for k, plan in enumerate(draw.plans):
-                t0 = clock
-                true = {"x": float(plan.true[0]), "y": float(plan.true[1]),
-                        "z": float(plan.true[2])}
-                log.approach_event(t0, {"approach": k, "event": "start", "bolt": plan.bolt,
-                                        "t": 0.0, "true": true, "outcome": None,
-                                        "duration": None})
-
-                def sink(i: int, t: float, tip: Any, x: Any, y: Any, m: Any, alpha: float,
-                         ci: float, ca: float, nid: int, npos: Any, t0: int = t0,
-                         log: Any = log, k: int = k, plan: Any = plan) -> None:
-                    ns = t0 + i * dt_ns
-                    log.write_step(ns, k, t, tip, x, y, m, alpha, ci, ca, nid, npos, plan.bolt,
-                                   plan.true)
-                    if log.foxglove:
-                        log.transforms(ns, scene.link_poses())
-
-                def nominal_changed(i: int, nid: int, t0: int = t0, log: Any = log,
-                                    plan: Any = plan) -> None:
-                    if log.foxglove:
-                        log.scene_update(t0 + i * dt_ns, bolts, plan.perceived[nid], plan.true)
-
-                res = run_approach(scene, plan, policy, est, config, intent,
-                                   approach_index=k, sink=sink, policy_name=name,
-                                   on_nominal_change=nominal_changed)
-                end = t0 + (res.n_steps - 1) * dt_ns
-                log.approach_event(end, {"approach": k, "event": "end", "bolt": plan.bolt,
-                                         "t": res.duration, "true": true,
-                                         "outcome": res.outcome, "duration": res.duration})
-                outcomes.append(res.outcome)
-                n_steps += res.n_steps
-                clock = end + dt_ns
-        data = path.read_bytes()
-        records.append(TrialRecord(path=rel, policy=name, intent_level=cond.intent_level,
-                                   autonomy_level=cond.autonomy_level, set=unit.set_index,
-                                   outcomes=tuple(outcomes), n_steps=n_steps, size=len(data),
-                                   sha256=hashlib.sha256(data).hexdigest()))
-    return records
 
 
 def simulate(out: str | Path, config: Config, sets: int = 100, seed: int = 0,
@@ -294,13 +154,13 @@ def simulate(out: str | Path, config: Config, sets: int = 100, seed: int = 0,
         raise OutputExistsError(f"{manifest_path}: a sweep is already there; use --force")
     out_dir.mkdir(parents=True, exist_ok=True)
 
-    scene = _scene_for(config)
+    scene = scene_for(config)
     bolts = np.asarray(scene.bolts, dtype=float)
     home_tip = np.asarray(scene.home_tip, dtype=float)
     cal_seed = seed + config.estimate.calibration_seed_offset
 
     def intent_factory(cond: Condition, s: int) -> IntentSource:
-        return _intent_source(intent_model, config, bolts, cal_seed, cond, s)
+        return intent_source(intent_model, config, bolts, cal_seed, cond, s)
 
     cal = calibrate(config, bolts, home_tip, seed, intent_factory)
 
