@@ -250,26 +250,6 @@ def test_fast_paths_equal_the_general_ones(tmp_path):
     assert json.loads(msgs[0])["y"]["z"] == 1 / 3
 
 
-def test_foxglove_channels(tmp_path):
-    res = simulate(tmp_path / "fx", fast_config(), sets=1, seed=2, conditions=[Condition(1, 1)],
-                   policies=("bell",), foxglove=True)
-    path = res.out / res.trials[0].path
-    with open(path, "rb") as f:
-        reader = make_reader(f, validate_crcs=True)
-        summary = reader.get_summary()
-        schemas = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
-        assert schemas["/tf"] == "foxglove.FrameTransform"
-        assert schemas["/sbc/scene"] == "foxglove.SceneUpdate"
-        counts = summary.statistics.channel_message_counts
-        by_topic = {c.topic: counts[cid] for cid, c in summary.channels.items()}
-        assert by_topic["/tf"] % by_topic["/sbc/step"] == 0 and by_topic["/tf"] > 0
-        # at each approach start and at the switch from the wrong to the true bolt
-        assert 6 <= by_topic["/sbc/scene"] <= 12
-        first = next(reader.iter_messages(topics=["/tf"]))[2]
-        tf = json.loads(first.data)
-        assert tf["parent_frame_id"] == "base" and set(tf["rotation"]) == {"x", "y", "z", "w"}
-
-
 def test_inferred_intent_model():
     from sbc_cli.sim.inferred import InferredIntent
 

@@ -1,7 +1,9 @@
 """Names and JSON schemas of sbc's MCAP log format (docs/log-format.md).
 
 This module is the single source of the format's constants; the writer, the
-reader and the docs test all read them from here. It does no I/O.
+reader and the docs test all read them from here. The optional Foxglove 3D
+channels use foxglove-sdk's own schemas (`sbc_cli.logs.foxglove`). It does
+no I/O.
 """
 
 from __future__ import annotations
@@ -14,13 +16,9 @@ __all__ = [
     "FORMAT_VERSION",
     "STEP_TOPIC",
     "APPROACH_TOPIC",
-    "TF_TOPIC",
-    "SCENE_TOPIC",
     "SESSION_METADATA",
     "STEP_SCHEMA",
     "APPROACH_SCHEMA",
-    "FRAME_TRANSFORM_SCHEMA",
-    "SCENE_UPDATE_SCHEMA",
     "SESSION_KEYS",
     "schema_bytes",
 ]
@@ -30,8 +28,6 @@ FORMAT_VERSION = "1"
 
 STEP_TOPIC = "/sbc/step"
 APPROACH_TOPIC = "/sbc/approach"
-TF_TOPIC = "/tf"
-SCENE_TOPIC = "/sbc/scene"
 SESSION_METADATA = "sbc.session"
 
 _VEC3: dict[str, Any] = {
@@ -88,60 +84,6 @@ APPROACH_SCHEMA: dict[str, Any] = {
         "duration": {"type": ["number", "null"], "description": "seconds (end events only)"},
     },
     "required": ["approach", "event", "bolt", "t", "true"],
-}
-
-_TIME = {
-    "type": "object",
-    "properties": {"sec": {"type": "integer"}, "nsec": {"type": "integer"}},
-}
-_QUAT = {
-    "type": "object",
-    "properties": {k: {"type": "number"} for k in ("x", "y", "z", "w")},
-}
-_COLOR = {
-    "type": "object",
-    "properties": {k: {"type": "number"} for k in ("r", "g", "b", "a")},
-}
-_POSE = {"type": "object", "properties": {"position": _VEC3, "orientation": _QUAT}}
-
-FRAME_TRANSFORM_SCHEMA: dict[str, Any] = {
-    "title": "foxglove.FrameTransform",
-    "type": "object",
-    "properties": {
-        "timestamp": _TIME,
-        "parent_frame_id": {"type": "string"},
-        "child_frame_id": {"type": "string"},
-        "translation": _VEC3,
-        "rotation": _QUAT,
-    },
-}
-
-_PRIMITIVE = {
-    "type": "object",
-    "properties": {"pose": _POSE, "size": _VEC3, "color": _COLOR},
-}
-
-SCENE_UPDATE_SCHEMA: dict[str, Any] = {
-    "title": "foxglove.SceneUpdate",
-    "type": "object",
-    "properties": {
-        "deletions": {"type": "array", "items": {"type": "object"}},
-        "entities": {
-            "type": "array",
-            "items": {
-                "type": "object",
-                "properties": {
-                    "timestamp": _TIME,
-                    "frame_id": {"type": "string"},
-                    "id": {"type": "string"},
-                    "lifetime": _TIME,
-                    "frame_locked": {"type": "boolean"},
-                    "spheres": {"type": "array", "items": _PRIMITIVE},
-                    "cylinders": {"type": "array", "items": _PRIMITIVE},
-                },
-            },
-        },
-    },
 }
 
 SESSION_KEYS: dict[str, str] = {

@@ -5,7 +5,8 @@ six approaches) to a temporary file beside the destination and renames it
 into place only when the file is complete, so an interrupted sweep never
 leaves a half-written log under a final name. This module knows the format
 constants (`sbc_cli.logs.schema`) and mcap's writer, nothing about the
-simulator.
+simulator; the optional Foxglove 3D channels are built by
+`sbc_cli.logs.foxglove` and only placed in the file here.
 """
 
 from __future__ import annotations
@@ -20,18 +21,15 @@ import numpy as np
 from mcap.writer import CompressionType, Writer
 
 from sbc_cli import __version__
+from sbc_cli.logs.foxglove import ARM_TOPIC, SCENE_TOPIC, TF_TOPIC, FoxgloveScene, McapChannels
 from sbc_cli.logs.schema import (
     APPROACH_SCHEMA,
     APPROACH_TOPIC,
     FORMAT_NAME,
     FORMAT_VERSION,
-    FRAME_TRANSFORM_SCHEMA,
-    SCENE_TOPIC,
-    SCENE_UPDATE_SCHEMA,
     SESSION_METADATA,
     STEP_SCHEMA,
     STEP_TOPIC,
-    TF_TOPIC,
     schema_bytes,
 )
 
@@ -41,10 +39,6 @@ __all__ = ["SessionLogWriter", "atomic_write_text", "vec"]
 def vec(v: Any) -> dict[str, float]:
     """A 3-vector as the format's {x, y, z} object."""
     return {"x": float(v[0]), "y": float(v[1]), "z": float(v[2])}
-
-
-def _stamp(ns: int) -> dict[str, int]:
-    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
 
 
 def atomic_write_text(path: Path, text: str) -> None:
@@ -60,10 +54,12 @@ class SessionLogWriter:
     Args:
         path: final file name; written as a hidden temporary file first.
         metadata: the `sbc.session` record (values are converted to strings).
-        foxglove: also write `/tf` FrameTransforms and `/sbc/scene` SceneUpdates.
+        foxglove: the scene's Foxglove messages; when given, the file also carries
+            `/tf`, `/sbc/arm` (written once, at log time 0) and `/sbc/scene`.
     """
 
-    def __init__(self, path: str | Path, metadata: dict[str, Any], foxglove: bool = False):
+    def __init__(self, path: str | Path, metadata: dict[str, Any],
+                 foxglove: FoxgloveScene | None = None):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
@@ -76,11 +72,12 @@ class SessionLogWriter:
         self._step = self._channel(STEP_TOPIC, STEP_SCHEMA)
         self._approach = self._channel(APPROACH_TOPIC, APPROACH_SCHEMA)
         self.foxglove = foxglove
-        if foxglove:
-            self._tf = self._channel(TF_TOPIC, FRAME_TRANSFORM_SCHEMA)
-            self._scene = self._channel(SCENE_TOPIC, SCENE_UPDATE_SCHEMA)
         self._seq = 0
         self._closed = False
+        self._fox: McapChannels | None = None
+        if foxglove is not None:
+            self._fox = McapChannels(self._writer, (TF_TOPIC, ARM_TOPIC, SCENE_TOPIC))
+            self._fox_write(ARM_TOPIC, 0, foxglove.arm(0))
 
     def _channel(self, topic: str, schema: dict[str, Any]) -> int:
         sid = self._writer.register_schema(
@@ -117,38 +114,20 @@ class SessionLogWriter:
         """Add one `/sbc/approach` start or end event."""
         self._add(self._approach, log_ns, record)
 
-    def transforms(self, log_ns: int, poses: list[tuple[str, np.ndarray, np.ndarray]],
-                   parent: str = "base") -> None:
-        """Add one FrameTransform per link pose (name, position, quaternion xyzw)."""
-        for name, pos, quat in poses:
-            self._add(self._tf, log_ns, {
-                "timestamp": _stamp(log_ns), "parent_frame_id": parent, "child_frame_id": name,
-                "translation": vec(pos),
-                "rotation": {"x": float(quat[0]), "y": float(quat[1]), "z": float(quat[2]),
-                             "w": float(quat[3])},
-            })
+    def _fox_write(self, topic: str, log_ns: int, message: Any) -> None:
+        assert self._fox is not None, "the writer was opened without a FoxgloveScene"
+        self._fox.write(topic, log_ns, message, self._seq)
+        self._seq += 1
 
-    def scene_update(self, log_ns: int, bolts: np.ndarray, nominal: np.ndarray,
-                     true: np.ndarray, frame: str = "base") -> None:
-        """Add a SceneUpdate with the bolts (grey), nominal (orange) and true (green) targets."""
-        ident = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
+    def transforms(self, log_ns: int, q: np.ndarray) -> None:
+        """Add the tf tree of one step from the arm's joint positions (rad)."""
+        assert self.foxglove is not None
+        self._fox_write(TF_TOPIC, log_ns, self.foxglove.transforms(log_ns, q))
 
-        def prim(p: np.ndarray, size: float, rgba: tuple[float, ...]) -> dict[str, Any]:
-            return {"pose": {"position": vec(p), "orientation": ident},
-                    "size": {"x": size, "y": size, "z": size},
-                    "color": dict(zip("rgba", rgba, strict=True))}
-
-        entities = [
-            {"timestamp": _stamp(log_ns), "frame_id": frame, "id": "bolts",
-             "lifetime": _stamp(0), "frame_locked": True,
-             "cylinders": [prim(b - np.array([0, 0, 0.01]), 0.02, (0.6, 0.6, 0.6, 1.0))
-                           for b in bolts], "spheres": []},
-            {"timestamp": _stamp(log_ns), "frame_id": frame, "id": "targets",
-             "lifetime": _stamp(0), "frame_locked": True, "cylinders": [],
-             "spheres": [prim(nominal, 0.015, (1.0, 0.5, 0.0, 0.8)),
-                         prim(true, 0.015, (0.0, 0.8, 0.0, 0.8))]},
-        ]
-        self._add(self._scene, log_ns, {"deletions": [], "entities": entities})
+    def scene_update(self, log_ns: int, nominal: np.ndarray, true: np.ndarray) -> None:
+        """Add the nominal (orange) and true (green) targets."""
+        assert self.foxglove is not None
+        self._fox_write(SCENE_TOPIC, log_ns, self.foxglove.targets(log_ns, nominal, true))
 
     def close(self) -> None:
         """Finish the MCAP file and rename it into place."""

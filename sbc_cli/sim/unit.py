@@ -97,6 +97,14 @@ def intent_source(intent_model: str, config: Config, bolts: np.ndarray, seed: in
     return InferredIntent(config, bolts, seed, condition, set_index)
 
 
+def _foxglove_scene(scene: Any) -> Any:
+    """The Foxglove messages of a MICO scene (needs the teleop extra)."""
+    from sbc_cli.logs.foxglove import FoxgloveScene
+    from sbc_cli.scene.visuals import mico_visuals
+
+    return FoxgloveScene(*mico_visuals(scene))
+
+
 def run_unit(unit: WorkUnit) -> list[TrialRecord]:
     """Run every policy of one (condition, set) and write their logs."""
     config = config_from_dict(json.loads(unit.config_json))
@@ -112,6 +120,7 @@ def run_unit(unit: WorkUnit) -> list[TrialRecord]:
     est = cal.estimates(cond)
     dt_ns = round(1e9 / config.trial.rate_hz)
     records = []
+    fox = _foxglove_scene(scene) if unit.foxglove else None
     for name in unit.policies:
         policy = resolve_policy(name)
         rel = log_relpath(cond, unit.set_index, name)
@@ -129,7 +138,7 @@ def run_unit(unit: WorkUnit) -> list[TrialRecord]:
                                 unit.set_index)
         outcomes, n_steps = [], 0
         clock = 0
-        with SessionLogWriter(path, meta, foxglove=unit.foxglove) as log:
+        with SessionLogWriter(path, meta, foxglove=fox) as log:
             for k, plan in enumerate(draw.plans):
                 t0 = clock
                 true = {"x": float(plan.true[0]), "y": float(plan.true[1]),
@@ -144,13 +153,13 @@ def run_unit(unit: WorkUnit) -> list[TrialRecord]:
                     ns = t0 + i * dt_ns
                     log.write_step(ns, k, t, tip, x, y, m, alpha, ci, ca, nid, npos, plan.bolt,
                                    plan.true)
-                    if log.foxglove:
-                        log.transforms(ns, scene.link_poses())
+                    if log.foxglove is not None:
+                        log.transforms(ns, scene.joint_positions())
 
                 def nominal_changed(i: int, nid: int, t0: int = t0, log: Any = log,
                                     plan: Any = plan) -> None:
-                    if log.foxglove:
-                        log.scene_update(t0 + i * dt_ns, bolts, plan.perceived[nid], plan.true)
+                    if log.foxglove is not None:
+                        log.scene_update(t0 + i * dt_ns, plan.perceived[nid], plan.true)
 
                 res = run_approach(scene, plan, policy, est, config, intent,
                                    approach_index=k, sink=sink, policy_name=name,
