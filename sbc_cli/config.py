@@ -34,6 +34,7 @@ __all__ = [
     "EstimateConfig",
     "MetricsConfig",
     "StatsConfig",
+    "EngineConfig",
     "load_config",
     "config_from_dict",
 ]
@@ -159,6 +160,18 @@ class StatsConfig:
 
 
 @dataclass(frozen=True)
+class EngineConfig:
+    """How the trial loop moves the arms (docs/engine.md)."""
+
+    # Inverse kinematics of the kinematic mode: "numpy" (batched damped least
+    # squares on the URDF chain) or "pybullet" (one calculateInverseKinematics
+    # call per arm and step, the reference). Our choice, measured in
+    # docs/engine.md: numpy, several times cheaper per step, its tips within
+    # micrometres of the reference. The dynamic mode always steps PyBullet.
+    kinematics: str = "numpy"
+
+
+@dataclass(frozen=True)
 class Config:
     """Everything a sweep, the metrics and the report depend on."""
 
@@ -169,6 +182,7 @@ class Config:
     estimate: EstimateConfig = field(default_factory=EstimateConfig)
     metrics: MetricsConfig = field(default_factory=MetricsConfig)
     stats: StatsConfig = field(default_factory=StatsConfig)
+    engine: EngineConfig = field(default_factory=EngineConfig)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (tuples become lists), suitable for JSON/TOML."""
@@ -193,6 +207,9 @@ class Config:
             raise ConfigError(f"model.gamma must be in (0, 1), got {m.gamma}")
         if not t.rate_hz > 0:
             raise ConfigError(f"trial.rate_hz must be > 0, got {t.rate_hz}")
+        if self.engine.kinematics not in ("numpy", "pybullet"):
+            raise ConfigError(f"engine.kinematics must be 'numpy' or 'pybullet', "
+                              f"got {self.engine.kinematics!r}")
         if t.mode not in ("kinematic", "dynamic"):
             raise ConfigError(f"trial.mode must be 'kinematic' or 'dynamic', got {t.mode!r}")
         if self.estimate.reading not in ("distance", "per-axis"):
@@ -230,6 +247,7 @@ _SECTIONS: dict[str, type] = {
     "estimate": EstimateConfig,
     "metrics": MetricsConfig,
     "stats": StatsConfig,
+    "engine": EngineConfig,
 }
 
 

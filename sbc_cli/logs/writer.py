@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Sequence
 from pathlib import Path
 from types import TracebackType
 from typing import IO, Any
@@ -109,6 +110,25 @@ class SessionLogWriter:
         self._writer.add_message(self._step, log_time=log_ns, data=data.encode(),
                                  publish_time=log_ns, sequence=self._seq)
         self._seq += 1
+
+    def write_steps(self, log_ns: Sequence[int], approach: int, columns: Sequence[Any]) -> None:
+        """Add one `/sbc/step` message per row of the step columns of one approach.
+
+        `columns` are, in the record's field order: t (n,), tip, x, y, m (n, 3),
+        alpha, conf_in, conf_au (n,), nominal_id (n,) ints, nominal (n, 3),
+        true_id (n,) ints, true (n, 3). The bytes equal `write_step`'s, row by row.
+        """
+        flat: list[Any] = []
+        for col in columns:
+            arr = np.asarray(col)
+            flat.extend(arr.T.tolist() if arr.ndim == 2 else [arr.tolist()])
+        add, chan = self._writer.add_message, self._step
+        seq = self._seq
+        for ns, row in zip(log_ns, zip(*flat, strict=True), strict=True):
+            add(chan, log_time=ns, data=(_STEP_FORMAT % (approach, *row)).encode(),
+                publish_time=ns, sequence=seq)
+            seq += 1
+        self._seq = seq
 
     def approach_event(self, log_ns: int, record: dict[str, Any]) -> None:
         """Add one `/sbc/approach` start or end event."""

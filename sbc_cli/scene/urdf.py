@@ -27,6 +27,7 @@ __all__ = [
     "JOINT_EFFORT",
     "mico_urdf",
     "dh_forward",
+    "chain_origins",
 ]
 
 _PI = math.pi
@@ -103,6 +104,20 @@ _RGBA = {
     "tool": "0.85 0.65 0.10 1",
     "tip": "0.80 0.10 0.10 1",
 }
+
+
+def chain_origins(tool_length: float) -> tuple[tuple[tuple[float, ...], tuple[float, ...]], ...]:
+    """The chain's joint origins (xyz, rpy) as the URDF text states them, root first.
+
+    Six revolute joints (axis z) and then the fixed end-effector and tool-tip
+    offsets, each value rounded as `mico_urdf` prints it, so a kinematics
+    built from them is the very arm PyBullet loads.
+    """
+    def rounded(v: Sequence[float]) -> tuple[float, ...]:
+        return tuple(float(f"{x:.9g}") for x in v)
+
+    fixed = (_EE_ORIGIN, ((0.0, 0.0, tool_length), (0.0, 0.0, 0.0)))
+    return tuple((rounded(xyz), rounded(rpy)) for xyz, rpy in (*_JOINTS, *fixed))
 
 
 def _fmt(v: Sequence[float] | np.ndarray) -> str:

@@ -1,27 +1,24 @@
-"""One approach to one bolt: the 20 Hz shared-control loop of SPEC §4.
+"""One approach to one bolt: its plan, intent sources, movers and `run_approach`.
 
-The loop reads the tip, builds the human and robot inputs, asks the policy
-for alpha, blends, records the step, checks the outcome and commands the
-tip. It talks to the world through a `Mover` (the PyBullet MICO scene, or
-`PointMover` for the 2D illustration and the calibration run) and to the
-log through a `StepSink`; it owns no randomness (the plan carries every
-draw) and no file I/O.
+The 20 Hz shared-control loop itself is `sbc_cli.sim.engine.Engine`, which
+steps any number of approaches in lockstep; `run_approach` runs one approach
+through it (a batch of one) and keeps its steps when asked. This module
+holds the per-approach types the engine consumes: the `ApproachPlan` (every
+draw of one approach), `IntentSource` and the paper's `InjectedIntent`, and
+the scalar `Mover` protocol (the PyBullet MICO scene, or `PointMover`). It
+owns no randomness and no file I/O.
 """
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.special import erfinv
 
 from sbc_cli.config import Config
-from sbc_cli.model.policies import BUILTIN_POLICIES, Estimates, Policy, evaluate_policy
-from sbc_cli.sim.inputs import human_input, robot_input
+from sbc_cli.model.policies import Estimates, Policy
 
 __all__ = [
     "Mover",
@@ -30,7 +27,6 @@ __all__ = [
     "InjectedIntent",
     "ApproachPlan",
     "ApproachResult",
-    "StepSink",
     "run_approach",
 ]
 
@@ -114,79 +110,23 @@ class ApproachResult:
     steps: dict[str, Any] = field(default_factory=dict)
 
 
-StepSink = Callable[..., None]
-"""Called as sink(i, t, tip, x, y, m, alpha, conf_in, conf_au, nominal_id, nominal)."""
-
-
 def run_approach(mover: Mover, plan: ApproachPlan, policy: Policy, estimates: Estimates,
-                 config: Config, intent: IntentSource, approach_index: int = 0,
-                 sink: StepSink | None = None, keep_steps: bool = False,
-                 policy_name: str = "policy", on_nominal_change: Any = None) -> ApproachResult:
-    """Run one approach from the home pose until success, stuck or timeout."""
-    cfg_t, model, speed = config.trial, config.model, config.human.speed
-    rate, dt = cfg_t.rate_hz, 1.0 / cfg_t.rate_hz
-    D, E, gamma = model.D, model.E, model.gamma
-    config.check_sigma_n(estimates.sigma_n)
-    a_in = 1.0 - (estimates.sigma_n - D) ** 2 / E
-    k_au = float(erfinv(gamma))
-    true = plan.true
-    intent.start(plan)
-    tip = mover.reset_home()
-    best = math.dist(tip, true)
-    last_progress_t = 0.0
-    kept: dict[str, list[Any]] = {k: [] for k in ("t", "tip", "x", "y", "m", "alpha", "nominal_id",
-                                                  "nominal", "conf_in", "conf_au")}
-    prev_nid = -1
-    builtin = next((n for n, f in BUILTIN_POLICIES.items() if f is policy), None)
-    i = 0
-    while True:
-        t = i * dt
-        nid = intent.nominal(t, tip)
-        npos = plan.perceived[nid]
-        if on_nominal_change is not None and nid != prev_nid:
-            on_nominal_change(i, nid)
-        prev_nid = nid
-        x = human_input(tip, true, plan.Theta, D, speed, plan.axis_hint)
-        y = robot_input(tip, npos, speed, rate)
-        d = math.dist(tip, npos)
-        # The two confidences are logged for every policy (SPEC §1 closed forms).
-        ci = math.erf((1.0 - d / D) / a_in) if d <= D else 0.0
-        if d > D:
-            ca = 0.0
-        elif estimates.sigma_a > 0:
-            ca = math.erf(d * k_au / estimates.sigma_a)
-        else:
-            ca = 1.0 if d > 0 else 0.0
-        # The built-in policies are the closed forms just computed (a test
-        # checks they equal sbc_cli.model.policies); others are called.
-        if builtin == "positive":
-            alpha = ci
-        elif builtin == "negative":
-            alpha = ca
-        elif builtin == "bell":
-            alpha = ci * ca
-        else:
-            alpha = float(evaluate_policy(policy, d, estimates, model, policy_name))
-        m = (1.0 - alpha) * x + alpha * y
-        if sink is not None:
-            sink(i, t, tip, x, y, m, alpha, ci, ca, nid, npos)
-        if keep_steps:
-            for key, val in (("t", t), ("tip", tip), ("x", x), ("y", y), ("m", m),
-                             ("alpha", alpha), ("nominal_id", nid), ("nominal", npos),
-                             ("conf_in", ci), ("conf_au", ca)):
-                kept[key].append(val)
-        b = math.dist(tip, true)
-        outcome = None
-        if b <= cfg_t.success_radius:
-            outcome = "success"
-        elif b < best - cfg_t.stuck_progress:
-            best, last_progress_t = b, t
-        elif t - last_progress_t >= cfg_t.stuck_window:
-            outcome = "stuck"
-        if outcome is None and t >= cfg_t.time_limit:
-            outcome = "timeout"
-        if outcome is not None:
-            steps = {k: np.asarray(v) for k, v in kept.items()} if keep_steps else {}
-            return ApproachResult(plan.bolt, outcome, t, i + 1, steps)
-        tip = mover.move_tip_to(tip + m * dt)
-        i += 1
+                 config: Config, intent: IntentSource | None = None, keep_steps: bool = False,
+                 policy_name: str = "policy") -> ApproachResult:
+    """Run one approach from the home pose until success, stuck or timeout (the engine's loop)."""
+    from sbc_cli.sim.engine import ApproachSpec, Engine, MoverKinematics, StepBatch
+
+    source = None if intent is None or isinstance(intent, InjectedIntent) else intent
+    spec = ApproachSpec(plan, policy, estimates, policy_name, source)
+    kept: dict[str, list[Any]] = {k: [] for k in _KEPT}
+
+    def sink(rec: StepBatch) -> None:
+        for key in _KEPT:
+            kept[key].append(rec.t if key == "t" else getattr(rec, key)[0])
+
+    out = Engine(config, [spec], MoverKinematics([mover])).run(sink if keep_steps else None)[0]
+    steps = {k: np.asarray(v) for k, v in kept.items()} if keep_steps else {}
+    return ApproachResult(plan.bolt, out.outcome, out.duration, out.n_steps, steps)
+
+
+_KEPT = ("t", "tip", "x", "y", "m", "alpha", "nominal_id", "nominal", "conf_in", "conf_au")

@@ -23,8 +23,9 @@ from numpy.typing import NDArray
 
 from sbc_cli.config import Config
 from sbc_cli.model.policies import Estimates
-from sbc_cli.sim.approach import InjectedIntent, IntentSource, PointMover, run_approach
+from sbc_cli.sim.approach import InjectedIntent
 from sbc_cli.sim.design import STREAM_CALIBRATION, Condition, draw_set, stream
+from sbc_cli.sim.engine import ApproachSpec, PointKinematics, StepBatch, run_batch
 
 __all__ = ["Calibration", "calibrate", "unassisted"]
 
@@ -67,22 +68,27 @@ def calibrate(config: Config, bolts: NDArray[np.float64], home_tip: NDArray[np.f
     n_sets = est.calibration_sets
     cseed = seed + est.calibration_seed_offset
     divisor = 3.0 if est.reading == "per-axis" else 1.0
-    mover = PointMover(home_tip)
     # The estimates do not matter for alpha = 0; sigma_n = D gives a = 1 for any E.
     zero = Estimates(sigma_n=config.model.D, sigma_a=0.0)
     sigma_n = []
     for il, tau in enumerate(config.trial.intent_levels_s):
-        total, count = 0.0, 0
+        specs = []
         for s in range(n_sets):
             draw = draw_set(stream(cseed, STREAM_CALIBRATION, il, 0, s), config, bolts, tau, 0.0)
-            intent: IntentSource = (InjectedIntent() if intent_factory is None
-                                    else intent_factory(Condition(il, 0), s))
             for plan in draw.plans:
-                res = run_approach(mover, plan, unassisted, zero, config, intent, keep_steps=True)
-                nids = res.steps["nominal_id"]
-                total += float(np.sum((bolts[nids] - bolts[plan.bolt]) ** 2))
-                count += len(nids)
-        sigma_n.append(math.sqrt(total / max(count, 1) / divisor))
+                intent = None if intent_factory is None else intent_factory(Condition(il, 0), s)
+                if isinstance(intent, InjectedIntent):
+                    intent = None  # the engine's own vectorised wrong-target period
+                specs.append(ApproachSpec(plan, unassisted, zero, "unassisted", intent))
+        true_id = np.array([sp.plan.bolt for sp in specs])
+        acc = [0.0, 0]
+
+        def sink(rec: StepBatch, true_id: np.ndarray = true_id, acc: list = acc) -> None:
+            acc[0] += float(np.sum((bolts[rec.nominal_id] - bolts[true_id[rec.idx]]) ** 2))
+            acc[1] += len(rec.idx)
+
+        run_batch(config, specs, PointKinematics(home_tip), sink)
+        sigma_n.append(math.sqrt(acc[0] / max(acc[1], 1) / divisor))
     sigma_a = []
     for al, offset in enumerate(config.trial.autonomy_levels_m):
         sq = []

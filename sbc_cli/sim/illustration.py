@@ -21,7 +21,8 @@ from numpy.typing import NDArray
 from sbc_cli.config import Config
 from sbc_cli.metrics.measures import friendliness, helpfulness
 from sbc_cli.model.policies import Estimates, resolve_policy
-from sbc_cli.sim.approach import ApproachPlan, InjectedIntent, PointMover, run_approach
+from sbc_cli.sim.approach import ApproachPlan
+from sbc_cli.sim.engine import ApproachSpec, Engine, PointKinematics, StepBatch
 
 __all__ = ["IllustrationRun", "Illustration", "run_illustration"]
 
@@ -82,17 +83,26 @@ def run_illustration(config: Config, policies: tuple[str, ...] = ("positive", "n
     # The distance reading of SPEC §2: a fixed offset r has sigma_a^2 = r^2.
     sigma_a = offset / math.sqrt(3.0) if config.estimate.reading == "per-axis" else offset
     est = Estimates(sigma_n=0.0, sigma_a=sigma_a)
-    mover = PointMover(np.zeros(3))
     tol = config.metrics.zero_tol
+    specs = [ApproachSpec(plan, resolve_policy(name), est, name) for name in policies]
+    fields = ("tip", "x", "y", "m", "alpha", "nominal_id", "nominal", "conf_in", "conf_au")
+    kept: list[dict[str, list[Any]]] = [{k: [] for k in ("t", *fields)} for _ in policies]
+
+    def sink(rec: StepBatch) -> None:
+        for row, k in enumerate(rec.idx):
+            kept[k]["t"].append(rec.t)
+            for key in fields:
+                kept[k][key].append(getattr(rec, key)[row])
+
+    outcomes = Engine(config, specs, PointKinematics(np.zeros(3))).run(sink)
     runs = {}
-    for name in policies:
-        res = run_approach(mover, plan, resolve_policy(name), est, config, InjectedIntent(),
-                           keep_steps=True, policy_name=name)
-        s = res.steps
+    for k, name in enumerate(policies):
+        s = {key: np.asarray(v) for key, v in kept[k].items()}
         v_ct = target[None, :] - s["tip"]
         H = helpfulness(s["alpha"], s["y"], v_ct, tol)
         F = friendliness(s["x"], s["m"], tol)
-        runs[name] = IllustrationRun(policy=name, outcome=res.outcome, duration=res.duration,
-                                     steps=s, H=H, F=F, target=target)
+        runs[name] = IllustrationRun(policy=name, outcome=outcomes[k].outcome,
+                                     duration=outcomes[k].duration, steps=s, H=H, F=F,
+                                     target=target)
     return Illustration(target=target, nominal=nominal, offset=offset,
                         Theta_deg=config.human.mu_theta_deg, estimates=est, runs=runs)

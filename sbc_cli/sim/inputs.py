@@ -2,70 +2,74 @@
 
 Pure functions of positions and per-approach parameters; no scene, no I/O.
 Inputs are velocities in m/s; one control step moves the tip by input / rate.
+`human_inputs` and `robot_inputs` are the batched forms (many approaches as
+rows) that the engine calls; `human_input` and `robot_input` are the same
+functions for one approach.
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["human_input", "robot_input", "unit", "side_direction"]
+__all__ = ["human_input", "robot_input", "human_inputs", "robot_inputs"]
 
 Vec = NDArray[np.float64]
 
 
-def unit(v: Vec, tol: float = 1e-12) -> Vec:
-    """v / |v|, or the zero vector when |v| <= tol."""
-    n = math.sqrt(float(v @ v))
-    return v / n if n > tol else np.zeros_like(v)
-
-
-def side_direction(u: Vec, axis_hint: Vec) -> Vec:
-    """Unit vector w = k x u, k the part of axis_hint perpendicular to u.
-
-    Rotating u by theta about k (k perpendicular to u) gives u cos(theta) +
-    w sin(theta). When axis_hint is parallel to u, any perpendicular works;
-    we take one from the coordinate axis least aligned with u.
-    """
-    k = axis_hint - float(axis_hint @ u) * u
-    if float(k @ k) < 1e-18:
-        e = np.zeros(3)
-        e[int(np.argmin(np.abs(u)))] = 1.0
-        k = e - float(e @ u) * u
-    k = k / math.sqrt(float(k @ k))
-    # np.cross costs ~15 us on 3-vectors; this is the simulator's hot path.
-    return np.array([k[1] * u[2] - k[2] * u[1], k[2] * u[0] - k[0] * u[2],
-                     k[0] * u[1] - k[1] * u[0]])
-
-
 def human_input(tip: Vec, true_target: Vec, Theta: float, D: float, speed: float,
                 axis_hint: Vec) -> Vec:
-    """Synthesized human input x'_t = R(theta_t) u_t A', paper eqs. SS1-SS2.
-
-    theta_t = Theta * b_t / D with b_t the distance to the true target; the
-    rotation axis is the part of the approach's fixed axis_hint perpendicular
-    to u_t (docs/simulation.md).
-    """
-    v = true_target - tip
-    b = math.sqrt(float(v @ v))
-    if b <= 1e-12:
-        return np.zeros(3)
-    u = v / b
-    theta = Theta * b / D
-    w = side_direction(u, axis_hint)
-    return speed * (math.cos(theta) * u + math.sin(theta) * w)
+    """Synthesized human input of one approach (`human_inputs` for one row)."""
+    rows = [np.asarray(v, dtype=float)[None] for v in (tip, true_target, axis_hint)]
+    return human_inputs(rows[0], rows[1], np.array([Theta]), D, speed, rows[2])[0]
 
 
 def robot_input(tip: Vec, nominal: Vec, speed: float, rate_hz: float) -> Vec:
-    """Robot input y_t straight to the nominal target, paper eq. SS3.
+    """Robot input of one approach (`robot_inputs` for one row)."""
+    return robot_inputs(np.asarray(tip, dtype=float)[None], np.asarray(nominal, dtype=float)[None],
+                        speed, rate_hz)[0]
+
+
+def _norms(v: Vec) -> Vec:
+    return np.sqrt((v * v).sum(axis=1))
+
+
+def human_inputs(tip: Vec, true_target: Vec, Theta: Vec, D: float, speed: float,
+                 axis_hint: Vec) -> Vec:
+    """Synthesized human inputs x'_t = R(theta_t) u_t A', paper eqs. SS1-SS2 (rows: approaches).
+
+    theta_t = Theta * b_t / D with b_t the distance to the true target; the
+    rotation axis is the part of the approach's fixed axis_hint perpendicular
+    to u_t (docs/simulation.md). Arrays (N, 3), Theta (N,); zero at the target.
+    """
+    v = true_target - tip
+    b = _norms(v)
+    far = b > 1e-12
+    u = v / np.where(far, b, 1.0)[:, None]
+    theta = Theta * b / D
+    k = axis_hint - (axis_hint * u).sum(axis=1)[:, None] * u
+    parallel = (k * k).sum(axis=1) < 1e-18
+    if parallel.any():
+        # any perpendicular serves: the one from the axis least aligned with u
+        e = np.zeros_like(u)
+        e[np.arange(len(u)), np.argmin(np.abs(u), axis=1)] = 1.0
+        alt = e - (e * u).sum(axis=1)[:, None] * u
+        k = np.where(parallel[:, None], alt, k)
+    k = k / _norms(k)[:, None]
+    w = np.stack([k[:, 1] * u[:, 2] - k[:, 2] * u[:, 1], k[:, 2] * u[:, 0] - k[:, 0] * u[:, 2],
+                  k[:, 0] * u[:, 1] - k[:, 1] * u[:, 0]], axis=1)
+    x = speed * (np.cos(theta)[:, None] * u + np.sin(theta)[:, None] * w)
+    return np.where(far[:, None], x, 0.0)
+
+
+def robot_inputs(tip: Vec, nominal: Vec, speed: float, rate_hz: float) -> Vec:
+    """Robot inputs y_t straight to the nominal target, paper eq. SS3 (rows: approaches).
 
     Magnitude min(A', d_t * rate): the smaller of the human speed and the
     speed that reaches the nominal target in one control step.
     """
     v = nominal - tip
-    d = math.sqrt(float(v @ v))
-    if d <= 1e-12:
-        return np.zeros(3)
-    return v / d * min(speed, d * rate_hz)
+    d = _norms(v)
+    far = d > 1e-12
+    return np.where(far[:, None], v / np.where(far, d, 1.0)[:, None]
+                    * np.minimum(speed, d * rate_hz)[:, None], 0.0)

@@ -30,7 +30,16 @@ from sbc_cli.model.policies import resolve_policy
 from sbc_cli.sim.approach import IntentSource
 from sbc_cli.sim.calibration import Calibration, calibrate
 from sbc_cli.sim.design import Condition, all_conditions
-from sbc_cli.sim.unit import TrialRecord, WorkUnit, intent_source, log_relpath, run_unit, scene_for
+from sbc_cli.sim.unit import (
+    TrialRecord,
+    WorkUnit,
+    chunk_units,
+    intent_source,
+    log_relpath,
+    run_unit,
+    run_units,
+    scene_for,
+)
 
 __all__ = [
     "Executor",
@@ -41,6 +50,8 @@ __all__ = [
     "SweepResult",
     "simulate",
     "log_relpath",
+    "run_unit",
+    "run_units",
     "INTENT_MODELS",
 ]
 
@@ -187,9 +198,10 @@ def simulate(out: str | Path, config: Config, sets: int = 100, seed: int = 0,
     result = SweepResult(out=out_dir, manifest=manifest_path, calibration=cal)
     done = 0
     try:
-        for records in executor.map_unordered(run_unit, units):
+        # A unit's logs do not depend on the batch it runs in (sbc_cli.sim.unit).
+        for records in executor.map_unordered(run_units, chunk_units(units)):
             result.trials.extend(records)
-            done += 1
+            done += len(records) // len(policies)
             if progress is not None:
                 progress(done, len(units))
     finally:

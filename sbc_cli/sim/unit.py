@@ -15,6 +15,7 @@ from __future__ import annotations
 import hashlib
 import json
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -24,11 +25,22 @@ import numpy as np
 from sbc_cli.config import Config, config_from_dict
 from sbc_cli.logs.writer import SessionLogWriter
 from sbc_cli.model.policies import resolve_policy
-from sbc_cli.sim.approach import InjectedIntent, IntentSource, run_approach
+from sbc_cli.scene.kinematics import Chain
+from sbc_cli.sim.approach import InjectedIntent, IntentSource
 from sbc_cli.sim.calibration import Calibration
 from sbc_cli.sim.design import STREAM_SET, Condition, draw_set, stream
+from sbc_cli.sim.engine import (
+    ApproachSpec,
+    Engine,
+    Kinematics,
+    MoverKinematics,
+    Outcome,
+    StepRecorder,
+    StepTable,
+)
 
-__all__ = ["WorkUnit", "TrialRecord", "run_unit", "log_relpath", "scene_for", "intent_source"]
+__all__ = ["WorkUnit", "TrialRecord", "run_unit", "run_units", "chunk_units", "kinematics_for",
+           "log_relpath", "scene_for", "intent_source", "BATCH_APPROACHES"]
 
 
 @dataclass(frozen=True)
@@ -97,6 +109,37 @@ def intent_source(intent_model: str, config: Config, bolts: np.ndarray, seed: in
     return InferredIntent(config, bolts, seed, condition, set_index)
 
 
+# Our choice, measured (docs/engine.md): about 200 approaches share a batch,
+# enough to spread the batched arithmetic's per-call cost thin while the step
+# records held until a batch ends stay some tens of MB.
+BATCH_APPROACHES = 216
+
+
+def chunk_units(units: Sequence[WorkUnit]) -> list[list[WorkUnit]]:
+    """Consecutive units grouped into batches of about `BATCH_APPROACHES` approaches.
+
+    A unit's logs do not depend on the batch it runs in, so any grouping
+    gives the same bytes; units of one condition share a group where they
+    can (their policies then share one call per step), dynamic-mode units run
+    alone (each arm keeps its own physics world).
+    """
+    chunks: list[list[WorkUnit]] = []
+    size = 0
+    for u in units:
+        n = len(u.policies) * 6
+        cfg = json.loads(u.config_json)
+        single = cfg.get("trial", {}).get("mode") == "dynamic"
+        last = chunks[-1][-1] if chunks else None
+        if (last is None or single or size + n > BATCH_APPROACHES
+                or last.condition != u.condition or last.config_json != u.config_json):
+            chunks.append([u])
+            size = n
+        else:
+            chunks[-1].append(u)
+            size += n
+    return chunks
+
+
 def _foxglove_scene(scene: Any) -> Any:
     """The Foxglove messages of a MICO scene (needs the teleop extra)."""
     from sbc_cli.logs.foxglove import FoxgloveScene
@@ -107,73 +150,153 @@ def _foxglove_scene(scene: Any) -> Any:
 
 def run_unit(unit: WorkUnit) -> list[TrialRecord]:
     """Run every policy of one (condition, set) and write their logs."""
-    config = config_from_dict(json.loads(unit.config_json))
+    return run_units([unit])
+
+
+@dataclass
+class _Trial:
+    """One log to write: a unit's policy and the engine rows of its approaches."""
+
+    unit: WorkUnit
+    policy: str
+    rows: list[int]
+    meta: dict[str, Any]
+    plans: tuple[Any, ...]
+
+
+def run_units(units: Sequence[WorkUnit]) -> list[TrialRecord]:
+    """Run several units in one lockstep batch and write their logs (same bytes as one by one)."""
+    if not units:
+        return []
+    if len({u.config_json for u in units}) != 1:
+        return [r for u in units for r in run_units([u])]
+    config = config_from_dict(json.loads(units[0].config_json))
     scene = scene_for(config)
     bolts = np.asarray(scene.bolts, dtype=float)
+    specs: list[ApproachSpec] = []
+    trials: list[_Trial] = []
+    for unit in units:
+        cond = unit.condition
+        tau, offset = cond.tau(config), cond.offset(config)
+        draw = draw_set(stream(unit.seed, STREAM_SET, cond.intent_level, cond.autonomy_level,
+                               unit.set_index), config, bolts, tau, offset)
+        cal = Calibration(reading=unit.calibration["reading"],
+                          sigma_n=tuple(unit.calibration["sigma_n"]),
+                          sigma_a=tuple(unit.calibration["sigma_a"]),
+                          sets=unit.calibration["sets"])
+        est = cal.estimates(cond)
+        for name in unit.policies:
+            policy = resolve_policy(name)
+            rows = []
+            for plan in draw.plans:
+                intent = (None if unit.intent_model == "injected" else
+                          intent_source(unit.intent_model, config, bolts, unit.seed, cond,
+                                        unit.set_index))
+                rows.append(len(specs))
+                specs.append(ApproachSpec(plan, policy, est, name, intent))
+            trials.append(_Trial(unit, name, rows, _metadata(unit, name, config, draw.Theta,
+                                                              est, tau, offset, bolts),
+                                 draw.plans))
+    foxglove = any(u.foxglove for u in units)
+    kin = kinematics_for(config, len(specs))
+    recorder = StepRecorder(kin if foxglove else None)
+    outcomes = Engine(config, specs, kin).run(recorder)
+    steps = recorder.table()
+    return [_write_trial(t, steps, outcomes, config, scene) for t in trials]
+
+
+def _metadata(unit: WorkUnit, name: str, config: Config, Theta: float, est: Any, tau: float,
+              offset: float, bolts: np.ndarray) -> dict[str, Any]:
     cond = unit.condition
-    tau, offset = cond.tau(config), cond.offset(config)
-    draw = draw_set(stream(unit.seed, STREAM_SET, cond.intent_level, cond.autonomy_level,
-                           unit.set_index), config, bolts, tau, offset)
-    cal = Calibration(reading=unit.calibration["reading"],
-                      sigma_n=tuple(unit.calibration["sigma_n"]),
-                      sigma_a=tuple(unit.calibration["sigma_a"]), sets=unit.calibration["sets"])
-    est = cal.estimates(cond)
+    return {
+        "source": "sbc simulate", "policy": name, "intent_level": cond.intent_level,
+        "autonomy_level": cond.autonomy_level, "intent_tau_s": tau,
+        "autonomy_offset_m": offset, "set": unit.set_index, "seed": unit.seed,
+        "theta_deg": float(np.degrees(Theta)), "sigma_n": est.sigma_n,
+        "sigma_a": est.sigma_a, "intent_model": unit.intent_model, "mode": config.trial.mode,
+        "engine": config.engine.kinematics if config.trial.mode == "kinematic" else "pybullet",
+        "rate_hz": config.trial.rate_hz, "success_radius": config.trial.success_radius,
+        "bolts": bolts.tolist(), "config": config.to_json(), "config_digest": config.digest(),
+    }
+
+
+def _write_trial(trial: _Trial, steps: StepTable, outcomes: list[Outcome], config: Config,
+                 scene: Any) -> TrialRecord:
+    unit, name = trial.unit, trial.policy
+    cond = unit.condition
+    rel = log_relpath(cond, unit.set_index, name)
+    path = Path(unit.out) / rel
     dt_ns = round(1e9 / config.trial.rate_hz)
-    records = []
+    clock = 0
     fox = _foxglove_scene(scene) if unit.foxglove else None
-    for name in unit.policies:
-        policy = resolve_policy(name)
-        rel = log_relpath(cond, unit.set_index, name)
-        path = Path(unit.out) / rel
-        meta = {
-            "source": "sbc simulate", "policy": name, "intent_level": cond.intent_level,
-            "autonomy_level": cond.autonomy_level, "intent_tau_s": tau,
-            "autonomy_offset_m": offset, "set": unit.set_index, "seed": unit.seed,
-            "theta_deg": float(np.degrees(draw.Theta)), "sigma_n": est.sigma_n,
-            "sigma_a": est.sigma_a, "intent_model": unit.intent_model, "mode": config.trial.mode,
-            "rate_hz": config.trial.rate_hz, "success_radius": config.trial.success_radius,
-            "bolts": bolts.tolist(), "config": config.to_json(), "config_digest": config.digest(),
-        }
-        intent = intent_source(unit.intent_model, config, bolts, unit.seed, cond,
-                                unit.set_index)
-        outcomes, n_steps = [], 0
-        clock = 0
-        with SessionLogWriter(path, meta, foxglove=fox) as log:
-            for k, plan in enumerate(draw.plans):
-                t0 = clock
-                true = {"x": float(plan.true[0]), "y": float(plan.true[1]),
-                        "z": float(plan.true[2])}
-                log.approach_event(t0, {"approach": k, "event": "start", "bolt": plan.bolt,
-                                        "t": 0.0, "true": true, "outcome": None,
-                                        "duration": None})
+    with SessionLogWriter(path, trial.meta, foxglove=fox) as log:
+        for k, (row, plan) in enumerate(zip(trial.rows, trial.plans, strict=True)):
+            out = outcomes[row]
+            true = {"x": float(plan.true[0]), "y": float(plan.true[1]), "z": float(plan.true[2])}
+            log.approach_event(clock, {"approach": k, "event": "start", "bolt": plan.bolt,
+                                       "t": 0.0, "true": true, "outcome": None,
+                                       "duration": None})
+            cols, i = steps.approach(row)
+            ns = (clock + i * dt_ns).tolist()
+            if unit.foxglove:
+                _write_foxglove_steps(log, k, ns, cols, steps.changed(row), steps.joints(row),
+                                      plan)
+            else:
+                log.write_steps(ns, k, cols)
+            end = clock + (out.n_steps - 1) * dt_ns
+            log.approach_event(end, {"approach": k, "event": "end", "bolt": plan.bolt,
+                                     "t": out.duration, "true": true, "outcome": out.outcome,
+                                     "duration": out.duration})
+            clock = end + dt_ns
+    data = path.read_bytes()
+    rows = [outcomes[r] for r in trial.rows]
+    return TrialRecord(path=rel, policy=name, intent_level=cond.intent_level,
+                       autonomy_level=cond.autonomy_level, set=unit.set_index,
+                       outcomes=tuple(o.outcome for o in rows),
+                       n_steps=sum(o.n_steps for o in rows), size=len(data),
+                       sha256=hashlib.sha256(data).hexdigest())
 
-                def sink(i: int, t: float, tip: Any, x: Any, y: Any, m: Any, alpha: float,
-                         ci: float, ca: float, nid: int, npos: Any, t0: int = t0,
-                         log: Any = log, k: int = k, plan: Any = plan) -> None:
-                    ns = t0 + i * dt_ns
-                    log.write_step(ns, k, t, tip, x, y, m, alpha, ci, ca, nid, npos, plan.bolt,
-                                   plan.true)
-                    if log.foxglove is not None:
-                        log.transforms(ns, scene.joint_positions())
 
-                def nominal_changed(i: int, nid: int, t0: int = t0, log: Any = log,
-                                    plan: Any = plan) -> None:
-                    if log.foxglove is not None:
-                        log.scene_update(t0 + i * dt_ns, plan.perceived[nid], plan.true)
+def _write_foxglove_steps(log: SessionLogWriter, k: int, ns: list[int], cols: list[Any],
+                          changed: np.ndarray, joints: np.ndarray, plan: Any) -> None:
+    """Steps with the Foxglove channels: the targets where the nominal bolt changes, the step
+    record, then the arm's transforms (the order of a live session's log)."""
+    for j, stamp in enumerate(ns):
+        if changed[j]:
+            log.scene_update(stamp, plan.perceived[int(cols[8][j])], plan.true)
+        log.write_steps([stamp], k, [c[j:j + 1] for c in cols])
+        log.transforms(stamp, joints[j])
 
-                res = run_approach(scene, plan, policy, est, config, intent,
-                                   approach_index=k, sink=sink, policy_name=name,
-                                   on_nominal_change=nominal_changed)
-                end = t0 + (res.n_steps - 1) * dt_ns
-                log.approach_event(end, {"approach": k, "event": "end", "bolt": plan.bolt,
-                                         "t": res.duration, "true": true,
-                                         "outcome": res.outcome, "duration": res.duration})
-                outcomes.append(res.outcome)
-                n_steps += res.n_steps
-                clock = end + dt_ns
-        data = path.read_bytes()
-        records.append(TrialRecord(path=rel, policy=name, intent_level=cond.intent_level,
-                                   autonomy_level=cond.autonomy_level, set=unit.set_index,
-                                   outcomes=tuple(outcomes), n_steps=n_steps, size=len(data),
-                                   sha256=hashlib.sha256(data).hexdigest()))
-    return records
+
+_CHAINS: dict[float, Chain] = {}
+
+
+def _chain(tool_length: float) -> Chain:
+    chain = _CHAINS.get(tool_length)
+    if chain is None:
+        chain = _CHAINS[tool_length] = Chain.from_urdf(tool_length)
+    return chain
+
+
+# Arms per worker process, reused across batches (building a scene costs ~ms).
+_DYNAMIC: dict[tuple[str, str], list[Any]] = {}
+
+
+def kinematics_for(config: Config, n: int) -> Kinematics:
+    """The arms of `n` approaches as the config asks: numpy or PyBullet IK, or dynamic PyBullet."""
+    from sbc_cli.scene.kinematics import ArmBatch, NumpyIK, PyBulletIK
+    from sbc_cli.scene.mico import MicoScene
+
+    scene = config.scene
+    if config.trial.mode == "dynamic":
+        key = (json.dumps(config.to_dict()["scene"], sort_keys=True), str(config.dt))
+        pool = _DYNAMIC.setdefault(key, [])
+        while len(pool) < n:
+            pool.append(MicoScene(scene, mode="dynamic", dt=config.dt,
+                                  substeps=config.trial.dynamic_substeps,
+                                  max_turn_rate=scene.max_turn_rate))
+        return MoverKinematics(pool[:n])
+    chain = _chain(scene.tool_length)
+    ik: Any = (NumpyIK(chain) if config.engine.kinematics == "numpy"
+               else PyBulletIK(scene_for(config)))
+    return ArmBatch(chain, scene.home_q, n, ik, config.dt, scene.max_turn_rate)

@@ -1,0 +1,335 @@
+"""Batched kinematics of the MICO chain in numpy: FK, Jacobian, DLS IK, the tip-step rule.
+
+Every function works on many arms at once (the batch is the first axis) and
+uses only elementwise arithmetic and per-matrix LAPACK solves, so an arm's
+numbers do not depend on which other arms share its batch (a test checks
+this bit for bit). The chain is `sbc_cli.scene.urdf.chain_origins`, the very
+values of the URDF that PyBullet loads; FK agrees with PyBullet's to about
+1e-15 m (a test). Compare with PyBullet's double-precision frame,
+`getLinkState(...)[0:2]` (the tip's inertial frame is its link frame): the
+`worldLinkFrame` fields, [4:6], are rounded to float32. `ArmBatch` applies the control-step rule of
+`MicoScene.move_tip_to` (aim at most `MAX_TIP_STEP`, turn the tool target
+toward straight down at most `max_turn_rate * dt`, scale the joint step to
+the joint speed limits, clamp to the joint limits) to a batch of arms with a
+pluggable IK solver: `NumpyIK` (batched damped least squares) or
+`PyBulletIK` (one `calculateInverseKinematics` call per arm, everything else
+batched). This module knows nothing of policies, trials or logs, and must
+not import pybullet at module level.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sbc_cli.scene.urdf import JOINT_LOWER, JOINT_SPEED, JOINT_UPPER, chain_origins
+
+__all__ = ["Chain", "IKSolver", "NumpyIK", "PyBulletIK", "ArmBatch", "TOOL_DOWN",
+           "MAX_TIP_STEP", "rot_to_quat", "quat_to_rot", "rotvec"]
+
+Arr = NDArray[np.float64]
+
+TOOL_DOWN = np.array([0.0, 0.0, -1.0])
+"""World direction of the screwdriver axis while it works on the bolts."""
+MAX_TIP_STEP = 0.0025
+"""Farthest a single control step aims (m); the reason is in `sbc_cli.scene.mico`."""
+
+# The same damped least squares as the PyBullet engine's solver (its
+# IK2_VEL_DLS_WITH_ORIENTATION with the scene's settings, see
+# `sbc_cli.scene.mico`): at most 5 iterations of dq = (J^T J + diag(0.001))^-1
+# J^T e, e the position error and the rotation vector to the target
+# orientation, each step scaled to at most 45 degrees on any joint, stopping
+# once the position residual is below 1e-6 m. Where the target is reachable
+# both converge to the same solution; where it is not (the tool still
+# turning, a target beyond the workspace) the same iteration keeps the two
+# engines within a few micrometres of each other (docs/engine.md).
+_DLS_DAMPING = 0.001
+_DLS_ITERATIONS = 5
+_DLS_RESIDUAL = 1e-6
+_DLS_MAX_ANGLE = math.radians(45.0)
+
+
+def _rpy(rpy: Sequence[float]) -> Arr:
+    """URDF rpy -> rotation matrix Rz(yaw) Ry(pitch) Rx(roll)."""
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = (math.cos(r), math.sin(r), math.cos(p), math.sin(p),
+                              math.cos(y), math.sin(y))
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+def _mul(a: Arr, b: Arr) -> Arr:
+    """Batched 3x3 products a @ b, both (B, 3, 3).
+
+    Stacked matmul multiplies matrix by matrix, so each product's bits do not
+    depend on the batch; a (B, 3, 3) @ (3, 3) product is not (numpy may fold
+    it into one large product), so constants are tiled first (`_tile`).
+    """
+    return np.matmul(a, b)
+
+
+def _apply(r: Arr, v: Arr) -> Arr:
+    """Batched r @ v for r (B, 3, 3) and v (B, 3)."""
+    return np.matmul(r, v[:, :, None])[:, :, 0]
+
+
+_TILES: dict[tuple[bytes, tuple[int, ...]], Arr] = {}
+
+
+def _tile(m: Arr, n: int) -> Arr:
+    """n contiguous copies of a constant array (cached, grown as needed)."""
+    key = (m.tobytes(), m.shape)
+    big = _TILES.get(key)
+    if big is None or len(big) < n:
+        big = _TILES[key] = np.ascontiguousarray(np.broadcast_to(m, (max(n, 256), *m.shape)))
+    return big[:n]
+
+
+def _cross(a: Arr, b: Arr) -> Arr:
+    return np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+                     a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
+
+
+def rotvec(r: Arr) -> Arr:
+    """Rotation vectors (B, 3) (axis times angle) of rotation matrices (B, 3, 3)."""
+    cos = np.clip((r[:, 0, 0] + r[:, 1, 1] + r[:, 2, 2] - 1.0) / 2.0, -1.0, 1.0)
+    angle = np.arccos(cos)
+    v = np.stack([r[:, 2, 1] - r[:, 1, 2], r[:, 0, 2] - r[:, 2, 0], r[:, 1, 0] - r[:, 0, 1]],
+                 axis=1)
+    sin = np.sin(angle)
+    small = sin < 1e-9
+    factor = np.where(small, 0.5, angle / (2.0 * np.where(small, 1.0, sin)))
+    return v * factor[:, None]
+
+
+def _exp(w: Arr) -> Arr:
+    """Rotation matrices (B, 3, 3) of rotation vectors (B, 3) (Rodrigues)."""
+    angle = np.sqrt((w * w).sum(axis=1))
+    safe = np.where(angle > 0, angle, 1.0)
+    k = w / safe[:, None]
+    kx = np.zeros((len(w), 3, 3))
+    kx[:, 0, 1], kx[:, 0, 2], kx[:, 1, 2] = -k[:, 2], k[:, 1], -k[:, 0]
+    kx[:, 1, 0], kx[:, 2, 0], kx[:, 2, 1] = k[:, 2], -k[:, 1], k[:, 0]
+    s, c = np.sin(angle)[:, None, None], (1.0 - np.cos(angle))[:, None, None]
+    return np.eye(3)[None] + s * kx + c * _mul(kx, kx)
+
+
+def quat_to_rot(q: Arr) -> Arr:
+    """Rotation matrices (B, 3, 3) of xyzw quaternions (B, 4)."""
+    x, y, z, w = (q[:, i] for i in range(4))
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], axis=1),
+        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], axis=1),
+        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], axis=1),
+    ], axis=1)
+
+
+def rot_to_quat(r: Arr) -> Arr:
+    """xyzw quaternions (B, 4) of rotation matrices (B, 3, 3) (Shepperd's method)."""
+    m00, m11, m22 = r[:, 0, 0], r[:, 1, 1], r[:, 2, 2]
+    cases = np.stack([m00 + m11 + m22, m00, m11, m22], axis=1)
+    pick = np.argmax(cases, axis=1)
+    out = np.empty((len(r), 4))
+    for k in range(4):
+        sel = pick == k
+        if not sel.any():
+            continue
+        m = r[sel]
+        if k == 0:
+            s = 2.0 * np.sqrt(1.0 + m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2])
+            out[sel] = np.stack([(m[:, 2, 1] - m[:, 1, 2]) / s, (m[:, 0, 2] - m[:, 2, 0]) / s,
+                                 (m[:, 1, 0] - m[:, 0, 1]) / s, s / 4], axis=1)
+        elif k == 1:
+            s = 2.0 * np.sqrt(1.0 + m[:, 0, 0] - m[:, 1, 1] - m[:, 2, 2])
+            out[sel] = np.stack([s / 4, (m[:, 0, 1] + m[:, 1, 0]) / s,
+                                 (m[:, 0, 2] + m[:, 2, 0]) / s, (m[:, 2, 1] - m[:, 1, 2]) / s],
+                                axis=1)
+        elif k == 2:
+            s = 2.0 * np.sqrt(1.0 + m[:, 1, 1] - m[:, 0, 0] - m[:, 2, 2])
+            out[sel] = np.stack([(m[:, 0, 1] + m[:, 1, 0]) / s, s / 4,
+                                 (m[:, 1, 2] + m[:, 2, 1]) / s, (m[:, 0, 2] - m[:, 2, 0]) / s],
+                                axis=1)
+        else:
+            s = 2.0 * np.sqrt(1.0 + m[:, 2, 2] - m[:, 0, 0] - m[:, 1, 1])
+            out[sel] = np.stack([(m[:, 0, 2] + m[:, 2, 0]) / s, (m[:, 1, 2] + m[:, 2, 1]) / s,
+                                 s / 4, (m[:, 1, 0] - m[:, 0, 1]) / s], axis=1)
+    return out
+
+
+class Chain:
+    """The MICO chain with its screwdriver: six revolute z joints, then fixed offsets."""
+
+    def __init__(self, origins: Sequence[tuple[Arr, Arr]]):
+        """From the eight joint origins (position, rotation matrix) in the parent frame."""
+        self._joints = [(np.asarray(p, dtype=float), np.asarray(r, dtype=float))
+                        for p, r in origins[:6]]
+        # The fixed end-effector and tool-tip offsets fold into one transform.
+        (p_ee, r_ee), (p_tip, r_tip) = ((np.asarray(p), np.asarray(r)) for p, r in origins[6:])
+        self._tip_p = p_ee + r_ee @ p_tip
+        self._tip_r = r_ee @ r_tip
+
+    @classmethod
+    def from_urdf(cls, tool_length: float) -> Chain:
+        """The chain from the URDF text's values (`chain_origins`)."""
+        return cls([(np.array(xyz), _rpy(rpy)) for xyz, rpy in chain_origins(tool_length)])
+
+    def forward(self, q: Arr, jacobian: bool = False) -> tuple[Arr, Arr, Arr | None]:
+        """Tool-tip position (B, 3), orientation (B, 3, 3) and optionally the Jacobian (B, 6, 6).
+
+        The Jacobian's rows are the tip's linear then angular velocity per joint rate.
+        """
+        n = len(q)
+        p = np.zeros((n, 3))
+        r = np.broadcast_to(np.eye(3), (n, 3, 3))
+        axes, points = [], []
+        for j, (po, ro) in enumerate(self._joints):
+            p = p + _apply(r, _tile(po, n))
+            r = _mul(r, _tile(ro, n))
+            axes.append(r[:, :, 2])
+            points.append(p)
+            c, s = np.cos(q[:, j])[:, None], np.sin(q[:, j])[:, None]
+            c0, c1 = r[:, :, 0], r[:, :, 1]
+            r = np.stack([c * c0 + s * c1, c * c1 - s * c0, r[:, :, 2]], axis=2)
+        tip = p + _apply(r, _tile(self._tip_p, n))
+        rot = _mul(r, _tile(self._tip_r, n))
+        if not jacobian:
+            return tip, rot, None
+        jac = np.empty((n, 6, 6))
+        for j, (z, o) in enumerate(zip(axes, points, strict=True)):
+            jac[:, :3, j] = _cross(z, tip - o)
+            jac[:, 3:, j] = z
+        return tip, rot, jac
+
+
+
+class IKSolver(Protocol):
+    """Joint angles that put the tip at `aim` with orientation `rot`, from `q`."""
+
+    def solve(self, q: Arr, aim: Arr, rot: Arr) -> Arr: ...
+
+
+class NumpyIK:
+    """Batched damped-least-squares IK on the numpy chain."""
+
+    def __init__(self, chain: Chain, iterations: int = _DLS_ITERATIONS):
+        self.chain = chain
+        self.iterations = iterations
+
+    def solve(self, q: Arr, aim: Arr, rot: Arr) -> Arr:
+        q = q.copy()
+        todo = np.arange(len(q))
+        for _ in range(self.iterations):
+            tip, cur, jac = self.chain.forward(q[todo], jacobian=True)
+            assert jac is not None
+            pos_err = aim[todo] - tip
+            go = (pos_err ** 2).sum(axis=1) >= _DLS_RESIDUAL ** 2
+            if not go.any():
+                break
+            todo, jac = todo[go], jac[go]
+            turn = rotvec(_mul(rot[todo], cur[go].transpose(0, 2, 1)))
+            err = np.concatenate([pos_err[go], turn], axis=1)
+            jt = jac.transpose(0, 2, 1)
+            a = np.matmul(jt, jac) + _DLS_DAMPING * np.eye(6)[None]
+            dq = np.linalg.solve(a, np.matmul(jt, err[:, :, None]))[:, :, 0]
+            biggest = np.abs(dq).max(axis=1)
+            dq = dq * np.where(biggest > _DLS_MAX_ANGLE, _DLS_MAX_ANGLE / biggest, 1.0)[:, None]
+            q[todo] = q[todo] + dq
+        return q
+
+
+class PyBulletIK:
+    """One `calculateInverseKinematics` call per arm on a `MicoScene`'s robot."""
+
+    def __init__(self, scene: Any):
+        import pybullet as pb
+
+        self._pb = pb
+        self._scene = scene
+
+    def solve(self, q: Arr, aim: Arr, rot: Arr) -> Arr:
+        pb, scene = self._pb, self._scene
+        quats = rot_to_quat(rot).tolist()
+        robot, link, kwargs = scene.robot, scene.tip_link, scene._ik_kwargs
+        ik = pb.calculateInverseKinematics
+        return np.array([ik(robot, link, a, o, currentPositions=c, **kwargs)
+                         for a, o, c in zip(aim.tolist(), quats, q.tolist(), strict=True)])
+
+
+class ArmBatch:
+    """Many MICO arms stepped by `MicoScene.move_tip_to`'s rule, in numpy.
+
+    Args:
+        chain: the kinematics.
+        home_q: the home pose (6,).
+        n: number of arms.
+        ik: the IK solver.
+        dt: control period (s).
+        max_turn_rate: fastest turn of the tool's orientation target (rad/s).
+    """
+
+    def __init__(self, chain: Chain, home_q: Sequence[float], n: int, ik: IKSolver, dt: float,
+                 max_turn_rate: float):
+        self.chain, self.ik = chain, ik
+        self.home_q = np.asarray(home_q, dtype=float)
+        self._step_limit = np.array(JOINT_SPEED) * dt
+        self._lower, self._upper = np.array(JOINT_LOWER), np.array(JOINT_UPPER)
+        self._max_turn = float(max_turn_rate) * dt
+        home_tip, home_rot, _ = chain.forward(self.home_q[None])
+        self.home_tip = home_tip[0]
+        self._home_rot = home_rot[0]
+        self.tool_rot = _tool_down(home_rot[0])
+        self.q = np.repeat(self.home_q[None], n, axis=0)
+        self.tip = np.repeat(home_tip, n, axis=0)
+        self.rot = np.repeat(home_rot, n, axis=0)
+
+    def home(self, n: int) -> Arr:
+        """All arms at the home pose; their tips (n, 3)."""
+        self.q = np.repeat(self.home_q[None], n, axis=0)
+        self.tip = np.repeat(self.home_tip[None], n, axis=0)
+        self.rot = np.repeat(self._home_rot[None], n, axis=0)
+        return self.tip.copy()
+
+    def joints(self, idx: NDArray[np.int64]) -> Arr:
+        """Joint angles (A, 6) of arms `idx`."""
+        return self.q[idx].copy()
+
+    def move(self, idx: NDArray[np.int64], target: Arr) -> Arr:
+        """One control step of arms `idx` toward tip positions `target` (A, 3); new tips."""
+        q, tip, cur = self.q[idx], self.tip[idx], self.rot[idx]
+        delta = target - tip
+        dist = np.sqrt((delta * delta).sum(axis=1))
+        scale = np.where(dist > MAX_TIP_STEP, MAX_TIP_STEP / np.where(dist > 0, dist, 1.0), 1.0)
+        aim = tip + scale[:, None] * delta
+        w = rotvec(_mul(_tile(self.tool_rot, len(cur)), cur.transpose(0, 2, 1)))
+        angle = np.sqrt((w * w).sum(axis=1))
+        frac = np.where(angle > self._max_turn, self._max_turn / np.where(angle > 0, angle, 1.0),
+                        1.0)
+        orient = np.where((angle > self._max_turn)[:, None, None],
+                          _mul(_exp(w * frac[:, None]), cur), self.tool_rot)
+        step = self.ik.solve(q, aim, orient) - q
+        ratio = np.max(np.abs(step) / self._step_limit, axis=1)
+        step = step / np.maximum(ratio, 1.0)[:, None]
+        q_new = np.clip(q + step, self._lower, self._upper)
+        new_tip, new_rot, _ = self.chain.forward(q_new)
+        self.q[idx], self.tip[idx], self.rot[idx] = q_new, new_tip, new_rot
+        return new_tip
+
+
+def _tool_down(rot: Arr) -> Arr:
+    """`rot` turned by the smallest rotation taking its tool axis (z) onto straight down."""
+    axis = rot[:, 2]
+    cross = np.cross(axis, TOOL_DOWN)
+    s, c = float(np.linalg.norm(cross)), float(axis @ TOOL_DOWN)
+    if s >= 1e-12:
+        k = cross / s
+    elif c < 0:
+        k = np.array([1.0, 0.0, 0.0])
+    else:
+        return rot.copy()
+    turn = _exp((k * math.atan2(s, c))[None])[0]
+    return turn @ rot

@@ -1,0 +1,334 @@
+"""The batched trial loop: many approaches stepped in lockstep as arrays (SPEC §4).
+
+At each 20 Hz step every running approach reads its tip, gets the nominal
+target from its intent source, builds the human input (SS1-SS2, or a live
+device's input) and the robot input (SS3), asks its policy for alpha (the
+policy functions of `sbc_cli.model`, called on arrays of distances, one call
+per policy and estimate pair), blends (FSA2), hands the step to the record
+sink, checks the outcome (success, stuck, timeout) and commands its tip. The
+loop talks to the world through a `Kinematics` (`PointKinematics`, the ideal
+tip of the 2D illustration and the calibration run; `sbc_cli.scene.kinematics.ArmBatch`,
+the MICO arms with numpy or PyBullet IK; `MoverKinematics`, one scalar mover
+per arm, e.g. PyBullet's dynamic mode) and to the logs through a `StepSink`.
+`Engine.step` is the single trial-step implementation: the sweep, the
+calibration, the illustration and a live teleoperation session (batch of one,
+human input given) all run it. The loop owns no randomness (the plans carry
+every draw) and no file I/O. Every approach's numbers depend only on its own
+plan, never on which approaches share its batch.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sbc_cli.config import Config
+from sbc_cli.model.arbitration import blend, conf_au, conf_in
+from sbc_cli.model.policies import Estimates, Policy, evaluate_policy
+from sbc_cli.sim.inputs import human_inputs, robot_inputs
+
+__all__ = ["Kinematics", "PointKinematics", "MoverKinematics", "ApproachSpec", "StepBatch",
+           "StepSink", "Engine", "run_batch", "Outcome", "StepRecorder", "StepTable"]
+
+Arr = NDArray[np.float64]
+IntArr = NDArray[np.int64]
+
+
+class Kinematics(Protocol):
+    """What the loop needs from the robots: home tips and one control step of some arms."""
+
+    def home(self, n: int) -> Arr: ...
+
+    def move(self, idx: IntArr, target: Arr) -> Arr: ...
+
+
+class PointKinematics:
+    """Ideal tips that go exactly where they are commanded (no arm)."""
+
+    def __init__(self, home: Arr):
+        self._home = np.asarray(home, dtype=float)
+
+    def home(self, n: int) -> Arr:
+        return np.array(np.broadcast_to(self._home, (n, 3)), dtype=float)
+
+    def move(self, idx: IntArr, target: Arr) -> Arr:
+        return np.array(target, dtype=float)
+
+
+class MoverKinematics:
+    """One scalar mover (`reset_home()`, `move_tip_to(target)`) per arm, stepped in turn.
+
+    For movers that cannot be batched, such as PyBullet's dynamic mode: each
+    arm keeps its own physics world.
+    """
+
+    def __init__(self, movers: Sequence[Any]):
+        self.movers = list(movers)
+
+    def home(self, n: int) -> Arr:
+        if n > len(self.movers):
+            raise ValueError(f"{n} arms asked for, {len(self.movers)} movers given")
+        return np.array([m.reset_home() for m in self.movers[:n]], dtype=float)
+
+    def move(self, idx: IntArr, target: Arr) -> Arr:
+        return np.array([self.movers[i].move_tip_to(t) for i, t in zip(idx, target, strict=True)],
+                        dtype=float)
+
+    def joints(self, idx: IntArr) -> Arr:
+        return np.array([self.movers[i].joint_positions() for i in idx], dtype=float)
+
+
+@dataclass(frozen=True)
+class ApproachSpec:
+    """One approach to run: its plan, policy and the robot's estimates."""
+
+    plan: Any  # sbc_cli.sim.approach.ApproachPlan
+    policy: Policy
+    estimates: Estimates
+    policy_name: str = "policy"
+    intent: Any = None  # an IntentSource; None is the injected wrong-target period
+
+
+@dataclass
+class StepBatch:
+    """One step of the running approaches `idx` (rows), as the sink receives it."""
+
+    i: int
+    t: float
+    idx: IntArr
+    tip: Arr
+    x: Arr
+    y: Arr
+    m: Arr
+    alpha: Arr
+    conf_in: Arr
+    conf_au: Arr
+    nominal_id: IntArr
+    nominal: Arr
+    true_id: IntArr
+    true: Arr
+    changed: NDArray[np.bool_]  # the nominal bolt differs from the previous step's
+    ended: IntArr = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+
+
+StepSink = Callable[[StepBatch], None]
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """How one approach ended."""
+
+    outcome: str  # success | stuck | timeout
+    duration: float  # t of the last step, s
+    n_steps: int
+
+
+class Engine:
+    """Approaches stepped in lockstep from their home tips until each ends.
+
+    Args:
+        config: trial rules, model constants, human speed.
+        specs: the approaches (one row each).
+        kinematics: the robots (one arm per approach).
+    """
+
+    def __init__(self, config: Config, specs: Sequence[ApproachSpec], kinematics: Kinematics):
+        self.config, self.specs, self.kin = config, list(specs), kinematics
+        n = len(self.specs)
+        plans = [s.plan for s in self.specs]
+        for s in self.specs:
+            config.check_sigma_n(s.estimates.sigma_n)
+        self.true = np.array([p.true for p in plans], dtype=float).reshape(n, 3)
+        self.true_id = np.array([p.bolt for p in plans], dtype=np.int64)
+        self.perceived = [np.asarray(p.perceived, dtype=float) for p in plans]
+        self.wrong = np.array([-1 if p.wrong_id is None else p.wrong_id for p in plans],
+                              dtype=np.int64)
+        self.tau = np.array([p.tau for p in plans], dtype=float)
+        self.Theta = np.array([p.Theta for p in plans], dtype=float)
+        self.axis_hint = np.array([p.axis_hint for p in plans], dtype=float).reshape(n, 3)
+        self.sigma_n = np.array([s.estimates.sigma_n for s in self.specs], dtype=float)
+        self.sigma_a = np.array([s.estimates.sigma_a for s in self.specs], dtype=float)
+        # one policy call per (policy, estimates) group and step
+        keys: dict[tuple[int, Estimates], int] = {}
+        self.group = np.array([keys.setdefault((id(s.policy), s.estimates), len(keys))
+                               for s in self.specs], dtype=np.int64)
+        self._group_spec = {g: self.specs[int(np.flatnonzero(self.group == g)[0])]
+                            for g in range(len(keys))}
+        self.intents = [s.intent for s in self.specs]
+        for s, p in zip(self.specs, plans, strict=True):
+            if s.intent is not None:
+                s.intent.start(p)
+        self.tip = kinematics.home(n) if n else np.zeros((0, 3))
+        self.best = np.sqrt(((self.tip - self.true) ** 2).sum(axis=1))
+        self.last_progress = np.zeros(n)
+        self.prev_nid = np.full(n, -1, dtype=np.int64)
+        self.running = np.arange(n, dtype=np.int64)
+        self.outcomes: list[Outcome | None] = [None] * n
+        self.i = 0
+
+    @property
+    def done(self) -> bool:
+        return len(self.running) == 0
+
+    def _nominal(self, t: float, idx: IntArr) -> IntArr:
+        injected = np.where((self.wrong[idx] >= 0) & (t < self.tau[idx]), self.wrong[idx],
+                            self.true_id[idx])
+        for r, k in enumerate(idx):
+            source = self.intents[k]
+            if source is not None:
+                injected[r] = source.nominal(t, self.tip[k])
+        return injected
+
+    def _alpha(self, d: Arr, idx: IntArr) -> Arr:
+        alpha = np.empty(len(idx))
+        groups = self.group[idx]
+        model = self.config.model
+        for g in np.unique(groups):
+            rows = np.flatnonzero(groups == g)
+            spec = self._group_spec[int(g)]
+            alpha[rows] = evaluate_policy(spec.policy, d[rows], spec.estimates, model,
+                                          spec.policy_name)
+        return alpha
+
+    def step(self, sink: StepSink | None = None, human: Arr | None = None) -> StepBatch:
+        """One control step of every running approach; returns what it recorded.
+
+        Args:
+            sink: receives the step (before the tips move).
+            human: the human inputs (rows of the running approaches) to use
+                instead of the synthesized SS1-SS2, e.g. a live device's.
+        """
+        cfg = self.config
+        dt = 1.0 / cfg.trial.rate_hz
+        idx = self.running
+        t = self.i * dt
+        tip = self.tip[idx]
+        nid = self._nominal(t, idx)
+        npos = np.array([self.perceived[k][j] for k, j in zip(idx, nid, strict=True)],
+                        dtype=float).reshape(len(idx), 3)
+        true = self.true[idx]
+        model, speed = cfg.model, cfg.human.speed
+        if human is None:
+            x = human_inputs(tip, true, self.Theta[idx], model.D, speed, self.axis_hint[idx])
+        else:
+            x = np.asarray(human, dtype=float).reshape(len(idx), 3)
+        y = robot_inputs(tip, npos, speed, cfg.trial.rate_hz)
+        d = np.sqrt(((tip - npos) ** 2).sum(axis=1))
+        # The two confidences are logged for every policy (SPEC §1).
+        ci = conf_in(d, self.sigma_n[idx], model.D, model.E)
+        ca = conf_au(d, self.sigma_a[idx], model.D, model.gamma)
+        alpha = self._alpha(d, idx)
+        m = blend(x, y, alpha)
+        rec = StepBatch(self.i, t, idx, tip, x, y, m, alpha, ci, ca, nid, npos,
+                        self.true_id[idx], true, nid != self.prev_nid[idx])
+        self.prev_nid[idx] = nid
+        ended = self._outcomes(t, idx, tip, true)
+        rec.ended = idx[ended]
+        if sink is not None:
+            sink(rec)
+        go = ~ended
+        if go.any():
+            moving = idx[go]
+            self.tip[moving] = self.kin.move(moving, tip[go] + m[go] * dt)
+        self.running = idx[go]
+        self.i += 1
+        return rec
+
+    def _outcomes(self, t: float, idx: IntArr, tip: Arr, true: Arr) -> NDArray[np.bool_]:
+        trial = self.config.trial
+        b = np.sqrt(((tip - true) ** 2).sum(axis=1))
+        success = b <= trial.success_radius
+        progress = ~success & (b < self.best[idx] - trial.stuck_progress)
+        self.best[idx[progress]] = b[progress]
+        self.last_progress[idx[progress]] = t
+        stuck = ~success & ~progress & (t - self.last_progress[idx] >= trial.stuck_window)
+        timeout = ~success & ~stuck & (t >= trial.time_limit)
+        for name, hit in (("success", success), ("stuck", stuck), ("timeout", timeout)):
+            for k in idx[hit]:
+                self.outcomes[k] = Outcome(name, t, self.i + 1)
+        return success | stuck | timeout
+
+    def run(self, sink: StepSink | None = None) -> list[Outcome]:
+        """Step until every approach has ended; their outcomes in spec order."""
+        while not self.done:
+            self.step(sink)
+        return [o for o in self.outcomes if o is not None]
+
+
+def run_batch(config: Config, specs: Sequence[ApproachSpec], kinematics: Kinematics,
+              sink: StepSink | None = None) -> list[Outcome]:
+    """Run approaches to their ends in one lockstep batch."""
+    return Engine(config, specs, kinematics).run(sink)
+
+
+_VEC = ("tip", "x", "y", "m")
+_SCALAR = ("alpha", "conf_in", "conf_au")
+
+
+class StepRecorder:
+    """A `StepSink` that keeps every step of a batch, for writing logs when it ends.
+
+    Args:
+        kinematics: when given, the arms' joint angles are kept too (for the
+            Foxglove link transforms).
+    """
+
+    def __init__(self, kinematics: Any = None):
+        self.kin = kinematics
+        self.batches: list[StepBatch] = []
+        self.joints: list[Arr] = []
+
+    def __call__(self, rec: StepBatch) -> None:
+        self.batches.append(rec)
+        if self.kin is not None:
+            self.joints.append(self.kin.joints(rec.idx))
+
+    def table(self) -> StepTable:
+        """All kept steps, grouped by approach and in step order."""
+        return StepTable(self.batches, self.joints)
+
+
+class StepTable:
+    """The steps of a batch as columns, the rows of each approach contiguous."""
+
+    def __init__(self, batches: list[StepBatch], joints: list[Arr]):
+        cat = np.concatenate
+        idx = cat([b.idx for b in batches]) if batches else np.zeros(0, dtype=np.int64)
+        i = cat([np.full(len(b.idx), b.i) for b in batches]) if batches else idx
+        order = np.lexsort((i, idx))
+        self.idx, self.i = idx[order], i[order]
+
+        def col(name: str) -> Arr:
+            return cat([getattr(b, name) for b in batches])[order]
+
+        self.t = cat([np.full(len(b.idx), b.t) for b in batches])[order] if batches else \
+            np.zeros(0)
+        self.cols = {name: col(name) for name in (*_VEC, *_SCALAR, "nominal_id", "nominal",
+                                                   "true_id", "true", "changed")} \
+            if batches else {}
+        self.q = cat(joints)[order] if joints else None
+        bounds = np.searchsorted(self.idx, np.arange(int(idx.max()) + 2)) if len(idx) else \
+            np.zeros(1, dtype=np.int64)
+        self._bounds = bounds
+
+    def _rows(self, approach: int) -> slice:
+        return slice(int(self._bounds[approach]), int(self._bounds[approach + 1]))
+
+    def approach(self, approach: int) -> tuple[list[Arr], IntArr]:
+        """One approach's record columns (in `write_steps` order) and its step indices."""
+        r = self._rows(approach)
+        names = (*_VEC, *_SCALAR, "nominal_id", "nominal", "true_id", "true")
+        return [self.t[r], *(self.cols[n][r] for n in names)], self.i[r]
+
+    def changed(self, approach: int) -> NDArray[np.bool_]:
+        """Where the nominal bolt changed (the first step counts as a change)."""
+        return np.asarray(self.cols["changed"][self._rows(approach)], dtype=bool)
+
+    def joints(self, approach: int) -> Arr:
+        """Joint angles at each step of one approach (kept only with kinematics)."""
+        assert self.q is not None, "joint angles were not kept"
+        return self.q[self._rows(approach)]

@@ -1,0 +1,171 @@
+"""The batched engine and its kinematics: FK against PyBullet, batch independence, and the
+numpy engine against the PyBullet reference on a reference sweep."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pybullet as pb
+import pytest
+
+from sbc_cli.config import Config, config_from_dict
+from sbc_cli.model.policies import BUILTIN_POLICIES, Estimates
+from sbc_cli.scene.kinematics import ArmBatch, Chain, NumpyIK, PyBulletIK, quat_to_rot, rot_to_quat
+from sbc_cli.scene.mico import MicoScene
+from sbc_cli.sim.approach import ApproachPlan
+from sbc_cli.sim.design import Condition
+from sbc_cli.sim.engine import ApproachSpec, Engine, PointKinematics, StepRecorder
+from sbc_cli.sim.unit import WorkUnit, chunk_units, kinematics_for, run_unit, run_units, scene_for
+
+CAL = {"reading": "distance", "sigma_n": [0.0, 0.05, 0.08, 0.09, 0.11, 0.12],
+       "sigma_a": [0.0, 0.02, 0.04, 0.06, 0.08, 0.10], "sets": 2}
+
+
+@pytest.fixture(scope="module")
+def scene():
+    s = MicoScene(Config().scene)
+    yield s
+    s.close()
+
+
+def test_fk_agrees_with_pybullet(scene):
+    chain = Chain.from_urdf(Config().scene.tool_length)
+    rng = np.random.default_rng(0)
+    q = scene.home_q + rng.uniform(-2.0, 2.0, (100, 6))
+    tip, rot, jac = chain.forward(q, jacobian=True)
+    for qi, t, r in zip(q, tip, rot, strict=True):
+        pb.resetJointStatesMultiDof(scene.robot, list(range(6)), [[v] for v in qi],
+                                    physicsClientId=scene.client_id)
+        # [0:2] is the double-precision frame; the worldLinkFrame fields are float32
+        st = pb.getLinkState(scene.robot, scene.tip_link, computeForwardKinematics=True,
+                             physicsClientId=scene.client_id)
+        assert np.abs(np.array(st[0]) - t).max() < 1e-9
+        assert np.abs(quat_to_rot(np.array([st[1]]))[0] - r).max() < 1e-9
+    scene.reset_home()
+    # the Jacobian's linear rows are the tip's derivative
+    eps = 1e-7
+    for j in range(6):
+        dq = np.zeros(6)
+        dq[j] = eps
+        moved = chain.forward(q[:1] + dq)[0][0]
+        assert np.allclose((moved - tip[0]) / eps, jac[0, :3, j], atol=1e-6)
+    assert np.allclose(quat_to_rot(rot_to_quat(rot)), rot, atol=1e-14)
+
+
+def test_arm_batch_rows_do_not_depend_on_the_batch(scene):
+    cfg = Config()
+    chain = Chain.from_urdf(cfg.scene.tool_length)
+    targets = scene.bolts
+    tips = {}
+    for n in (1, 6):
+        arms = ArmBatch(chain, cfg.scene.home_q, n, NumpyIK(chain), cfg.dt,
+                        cfg.scene.max_turn_rate)
+        tip = arms.home(n)
+        for _ in range(60):
+            d = targets[:n] - tip
+            tip = arms.move(np.arange(n), tip + d / np.linalg.norm(d, axis=1)[:, None] * 1e-3)
+        tips[n] = tip
+    assert np.array_equal(tips[1][0], tips[6][0])
+
+
+def test_ik_solvers_agree_and_follow_the_step_rule(scene):
+    cfg = Config()
+    chain = Chain.from_urdf(cfg.scene.tool_length)
+    runs = {}
+    for name, ik in (("numpy", NumpyIK(chain)), ("pybullet", PyBulletIK(scene))):
+        arms = ArmBatch(chain, cfg.scene.home_q, 6, ik, cfg.dt, cfg.scene.max_turn_rate)
+        tip = arms.home(6)
+        path = []
+        for _ in range(300):
+            d = scene.bolts - tip
+            dist = np.linalg.norm(d, axis=1)[:, None]
+            tip = arms.move(np.arange(6), tip + d / np.maximum(dist, 1e-12)
+                            * np.minimum(dist, 0.00125))
+            path.append(tip.copy())
+            step = np.abs(arms.q - getattr(arms, "_q_prev", arms.q))
+            assert np.all(step <= np.array([0.63] * 3 + [0.84] * 3) * cfg.dt + 1e-12)
+            arms._q_prev = arms.q.copy()
+        runs[name] = np.array(path)
+    assert np.abs(runs["numpy"] - runs["pybullet"]).max() < 1e-4
+    assert np.linalg.norm(runs["numpy"][-1] - scene.bolts, axis=1).max() < 1e-5
+    # the scalar scene (the reference) takes the same path
+    ref = []
+    for b in range(6):
+        tip = scene.reset_home()
+        for _ in range(300):
+            d = scene.bolts[b] - tip
+            dist = np.linalg.norm(d)
+            tip = scene.move_tip_to(tip + d / max(dist, 1e-12) * min(dist, 0.00125))
+        ref.append(tip)
+    assert np.abs(np.array(ref) - runs["pybullet"][-1]).max() < 1e-5
+
+
+def _units(config: Config, tmp, conds, sets=1):
+    return [WorkUnit(c, s, ("positive", "negative", "bell"), config.to_json(), 7, str(tmp), CAL,
+                     False, "injected") for c in conds for s in range(sets)]
+
+
+def test_units_give_the_same_bytes_alone_or_batched(tmp_path):
+    cfg = config_from_dict({"estimate": {"calibration_sets": 2}})
+    conds = [Condition(3, 2), Condition(0, 4)]
+    alone = {r.path: r.sha256 for u in _units(cfg, tmp_path / "a", conds, 2) for r in run_unit(u)}
+    units = _units(cfg, tmp_path / "b", conds, 2)
+    assert [len(c) for c in chunk_units(units)] == [2, 2]
+    batched = {r.path: r.sha256 for r in run_units(units)}
+    assert batched == alone
+
+
+def _reference_steps(config: Config, unit: WorkUnit):
+    """Every step's tip and every outcome of one unit through `config`'s engine."""
+    from sbc_cli.sim.design import STREAM_SET, draw_set, stream
+
+    scene = scene_for(config)
+    bolts = np.asarray(scene.bolts)
+    c = unit.condition
+    draw = draw_set(stream(unit.seed, STREAM_SET, c.intent_level, c.autonomy_level,
+                           unit.set_index), config, bolts, c.tau(config), c.offset(config))
+    est = Estimates(CAL["sigma_n"][c.intent_level], CAL["sigma_a"][c.autonomy_level])
+    specs = [ApproachSpec(p, BUILTIN_POLICIES[n], est, n) for n in unit.policies
+             for p in draw.plans]
+    rec = StepRecorder()
+    outcomes = Engine(config, specs, kinematics_for(config, len(specs))).run(rec)
+    table = rec.table()
+    return [table.approach(k)[0][1] for k in range(len(specs))], outcomes
+
+
+@pytest.mark.slow
+def test_numpy_engine_matches_the_pybullet_engine(tmp_path):
+    """The reference sweep: tips within 0.1 mm at every step, identical outcomes."""
+    base = {"estimate": {"calibration_sets": 2}}
+    engines = {name: config_from_dict({**base, "engine": {"kinematics": name}})
+               for name in ("numpy", "pybullet")}
+    worst = 0.0
+    for cond in (Condition(0, 0), Condition(2, 3), Condition(5, 5), Condition(4, 1)):
+        unit = _units(engines["numpy"], tmp_path, [cond])[0]
+        (tips_n, out_n), (tips_p, out_p) = (_reference_steps(engines[k], unit)
+                                            for k in ("numpy", "pybullet"))
+        assert [o.outcome for o in out_n] == [o.outcome for o in out_p], cond
+        assert [o.n_steps for o in out_n] == [o.n_steps for o in out_p], cond
+        for a, b in zip(tips_n, tips_p, strict=True):
+            worst = max(worst, float(np.abs(a - b).max()))
+    assert worst < 1e-4, worst
+
+
+def test_engine_takes_a_live_human_input():
+    cfg = Config()
+    plan = ApproachPlan(bolt=0, bolts=np.array([[0.0, 0.1, 0.0]]),
+                        perceived=np.array([[0.0, 0.1, 0.0]]), wrong_id=None, tau=0.0,
+                        Theta=math.radians(20), axis_hint=np.array([0, 0, 1.0]))
+    eng = Engine(cfg, [ApproachSpec(plan, BUILTIN_POLICIES["bell"], Estimates(0.0, 0.0))],
+                 PointKinematics(np.zeros(3)))
+    rec = eng.step(human=np.array([[0.0, 0.025, 0.0]]))
+    assert np.allclose(rec.x, [[0.0, 0.025, 0.0]])
+    assert rec.alpha[0] == BUILTIN_POLICIES["bell"](np.array([0.1]), Estimates(0.0, 0.0),
+                                                     cfg.model)[0]
+    steps = 1
+    while not eng.done:
+        eng.step(human=np.array([[0.0, 0.025, 0.0]]))
+        steps += 1
+    assert eng.outcomes[0] is not None and eng.outcomes[0].outcome == "success"
+    assert eng.outcomes[0].n_steps == steps
