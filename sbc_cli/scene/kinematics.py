@@ -1,13 +1,14 @@
 """Batched kinematics of the MICO chain in numpy: FK, Jacobian, DLS IK, the tip-step rule.
 
 Every function works on many arms at once (the batch is the first axis) and
-uses only elementwise arithmetic and per-matrix LAPACK solves, so an arm's
-numbers do not depend on which other arms share its batch (a test checks
-this bit for bit). The chain is `sbc_cli.scene.urdf.chain_origins`, the very
-values of the URDF that PyBullet loads; FK agrees with PyBullet's to about
-1e-15 m (a test). Compare with PyBullet's double-precision frame,
-`getLinkState(...)[0:2]` (the tip's inertial frame is its link frame): the
-`worldLinkFrame` fields, [4:6], are rounded to float32. `ArmBatch` applies the control-step rule of
+uses only elementwise arithmetic, stacked matrix-by-matrix products and
+per-matrix LAPACK solves, so an arm's numbers do not depend on which other
+arms share its batch (a test checks this bit for bit). The chain is
+`sbc_cli.scene.urdf.chain_origins`, the very values of the URDF that
+PyBullet loads; FK agrees with PyBullet's double-precision frame
+(`getLinkState(...)[0:2]`; the tip's inertial frame is its link frame) to
+about 1e-15 m (a test). PyBullet's `worldLinkFrame` fields, [4:6], are
+rounded to float32. `ArmBatch` applies the control-step rule of
 `MicoScene.move_tip_to` (aim at most `MAX_TIP_STEP`, turn the tool target
 toward straight down at most `max_turn_rate * dt`, scale the joint step to
 the joint speed limits, clamp to the joint limits) to a batch of arms with a
