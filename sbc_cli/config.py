@@ -35,6 +35,8 @@ __all__ = [
     "MetricsConfig",
     "StatsConfig",
     "EngineConfig",
+    "ExperimentConfig",
+    "PlausibilityConfig",
     "load_config",
     "config_from_dict",
 ]
@@ -173,6 +175,90 @@ class EngineConfig:
 
 
 @dataclass(frozen=True)
+class ExperimentConfig:
+    """Experiment sessions and their questionnaires (the paper's Experiment Setup)."""
+
+    # The paper: four conditions, intent 5 s / 10 s x autonomy 1 cm / 3 cm,
+    # labelled LL, LH, HL, HH (intent first) and drawn in this order in
+    # Figs. 11-14. condition_intent_s[k] and condition_autonomy_m[k] belong to
+    # conditions[k]; a session that gives only intent_tau_s and
+    # autonomy_offset_m gets the label of the matching pair.
+    conditions: tuple[str, ...] = ("LL", "LH", "HL", "HH")
+    condition_intent_s: tuple[float, ...] = (5.0, 5.0, 10.0, 10.0)
+    condition_autonomy_m: tuple[float, ...] = (0.01, 0.03, 0.01, 0.03)
+    # The paper: eight assessment statements after each trial, with a positive
+    # and a negative portion; it does not list them. Our choice: statements
+    # 1-4 are the positive ones, 5-8 the negative ones (set your own).
+    statements: int = 8
+    positive_statements: tuple[int, ...] = (1, 2, 3, 4)
+    # Our choice: a five-point Likert agreement, 1 = strongly disagree,
+    # 5 = strongly agree (the paper does not give its scale). Negative
+    # statements are reverse-scored (likert_min + likert_max - agreement) so
+    # that, as in the paper's Fig. 14, a higher portion score is better.
+    likert_min: int = 1
+    likert_max: int = 5
+
+    def validate(self) -> None:
+        """Reject an inconsistent condition table or questionnaire scale; raises ConfigError."""
+        n = len(self.conditions)
+        if not n or len(set(self.conditions)) != n or not all(
+                isinstance(c, str) and c for c in self.conditions):
+            raise ConfigError("experiment.conditions must be distinct non-empty labels")
+        if len(self.condition_intent_s) != n or len(self.condition_autonomy_m) != n:
+            raise ConfigError("experiment.condition_intent_s and condition_autonomy_m need one "
+                              f"value per condition ({n})")
+        pos = self.positive_statements
+        if not all(isinstance(k, int) and not isinstance(k, bool) for k in pos):
+            raise ConfigError("experiment.positive_statements must be integers")
+        if not self.statements >= 2:
+            raise ConfigError(f"experiment.statements must be >= 2, got {self.statements}")
+        if not pos or len(set(pos)) != len(pos) or len(pos) >= self.statements or \
+                not all(1 <= k <= self.statements for k in pos):
+            raise ConfigError("experiment.positive_statements must be distinct statement "
+                              f"numbers in 1..{self.statements}, leaving at least one negative")
+        if not self.likert_min < self.likert_max:
+            raise ConfigError("experiment.likert_min must be below likert_max")
+
+
+@dataclass(frozen=True)
+class PlausibilityConfig:
+    """Warnings for mapped logs whose units or frames look wrong (docs/mapping.md)."""
+
+    # Our choice: the MICO reaches 0.72 m from its shoulder (SPEC §9), so a
+    # tip or bolt more than 2 m from the base origin is not in metres.
+    max_position_m: float = 2.0
+    # Our choice: teleoperated hand motion and the MICO's tip stay well below
+    # 2 m/s; a faster input is a unit error (mm/s read as m/s is x1000).
+    max_speed_m_s: float = 2.0
+    # Our choice: the paper's approaches move at about 25 mm/s; an input whose
+    # 95th-percentile speed is below 0.5 mm/s is a unit error (m/s read as mm/s).
+    min_speed_m_s: float = 0.0005
+    # Our choice: every approach ends at the true target or stuck near the
+    # nominal one (<= 3 cm off in the paper's experiment); a tip that never
+    # comes within 5 cm of any target is in the wrong frame or units.
+    near_target_m: float = 0.05
+    # Our choice: where the human dominates (alpha <= 0.5, or every step when
+    # alpha is not mapped) the tip moves roughly along the human input; a mean
+    # cosine below 0.3 means the input's frame is wrong.
+    min_direction_cos: float = 0.3
+    # Our choice: there the tip's speed is within a factor 5 of the human
+    # input's (teleoperation scaling belongs in the mapping's frame scale).
+    max_speed_ratio: float = 5.0
+
+    def validate(self) -> None:
+        """Every range must be positive; raises ConfigError."""
+        for name in ("max_position_m", "max_speed_m_s", "min_speed_m_s", "near_target_m"):
+            if not getattr(self, name) > 0:
+                raise ConfigError(f"plausibility.{name} must be > 0")
+        if not self.min_speed_m_s < self.max_speed_m_s:
+            raise ConfigError("plausibility.min_speed_m_s must be below max_speed_m_s")
+        if not -1.0 <= self.min_direction_cos <= 1.0:
+            raise ConfigError("plausibility.min_direction_cos must be in [-1, 1]")
+        if not self.max_speed_ratio > 1.0:
+            raise ConfigError("plausibility.max_speed_ratio must be > 1")
+
+
+@dataclass(frozen=True)
 class Config:
     """Everything a sweep, the metrics and the report depend on."""
 
@@ -184,6 +270,8 @@ class Config:
     metrics: MetricsConfig = field(default_factory=MetricsConfig)
     stats: StatsConfig = field(default_factory=StatsConfig)
     engine: EngineConfig = field(default_factory=EngineConfig)
+    experiment: ExperimentConfig = field(default_factory=ExperimentConfig)
+    plausibility: PlausibilityConfig = field(default_factory=PlausibilityConfig)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (tuples become lists), suitable for JSON/TOML."""
@@ -224,6 +312,8 @@ class Config:
                 raise ConfigError(f"trial.{name} must be > 0")
         if not t.intent_levels_s or not t.autonomy_levels_m:
             raise ConfigError("trial.intent_levels_s and trial.autonomy_levels_m must be non-empty")
+        self.experiment.validate()
+        self.plausibility.validate()
 
     def check_sigma_n(self, sigma_n: float) -> None:
         """CIIU7 needs E > (sigma_n - D)^2 so that a > 0; raises ConfigError."""
@@ -249,6 +339,8 @@ _SECTIONS: dict[str, type] = {
     "metrics": MetricsConfig,
     "stats": StatsConfig,
     "engine": EngineConfig,
+    "experiment": ExperimentConfig,
+    "plausibility": PlausibilityConfig,
 }
 
 

@@ -267,24 +267,32 @@ def test_without_approach_events_segments_on_true_target(tmp_path):
     assert df["bolt"].isna().all()
 
 
-def test_missing_alpha_refused(tmp_path):
+def test_missing_alpha_leaves_helpfulness_empty_with_the_reason(tmp_path):
     bag = write_bag(tmp_path / "noalpha.mcap", with_alpha=False)
     with pytest.raises(Exception) as e:
         read_mapped(bag, load_mapping(MAPPING))
-    # alpha is also the clock here; either way the file is refused naming the topic
+    # alpha is also the clock here: without a clock the file is refused naming the topic
     assert "/shared_control/alpha" in str(e.value) and str(bag) in str(e.value)
 
     data = tomllib.loads(MAPPING.read_text())
     data["clock"] = {"rate_hz": 100.0}
     res = compute_metrics([bag], Config(), mapping_from_dict(data))
-    assert len(res.skipped) == 1
-    assert "alpha cannot be derived" in res.skipped[0][1]
+    assert res.skipped == []
+    df = res.approaches
+    assert df["helpfulness"].isna().all() and df["friendliness"].notna().all()
+    assert list(df["success"]) == [True, False]
+    assert (df["measures"] == "success,completion_time,friendliness").all()
+    assert df["measures_note"][0] == "helpfulness: missing topic /shared_control/alpha (alpha)"
+    assert any("/shared_control/alpha" in w and "helpfulness not computed" in w
+               for _, w in res.warnings)
 
 
-def test_mapping_without_alpha_is_a_config_error():
+def test_mapping_without_alpha_gives_success_and_time_only():
     data = tomllib.loads(MAPPING.read_text())
     del data["quantities"]["alpha"]
-    with pytest.raises(ConfigError, match="alpha"):
+    assert "alpha" not in mapping_from_dict(data).quantities
+    del data["quantities"]["tip"]
+    with pytest.raises(ConfigError, match="lacks tip"):
         mapping_from_dict(data)
 
 

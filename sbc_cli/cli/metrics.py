@@ -19,7 +19,15 @@ import pandas as pd
 
 from sbc_cli.cli.common import check_output, config_option, fail, force_option, handle_errors, warn
 from sbc_cli.config import load_config
-from sbc_cli.errors import EXIT_FAILURE, EXIT_OK, EXIT_PARTIAL, ConfigError
+from sbc_cli.errors import (
+    EXIT_FAILURE,
+    EXIT_OK,
+    EXIT_PARTIAL,
+    EXIT_USAGE,
+    ConfigError,
+    OutputExistsError,
+    SbcError,
+)
 from sbc_cli.logs.mapping import load_mapping
 from sbc_cli.metrics.compute import STEP_COLUMNS, MetricsResult, compute_metrics
 
@@ -145,6 +153,11 @@ def summary_text(result: MetricsResult, out: Path, steps_out: Path | None, rows:
                      f"{s['outcomes_agree']}/{s['outcomes_compared']} approaches")
     for name, n in s["derived"].items():
         lines.append(f"  derived {name} in {n} file(s)")
+    if s.get("partial_files"):
+        lines.append(f"  {len(s['partial_files'])} file(s) support only some measures (see the "
+                     "measures and measures_note columns)")
+    if s.get("warnings"):
+        lines.append(f"  {len(s['warnings'])} warning(s) on stderr")
     if s["by_policy"]:
         lines.append(f"  {'policy':<14}{'approaches':>11}{'success':>9}{'time_s':>8}"
                      f"{'helpful':>9}{'friendly':>9}")
@@ -183,7 +196,9 @@ def metrics_command(inputs: tuple[Path, ...], out: Path, format_out: str | None,
 
     INPUTS are MCAP files and folders (searched recursively for *.mcap). sbc's
     own logs are read as they are; other MCAP files (e.g. ROS 2 bags) need
-    --mapping. Each skipped file is one line on stderr.
+    --mapping, or a session table beside them that names one. Each skipped
+    file, and each warning (a typo in the mapping, implausible units), is one
+    line on stderr; --format json prints its summary at every exit code.
 
     Exit codes: 0 ok, 1 nothing could be processed, 2 usage error (including
     an existing output without --force), 3 some inputs were skipped.
@@ -194,6 +209,21 @@ def metrics_command(inputs: tuple[Path, ...], out: Path, format_out: str | None,
       sbc metrics runs/smoke --out m.parquet --steps steps.parquet --format json
       sbc metrics bags/ --mapping sample_logs/phantom_mapping.toml --out exp.csv
     """
+    try:
+        _metrics(inputs, out, format_out, steps_out, mapping_path, config_path, fmt, force)
+    except SbcError as e:
+        if fmt == "json":  # the summary still comes, saying why nothing was done
+            usage = isinstance(e, (ConfigError, OutputExistsError))
+            click.echo(json.dumps({
+                "inputs": len(inputs), "processed": 0, "skipped": 0, "error": str(e),
+                "skipped_files": [], "warnings": [], "out": None, "steps_out": None,
+                "exit_code": EXIT_USAGE if usage else EXIT_FAILURE}, indent=2))
+        raise
+
+
+def _metrics(inputs: tuple[Path, ...], out: Path, format_out: str | None,
+             steps_out: Path | None, mapping_path: Path | None, config_path: Path | None,
+             fmt: str, force: bool) -> None:
     out_fmt = table_format(out, format_out)
     steps_fmt = table_format(steps_out, format_out) if steps_out is not None else None
     if steps_out is not None and steps_out.resolve() == out.resolve():
@@ -213,10 +243,14 @@ def metrics_command(inputs: tuple[Path, ...], out: Path, format_out: str | None,
         result = compute_metrics(list(inputs), config, mapping, step_sink=sink)
         for path, reason in result.skipped:
             warn(f"skipped {path}: {reason}")
+        for path, note in result.warnings:
+            warn(f"warning: {path}: {note}")
         if result.summary["processed"] == 0:
             if sink is not None:
                 sink.discard()
             n = result.summary["skipped"]
+            if fmt == "json":
+                _json_summary(result, None, None, EXIT_FAILURE)
             fail("no input could be processed" + (f" ({n} skipped)" if n else
                                                   " (no .mcap files found)"), EXIT_FAILURE)
         write_table(result.approaches, out, out_fmt)
@@ -228,11 +262,17 @@ def metrics_command(inputs: tuple[Path, ...], out: Path, format_out: str | None,
         raise
     code = EXIT_PARTIAL if result.skipped else EXIT_OK
     if fmt == "json":
-        doc = {**result.summary, "out": str(out),
-               "steps_out": str(steps_out) if steps_out is not None else None,
-               "exit_code": code}
-        click.echo(json.dumps(doc, indent=2, allow_nan=False))
+        _json_summary(result, out, steps_out, code)
     else:
         click.echo(summary_text(result, out, steps_out, sink.rows if sink else 0))
     if code:
         click.get_current_context().exit(code)
+
+
+def _json_summary(result: MetricsResult, out: Path | None, steps_out: Path | None,
+                  code: int) -> None:
+    """The --format json summary on stdout, at every exit code (nothing written: nulls)."""
+    doc = {**result.summary, "out": str(out) if out is not None else None,
+           "steps_out": str(steps_out) if steps_out is not None else None,
+           "exit_code": code}
+    click.echo(json.dumps(doc, indent=2, allow_nan=False))

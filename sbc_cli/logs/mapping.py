@@ -13,6 +13,7 @@ resampling; it computes no metrics and must not import pandas or the CLI.
 
 from __future__ import annotations
 
+import difflib
 import json
 import math
 import re
@@ -40,6 +41,7 @@ from sbc_cli.logs.reader import (
     open_mcap,
     segment_steps,
 )
+from sbc_cli.logs.ros2 import missing_dependencies
 
 __all__ = [
     "Mapping",
@@ -57,23 +59,35 @@ __all__ = [
 
 Array = NDArray[np.float64]
 
-# name -> (kind, required). "command" is derived when absent; "nominal_target"
-# is only carried into the per-step table, the measures do not need it.
+# name -> (kind, required). Only the tip and the true target are needed (success
+# and completion time); without the others helpfulness and/or friendliness are
+# left empty with the reason. "command" is derived when absent; "nominal_target"
+# is carried into the per-step table and the plausibility checks.
 QUANTITIES: dict[str, tuple[str, bool]] = {
-    "human_input": ("velocity", True),
-    "robot_input": ("velocity", True),
+    "human_input": ("velocity", False),
+    "robot_input": ("velocity", False),
     "command": ("velocity", False),
-    "alpha": ("scalar", True),
+    "alpha": ("scalar", False),
     "tip": ("position", True),
     "true_target": ("position", True),
     "nominal_target": ("position", False),
 }
 
 METADATA_KEYS = (
-    "policy", "participant", "intent_level", "autonomy_level", "intent_tau_s",
-    "autonomy_offset_m", "set", "seed", "config_digest", "success_radius",
+    "policy", "participant", "condition", "trial", "trial_order", "session_kind",
+    "intent_level", "autonomy_level", "intent_tau_s", "autonomy_offset_m", "set", "seed",
+    "config_digest", "success_radius",
 )
 """Session metadata a mapping may supply (the metrics' metadata columns)."""
+
+EVENT_GROUPS = ("bolt", "outcome", "duration")
+"""Named groups an approach event pattern may capture (docs/mapping.md)."""
+
+MEASURE_NEEDS: dict[str, tuple[str, ...]] = {
+    "helpfulness": ("alpha", "robot_input"),
+    "friendliness": ("human_input", "command"),
+}
+"""The quantities each per-step measure needs beyond the tip and the true target."""
 
 UNITS: dict[str, dict[str, float]] = {
     "position": {"m": 1.0, "cm": 0.01, "mm": 0.001},
@@ -164,13 +178,39 @@ class ClockSpec:
 
 @dataclass(frozen=True)
 class ApproachSpec:
-    """Approach boundaries: string events `start [key=value ...]` / `end [...]`."""
+    """Approach boundaries: string events matched by first word or by a pattern.
+
+    `start`/`end` match the first word (`start bolt=2`, with `key=value` words
+    captured); `start_pattern`/`end_pattern` are regular expressions searched
+    in the text whose named groups (`EVENT_GROUPS`) are captured instead.
+    `outcome`/`time` say whether success and completion time come from the
+    tip ("tip", the default) or from the end event ("event").
+    """
 
     topic: str
     field: FieldPath = ("data",)
     start: str = "start"
     end: str = "end"
     stamp: FieldPath | None = None
+    start_pattern: re.Pattern[str] | None = None
+    end_pattern: re.Pattern[str] | None = None
+    outcome: str = "tip"
+    time: str = "tip"
+    success_outcomes: tuple[str, ...] = ("success",)
+
+    def classify(self, text: str) -> tuple[str, dict[str, str]] | None:
+        """("start" | "end", captured fields) of one event text, or None."""
+        for kind, word, pattern in (("start", self.start, self.start_pattern),
+                                    ("end", self.end, self.end_pattern)):
+            if pattern is not None:
+                mt = pattern.search(text)
+                if mt is not None:
+                    return kind, {k: v for k, v in mt.groupdict().items() if v is not None}
+            else:
+                tokens = text.split()
+                if tokens and tokens[0] == word:
+                    return kind, dict(tok.split("=", 1) for tok in tokens[1:] if "=" in tok)
+        return None
 
 
 @dataclass(frozen=True)
@@ -182,6 +222,8 @@ class MetaSource:
     key: str | None = None
     topic: str | None = None
     field: FieldPath | None = None
+    json: FieldPath | None = None
+    """With a topic: the field holds JSON text and this key path of it is the value."""
 
 
 @dataclass(frozen=True)
@@ -338,10 +380,53 @@ def _meta(key: str, v: Any, where: str) -> MetaSource:
         return MetaSource(record=_string(spec["record"], f"{where}.record"),
                           key=_string(spec.get("key", key), f"{where}.key"))
     if "topic" in spec:
-        _keys(spec, {"topic", "field"}, where)
+        _keys(spec, {"topic", "field", "json"}, where)
         return MetaSource(topic=_string(spec["topic"], f"{where}.topic"),
-                          field=parse_path(spec.get("field", "data"), f"{where}.field"))
-    raise ConfigError(f"{where}: give a value, {{ record, key }} or {{ topic, field }}")
+                          field=parse_path(spec.get("field", "data"), f"{where}.field"),
+                          json=parse_path(spec["json"], f"{where}.json") if "json" in spec
+                          else None)
+    raise ConfigError(f"{where}: give a value, {{ record, key }} or {{ topic, field[, json] }}")
+
+
+def _pattern(v: Any, where: str) -> re.Pattern[str]:
+    text = _string(v, where)
+    try:
+        pat = re.compile(text)
+    except re.error as e:
+        raise ConfigError(f"{where}: not a regular expression ({e})") from None
+    unknown = sorted(set(pat.groupindex) - set(EVENT_GROUPS))
+    if unknown:
+        raise ConfigError(f"{where}: unknown named group(s) {', '.join(unknown)} (use "
+                          f"{', '.join(EVENT_GROUPS)})")
+    return pat
+
+
+def _approach(at: dict[str, Any], where: str) -> ApproachSpec:
+    _keys(at, {"topic", "field", "start", "end", "stamp", "start_pattern", "end_pattern",
+               "outcome", "time", "success_outcomes"}, where)
+    for kind in ("start", "end"):
+        if kind in at and f"{kind}_pattern" in at:
+            raise ConfigError(f"{where}: give {kind} (a first word) or {kind}_pattern, not both")
+    for key in ("outcome", "time"):
+        if at.get(key, "tip") not in ("tip", "event"):
+            raise ConfigError(f"{where}.{key} must be 'tip' or 'event', got {at[key]!r}")
+    words = at.get("success_outcomes", ["success"])
+    if not isinstance(words, list) or not words or not all(
+            isinstance(w, str) and w for w in words):
+        raise ConfigError(f"{where}.success_outcomes must be a list of outcome words")
+    return ApproachSpec(
+        topic=_string(at.get("topic"), f"{where}.topic"),
+        field=parse_path(at.get("field", "data"), f"{where}.field"),
+        start=_string(at.get("start", "start"), f"{where}.start"),
+        end=_string(at.get("end", "end"), f"{where}.end"),
+        stamp=parse_path(at["stamp"], f"{where}.stamp") if "stamp" in at else None,
+        start_pattern=_pattern(at["start_pattern"], f"{where}.start_pattern")
+        if "start_pattern" in at else None,
+        end_pattern=_pattern(at["end_pattern"], f"{where}.end_pattern")
+        if "end_pattern" in at else None,
+        outcome=str(at.get("outcome", "tip")), time=str(at.get("time", "tip")),
+        success_outcomes=tuple(w.lower() for w in words),
+    )
 
 
 def mapping_from_dict(data: dict[str, Any], where: str = "mapping") -> Mapping:
@@ -366,9 +451,8 @@ def mapping_from_dict(data: dict[str, Any], where: str = "mapping") -> Mapping:
                                f"{where}: [quantities.{n}]") for n, s in qt.items()}
     missing = [n for n, (_, req) in QUANTITIES.items() if req and n not in quantities]
     if missing:
-        hint = " (alpha cannot be derived from the other quantities)" if "alpha" in missing \
-            else ""
-        raise ConfigError(f"{where}: [quantities] lacks {', '.join(missing)}{hint}")
+        raise ConfigError(f"{where}: [quantities] lacks {', '.join(missing)} (success and "
+                          "completion time need the tip and the true target)")
 
     ct = _table(data.get("clock"), f"{where}: [clock]") if "clock" in data else {}
     _keys(ct, {"topic", "rate_hz", "stamp", "max_age_s"}, f"{where}: [clock]")
@@ -387,16 +471,8 @@ def mapping_from_dict(data: dict[str, Any], where: str = "mapping") -> Mapping:
 
     approach = None
     if "approach" in data:
-        at = _table(data["approach"], f"{where}: [approach]")
-        _keys(at, {"topic", "field", "start", "end", "stamp"}, f"{where}: [approach]")
-        approach = ApproachSpec(
-            topic=_string(at.get("topic"), f"{where}: [approach].topic"),
-            field=parse_path(at.get("field", "data"), f"{where}: [approach].field"),
-            start=_string(at.get("start", "start"), f"{where}: [approach].start"),
-            end=_string(at.get("end", "end"), f"{where}: [approach].end"),
-            stamp=parse_path(at["stamp"], f"{where}: [approach].stamp") if "stamp" in at
-            else None,
-        )
+        approach = _approach(_table(data["approach"], f"{where}: [approach]"),
+                             f"{where}: [approach]")
 
     mt = _table(data.get("metadata", {}), f"{where}: [metadata]")
     _keys(mt, set(METADATA_KEYS), f"{where}: [metadata]")
@@ -490,7 +566,11 @@ class _MappedReader:
         self.samples = {n: _Samples() for n in mapping.quantities}
         self.clock: list[int] = []
         self.events: list[tuple[int, str, dict[str, str]]] = []
+        self.n_event_messages = 0
+        self.unmatched: list[str] = []
         self.meta_topic: dict[str, str] = {}
+        self.meta_problem: dict[str, str] = {}
+        self.warnings: list[str] = []
 
     # -- streaming
     def _decoder(self, channel: Channel, schema: Schema | None,
@@ -498,6 +578,10 @@ class _MappedReader:
         enc = channel.message_encoding
         if enc == "json":
             return json.loads
+        if schema is not None and schema.encoding == "ros2msg" and not schema.data.strip():
+            raise self.src.fail(f"cannot decode topic {channel.topic}: its schema "
+                                f"{schema.name!r} (id {schema.id}) is empty; the file holds no "
+                                "message definition for it")
         dec = ros2.decoder_for(enc, schema)
         if dec is None:
             sch = f"{schema.encoding!r}" if schema is not None else "none"
@@ -505,6 +589,21 @@ class _MappedReader:
                 f"cannot decode topic {channel.topic}: message encoding {enc!r} with schema "
                 f"encoding {sch} (supported: cdr with ros2msg schemas, json)")
         return dec
+
+    def _schema_problem(self, topic: str, schema: Schema | None, e: Exception) -> str:
+        """Why a topic's messages cannot be decoded, naming the schema and what it lacks."""
+        if schema is not None and schema.encoding == "ros2msg":
+            try:
+                lack = missing_dependencies(schema.name, schema.data.decode("utf-8"))
+            except UnicodeDecodeError:
+                return f"cannot decode topic {topic}: schema {schema.name!r} is not UTF-8 text"
+            if lack:
+                return (f"cannot decode topic {topic}: the message definition of schema "
+                        f"{schema.name!r} lacks the type(s) {', '.join(lack)} it uses (the "
+                        "recorder stored an incomplete definition)")
+        name = repr(schema.name) if schema is not None else "(none)"
+        return f"cannot decode a message on topic {topic} with schema {name} " \
+               f"({type(e).__name__}: {e})"
 
     def _handlers(self) -> dict[str, list[Callable[[Any, int], None]]]:
         h: dict[str, list[Callable[[Any, int], None]]] = {}
@@ -558,31 +657,71 @@ class _MappedReader:
             except (KeyError, AttributeError, IndexError, TypeError) as e:
                 raise self.src.fail(f"topic {spec.topic} (approach): field "
                                     f"{_path_text(spec.field)} not found ({e})") from None
+            self.n_event_messages += 1
+            extra: dict[str, str] = {}
             if isinstance(v, dict):
-                kv = {str(k): str(x) for k, x in v.items() if x is not None}
-                kind = kv.pop("event", "")
+                extra = {str(k): str(x) for k, x in v.items() if x is not None}
+                text = extra.pop("event", "")
             else:
-                tokens = str(v).split()
-                kind = tokens[0] if tokens else ""
-                kv = dict(tok.split("=", 1) for tok in tokens[1:] if "=" in tok)
-            if kind in (spec.start, spec.end):
-                self.events.append((t, "start" if kind == spec.start else "end", kv))
+                text = str(v)
+            got = spec.classify(text)
+            if got is None:
+                if len(self.unmatched) < 3 and text not in self.unmatched:
+                    self.unmatched.append(text)
+                return
+            kind, captured = got
+            self.events.append((t, kind, {**extra, **captured}))
         return on_event
 
     def _meta_handler(self, key: str, ms: MetaSource) -> Callable[[Any, int], None]:
         assert ms.field is not None
+        where = f"topic {ms.topic} (metadata {key})"
 
         def on_meta(obj: Any, log_ns: int) -> None:
-            if key not in self.meta_topic:
-                try:
-                    self.meta_topic[key] = str(get_path(obj, ms.field))  # type: ignore[arg-type]
-                except (KeyError, AttributeError, IndexError, TypeError):
-                    raise self.src.fail(f"topic {ms.topic} (metadata {key}): field "
-                                        f"{_path_text(ms.field or ())} not found") from None
+            if key in self.meta_topic:
+                return
+            try:
+                raw = get_path(obj, ms.field)  # type: ignore[arg-type]
+            except (KeyError, AttributeError, IndexError, TypeError):
+                raise self.src.fail(f"{where}: field {_path_text(ms.field or ())} not "
+                                    "found") from None
+            if ms.json is None:
+                self.meta_topic[key] = str(raw)
+                return
+            try:
+                doc = json.loads(str(raw))
+            except ValueError:
+                self.meta_problem[key] = f"{where}: field {_path_text(ms.field or ())} is not " \
+                                         f"JSON (e.g. {str(raw)[:40]!r})"
+                return
+            try:
+                val = get_path(doc, ms.json)
+            except (KeyError, AttributeError, IndexError, TypeError):
+                keys = sorted(doc) if isinstance(doc, dict) else []
+                self.meta_problem[key] = (f"{where}: the JSON has no key {_path_text(ms.json)}"
+                                          f"{_suggest(_path_text(ms.json), keys)} (keys: "
+                                          f"{', '.join(keys) or 'none'})")
+                return
+            if val is not None:
+                self.meta_topic[key] = str(val)
+                self.meta_problem.pop(key, None)
         return on_meta
 
     def _type(self, topic: str) -> str:
         return self.src.topics.get(topic) or "its messages"
+
+    def _check_schemas(self, wanted: list[str]) -> None:
+        """A channel whose schema id the file does not define fails with the topic named."""
+        if not any(self.src.topics.get(t) == "" for t in wanted):
+            return
+        summary = self.src.reader.get_summary()
+        if summary is None:
+            return
+        for ch in summary.channels.values():
+            if ch.topic in wanted and ch.schema_id != 0 and ch.schema_id not in summary.schemas:
+                raise self.src.fail(f"topic {ch.topic}: its channel refers to schema id "
+                                    f"{ch.schema_id}, which the file does not define (corrupt "
+                                    "or hand-edited file)")
 
     def _stream(self) -> None:
         handlers = self._handlers()
@@ -591,6 +730,7 @@ class _MappedReader:
         wanted = [t for t in handlers if not self.src.topics or t in self.src.topics]
         if not wanted:
             return
+        self._check_schemas(wanted)
         for schema, channel, message in self.src.reader.iter_messages(topics=wanted):
             dec = decoders.get(channel.id)
             if dec is None:
@@ -599,13 +739,11 @@ class _MappedReader:
                 except LogError:
                     raise
                 except Exception as e:
-                    raise self.src.fail(f"cannot decode topic {channel.topic}: bad schema "
-                                        f"{schema.name if schema else ''!r} ({e})") from None
+                    raise self.src.fail(self._schema_problem(channel.topic, schema, e)) from None
             try:
                 obj = dec(message.data)
             except Exception as e:
-                raise self.src.fail(f"cannot decode a message on topic {channel.topic} "
-                                    f"({type(e).__name__}: {e})") from None
+                raise self.src.fail(self._schema_problem(channel.topic, schema, e)) from None
             for handle in handlers[channel.topic]:
                 handle(obj, message.log_time)
 
@@ -644,21 +782,23 @@ class _MappedReader:
             xyz = xyz + rotate(vals[:, 3:7], np.asarray(spec.tool_offset))
         return spec.frame.positions(xyz)
 
+    def _absent(self, topic: str, what: str) -> str:
+        """Why a topic gave nothing: not in the file (with a close match) or no messages."""
+        if self.src.topics and topic not in self.src.topics:
+            return f"missing topic {topic} ({what}){_suggest(topic, list(self.src.topics))}"
+        return f"no messages on topic {topic} ({what})"
+
     def _missing(self, name: str) -> str:
         spec = self.mp.quantities.get(name)
         if spec is None:
             return f"{name} is not in the mapping"
-        if self.src.topics and spec.topic not in self.src.topics:
-            return f"missing topic {spec.topic} ({name})"
-        return f"no messages on topic {spec.topic} ({name})"
+        return self._absent(spec.topic, name)
 
     def _ticks(self, arrays: dict[str, tuple[NDArray[np.int64], Array]]) -> NDArray[np.int64]:
         ck = self.mp.clock
         if ck.topic is not None:
             if not self.clock:
-                where = "missing topic" if self.src.topics and ck.topic not in self.src.topics \
-                    else "no messages on topic"
-                raise self.src.fail(f"{where} {ck.topic} (the control clock)")
+                raise self.src.fail(self._absent(ck.topic, "the control clock"))
             ticks = np.unique(np.asarray(self.clock, dtype=np.int64))
         else:
             assert ck.rate_hz is not None
@@ -673,26 +813,23 @@ class _MappedReader:
             ticks = start + np.round(np.arange(n) * period).astype(np.int64)
         return ticks
 
-    def run(self) -> Session:
-        self._stream()
-        needed = [n for n, (_, req) in QUANTITIES.items() if req]
+    def _gather(self) -> dict[str, tuple[NDArray[np.int64], Array]]:
+        """The mapped quantities with samples; a needed one absent fails the file."""
         arrays: dict[str, tuple[NDArray[np.int64], Array]] = {}
-        for name in needed:
+        for name, (_, required) in QUANTITIES.items():
+            if name == "nominal_target":
+                continue
             got = self._array(name)
-            if got is None:
-                why = self._missing(name)
-                hint = "; alpha cannot be derived" if name == "alpha" else \
-                    "; it cannot be derived from the other quantities"
-                raise self.src.fail(why + hint)
-            arrays[name] = got
-        command = self._array("command")
-        nominal = self._array("nominal_target")
-        derived: tuple[str, ...] = ()
-        if command is not None:
-            arrays["command"] = command
-        else:
-            derived = (f"command:{self.mp.derive_command}",)
+            if got is not None:
+                arrays[name] = got
+            elif required:
+                raise self.src.fail(self._missing(name) + "; it cannot be derived")
+            elif name in self.mp.quantities:
+                self.warnings.append(self._missing(name) + ": " + _affects(name))
+        return arrays
 
+    def _hold(self, arrays: dict[str, tuple[NDArray[np.int64], Array]]
+              ) -> tuple[NDArray[np.int64], dict[str, Array]]:
         ticks = self._ticks(arrays)
         keep = np.ones(ticks.shape[0], dtype=bool)
         held: dict[str, Array] = {}
@@ -707,36 +844,90 @@ class _MappedReader:
             raise self.src.fail("no control tick has a sample of every quantity "
                                 + ("within clock.max_age_s" if self.mp.clock.max_age_s
                                    else "at or before it"))
-        ticks = ticks[keep]
-        held = {n: v[keep] for n, v in held.items()}
+        return ticks[keep], {n: v[keep] for n, v in held.items()}
+
+    def _command(self, ticks: NDArray[np.int64], held: dict[str, Array],
+                 segment: NDArray[np.int64], has_events: bool
+                 ) -> tuple[Array | None, tuple[str, ...], str]:
+        """m_t: mapped, blended (FSA2) or from the tip's motion; else why not."""
+        if "command" in held:
+            return held["command"], (), ""
+        if self.mp.derive_command == "blend":
+            lack = [n for n in ("alpha", "human_input", "robot_input") if n not in held]
+            if lack:
+                return None, (), (f"the command is not mapped and cannot be blended without "
+                                  f"{', '.join(lack)} ({'; '.join(self._missing(n) for n in lack)}"
+                                  "); [derive] command = \"tip\" takes the tip's motion")
+            a = held["alpha"][:, None]
+            return (1.0 - a) * held["human_input"] + a * held["robot_input"], \
+                ("command:blend",), ""
+        seg = segment_steps(segment, held["true_target"], has_events, self.mp.target_change_tol)
+        tip_m = _tip_velocity(ticks, held["tip"], seg)
+        if tip_m is None:
+            raise self.src.fail("cannot derive the command from tool-tip positions: "
+                                "fewer than two control ticks")
+        return tip_m, ("command:tip",), ""
+
+    def _unsupported(self, held: dict[str, Array], m: Array | None, why_m: str
+                     ) -> dict[str, str]:
+        out: dict[str, str] = {}
+        lack = [n for n in MEASURE_NEEDS["helpfulness"] if n not in held]
+        if lack:
+            out["helpfulness"] = "; ".join(self._missing(n) for n in lack)
+        if "human_input" not in held:
+            out["friendliness"] = self._missing("human_input")
+        elif m is None:
+            out["friendliness"] = why_m
+        return out
+
+    def run(self) -> Session:
+        self._stream()
+        arrays = self._gather()
+        nominal = self._array("nominal_target")
+        ticks, held = self._hold(arrays)
+        n = ticks.shape[0]
         if nominal is not None:
             idx = np.searchsorted(nominal[0], ticks, side="right") - 1
             nom = np.where((idx >= 0)[:, None], nominal[1][np.maximum(idx, 0)], np.nan)
         else:
-            nom = np.full((ticks.shape[0], 3), np.nan)
-
+            nom = np.full((n, 3), np.nan)
         segment, approaches = self._segments(ticks)
-        true = held["true_target"]
-        if "command" in held:
-            m = held["command"]
-        elif self.mp.derive_command == "blend":
-            a = held["alpha"][:, None]
-            m = (1.0 - a) * held["human_input"] + a * held["robot_input"]
-        else:
-            seg = segment_steps(segment, true, bool(approaches), self.mp.target_change_tol)
-            tip_m = _tip_velocity(ticks, held["tip"], seg)
-            if tip_m is None:
-                raise self.src.fail("cannot derive the command from tool-tip positions: "
-                                    "fewer than two control ticks")
-            m = tip_m
+        m, derived, why_m = self._command(ticks, held, segment, bool(approaches))
+        nan3 = np.full((n, 3), np.nan)
+        ap = self.mp.approach
+        self._check_events()
         return Session(
             path=self.src.path, metadata=self._metadata(), t=(ticks - ticks[0]) / 1e9,
-            tip=held["tip"], x=held["human_input"], y=held["robot_input"], m=m,
-            alpha=held["alpha"], true=true, nominal=nom,
-            true_id=np.full(ticks.shape[0], np.nan), segment=segment,
+            tip=held["tip"], x=held.get("human_input", nan3), y=held.get("robot_input", nan3),
+            m=m if m is not None else nan3, alpha=held.get("alpha", np.full(n, np.nan)),
+            true=held["true_target"], nominal=nom,
+            true_id=np.full(n, np.nan), segment=segment,
             approaches=approaches, derived=derived,
             target_change_tol=self.mp.target_change_tol,
+            unsupported=self._unsupported(held, m, why_m), warnings=self.warnings,
+            event_outcome=ap is not None and ap.outcome == "event",
+            event_time=ap is not None and ap.time == "event",
+            success_outcomes=ap.success_outcomes if ap is not None else ("success",),
         )
+
+    def _check_events(self) -> None:
+        """Warn when the approach topic gave no usable boundary (a typo must not be silent)."""
+        ap = self.mp.approach
+        if ap is None:
+            return
+        fallback = "; approaches are segmented on changes of the true target"
+        if not self.n_event_messages:
+            self.warnings.append(self._absent(ap.topic, "approach events") + fallback)
+            return
+        kinds = {kind for _, kind, _ in self.events}
+        if "start" in kinds:
+            return
+        k, w, p = ("start", ap.start, ap.start_pattern)
+        how = f"{k}_pattern {p.pattern!r}" if p is not None else f"{k} word {w!r}"
+        seen = ", ".join(repr(u) for u in self.unmatched) or "none unmatched"
+        only = " (only end events did)" if kinds else ""
+        self.warnings.append(f"none of the {self.n_event_messages} message(s) on {ap.topic} "
+                             f"matched the {how}{only}; e.g. {seen}{fallback}")
 
     def _segments(self, ticks: NDArray[np.int64]) -> tuple[NDArray[np.int64], list[ApproachInfo]]:
         segment = np.full(ticks.shape[0], -1, dtype=np.int64)
@@ -755,7 +946,8 @@ class _MappedReader:
                 ends[-1] = t
                 old = infos[-1]
                 bolt = old.bolt if old.bolt is not None else _int_or_none(kv.get("bolt"))
-                infos[-1] = ApproachInfo(old.index, bolt, kv.get("outcome"), None)
+                infos[-1] = ApproachInfo(old.index, bolt, kv.get("outcome"),
+                                         self._duration(kv, (t - starts[-1]) / 1e9))
         if not infos:  # no boundaries in this file: the metrics segment on the true target
             return segment, []
         s = np.searchsorted(np.asarray(starts, dtype=np.int64), ticks, side="right") - 1
@@ -764,18 +956,66 @@ class _MappedReader:
         segment[inside] = s[inside]
         return segment, infos
 
+    def _duration(self, kv: dict[str, str], between: float) -> float:
+        """The end event's own duration (s) when it states one, else end minus start."""
+        raw = kv.get("duration")
+        if raw is None:
+            return between
+        try:
+            v = float(raw)
+        except ValueError:
+            v = math.nan
+        if not (math.isfinite(v) and v >= 0):
+            self.warnings.append(f"approach end event duration {raw!r} is not a time in "
+                                 "seconds; end minus start used")
+            return between
+        return v
+
     def _metadata(self) -> dict[str, str]:
         out: dict[str, str] = {"mapping": self.mp.name}
         for key, ms in self.mp.metadata.items():
             if ms.constant is not None:
                 out[key] = ms.constant
             elif ms.record is not None:
-                rec = self.src.metadata.get(ms.record, {})
-                if ms.key in rec:
+                rec = self.src.metadata.get(ms.record)
+                if rec is None:
+                    self.warnings.append(
+                        f"metadata {key}: no metadata record {ms.record!r} in the file"
+                        f"{_suggest(ms.record, list(self.src.metadata))} (records: "
+                        f"{', '.join(sorted(self.src.metadata)) or 'none'})")
+                elif ms.key in rec:
                     out[key] = rec[ms.key]
+                else:
+                    self.warnings.append(
+                        f"metadata {key}: record {ms.record!r} has no key {ms.key!r}"
+                        f"{_suggest(str(ms.key), list(rec))} (keys: {', '.join(sorted(rec))})")
             elif key in self.meta_topic:
                 out[key] = self.meta_topic[key]
+            elif key in self.meta_problem:
+                self.warnings.append(self.meta_problem[key])
+            else:
+                self.warnings.append(f"metadata {key}: "
+                                     + self._absent(str(ms.topic), f"metadata {key}"))
         return out
+
+
+def _suggest(name: str, candidates: list[str]) -> str:
+    """' (did you mean 'x'?)' for a close match among candidates, else ''."""
+    close = difflib.get_close_matches(name, candidates, n=1, cutoff=0.85)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+_AFFECTS = {
+    "alpha": "helpfulness not computed, and the command cannot be blended",
+    "robot_input": "helpfulness not computed, and the command cannot be blended",
+    "human_input": "friendliness not computed",
+    "command": "the command is derived instead ([derive])",
+}
+
+
+def _affects(name: str) -> str:
+    """What a mapped quantity without samples costs."""
+    return _AFFECTS.get(name, "not used")
 
 
 def _int_or_none(v: str | None) -> int | None:

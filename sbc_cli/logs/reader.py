@@ -99,6 +99,16 @@ class Session:
     approaches: list[ApproachInfo] = field(default_factory=list)
     derived: tuple[str, ...] = ()
     target_change_tol: float = 0.0
+    unsupported: dict[str, str] = field(default_factory=dict)
+    """measure -> why this log cannot give it (its values are NaN); see docs/mapping.md."""
+    warnings: list[str] = field(default_factory=list)
+    """Problems that did not stop the reading (a missing optional topic, a typo), one line each."""
+    event_outcome: bool = False
+    """Success from the approach end events' outcome instead of the tip (mappings only)."""
+    event_time: bool = False
+    """Completion time from the approach events (`ApproachInfo.duration`) instead of the tip."""
+    success_outcomes: tuple[str, ...] = ("success",)
+    """Event outcomes that count as success when `event_outcome` (lower case)."""
 
     @property
     def n_steps(self) -> int:

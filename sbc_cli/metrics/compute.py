@@ -24,16 +24,26 @@ import numpy as np
 import pandas as pd
 
 from sbc_cli.config import Config
-from sbc_cli.errors import LogError
-from sbc_cli.logs.mapping import Mapping
-from sbc_cli.logs.reader import LogReadError, Session, open_mcap, read_sbc_session, segment_steps
+from sbc_cli.errors import ConfigError, LogError
+from sbc_cli.logs.mapping import Mapping, load_mapping
+from sbc_cli.logs.plausibility import plausibility_warnings
+from sbc_cli.logs.reader import (
+    ApproachInfo,
+    LogReadError,
+    Session,
+    open_mcap,
+    read_sbc_session,
+    segment_steps,
+)
 from sbc_cli.logs.schema import SESSION_METADATA
+from sbc_cli.logs.sessions import SessionTables, apply_labels
 from sbc_cli.metrics.measures import friendliness, helpfulness
 
 __all__ = [
     "APPROACH_COLUMNS",
     "STEP_COLUMNS",
     "MetricsResult",
+    "SessionLoader",
     "compute_metrics",
     "find_logs",
     "load_session",
@@ -42,8 +52,9 @@ __all__ = [
 
 APPROACH_COLUMNS: tuple[str, ...] = (
     "source", "policy", "intent_level", "autonomy_level", "intent_tau_s", "autonomy_offset_m",
-    "set", "participant", "bolt", "approach", "n_steps", "success", "completion_time",
-    "helpfulness", "friendliness", "sim_outcome", "outcome_agrees", "derived", "seed",
+    "set", "participant", "condition", "trial", "trial_order", "session_kind", "bolt",
+    "approach", "n_steps", "success", "completion_time", "helpfulness", "friendliness",
+    "sim_outcome", "outcome_agrees", "derived", "measures", "measures_note", "seed",
     "config_digest",
 )
 """The per-approach column set (docs/metrics.md), in this order."""
@@ -57,10 +68,14 @@ STEP_COLUMNS: tuple[str, ...] = (
 )
 """The per-step column set (docs/metrics.md)."""
 
-_INT_COLUMNS = ("intent_level", "autonomy_level", "set", "bolt", "approach", "n_steps", "seed")
+_INT_COLUMNS = ("intent_level", "autonomy_level", "set", "trial", "trial_order", "bolt",
+                "approach", "n_steps", "seed")
 _FLOAT_COLUMNS = ("intent_tau_s", "autonomy_offset_m", "completion_time", "helpfulness",
                   "friendliness")
-_STR_COLUMNS = ("source", "policy", "participant", "sim_outcome", "derived", "config_digest")
+_STR_COLUMNS = ("source", "policy", "participant", "condition", "session_kind", "sim_outcome",
+                "derived", "measures", "measures_note", "config_digest")
+MEASURES: tuple[str, ...] = ("success", "completion_time", "helpfulness", "friendliness")
+"""Every per-approach measure, in the `measures` column's order."""
 
 StepSink = Callable[[pd.DataFrame], None]
 
@@ -74,12 +89,15 @@ class MetricsResult:
         steps: one row per step (columns `STEP_COLUMNS`) when asked for without a sink.
         skipped: (file, reason) for every input that could not be used.
         summary: counts and means, as documented in docs/metrics.md.
+        warnings: (file, warning) for every file read with a warning.
     """
 
     approaches: pd.DataFrame
     steps: pd.DataFrame | None = None
     skipped: list[tuple[Path, str]] = field(default_factory=list)
     summary: dict[str, Any] = field(default_factory=dict)
+    warnings: list[tuple[Path, str]] = field(default_factory=list)
+    """(file, warning) for problems that did not stop a file: typos, implausible units."""
 
 
 def find_logs(inputs: Iterable[str | Path]) -> tuple[list[Path], list[tuple[Path, str]]]:
@@ -124,6 +142,53 @@ def load_session(path: str | Path, mapping: Mapping | None = None) -> Session:
         return mapping.read(src)
 
 
+class SessionLoader:
+    """Reads each log with its session table's labels and mapping (docs/mapping.md).
+
+    The nearest `sessions.toml`/`sessions.csv` from a log's folder up to the
+    input folder it was found in labels it and may name its mapping, which
+    then wins over `mapping` (the one given for every other foreign file).
+    """
+
+    def __init__(self, mapping: Mapping | None, roots: Iterable[Path] = ()):
+        self.mapping = mapping
+        self.roots = sorted((Path(r).resolve() for r in roots), key=lambda r: -len(r.parts))
+        self.tables = SessionTables()
+        self._mappings: dict[Path, Mapping | ConfigError] = {}
+
+    def _root(self, path: Path) -> Path | None:
+        full = path.resolve()
+        return next((r for r in self.roots if r in full.parents), None)
+
+    def _mapping(self, file: Path) -> Mapping:
+        if file not in self._mappings:
+            try:
+                self._mappings[file] = load_mapping(file)
+            except ConfigError as e:
+                self._mappings[file] = e
+        got = self._mappings[file]
+        if isinstance(got, ConfigError):
+            raise got
+        return got
+
+    def load(self, path: Path) -> Session:
+        """The session of one file, labelled; raises LogError naming the file."""
+        try:
+            table = self.tables.for_log(path, self._root(path))
+            named = table.mapping_for(path) if table is not None else None
+            mapping = self._mapping(named) if named is not None else self.mapping
+        except ConfigError as e:
+            raise LogReadError(path, f"cannot be labelled: {e}") from None
+        session = load_session(path, mapping)
+        if table is not None and table.listed(path):
+            session.metadata, notes = apply_labels(session.metadata, table.labels(path),
+                                                   table.path)
+            session.warnings.extend(notes)
+        elif table is not None and table.rows:
+            session.warnings.append(f"not listed in the session table {table.path}")
+        return session
+
+
 def _meta_value(meta: dict[str, str], key: str, kind: type, path: Path) -> Any:
     raw = meta.get(key)
     if raw is None or raw == "" or raw == "None":
@@ -157,14 +222,23 @@ def session_metrics(session: Session, config: Config, per_step: bool = False
         "autonomy_offset_m": _meta_value(meta, "autonomy_offset_m", float, path),
         "set": _meta_value(meta, "set", int, path),
         "participant": meta.get("participant", ""),
+        "condition": meta.get("condition", ""),
+        "trial": _meta_value(meta, "trial", int, path),
+        "trial_order": _meta_value(meta, "trial_order", int, path),
+        "session_kind": meta.get("session_kind", ""),
         "seed": _meta_value(meta, "seed", int, path),
         "config_digest": meta.get("config_digest", ""),
         "derived": ",".join(session.derived),
+        "measures": ",".join(m for m in MEASURES if m not in session.unsupported),
+        "measures_note": "; ".join(f"{m}: {why}" for m, why in session.unsupported.items()),
     }
 
     v_cT = session.true - session.tip
-    H = helpfulness(session.alpha, session.y, v_cT, tol)
-    F = friendliness(session.x, session.m, tol)
+    nan = np.full(session.n_steps, math.nan)
+    H = nan if "helpfulness" in session.unsupported else \
+        helpfulness(session.alpha, session.y, v_cT, tol)
+    F = nan if "friendliness" in session.unsupported else \
+        friendliness(session.x, session.m, tol)
     dist = np.sqrt(np.einsum("ij,ij->i", v_cT, v_cT))
     inside = dist <= radius
     seg = segment_steps(session.segment, session.true, session.has_events,
@@ -179,7 +253,6 @@ def session_metrics(session: Session, config: Config, per_step: bool = False
         info = session.approaches[k] if session.has_events else None
         n = int(idx.size)
         hit = idx[inside[idx]]
-        success = bool(hit.size)
         t0 = float(session.t[idx[0]]) if n else math.nan
         if info is not None:
             bolt: Any = info.bolt
@@ -189,17 +262,21 @@ def session_metrics(session: Session, config: Config, per_step: bool = False
             tid = session.true_id[idx[0]] if n else math.nan
             bolt = int(tid) if math.isfinite(tid) else None
             index, outcome = k, ""
+        tip_success = bool(hit.size)
+        success, ctime = _outcome(session, info, tip_success,
+                                  float(session.t[hit[0]]) - t0 if tip_success else math.nan,
+                                  float(session.t[idx[-1]]) - t0 if n else math.nan)
         rows.append({
             **base,
             "bolt": bolt,
             "approach": index,
             "n_steps": n,
             "success": success,
-            "completion_time": float(session.t[hit[0]]) - t0 if success else math.nan,
+            "completion_time": ctime,
             "helpfulness": float(H[idx].mean()) if n else math.nan,
             "friendliness": float(F[idx].mean()) if n else math.nan,
             "sim_outcome": outcome,
-            "outcome_agrees": (success == (outcome == "success")) if outcome else None,
+            "outcome_agrees": (tip_success == (outcome == "success")) if outcome else None,
         })
         if per_step and n:
             cols: dict[str, Any] = {
@@ -219,6 +296,32 @@ def session_metrics(session: Session, config: Config, per_step: bool = False
     if per_step:
         steps = pd.concat(step_frames, ignore_index=True) if step_frames else _empty_steps()
     return rows, steps
+
+
+def _outcome(session: Session, info: ApproachInfo | None, tip_success: bool, tip_time: float,
+             last_time: float) -> tuple[bool, float]:
+    """(success, completion time) from the tip, or from the end event where the mapping says.
+
+    With `event_outcome` the end event's outcome decides success (an approach
+    without one falls back to the tip, with a warning); with `event_time` the
+    completion time is the event's duration. A success the tip never shows
+    takes the event's duration, else the approach's last step.
+    """
+    success, ctime = tip_success, tip_time
+    if session.event_outcome and info is not None:
+        if info.outcome:
+            success = info.outcome.lower() in session.success_outcomes
+        else:
+            session.warnings.append(f"approach {info.index} has no outcome in its end event; "
+                                    "its success is the tip's")
+    event_t = info.duration if info is not None else None
+    if not success:
+        return False, math.nan
+    if session.event_time and event_t is not None:
+        return True, float(event_t)
+    if not math.isfinite(ctime):
+        ctime = float(event_t) if event_t is not None else last_time
+    return True, ctime
 
 
 def _empty_steps() -> pd.DataFrame:
@@ -295,16 +398,22 @@ def compute_metrics(inputs: list[Path], config: Config, mapping: Mapping | None 
         A MetricsResult; unusable files are listed in `skipped`, not raised.
     """
     files, skipped = find_logs(inputs)
+    loader = SessionLoader(mapping, [Path(p) for p in inputs if Path(p).is_dir()])
     n_inputs = len(files) + len(skipped)
     want_steps = per_step or step_sink is not None
     rows: list[dict[str, Any]] = []
     steps: list[pd.DataFrame] = []
     derived: dict[str, int] = {}
+    warnings: list[tuple[Path, str]] = []
+    partial: list[dict[str, str]] = []
     processed = n_steps = 0
     for path in files:
         try:
-            session = load_session(path, mapping)
+            session = loader.load(path)
             file_rows, file_steps = session_metrics(session, config, want_steps)
+            if "mapping" in session.metadata or session.metadata.get("source") == "sbc teleop":
+                session.warnings.extend(plausibility_warnings(
+                    session, config.plausibility, config.metrics.zero_tol))
         except LogReadError as e:
             skipped.append((path, e.problem))
             continue
@@ -312,6 +421,11 @@ def compute_metrics(inputs: list[Path], config: Config, mapping: Mapping | None 
             skipped.append((path, str(e)))
             continue
         processed += 1
+        warnings.extend((path, w) for w in session.warnings)
+        if session.unsupported:
+            partial.append({"file": str(path), "measures": file_rows[0]["measures"]
+                            if file_rows else "", "note": "; ".join(
+                                f"{m}: {why}" for m, why in session.unsupported.items())})
         n_steps += sum(r["n_steps"] for r in file_rows)
         for d in session.derived:
             derived[d] = derived.get(d, 0) + 1
@@ -327,4 +441,6 @@ def compute_metrics(inputs: list[Path], config: Config, mapping: Mapping | None 
     if per_step and step_sink is None:
         steps_df = pd.concat(steps, ignore_index=True) if steps else _empty_steps()
     summary = _summary(df, n_inputs, processed, n_steps, skipped, derived, config.metrics.zero_tol)
-    return MetricsResult(df, steps_df, skipped, summary)
+    summary["partial_files"] = partial
+    summary["warnings"] = [{"file": str(p), "warning": w} for p, w in warnings]
+    return MetricsResult(df, steps_df, skipped, summary, warnings)

@@ -80,7 +80,8 @@ SUCCESS_COLUMNS: tuple[str, ...] = ("policy", "n", "successes", "rate", "ci_low"
 
 _CORRECTIONS = (None, "holm")
 _TABLE_SUFFIXES = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet", ".json": "json"}
-_TEXT_COLUMNS = ("source", "policy", "participant", "sim_outcome", "derived", "config_digest")
+_TEXT_COLUMNS = ("source", "policy", "participant", "condition", "session_kind", "sim_outcome",
+                 "derived", "measures", "measures_note", "config_digest")
 
 
 class CompareError(ConfigError):
