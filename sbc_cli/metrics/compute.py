@@ -184,7 +184,8 @@ class SessionLoader:
             session.metadata, notes = apply_labels(session.metadata, table.labels(path),
                                                    table.path)
             session.warnings.extend(notes)
-        elif table is not None and table.rows:
+        elif table is not None and table.rows and "mapping" in session.metadata:
+            # sbc's own logs carry their labels; a foreign one the table forgot may not
             session.warnings.append(f"not listed in the session table {table.path}")
         return session
 

@@ -49,6 +49,7 @@ __all__ = [
     "MARKER_STYLES",
     "ILLUSTRATION_DISTANCES",
     "policy_color",
+    "draw_marker",
     "policy_label",
     "policy_order",
     "fig1_fusion",
@@ -504,7 +505,8 @@ def _marker_lookup(tests: pd.DataFrame | None, measure: str) -> dict[tuple[int, 
     return out
 
 
-def _draw_marker(ax: Axes, x: float, marker: str, color: str) -> None:
+def draw_marker(ax: Axes, x: float, marker: str, color: str) -> None:
+    """The significance marker of `compare` above position x, in the paper's style."""
     style = MARKER_STYLES.get(marker)
     if style is None:
         return
@@ -605,7 +607,7 @@ def _condition_grid(table: pd.DataFrame, config: Config, measure: str,
                         patch.set_facecolor(color)
                         patch.set_alpha(0.55)
                     if p != REFERENCE_POLICY and key in markers:
-                        _draw_marker(ax, k, markers[key], color)
+                        draw_marker(ax, k, markers[key], color)
                 if success:
                     ticks.append("" if rate >= 1.0 else f"{100 * rate:.0f}%")
                 else:
