@@ -169,3 +169,26 @@ def test_engine_takes_a_live_human_input():
         steps += 1
     assert eng.outcomes[0] is not None and eng.outcomes[0].outcome == "success"
     assert eng.outcomes[0].n_steps == steps
+
+
+def test_write_steps_gives_the_bytes_of_write_step(tmp_path):
+    from sbc_cli.logs.writer import SessionLogWriter
+
+    rng = np.random.default_rng(3)
+    n = 5000  # past the 1 MiB chunk size, so a chunk closes inside the run
+    cols = [np.arange(n) / 20.0, *(rng.normal(size=(n, 3)) for _ in range(4)),
+            *(rng.uniform(size=n) for _ in range(3)), rng.integers(0, 6, n),
+            rng.normal(size=(n, 3)), rng.integers(0, 6, n), rng.normal(size=(n, 3))]
+    ns = [50_000_000 * i for i in range(n)]
+    paths = tmp_path / "a.mcap", tmp_path / "b.mcap"
+    with SessionLogWriter(paths[0], {"policy": "bell"}) as w:
+        w.approach_event(0, {"approach": 0, "event": "start"})
+        for i in range(n):
+            w.write_step(ns[i], 0, *(c[i] for c in cols))
+        w.approach_event(ns[-1], {"approach": 0, "event": "end"})
+    with SessionLogWriter(paths[1], {"policy": "bell"}) as w:
+        w.approach_event(0, {"approach": 0, "event": "start"})
+        w.write_steps(ns[:1000], 0, [c[:1000] for c in cols])
+        w.write_steps(ns[1000:], 0, [c[1000:] for c in cols])
+        w.approach_event(ns[-1], {"approach": 0, "event": "end"})
+    assert paths[0].read_bytes() == paths[1].read_bytes()

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import os
+import struct
 from collections.abc import Sequence
 from pathlib import Path
 from types import TracebackType
@@ -116,19 +117,37 @@ class SessionLogWriter:
 
         `columns` are, in the record's field order: t (n,), tip, x, y, m (n, 3),
         alpha, conf_in, conf_au (n,), nominal_id (n,) ints, nominal (n, 3),
-        true_id (n,) ints, true (n, 3). The bytes equal `write_step`'s, row by row.
+        true_id (n,) ints, true (n, 3). The file's bytes equal those of
+        `write_step` called row by row (a test); the messages go straight into
+        the open chunk (`_append_messages`), the engine's hot path.
         """
-        flat: list[Any] = []
-        for col in columns:
-            arr = np.asarray(col)
-            flat.extend(arr.T.tolist() if arr.ndim == 2 else [arr.tolist()])
-        add, chan = self._writer.add_message, self._step
-        seq = self._seq
-        for ns, row in zip(log_ns, zip(*flat, strict=True), strict=True):
-            add(chan, log_time=ns, data=(_STEP_FORMAT % (approach, *row)).encode(),
-                publish_time=ns, sequence=seq)
-            seq += 1
-        self._seq = seq
+        t, tip, x, y, m, alpha, ci, ca, nid, nominal, tid, true = (np.asarray(c) for c in columns)
+        # The time and the targets repeat across rows: format each distinct one once.
+        heads: dict[float, str] = {}
+        tails: dict[Any, str] = {}
+        moving = np.concatenate([tip, x, y, m, alpha[:, None], ci[:, None], ca[:, None]], axis=1)
+        fixed = np.concatenate([nid[:, None], nominal, tid[:, None], true], axis=1)
+        # keys are the bits, so that 0.0 and -0.0 stay apart
+        keys = np.ascontiguousarray(fixed, dtype=np.float64).view(np.void(64)).ravel().tolist()
+        mid = _STEP_MID
+        datas = []
+        for r, (ti, row, key) in enumerate(zip(t.tolist(), moving.tolist(), keys, strict=True)):
+            head = heads.get(ti)
+            if head is None:
+                head = heads[ti] = _STEP_HEAD % (approach, ti)
+            tail = tails.get(key)
+            if tail is None:
+                f = fixed[r].tolist()
+                tail = tails[key] = _STEP_TAIL % (int(f[0]), *f[1:4], int(f[4]), *f[5:8])
+            datas.append((head + mid % tuple(row) + tail).encode())
+        stamps = list(log_ns)
+        if len(stamps) != len(datas):
+            raise ValueError(f"{len(stamps)} log times for {len(datas)} step rows")
+        if not _append_messages(self._writer, self._step, stamps, datas, self._seq):
+            for i, (ns, data) in enumerate(zip(stamps, datas, strict=True)):
+                self._writer.add_message(self._step, log_time=ns, data=data, publish_time=ns,
+                                         sequence=self._seq + i)
+        self._seq += len(datas)
 
     def approach_event(self, log_ns: int, record: dict[str, Any]) -> None:
         """Add one `/sbc/approach` start or end event."""
@@ -179,6 +198,62 @@ class SessionLogWriter:
             self.abort()
 
 
+_MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, times
+_MESSAGE_OPCODE = 0x05
+_MESSAGE_FIELDS = 22  # channel id, sequence, log time, publish time
+
+
+def _append_messages(writer: Writer, channel: int, stamps: list[int], datas: list[bytes],
+                     seq: int) -> bool:
+    """Append message records exactly as `Writer.add_message` would, without its per-call cost.
+
+    Writes each record's bytes into the open chunk, updates the chunk's
+    message index and times and the file statistics, and closes the chunk
+    where `add_message` would (past the chunk size). Uses the writer's
+    private state (mcap 1.x); returns False, having done nothing, when that
+    state is not there, and the caller then uses `add_message`.
+    """
+    try:
+        stats = writer._Writer__statistics  # type: ignore[attr-defined]
+        builder = writer._Writer__chunk_builder  # type: ignore[attr-defined]
+        limit = writer._Writer__chunk_size  # type: ignore[attr-defined]
+        finalize = writer._Writer__finalize_chunk  # type: ignore[attr-defined]
+        buf = builder.record_writer._buffer
+    except AttributeError:
+        return False
+    if builder is None or not datas:
+        return builder is not None
+    from mcap.records import MessageIndex
+
+    pack, counts = _MESSAGE_HEAD.pack, stats.channel_message_counts
+    for ns, data in zip(stamps, datas, strict=True):
+        if stats.message_count == 0:
+            stats.message_start_time = ns
+        else:
+            stats.message_start_time = min(ns, stats.message_start_time)
+        stats.message_end_time = max(ns, stats.message_end_time)
+        counts[channel] += 1
+        stats.message_count += 1
+        if builder.num_messages == 0:
+            builder.message_start_time = ns
+        else:
+            builder.message_start_time = min(builder.message_start_time, ns)
+        builder.message_end_time = max(builder.message_end_time, ns)
+        index = builder.message_indices.get(channel)
+        if not index:
+            index = builder.message_indices[channel] = MessageIndex(channel_id=channel,
+                                                                    records=[])
+        index.records.append((ns, buf.tell()))
+        builder.num_messages += 1
+        buf.write(pack(_MESSAGE_OPCODE, _MESSAGE_FIELDS + len(data), channel, seq, ns, ns))
+        buf.write(data)
+        seq += 1
+        if buf.tell() > limit:
+            finalize()
+            buf = builder.record_writer._buffer
+    return True
+
+
 def _vec_format(name: str) -> str:
     return f'"{name}":{{"x":%r,"y":%r,"z":%r}}'
 
@@ -190,6 +265,16 @@ _STEP_FORMAT = (
     + _vec_format("y") + "," + _vec_format("m") + ',"alpha":%r,"conf_in":%r,"conf_au":%r,'
     + '"nominal_id":%d,' + _vec_format("nominal") + ',"true_id":%d,' + _vec_format("true") + "}"
 )
+
+
+# The same record in three parts: what changes at every step (MID) between the
+# approach and time (HEAD) and the targets (TAIL), which repeat.
+_STEP_HEAD = '{"approach":%d,"t":%r,'
+_STEP_MID = (_vec_format("tip") + "," + _vec_format("x") + "," + _vec_format("y") + ","
+             + _vec_format("m") + ',"alpha":%r,"conf_in":%r,"conf_au":%r,')
+_STEP_TAIL = ('"nominal_id":%d,' + _vec_format("nominal") + ',"true_id":%d,'
+              + _vec_format("true") + "}")
+assert _STEP_HEAD + _STEP_MID + _STEP_TAIL == _STEP_FORMAT
 
 
 def _f3(v: Any) -> tuple[float, float, float]:

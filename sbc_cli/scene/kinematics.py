@@ -167,8 +167,8 @@ class Chain:
 
     def __init__(self, origins: Sequence[tuple[Arr, Arr]]):
         """From the eight joint origins (position, rotation matrix) in the parent frame."""
-        self._joints = [(np.asarray(p, dtype=float), np.asarray(r, dtype=float))
-                        for p, r in origins[:6]]
+        self._po = np.array([np.asarray(p, dtype=float) for p, _ in origins[:6]])
+        self._ro = np.array([np.asarray(r, dtype=float) for _, r in origins[:6]])
         # The fixed end-effector and tool-tip offsets fold into one transform.
         (p_ee, r_ee), (p_tip, r_tip) = ((np.asarray(p), np.asarray(r)) for p, r in origins[6:])
         self._tip_p = p_ee + r_ee @ p_tip
@@ -185,66 +185,100 @@ class Chain:
         The Jacobian's rows are the tip's linear then angular velocity per joint rate.
         """
         n = len(q)
-        p = np.zeros((n, 3))
-        r = np.broadcast_to(np.eye(3), (n, 3, 3))
-        axes, points = [], []
-        for j, (po, ro) in enumerate(self._joints):
-            p = p + _apply(r, _tile(po, n))
-            r = _mul(r, _tile(ro, n))
-            axes.append(r[:, :, 2])
-            points.append(p)
-            c, s = np.cos(q[:, j])[:, None], np.sin(q[:, j])[:, None]
-            c0, c1 = r[:, :, 0], r[:, :, 1]
-            r = np.stack([c * c0 + s * c1, c * c1 - s * c0, r[:, :, 2]], axis=2)
+        c, s = np.cos(q), np.sin(q)
+        rz = np.zeros((n, 6, 3, 3))
+        rz[:, :, 0, 0], rz[:, :, 0, 1], rz[:, :, 1, 0], rz[:, :, 1, 1] = c, -s, s, c
+        rz[:, :, 2, 2] = 1.0
+        # each joint's origin rotation and joint rotation in one matrix per joint
+        m = np.matmul(_tile(self._ro, n), rz)
+        po = _tile(self._po, n)
+        points, axes = np.empty((n, 6, 3)), np.empty((n, 6, 3))
+        p, r = po[:, 0], m[:, 0]
+        points[:, 0], axes[:, 0] = p, r[:, :, 2]
+        for j in range(1, 6):
+            p = p + _apply(r, po[:, j])
+            r = _mul(r, m[:, j])
+            points[:, j], axes[:, j] = p, r[:, :, 2]
         tip = p + _apply(r, _tile(self._tip_p, n))
         rot = _mul(r, _tile(self._tip_r, n))
         if not jacobian:
             return tip, rot, None
+        v = tip[:, None, :] - points
         jac = np.empty((n, 6, 6))
-        for j, (z, o) in enumerate(zip(axes, points, strict=True)):
-            jac[:, :3, j] = _cross(z, tip - o)
-            jac[:, 3:, j] = z
+        jac[:, 0] = axes[:, :, 1] * v[:, :, 2] - axes[:, :, 2] * v[:, :, 1]
+        jac[:, 1] = axes[:, :, 2] * v[:, :, 0] - axes[:, :, 0] * v[:, :, 2]
+        jac[:, 2] = axes[:, :, 0] * v[:, :, 1] - axes[:, :, 1] * v[:, :, 0]
+        jac[:, 3:] = axes.transpose(0, 2, 1)
         return tip, rot, jac
 
 
+FK = tuple[Arr, Arr, Arr]
+"""Tip positions (B, 3), orientations (B, 3, 3) and Jacobians (B, 6, 6) at some q."""
+
+
+def forward_jacobian(chain: Chain, q: Arr) -> FK:
+    """`chain.forward(q, jacobian=True)` with the Jacobian's type made definite."""
+    tip, rot, jac = chain.forward(q, jacobian=True)
+    assert jac is not None
+    return tip, rot, jac
+
 
 class IKSolver(Protocol):
-    """Joint angles that put the tip at `aim` with orientation `rot`, from `q`."""
+    """Joint angles that put the tip at `aim` with orientation `rot`, from `q`.
 
-    def solve(self, q: Arr, aim: Arr, rot: Arr) -> Arr: ...
+    `solve` returns the solution and, when the solver evaluated it, the FK at
+    the solution with a mask of the rows where it is current (else None).
+    `start`, when given, is the FK at `q` (saves the first evaluation).
+    """
+
+    uses_fk: bool
+
+    def solve(self, q: Arr, aim: Arr, rot: Arr, start: FK | None = None
+              ) -> tuple[Arr, tuple[FK, NDArray[np.bool_]] | None]: ...
 
 
 class NumpyIK:
     """Batched damped-least-squares IK on the numpy chain."""
 
+    uses_fk = True
+
     def __init__(self, chain: Chain, iterations: int = _DLS_ITERATIONS):
         self.chain = chain
         self.iterations = iterations
 
-    def solve(self, q: Arr, aim: Arr, rot: Arr) -> Arr:
+    def solve(self, q: Arr, aim: Arr, rot: Arr, start: FK | None = None
+              ) -> tuple[Arr, tuple[FK, NDArray[np.bool_]] | None]:
         q = q.copy()
+        if start is None:
+            tip_s, rot_s, jac_s = forward_jacobian(self.chain, q)
+        else:
+            tip_s, rot_s, jac_s = (a.copy() for a in start)
         todo = np.arange(len(q))
-        for _ in range(self.iterations):
-            tip, cur, jac = self.chain.forward(q[todo], jacobian=True)
-            assert jac is not None
-            pos_err = aim[todo] - tip
-            go = (pos_err ** 2).sum(axis=1) >= _DLS_RESIDUAL ** 2
-            if not go.any():
+        for it in range(self.iterations):
+            if it:
+                tip_s[todo], rot_s[todo], jac_s[todo] = forward_jacobian(self.chain, q[todo])
+            pos_err = aim[todo] - tip_s[todo]
+            todo = todo[(pos_err ** 2).sum(axis=1) >= _DLS_RESIDUAL ** 2]
+            if not len(todo):
                 break
-            todo, jac = todo[go], jac[go]
-            turn = rotvec(_mul(rot[todo], cur[go].transpose(0, 2, 1)))
-            err = np.concatenate([pos_err[go], turn], axis=1)
+            jac = jac_s[todo]
+            turn = rotvec(_mul(rot[todo], rot_s[todo].transpose(0, 2, 1)))
+            err = np.concatenate([aim[todo] - tip_s[todo], turn], axis=1)
             jt = jac.transpose(0, 2, 1)
             a = np.matmul(jt, jac) + _DLS_DAMPING * np.eye(6)[None]
             dq = np.linalg.solve(a, np.matmul(jt, err[:, :, None]))[:, :, 0]
             biggest = np.abs(dq).max(axis=1)
             dq = dq * np.where(biggest > _DLS_MAX_ANGLE, _DLS_MAX_ANGLE / biggest, 1.0)[:, None]
             q[todo] = q[todo] + dq
-        return q
+        fresh = np.ones(len(q), dtype=bool)
+        fresh[todo] = False  # updated by the last iteration, not evaluated since
+        return q, ((tip_s, rot_s, jac_s), fresh)
 
 
 class PyBulletIK:
     """One `calculateInverseKinematics` call per arm on a `MicoScene`'s robot."""
+
+    uses_fk = False
 
     def __init__(self, scene: Any):
         import pybullet as pb
@@ -252,13 +286,14 @@ class PyBulletIK:
         self._pb = pb
         self._scene = scene
 
-    def solve(self, q: Arr, aim: Arr, rot: Arr) -> Arr:
+    def solve(self, q: Arr, aim: Arr, rot: Arr, start: FK | None = None
+              ) -> tuple[Arr, tuple[FK, NDArray[np.bool_]] | None]:
         pb, scene = self._pb, self._scene
         quats = rot_to_quat(rot).tolist()
         robot, link, kwargs = scene.robot, scene.tip_link, scene._ik_kwargs
         ik = pb.calculateInverseKinematics
         return np.array([ik(robot, link, a, o, currentPositions=c, **kwargs)
-                         for a, o, c in zip(aim.tolist(), quats, q.tolist(), strict=True)])
+                         for a, o, c in zip(aim.tolist(), quats, q.tolist(), strict=True)]), None
 
 
 class ArmBatch:
@@ -280,19 +315,20 @@ class ArmBatch:
         self._step_limit = np.array(JOINT_SPEED) * dt
         self._lower, self._upper = np.array(JOINT_LOWER), np.array(JOINT_UPPER)
         self._max_turn = float(max_turn_rate) * dt
-        home_tip, home_rot, _ = chain.forward(self.home_q[None])
+        home_tip, home_rot, home_jac = chain.forward(self.home_q[None], jacobian=True)
+        assert home_jac is not None
         self.home_tip = home_tip[0]
         self._home_rot = home_rot[0]
+        self._home_jac = home_jac[0]
         self.tool_rot = _tool_down(home_rot[0])
-        self.q = np.repeat(self.home_q[None], n, axis=0)
-        self.tip = np.repeat(home_tip, n, axis=0)
-        self.rot = np.repeat(home_rot, n, axis=0)
+        self.home(n)
 
     def home(self, n: int) -> Arr:
         """All arms at the home pose; their tips (n, 3)."""
         self.q = np.repeat(self.home_q[None], n, axis=0)
         self.tip = np.repeat(self.home_tip[None], n, axis=0)
         self.rot = np.repeat(self._home_rot[None], n, axis=0)
+        self.jac = (np.repeat(self._home_jac[None], n, axis=0) if self.ik.uses_fk else None)
         return self.tip.copy()
 
     def joints(self, idx: NDArray[np.int64]) -> Arr:
@@ -312,13 +348,25 @@ class ArmBatch:
                         1.0)
         orient = np.where((angle > self._max_turn)[:, None, None],
                           _mul(_exp(w * frac[:, None]), cur), self.tool_rot)
-        step = self.ik.solve(q, aim, orient) - q
+        start = (tip, cur, self.jac[idx]) if self.jac is not None else None
+        sol, fk = self.ik.solve(q, aim, orient, start)
+        step = sol - q
         ratio = np.max(np.abs(step) / self._step_limit, axis=1)
-        step = step / np.maximum(ratio, 1.0)[:, None]
-        q_new = np.clip(q + step, self._lower, self._upper)
-        new_tip, new_rot, _ = self.chain.forward(q_new)
+        inside = (ratio <= 1.0) & np.all((sol >= self._lower) & (sol <= self._upper), axis=1)
+        q_new = np.where(inside[:, None], sol, np.clip(q + step / np.maximum(ratio, 1.0)[:, None],
+                                                        self._lower, self._upper))
+        if fk is None:
+            new_tip, new_rot, _ = self.chain.forward(q_new)
+        else:
+            (new_tip, new_rot, new_jac), fresh = fk
+            redo = np.flatnonzero(~(inside & fresh))
+            if len(redo):
+                t, r, j = forward_jacobian(self.chain, q_new[redo])
+                new_tip[redo], new_rot[redo], new_jac[redo] = t, r, j
+            assert self.jac is not None
+            self.jac[idx] = new_jac
         self.q[idx], self.tip[idx], self.rot[idx] = q_new, new_tip, new_rot
-        return new_tip
+        return new_tip.copy()
 
 
 def _tool_down(rot: Arr) -> Arr:
