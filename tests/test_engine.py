@@ -192,3 +192,24 @@ def test_write_steps_gives_the_bytes_of_write_step(tmp_path):
         w.write_steps(ns[1000:], 0, [c[1000:] for c in cols])
         w.approach_event(ns[-1], {"approach": 0, "event": "end"})
     assert paths[0].read_bytes() == paths[1].read_bytes()
+
+
+def test_metrics_in_the_simulating_process_equal_sbc_metrics(tmp_path):
+    import pandas as pd
+
+    from sbc_cli.check.reproduce import sweep_metrics
+    from sbc_cli.metrics.compute import compute_metrics
+    from sbc_cli.sim.sweep import simulate
+
+    cfg = config_from_dict({"estimate": {"calibration_sets": 2}})
+    conds = [Condition(0, 0), Condition(3, 2), Condition(5, 5)]
+    res = simulate(tmp_path / "run", cfg, sets=2, seed=4, conditions=conds, jobs=2,
+                   metrics=True)
+    inline = sweep_metrics(res)
+    read = compute_metrics([tmp_path / "run" / "logs"], cfg).approaches
+    assert len(inline) == 3 * 2 * 3 * 6
+    pd.testing.assert_frame_equal(inline, read)
+    import json
+
+    written = json.loads((tmp_path / "run" / "manifest.json").read_text())["written"]
+    assert len(written) == 18 and all("metrics" not in w for w in written)

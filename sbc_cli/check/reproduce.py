@@ -1,8 +1,9 @@
 """`reproduce()`: from a config to a verdict per finding, in one run folder.
 
 The pipeline is the other commands' library calls in order: `simulate` (the
-logs and manifest.json), `compute_metrics` (metrics.csv; split over worker
-processes by file when jobs > 1, concatenated in the serial order), `compare`
+logs and manifest.json; with `metrics=True` each worker also reduces the logs it
+writes to their metrics rows with `session_metrics`, the code `sbc metrics`
+runs, so metrics.csv needs no second pass over the logs), `compare`
 (compare.json, compare.csv), `check` (findings.json, findings.txt) and
 `render_report` with the findings as an extra section (report.html). A
 summary with the stage times goes to reproduce.json. Every file is written
@@ -36,7 +37,7 @@ from sbc_cli.sim.sweep import SweepResult, simulate
 from sbc_cli.stats.compare import CompareResult, compare
 
 __all__ = ["QUICK_SETS", "PAPER_SETS", "OUTPUT_FILES", "ReproduceResult", "reproduce",
-           "parallel_metrics"]
+           "parallel_metrics", "sweep_metrics"]
 
 PAPER_SETS = 100
 """The paper's sets per condition (600 approaches per policy and condition)."""
@@ -130,6 +131,20 @@ def parallel_metrics(folder: Path, config: Config, jobs: int = 1
     return table, skipped
 
 
+def sweep_metrics(sweep: SweepResult) -> pd.DataFrame:
+    """The metrics table of a sweep run with `metrics=True`, rows in `compute_metrics` order.
+
+    The rows were reduced in the simulating processes by `session_metrics`
+    from the steps each log holds; the table equals `compute_metrics` over
+    the sweep's logs folder (a test), without reading the logs back.
+    """
+    from sbc_cli.metrics.compute import approaches_frame
+
+    trials = sorted(sweep.trials, key=lambda r: Path(r.path).parts[1:])
+    rows = [row for r in trials for row in r.metrics]
+    return approaches_frame(rows) if rows else pd.DataFrame(columns=list(APPROACH_COLUMNS))
+
+
 def _write_csv(df: pd.DataFrame, path: Path) -> None:
     atomic_write_text(path, df.to_csv(index=False))
 
@@ -186,13 +201,14 @@ def reproduce(out: str | Path, config: Config | None = None, sets: int | None = 
     say(f"simulate: {sets} set(s) per condition, seed {seed}, {jobs} job(s) -> {out}")
     sweep = simulate(out, config, sets=sets, seed=seed,
                      conditions=list(conditions) if conditions else None, jobs=jobs,
-                     force=force, progress=progress)
+                     force=force, progress=progress, metrics=True)
     timings["simulate"] = time.perf_counter() - t
     files["manifest"] = sweep.manifest
 
     t = time.perf_counter()
-    say(f"metrics: {len(sweep.trials)} log(s)")
-    table, skipped = parallel_metrics(out / "logs", config, jobs)
+    say(f"metrics: {len(sweep.trials)} log(s), computed while simulating")
+    table = sweep_metrics(sweep)
+    skipped: list[tuple[Path, str]] = []
     files["metrics"] = out / "metrics.csv"
     _write_csv(table, files["metrics"])
     timings["metrics"] = time.perf_counter() - t

@@ -35,12 +35,19 @@ from sbc_cli.logs.schema import (
     schema_bytes,
 )
 
-__all__ = ["SessionLogWriter", "atomic_write_text", "vec"]
+__all__ = ["SessionLogWriter", "atomic_write_text", "session_metadata", "vec"]
 
 
 def vec(v: Any) -> dict[str, float]:
     """A 3-vector as the format's {x, y, z} object."""
     return {"x": float(v[0]), "y": float(v[1]), "z": float(v[2])}
+
+
+def session_metadata(metadata: dict[str, Any]) -> dict[str, str]:
+    """The `sbc.session` record as written: the format keys, then every value as a string."""
+    meta = {"format": FORMAT_NAME, "format_version": FORMAT_VERSION, "tool_version": __version__,
+            **metadata}
+    return {k: _text(v) for k, v in meta.items()}
 
 
 def atomic_write_text(path: Path, text: str) -> None:
@@ -68,9 +75,7 @@ class SessionLogWriter:
         self._stream: IO[bytes] = open(self._tmp, "wb")  # noqa: SIM115 - closed in close()
         self._writer = Writer(self._stream, compression=CompressionType.ZSTD, enable_data_crcs=True)
         self._writer.start(profile="", library=f"sbc {__version__}")
-        meta = {"format": FORMAT_NAME, "format_version": FORMAT_VERSION,
-                "tool_version": __version__, **metadata}
-        self._writer.add_metadata(SESSION_METADATA, {k: _text(v) for k, v in meta.items()})
+        self._writer.add_metadata(SESSION_METADATA, session_metadata(metadata))
         self._step = self._channel(STEP_TOPIC, STEP_SCHEMA)
         self._approach = self._channel(APPROACH_TOPIC, APPROACH_SCHEMA)
         self.foxglove = foxglove

@@ -128,7 +128,8 @@ def simulate(out: str | Path, config: Config, sets: int = 100, seed: int = 0,
              policies: tuple[str, ...] = ("positive", "negative", "bell"), jobs: int = 1,
              foxglove: bool = False, intent_model: str = "injected", force: bool = False,
              executor: Executor | None = None,
-             progress: Callable[[int, int], None] | None = None) -> SweepResult:
+             progress: Callable[[int, int], None] | None = None,
+             metrics: bool = False) -> SweepResult:
     """Run a sweep and write its logs and manifest into `out`.
 
     Args:
@@ -144,6 +145,8 @@ def simulate(out: str | Path, config: Config, sets: int = 100, seed: int = 0,
         force: overwrite an existing sweep folder's manifest and logs.
         executor: a custom Executor (overrides jobs).
         progress: called with (units done, units total) after each unit.
+        metrics: also compute each log's metrics rows in the simulating process
+            (`TrialRecord.metrics`, the same `session_metrics` as `sbc metrics`).
     """
     t_start = time.perf_counter()
     if sets < 1:
@@ -177,7 +180,8 @@ def simulate(out: str | Path, config: Config, sets: int = 100, seed: int = 0,
 
     units = [WorkUnit(condition=c, set_index=s, policies=tuple(policies),
                       config_json=config.to_json(), seed=seed, out=str(out_dir),
-                      calibration=cal.to_dict(), foxglove=foxglove, intent_model=intent_model)
+                      calibration=cal.to_dict(), foxglove=foxglove, intent_model=intent_model,
+                      metrics=metrics)
              for c in conds for s in range(sets)]
     planned = [{"path": log_relpath(u.condition, u.set_index, p), "policy": p,
                 "intent_level": u.condition.intent_level,
@@ -206,7 +210,7 @@ def simulate(out: str | Path, config: Config, sets: int = 100, seed: int = 0,
                 progress(done, len(units))
     finally:
         result.trials.sort(key=lambda r: r.path)
-        manifest["written"] = [r.__dict__ | {"outcomes": list(r.outcomes)} for r in result.trials]
+        manifest["written"] = [r.manifest_entry() for r in result.trials]
         manifest["complete"] = len(result.trials) == len(planned)
         result.elapsed_s = time.perf_counter() - t_start
         manifest["elapsed_s"] = round(result.elapsed_s, 3)

@@ -16,14 +16,14 @@ import hashlib
 import json
 import re
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from sbc_cli.config import Config, config_from_dict
-from sbc_cli.logs.writer import SessionLogWriter
+from sbc_cli.logs.writer import SessionLogWriter, session_metadata
 from sbc_cli.model.policies import resolve_policy
 from sbc_cli.scene.kinematics import Chain
 from sbc_cli.sim.approach import InjectedIntent, IntentSource
@@ -56,6 +56,8 @@ class WorkUnit:
     calibration: dict[str, Any]
     foxglove: bool
     intent_model: str
+    # also reduce each log to its metrics rows in this process (`TrialRecord.metrics`)
+    metrics: bool = False
 
 
 @dataclass(frozen=True)
@@ -71,6 +73,14 @@ class TrialRecord:
     n_steps: int
     size: int
     sha256: str
+    # The log's per-approach metrics rows (`sbc_cli.metrics.compute.session_metrics` of the
+    # steps just written), when the unit asked for them; not part of the manifest.
+    metrics: tuple[dict[str, Any], ...] = field(default=(), compare=False, repr=False)
+
+    def manifest_entry(self) -> dict[str, Any]:
+        """The record as the manifest lists it (without the metrics rows)."""
+        return {k: (list(v) if k == "outcomes" else v) for k, v in self.__dict__.items()
+                if k != "metrics"}
 
 
 def _safe(name: str) -> str:
@@ -250,11 +260,40 @@ def _write_trial(trial: _Trial, steps: StepTable, outcomes: list[Outcome], confi
             clock = end + dt_ns
     data = path.read_bytes()
     rows = [outcomes[r] for r in trial.rows]
+    metrics = _metrics_rows(trial, steps, rows, config, path) if unit.metrics else ()
     return TrialRecord(path=rel, policy=name, intent_level=cond.intent_level,
                        autonomy_level=cond.autonomy_level, set=unit.set_index,
                        outcomes=tuple(o.outcome for o in rows),
                        n_steps=sum(o.n_steps for o in rows), size=len(data),
-                       sha256=hashlib.sha256(data).hexdigest())
+                       sha256=hashlib.sha256(data).hexdigest(), metrics=metrics)
+
+
+def _metrics_rows(trial: _Trial, steps: StepTable, outcomes: list[Outcome], config: Config,
+                  path: Path) -> tuple[dict[str, Any], ...]:
+    """The log's metrics from the steps in memory: the very arrays the log's JSON holds
+    (repr round-trips), through the same `session_metrics` as `sbc metrics`."""
+    from sbc_cli.logs.reader import ApproachInfo, Session
+    from sbc_cli.metrics.compute import session_metrics
+
+    parts: dict[str, list[Any]] = {k: [] for k in ("t", "alpha", "true_id", "tip", "x", "y",
+                                                   "m", "true", "nominal", "segment")}
+    infos = []
+    for k, (row, plan, out) in enumerate(zip(trial.rows, trial.plans, outcomes, strict=True)):
+        cols, _ = steps.approach(row)
+        t, tip, x, y, m, alpha, _ci, _ca, _nid, nominal, tid, true = cols
+        for key, val in (("t", t), ("alpha", alpha), ("true_id", tid.astype(float)),
+                         ("tip", tip), ("x", x), ("y", y), ("m", m), ("true", true),
+                         ("nominal", nominal), ("segment", np.full(len(t), k))):
+            parts[key].append(val)
+        infos.append(ApproachInfo(index=k, bolt=plan.bolt, outcome=out.outcome,
+                                  duration=out.duration))
+    arr = {k: np.concatenate(v) for k, v in parts.items()}
+    session = Session(path=path, metadata=session_metadata(trial.meta), t=arr["t"],
+                      tip=arr["tip"], x=arr["x"], y=arr["y"], m=arr["m"], alpha=arr["alpha"],
+                      true=arr["true"], nominal=arr["nominal"], true_id=arr["true_id"],
+                      segment=arr["segment"].astype(np.int64), approaches=infos)
+    rows, _ = session_metrics(session, config)
+    return tuple(rows)
 
 
 def _write_foxglove_steps(log: SessionLogWriter, k: int, ns: list[int], cols: list[Any],
