@@ -37,6 +37,8 @@ __all__ = [
     "EngineConfig",
     "ExperimentConfig",
     "PlausibilityConfig",
+    "TeleopConfig",
+    "ProtocolConfig",
     "load_config",
     "config_from_dict",
 ]
@@ -259,6 +261,95 @@ class PlausibilityConfig:
 
 
 @dataclass(frozen=True)
+class TeleopConfig:
+    """A live session's input device, its axis mapping and the view (docs/teleop.md)."""
+
+    # keyboard, joystick (SDL through pygame-ce), spacemouse or scripted.
+    device: str = "keyboard"
+    # SDL device index of the joystick or gamepad (0 = the first one).
+    joystick_index: int = 0
+    # Device axes that move the tip along the camera's X (right) and Y (up).
+    # Our choice: 0 and 1, the left stick of SDL gamepads and a SpaceMouse's x, y.
+    axis_x: int = 0
+    axis_y: int = 1
+    # SDL sticks report "up" as negative, so Y is inverted by default.
+    invert_x: bool = False
+    invert_y: bool = True
+    # Radial dead zone as a fraction of full deflection (our choice: 0.1,
+    # larger than the rest noise of common gamepads); beyond it the input is
+    # rescaled so it still reaches 1 at full deflection.
+    dead_zone: float = 0.1
+    # Full deflection moves the tip at speed_scale * human.speed (our choice:
+    # 1, the speed of the paper's simulated human).
+    speed_scale: float = 1.0
+    # The paper leaves depth (along the camera's view axis) free. Our reading,
+    # "follow": the depth part of the participant's command closes the gap to
+    # the true bolt's depth at up to the full-deflection speed, on the
+    # participant's behalf; "none": the command has no depth part.
+    depth: str = "follow"
+    # Live view window size in pixels and the seconds shown between approaches.
+    view_width: int = 640
+    view_height: int = 480
+    pause_s: float = 1.0
+    # Draw the robot's input y_t as an arrow too (x_t and m_t are always drawn).
+    show_robot_input: bool = True
+    # Foxglove WebSocket server for the live stream (localhost only).
+    foxglove_port: int = 8765
+
+    def validate(self) -> None:
+        """Reject unusable device settings; raises ConfigError."""
+        if self.device not in ("keyboard", "joystick", "spacemouse", "scripted"):
+            raise ConfigError("teleop.device must be keyboard, joystick, spacemouse or scripted, "
+                              f"got {self.device!r}")
+        if self.depth not in ("follow", "none"):
+            raise ConfigError(f"teleop.depth must be 'follow' or 'none', got {self.depth!r}")
+        if not 0 <= self.dead_zone < 1:
+            raise ConfigError(f"teleop.dead_zone must be in [0, 1), got {self.dead_zone}")
+        if not self.speed_scale > 0:
+            raise ConfigError(f"teleop.speed_scale must be > 0, got {self.speed_scale}")
+        if min(self.axis_x, self.axis_y, self.joystick_index) < 0 or self.axis_x == self.axis_y:
+            raise ConfigError("teleop.axis_x and axis_y must be two different axis indices >= 0")
+        for name in ("invert_x", "invert_y", "show_robot_input"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"teleop.{name} must be true or false")
+        if min(self.view_width, self.view_height) < 64 or self.pause_s < 0:
+            raise ConfigError("teleop.view_width/height must be >= 64 and pause_s >= 0")
+
+
+@dataclass(frozen=True)
+class ProtocolConfig:
+    """What `sbc experiment` runs per participant (the paper's Experiment Setup)."""
+
+    # The paper: one trial per policy per condition.
+    policies: tuple[str, ...] = ("positive", "negative", "bell")
+    # The paper: each trial approaches three of the six bolts.
+    bolts_per_trial: int = 3
+    # The paper has eight statements with a positive and a negative portion
+    # but does not print them. Our wording; statements 1-4 are the positive
+    # ones (experiment.positive_statements), 5-8 the negative ones.
+    statement_texts: tuple[str, ...] = (
+        "The robot helped me reach the bolt I wanted.",
+        "The robot understood which bolt I was going for.",
+        "The robot's help made the task easier.",
+        "I felt in control of the screwdriver.",
+        "The robot pulled me toward the wrong bolt.",
+        "The robot's motion was hard to predict.",
+        "I had to fight the robot to get where I wanted.",
+        "The robot made the task slower.",
+    )
+
+    def validate(self) -> None:
+        """Reject an empty or inconsistent protocol; raises ConfigError."""
+        if not self.policies or len(set(self.policies)) != len(self.policies):
+            raise ConfigError("protocol.policies must be distinct policy names")
+        if not 1 <= self.bolts_per_trial <= 6:
+            raise ConfigError(f"protocol.bolts_per_trial must be 1..6, got {self.bolts_per_trial}")
+        if not self.statement_texts or not all(isinstance(t, str) and t.strip()
+                                               for t in self.statement_texts):
+            raise ConfigError("protocol.statement_texts must be non-empty strings")
+
+
+@dataclass(frozen=True)
 class Config:
     """Everything a sweep, the metrics and the report depend on."""
 
@@ -272,6 +363,8 @@ class Config:
     engine: EngineConfig = field(default_factory=EngineConfig)
     experiment: ExperimentConfig = field(default_factory=ExperimentConfig)
     plausibility: PlausibilityConfig = field(default_factory=PlausibilityConfig)
+    teleop: TeleopConfig = field(default_factory=TeleopConfig)
+    protocol: ProtocolConfig = field(default_factory=ProtocolConfig)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (tuples become lists), suitable for JSON/TOML."""
@@ -314,6 +407,8 @@ class Config:
             raise ConfigError("trial.intent_levels_s and trial.autonomy_levels_m must be non-empty")
         self.experiment.validate()
         self.plausibility.validate()
+        self.teleop.validate()
+        self.protocol.validate()
 
     def check_sigma_n(self, sigma_n: float) -> None:
         """CIIU7 needs E > (sigma_n - D)^2 so that a > 0; raises ConfigError."""
@@ -341,6 +436,8 @@ _SECTIONS: dict[str, type] = {
     "engine": EngineConfig,
     "experiment": ExperimentConfig,
     "plausibility": PlausibilityConfig,
+    "teleop": TeleopConfig,
+    "protocol": ProtocolConfig,
 }
 
 

@@ -43,6 +43,10 @@ def _register() -> None:
     main.add_command(reproduce_command)
     from sbc_cli.cli.sensitivity import sensitivity_command
     main.add_command(sensitivity_command)
+    from sbc_cli.cli.teleop import teleop_command
+    main.add_command(teleop_command)
+    from sbc_cli.cli.experiment import experiment_command
+    main.add_command(experiment_command)
 
 
 _register()

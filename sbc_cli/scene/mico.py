@@ -461,8 +461,8 @@ class MicoScene:
             out.append((name, np.array(state[4]), np.array(state[5])))
         return out
 
-    def render(self, width: int = 640, height: int = 480) -> np.ndarray:
-        """RGB image (height, width, 3) uint8 of the arm and bolts (TinyRenderer, headless)."""
+    def camera(self, width: int = 640, height: int = 480) -> tuple[list[float], list[float]]:
+        """The view and projection matrices (pybullet's column-major 4x4 lists) of Fig. 7a."""
         cid = self._cid
         look_at = 0.5 * self.bolts.mean(axis=0) + 0.5 * np.array([0.0, 0.0, 0.25])
         view = pb.computeViewMatrixFromYawPitchRoll(
@@ -477,6 +477,12 @@ class MicoScene:
         proj = pb.computeProjectionMatrixFOV(
             fov=45.0, aspect=width / height, nearVal=0.05, farVal=5.0, physicsClientId=cid
         )
+        return list(view), list(proj)
+
+    def render(self, width: int = 640, height: int = 480) -> np.ndarray:
+        """RGB image (height, width, 3) uint8 of the arm and bolts (TinyRenderer, headless)."""
+        cid = self._cid
+        view, proj = self.camera(width, height)
         img = pb.getCameraImage(
             width,
             height,

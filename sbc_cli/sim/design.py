@@ -19,11 +19,13 @@ from sbc_cli.config import Config
 from sbc_cli.sim.approach import ApproachPlan
 
 __all__ = ["Condition", "SetDraw", "stream", "draw_set", "all_conditions", "STREAM_SET",
-           "STREAM_CALIBRATION", "STREAM_GAZE"]
+           "STREAM_CALIBRATION", "STREAM_GAZE", "STREAM_EXPERIMENT", "STREAM_ORDER"]
 
 STREAM_SET = 1
 STREAM_CALIBRATION = 2
 STREAM_GAZE = 3
+STREAM_EXPERIMENT = 4  # an experiment condition's draws (sbc_cli.teleop.protocol)
+STREAM_ORDER = 5  # a participant's trial order (sbc_cli.teleop.protocol)
 
 
 @dataclass(frozen=True, order=True)

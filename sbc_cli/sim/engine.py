@@ -194,13 +194,17 @@ class Engine:
                                           spec.policy_name)
         return alpha
 
-    def step(self, sink: StepSink | None = None, human: Arr | None = None) -> StepBatch:
+    def step(self, sink: StepSink | None = None, human: Arr | None = None,
+             robot_speed: Arr | None = None) -> StepBatch:
         """One control step of every running approach; returns what it recorded.
 
         Args:
             sink: receives the step (before the tips move).
             human: the human inputs (rows of the running approaches) to use
                 instead of the synthesized SS1-SS2, e.g. a live device's.
+            robot_speed: the robot inputs' magnitude cap per row instead of A'
+                (a live session's: the human input's magnitude, as in the
+                paper's experiment).
         """
         cfg = self.config
         dt = 1.0 / cfg.trial.rate_hz
@@ -216,7 +220,8 @@ class Engine:
             x = human_inputs(tip, true, self.Theta[idx], model.D, speed, self.axis_hint[idx])
         else:
             x = np.asarray(human, dtype=float).reshape(len(idx), 3)
-        y = robot_inputs(tip, npos, speed, cfg.trial.rate_hz)
+        y = robot_inputs(tip, npos, speed if robot_speed is None else robot_speed,
+                         cfg.trial.rate_hz)
         d = np.sqrt(((tip - npos) ** 2).sum(axis=1))
         # The two confidences are logged for every policy (SPEC §1).
         ci = conf_in(d, self.sigma_n[idx], model.D, model.E)

@@ -62,7 +62,7 @@ def human_inputs(tip: Vec, true_target: Vec, Theta: Vec, D: float, speed: float,
     return np.where(far[:, None], x, 0.0)
 
 
-def robot_inputs(tip: Vec, nominal: Vec, speed: float, rate_hz: float) -> Vec:
+def robot_inputs(tip: Vec, nominal: Vec, speed: float | Vec, rate_hz: float) -> Vec:
     """Robot inputs y_t straight to the nominal target, paper eq. SS3 (rows: approaches).
 
     Magnitude min(A', d_t * rate): the smaller of the human speed and the

@@ -1,0 +1,73 @@
+"""`sbc experiment`: parse options, call `sbc_cli.teleop.protocol.run_experiment`, report."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from sbc_cli.cli.common import config_option, fail, force_option, handle_errors
+from sbc_cli.cli.teleop import live_options, session_factory, with_device
+from sbc_cli.config import load_config
+from sbc_cli.errors import EXIT_FAILURE
+
+__all__ = ["experiment_command"]
+
+
+@click.command("experiment")
+@click.option("--participant", required=True,
+              help="The lab's participant id (free text; store no names here).")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), required=True,
+              help="Session folder: manifest.json, logs/, questionnaire.csv.")
+@click.option("--seed", type=int, default=0, show_default=True,
+              help="Experiment seed: the conditions' draws and the trial order.")
+@click.option("--questionnaire", type=click.Choice(["terminal", "window", "none"]),
+              default="terminal", show_default=True,
+              help="Where the participant answers the statements after each trial.")
+@live_options
+@config_option
+@force_option
+@handle_errors
+def experiment_command(participant: str, out: Path, seed: int, questionnaire: str,
+                       device: str | None, view: bool, live: bool, realtime: bool,
+                       foxglove: bool, config_path: Path | None, force: bool) -> None:
+    """Run the paper's experiment protocol for one participant, resumable.
+
+    One trial per policy per condition (experiment.conditions: LL, LH, HL,
+    HH), three bolts each, in a random order drawn from the seed and the
+    participant id and recorded in OUT/manifest.json; after each trial the
+    questionnaire goes to OUT/questionnaire.csv. Interrupted, the same
+    command resumes at the first trial not done. The folder feeds sbc
+    metrics, compare, report and check.
+
+    Examples:
+
+        sbc experiment --participant P07 --out sessions/P07 --device joystick
+
+        SDL_VIDEODRIVER=dummy sbc experiment --participant dry --out /tmp/dry \\
+            --device scripted --questionnaire none --no-live --no-realtime
+    """
+    from sbc_cli.teleop.protocol import run_experiment
+    from sbc_cli.teleop.questionnaire import TerminalQuestioner, WindowQuestioner
+    from sbc_cli.teleop.session import SessionInterruptedError
+
+    config = with_device(load_config(config_path), device)
+    if questionnaire == "window" and not view:
+        fail("--questionnaire window needs the live window (drop --no-view)", 2)
+    factory = session_factory(config, view, live, realtime, foxglove)
+    questioners = {"terminal": lambda session: TerminalQuestioner(),
+                   "window": lambda session: WindowQuestioner(session.view, session.events),
+                   "none": None}
+    try:
+        res = run_experiment(out, participant, config, factory, seed=seed,
+                             questioner=questioners[questionnaire],
+                             force=force, progress=lambda line: click.echo(line, err=True))
+    except SessionInterruptedError as e:
+        fail(f"{e}; the trial under way was dropped; run the same command again to resume",
+             EXIT_FAILURE)
+        return
+    if res.resumed_from:
+        click.echo(f"resumed after {res.resumed_from} trial(s)")
+    state = "complete" if res.complete else "incomplete"
+    click.echo(f"session {participant}: {len(res.done)} trial(s) recorded, {state}; "
+               f"{res.out}")

@@ -1,0 +1,361 @@
+"""`run_experiment()`: the paper's experiment protocol for one participant, resumable.
+
+The design (the paper's Experiment Setup): the conditions of `[experiment]`
+(LL, LH, HL, HH = intent 5/10 s x autonomy 1/3 cm by default) times the
+policies of `[protocol]`, one trial each, in a random order drawn from
+(seed, participant id) and recorded. Each condition's draws (autonomy
+offset directions, wrong bolts, the three bolts of its trials) come from
+(seed, condition) alone, so every participant and every policy meets the
+same environment, as the paper made it "identical ... across all
+participants and three arbitration policies". The robot's sigma estimates
+come from the sweep's calibration run at the conditions' levels.
+
+The session folder holds `manifest.json` (the plan and what is done, with
+each log's SHA-256), `logs/` and `questionnaire.csv`. It is rewritten
+atomically after every trial and every questionnaire, so an interrupt
+loses at most the trial under way, and running the same command again
+resumes at the first trial not done. This module owns the plan and the
+folder; the loop is `sbc_cli.teleop.session`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sbc_cli import __version__
+from sbc_cli.config import Config
+from sbc_cli.errors import ConfigError, OutputExistsError, SbcError
+from sbc_cli.logs.writer import atomic_write_text
+from sbc_cli.model.policies import Estimates, resolve_policy
+from sbc_cli.sim.approach import ApproachPlan
+from sbc_cli.sim.calibration import calibrate
+from sbc_cli.sim.design import STREAM_EXPERIMENT, STREAM_ORDER, draw_set, stream
+from sbc_cli.teleop.questionnaire import QUESTIONNAIRE_FILE, Questioner, read_rows, write_rows
+from sbc_cli.teleop.session import LiveSession, TrialSpec
+
+__all__ = [
+    "MANIFEST_FORMAT",
+    "ExperimentCondition",
+    "ExperimentResult",
+    "experiment_conditions",
+    "condition_estimates",
+    "condition_plans",
+    "trial_order",
+    "trial_metadata",
+    "run_experiment",
+    "TeleopResult",
+    "run_teleop",
+]
+
+MANIFEST_FORMAT = "sbc-experiment-session"
+
+
+@dataclass(frozen=True)
+class ExperimentCondition:
+    """One experiment condition: its label, wrong-target period and autonomy offset."""
+
+    index: int
+    label: str
+    tau: float
+    offset: float
+
+
+def experiment_conditions(config: Config) -> list[ExperimentCondition]:
+    """The conditions of `[experiment]`, in config order."""
+    e = config.experiment
+    return [ExperimentCondition(i, label, float(tau), float(off)) for i, (label, tau, off)
+            in enumerate(zip(e.conditions, e.condition_intent_s, e.condition_autonomy_m,
+                             strict=True))]
+
+
+def condition_estimates(config: Config, bolts: np.ndarray, home_tip: np.ndarray, seed: int,
+                        conditions: list[ExperimentCondition]) -> dict[str, Estimates]:
+    """sigma_n and sigma_a of each condition from the sweep's calibration run at its levels."""
+    taus = tuple(sorted({c.tau for c in conditions}))
+    offsets = tuple(sorted({c.offset for c in conditions}))
+    cal_config = dataclasses.replace(config, trial=dataclasses.replace(
+        config.trial, intent_levels_s=taus, autonomy_levels_m=offsets))
+    cal = calibrate(cal_config, bolts, home_tip, seed)
+    return {c.label: Estimates(sigma_n=cal.sigma_n[taus.index(c.tau)],
+                               sigma_a=cal.sigma_a[offsets.index(c.offset)])
+            for c in conditions}
+
+
+def condition_plans(config: Config, bolts: np.ndarray, seed: int,
+                    condition: ExperimentCondition) -> tuple[ApproachPlan, ...]:
+    """The approaches of a condition's trials: draws from (seed, condition) only."""
+    rng = stream(seed, STREAM_EXPERIMENT, condition.index)
+    draw = draw_set(rng, config, bolts, condition.tau, condition.offset)
+    chosen = rng.choice(len(bolts), size=config.protocol.bolts_per_trial, replace=False)
+    return tuple(draw.plans[int(b)] for b in chosen)
+
+
+def _participant_key(participant: str) -> int:
+    return int(hashlib.sha256(participant.encode()).hexdigest()[:8], 16)
+
+
+def trial_order(seed: int, participant: str, n: int) -> list[int]:
+    """The participant's random order of the n design cells (seeded, recorded)."""
+    rng = stream(seed, STREAM_ORDER, _participant_key(participant))
+    return [int(k) for k in rng.permutation(n)]
+
+
+def trial_metadata(config: Config, spec_policy: str, cond: ExperimentCondition,
+                   est: Estimates, bolts: np.ndarray, seed: int) -> dict[str, Any]:
+    """The `sbc.session` keys every teleop log carries (docs/teleop.md)."""
+    return {"source": "sbc teleop", "policy": spec_policy, "condition": cond.label,
+            "intent_tau_s": cond.tau, "autonomy_offset_m": cond.offset, "seed": seed,
+            "sigma_n": est.sigma_n, "sigma_a": est.sigma_a, "intent_model": "injected",
+            "mode": config.trial.mode, "rate_hz": config.trial.rate_hz,
+            "success_radius": config.trial.success_radius, "bolts": bolts.tolist(),
+            "depth": config.teleop.depth, "config": config.to_json(),
+            "config_digest": config.digest()}
+
+
+@dataclass
+class ExperimentResult:
+    """What `run_experiment` did."""
+
+    out: Path
+    manifest: Path
+    participant: str
+    done: list[dict[str, Any]] = field(default_factory=list)
+    resumed_from: int = 0
+    complete: bool = False
+    interrupted: str | None = None
+
+
+def _log_relpath(order: int, condition: str, policy: str) -> str:
+    safe = "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in policy)
+    return f"logs/trial{order:02d}_{condition}_{safe}.mcap"
+
+
+def _plan(config: Config, participant: str, seed: int) -> list[dict[str, Any]]:
+    conds = experiment_conditions(config)
+    cells = [(c, p) for c in conds for p in config.protocol.policies]
+    order = trial_order(seed, participant, len(cells))
+    return [{"trial_order": j, "trial": k, "condition": cells[k][0].label,
+             "policy": cells[k][1], "path": _log_relpath(j, cells[k][0].label, cells[k][1])}
+            for j, k in enumerate(order)]
+
+
+def _check_config(config: Config) -> None:
+    e, p = config.experiment, config.protocol
+    if len(p.statement_texts) != e.statements:
+        raise ConfigError(f"protocol.statement_texts has {len(p.statement_texts)} statements, "
+                          f"experiment.statements says {e.statements}")
+    for name in p.policies:
+        resolve_policy(name)
+
+
+def _open_manifest(path: Path, participant: str, seed: int, config: Config,
+                   force: bool) -> dict[str, Any] | None:
+    """The manifest of the session to resume, None to start afresh.
+
+    With force, the old session's logs are removed so they cannot be mistaken
+    for the new session's.
+    """
+    if not path.exists():
+        return None
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as e:
+        raise SbcError(f"{path}: cannot read the session manifest: {e}") from None
+    if data.get("format") != MANIFEST_FORMAT:
+        raise OutputExistsError(f"{path}: not an experiment session; use another --out")
+    if force:
+        for rec in data.get("done", []):
+            (path.parent / rec["path"]).unlink(missing_ok=True)
+        return None
+    same = (data.get("participant"), data.get("seed"), data.get("config_digest"))
+    if same != (participant, seed, config.digest()):
+        raise OutputExistsError(
+            f"{path}: a session of participant {data.get('participant')!r} (seed "
+            f"{data.get('seed')}, config {data.get('config_digest')}) is there; resume it with "
+            "the same participant, seed and config, or use --force to start over")
+    out = path.parent
+    for rec in data.get("done", []):
+        log = out / rec["path"]
+        if not log.is_file() or hashlib.sha256(log.read_bytes()).hexdigest() != rec["sha256"]:
+            raise SbcError(f"{log}: missing or changed since it was recorded; the session "
+                           "cannot be resumed safely (move the folder aside)")
+    return dict(data)
+
+
+def _ask(questioner: Questioner | None, config: Config, participant: str, cell: dict[str, Any],
+         rows: list[dict[str, Any]], qpath: Path) -> bool:
+    if questioner is None:
+        return False
+    e = config.experiment
+    answers = questioner.ask(config.protocol.statement_texts, e.likert_min, e.likert_max,
+                             f"Trial {cell['trial_order'] + 1} done - questionnaire")
+    rows[:] = [r for r in rows if str(r["trial"]) != str(cell["trial"])]
+    rows.extend({"participant": participant, "condition": cell["condition"],
+                 "policy": cell["policy"], "trial": cell["trial"], "statement": k,
+                 "agreement": a} for k, a in enumerate(answers, start=1))
+    write_rows(qpath, rows)
+    return True
+
+
+def run_experiment(out: str | Path, participant: str, config: Config,
+                   session_factory: Callable[[], LiveSession], seed: int = 0,
+                   questioner: Callable[[LiveSession], Questioner] | None = None,
+                   force: bool = False,
+                   progress: Callable[[str], None] | None = None) -> ExperimentResult:
+    """Run (or resume) one participant's session into the folder `out`.
+
+    Args:
+        out: the session folder; resumed when it holds this participant's manifest.
+        participant: the lab's participant id (free text; no personal data).
+        config: the validated config.
+        session_factory: opens the scene, device and window (called once).
+        seed: the experiment seed (conditions' draws and the trial order).
+        questioner: builds, from the open session, what asks the statements after each
+            trial (None: no questionnaire).
+        force: start over in a folder that holds a session.
+        progress: called with one line per trial.
+    """
+    if not participant.strip():
+        raise ConfigError("--participant must not be empty")
+    _check_config(config)
+    out_dir = Path(out)
+    mpath = out_dir / "manifest.json"
+    manifest = _open_manifest(mpath, participant, seed, config, force)
+    qpath = out_dir / QUESTIONNAIRE_FILE
+    result = ExperimentResult(out=out_dir, manifest=mpath, participant=participant)
+    with session_factory() as session:
+        bolts = session.bolts
+        conds = {c.label: c for c in experiment_conditions(config)}
+        if manifest is None:
+            est = condition_estimates(config, bolts, np.asarray(session.scene.home_tip), seed,
+                                      list(conds.values()))
+            manifest = {
+                "format": MANIFEST_FORMAT, "format_version": "1", "tool_version": __version__,
+                "participant": participant, "seed": seed, "config": config.to_dict(),
+                "config_digest": config.digest(), "device": config.teleop.device,
+                "conditions": [{"label": c.label, "intent_tau_s": c.tau,
+                                "autonomy_offset_m": c.offset, "sigma_n": est[c.label].sigma_n,
+                                "sigma_a": est[c.label].sigma_a,
+                                "bolts_in_trial": [p.bolt for p in condition_plans(
+                                    config, bolts, seed, c)]} for c in conds.values()],
+                "policies": list(config.protocol.policies), "order": _plan(config, participant,
+                                                                           seed),
+                "done": [], "complete": False,
+            }
+            out_dir.mkdir(parents=True, exist_ok=True)
+            rows: list[dict[str, Any]] = []
+            write_rows(qpath, rows)
+        else:
+            rows = list(read_rows(qpath))
+            result.resumed_from = len(manifest["done"])
+        atomic_write_text(mpath, json.dumps(manifest, indent=1))
+        result.done = manifest["done"]
+        ask = questioner(session) if questioner is not None else None
+        _run_cells(session, manifest, mpath, conds, config, participant, seed, ask,
+                   rows, qpath, result, progress)
+    return result
+
+
+def _run_cells(session: LiveSession, manifest: dict[str, Any], mpath: Path,
+               conds: dict[str, ExperimentCondition], config: Config, participant: str,
+               seed: int, questioner: Questioner | None, rows: list[dict[str, Any]],
+               qpath: Path, result: ExperimentResult,
+               progress: Callable[[str], None] | None) -> None:
+    bolts = session.bolts
+    est = {c["label"]: Estimates(c["sigma_n"], c["sigma_a"]) for c in manifest["conditions"]}
+    done = {rec["trial"]: rec for rec in manifest["done"]}
+    n = len(manifest["order"])
+    for cell in manifest["order"]:
+        rec = done.get(cell["trial"])
+        if rec is None:
+            cond = conds[cell["condition"]]
+            meta = {**trial_metadata(config, cell["policy"], cond, est[cond.label], bolts,
+                                     seed),
+                    "session_kind": "experiment", "participant": participant,
+                    "trial": cell["trial"], "trial_order": cell["trial_order"]}
+            spec = TrialSpec(cell["policy"], cond.tau, cond.offset, est[cond.label],
+                             condition_plans(config, bolts, seed, cond), meta,
+                             label=f"trial {cell['trial_order'] + 1} of {n}")
+            res = session.run_trial(spec, mpath.parent / cell["path"])
+            rec = {**cell, "size": res.size, "sha256": res.sha256,
+                   "outcomes": list(res.outcomes), "durations": list(res.durations),
+                   "questionnaire": False}
+            manifest["done"].append(rec)
+            atomic_write_text(mpath, json.dumps(manifest, indent=1))
+            if progress is not None:
+                progress(f"trial {cell['trial_order'] + 1}/{n} ({cell['condition']}): "
+                         + ", ".join(res.outcomes))
+        if not rec["questionnaire"] and questioner is not None:
+            rec["questionnaire"] = _ask(questioner, config, participant, cell, rows, qpath)
+            atomic_write_text(mpath, json.dumps(manifest, indent=1))
+    manifest["complete"] = len(manifest["done"]) == n and (
+        questioner is None or all(r["questionnaire"] for r in manifest["done"]))
+    atomic_write_text(mpath, json.dumps(manifest, indent=1))
+    result.complete = bool(manifest["complete"])
+
+
+@dataclass(frozen=True)
+class TeleopResult:
+    """What `run_teleop` wrote."""
+
+    path: Path
+    condition: str
+    policy: str
+    bolts: tuple[int, ...]
+    outcomes: tuple[str, ...]
+    durations: tuple[float, ...]
+    n_steps: int
+    size: int
+
+
+def run_teleop(out: str | Path, config: Config, session_factory: Callable[[], LiveSession],
+               policy: str = "bell", condition: str | None = None, seed: int = 0,
+               bolts: tuple[int, ...] | None = None, force: bool = False) -> TeleopResult:
+    """One live trial of one policy in one experiment condition, written to the log `out`.
+
+    Args:
+        out: the log file (.mcap); refused if it exists and not force.
+        config: the validated config.
+        session_factory: opens the scene, device, window and stream.
+        policy: built-in, entry-point or module:function policy.
+        condition: an `[experiment]` condition label (default: the first).
+        seed: the seed of the condition's draws (as in `sbc experiment`).
+        bolts: the bolts to approach, in order (default: the condition's draw).
+        force: overwrite `out`.
+    """
+    path = Path(out)
+    if path.exists() and not force:
+        raise OutputExistsError(f"{path}: exists; use --force to overwrite")
+    resolve_policy(policy)
+    conds = {c.label: c for c in experiment_conditions(config)}
+    label = condition or next(iter(conds))
+    if label not in conds:
+        raise ConfigError(f"--condition {label!r}: not one of {', '.join(conds)} "
+                          "(experiment.conditions)")
+    cond = conds[label]
+    with session_factory() as session:
+        b = session.bolts
+        est = condition_estimates(config, b, np.asarray(session.scene.home_tip), seed, [cond])
+        plans = condition_plans(config, b, seed, cond)
+        if bolts is not None:
+            bad = [k for k in bolts if not 0 <= k < len(b)]
+            if bad:
+                raise ConfigError(f"--bolts: {bad} outside 0..{len(b) - 1}")
+            every = draw_set(stream(seed, STREAM_EXPERIMENT, cond.index), config, b, cond.tau,
+                             cond.offset).plans
+            plans = tuple(every[k] for k in bolts)
+        meta = {**trial_metadata(config, policy, cond, est[label], b, seed),
+                "session_kind": "teleop"}
+        spec = TrialSpec(policy, cond.tau, cond.offset, est[label], plans, meta,
+                         label="teleop trial")
+        res = session.run_trial(spec, path)
+    return TeleopResult(path, label, policy, tuple(p.bolt for p in plans), res.outcomes,
+                        res.durations, res.n_steps, res.size)
