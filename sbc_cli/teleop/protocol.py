@@ -20,7 +20,6 @@ folder; the loop is `sbc_cli.teleop.session`.
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import json
 from collections.abc import Callable
@@ -36,7 +35,6 @@ from sbc_cli.errors import ConfigError, OutputExistsError, SbcError
 from sbc_cli.logs.writer import atomic_write_text
 from sbc_cli.model.policies import Estimates, resolve_policy
 from sbc_cli.sim.approach import ApproachPlan
-from sbc_cli.sim.calibration import calibrate
 from sbc_cli.sim.design import STREAM_EXPERIMENT, STREAM_ORDER, draw_set, stream
 from sbc_cli.teleop.questionnaire import QUESTIONNAIRE_FILE, Questioner, read_rows, write_rows
 from sbc_cli.teleop.session import LiveSession, TrialSpec
@@ -76,17 +74,12 @@ def experiment_conditions(config: Config) -> list[ExperimentCondition]:
                              strict=True))]
 
 
-def condition_estimates(config: Config, bolts: np.ndarray, home_tip: np.ndarray, seed: int,
-                        conditions: list[ExperimentCondition]) -> dict[str, Estimates]:
+def condition_estimates(config: Config, bolts: np.ndarray, home_tip: np.ndarray, seed: int
+                        ) -> dict[str, Estimates]:
     """sigma_n and sigma_a of each condition from the sweep's calibration run at its levels."""
-    taus = tuple(sorted({c.tau for c in conditions}))
-    offsets = tuple(sorted({c.offset for c in conditions}))
-    cal_config = dataclasses.replace(config, trial=dataclasses.replace(
-        config.trial, intent_levels_s=taus, autonomy_levels_m=offsets))
-    cal = calibrate(cal_config, bolts, home_tip, seed)
-    return {c.label: Estimates(sigma_n=cal.sigma_n[taus.index(c.tau)],
-                               sigma_a=cal.sigma_a[offsets.index(c.offset)])
-            for c in conditions}
+    from sbc_cli.experiment.synthetic import experiment_estimates
+
+    return experiment_estimates(config, bolts, home_tip, seed)[0]
 
 
 def condition_plans(config: Config, bolts: np.ndarray, seed: int,
@@ -235,8 +228,7 @@ def run_experiment(out: str | Path, participant: str, config: Config,
         bolts = session.bolts
         conds = {c.label: c for c in experiment_conditions(config)}
         if manifest is None:
-            est = condition_estimates(config, bolts, np.asarray(session.scene.home_tip), seed,
-                                      list(conds.values()))
+            est = condition_estimates(config, bolts, np.asarray(session.scene.home_tip), seed)
             manifest = {
                 "format": MANIFEST_FORMAT, "format_version": "1", "tool_version": __version__,
                 "participant": participant, "seed": seed, "config": config.to_dict(),
@@ -343,7 +335,7 @@ def run_teleop(out: str | Path, config: Config, session_factory: Callable[[], Li
     cond = conds[label]
     with session_factory() as session:
         b = session.bolts
-        est = condition_estimates(config, b, np.asarray(session.scene.home_tip), seed, [cond])
+        est = condition_estimates(config, b, np.asarray(session.scene.home_tip), seed)
         plans = condition_plans(config, b, seed, cond)
         if bolts is not None:
             bad = [k for k in bolts if not 0 <= k < len(b)]

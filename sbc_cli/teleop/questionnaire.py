@@ -5,8 +5,9 @@ of `[protocol].statement_texts` on the Likert scale of `[experiment]`
 (`likert_min` = strongly disagree .. `likert_max` = strongly agree), in the
 terminal (`TerminalQuestioner`, interactive by design) or in the live
 window (`WindowQuestioner`, number keys). Answers are written in the
-questionnaire CSV format sbc's experiment analysis reads: long format, one
-row per statement, columns `QUESTIONNAIRE_COLUMNS`. The tool stores the
+questionnaire CSV format sbc's experiment analysis reads
+(`sbc_cli.experiment.questionnaire`, whose column names this uses): long
+format, one row per statement. The tool stores the
 lab's participant id only, never names. This module asks and writes; it
 does not score.
 """
@@ -21,6 +22,7 @@ from typing import Any, Protocol
 
 import click
 
+from sbc_cli.experiment.questionnaire import ANSWER_COLUMNS, QUESTIONNAIRE_NAME
 from sbc_cli.logs.writer import atomic_write_text
 
 __all__ = [
@@ -33,8 +35,8 @@ __all__ = [
     "write_rows",
 ]
 
-QUESTIONNAIRE_COLUMNS = ("participant", "condition", "policy", "trial", "statement", "agreement")
-QUESTIONNAIRE_FILE = "questionnaire.csv"
+QUESTIONNAIRE_COLUMNS = ANSWER_COLUMNS
+QUESTIONNAIRE_FILE = QUESTIONNAIRE_NAME
 
 
 class Questioner(Protocol):
