@@ -213,3 +213,35 @@ def test_metrics_in_the_simulating_process_equal_sbc_metrics(tmp_path):
 
     written = json.loads((tmp_path / "run" / "manifest.json").read_text())["written"]
     assert len(written) == 18 and all("metrics" not in w for w in written)
+
+
+def test_keep_steps_keeps_every_measure(tmp_path):
+    import pandas as pd
+    from click.testing import CliRunner
+
+    from sbc_cli.cli import main
+    from sbc_cli.metrics.compute import compute_metrics
+    from sbc_cli.sim.sweep import simulate
+    from sbc_cli.sim.unit import KeepSteps
+
+    cfg = config_from_dict({"estimate": {"calibration_sets": 2}})
+    conds = [Condition(0, 0), Condition(2, 4)]
+    runs = {k: simulate(tmp_path / k.replace(":", "_").replace("+", "_"), cfg, sets=2, seed=9,
+                        conditions=conds, keep_steps=k)
+            for k in ("all", "failures+sample:2", "none")}
+    tables = {k: compute_metrics([r.out / "logs"], cfg).approaches for k, r in runs.items()}
+    full = tables["all"]
+    for k in ("failures+sample:2", "none"):
+        t = tables[k]
+        same = [c for c in full.columns if c not in ("source", "derived")]
+        pd.testing.assert_frame_equal(t[same], full[same])
+        kept = ~t["derived"].str.contains("summary")
+        rule = KeepSteps.parse(k)
+        assert list(kept) == [rule.keeps(s, o) for s, o in zip(full["set"], full["sim_outcome"],
+                                                               strict=True)]
+        assert runs[k].bytes_per_approach < runs["all"].bytes_per_approach
+    assert not (tables["none"]["derived"] == "").any()
+    assert runs["none"].bytes_per_approach < 0.1 * runs["all"].bytes_per_approach
+    bad = CliRunner().invoke(main, ["simulate", "--out", str(tmp_path / "x"),
+                                    "--keep-steps", "some"])
+    assert bad.exit_code == 2 and "--keep-steps" in bad.stderr

@@ -90,6 +90,10 @@ def parse_levels(text: str | None, n: int, what: str) -> list[int]:
               show_default=True,
               help="injected: the paper's wrong-target period; inferred: eye-hand inference.")
 @click.option("--foxglove", is_flag=True, help="Also write Foxglove 3D channels (/tf, /sbc/scene).")
+@click.option("--keep-steps", default="all", show_default=True,
+              help="Which approaches keep their per-step records: all, none, failures, "
+                   "sample:N (every N-th set) or failures+sample:N; the others keep their "
+                   "measures in the end event (docs/log-format.md).")
 @click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
               show_default=True, help="Summary format on stdout.")
 @config_option
@@ -97,8 +101,8 @@ def parse_levels(text: str | None, n: int, what: str) -> list[int]:
 @handle_errors
 def simulate_command(out: Path, sets: int, seed: int, jobs: int | None, policies: tuple[str, ...],
                      intent_levels: str | None, autonomy_levels: str | None, mode: str | None,
-                     intent_model: str, foxglove: bool, fmt: str, config_path: Path | None,
-                     force: bool) -> None:
+                     intent_model: str, foxglove: bool, keep_steps: str, fmt: str,
+                     config_path: Path | None, force: bool) -> None:
     """Run the paper's simulation sweep in the headless PyBullet MICO scene.
 
     Each set draws its initial condition once and runs every policy from it;
@@ -118,13 +122,14 @@ def simulate_command(out: Path, sets: int, seed: int, jobs: int | None, policies
                       policies=policies or ("positive", "negative", "bell"),
                       jobs=jobs or os.cpu_count() or 1,
                       foxglove=foxglove, intent_model=intent_model, force=force,
-                      progress=Progress("simulate"))
+                      progress=Progress("simulate"), keep_steps=keep_steps)
     summary = result.summary()
     if fmt == "json":
         click.echo(json.dumps(summary, indent=2))
         return
     click.echo(f"wrote {summary['trials']} logs ({summary['approaches']} approaches, "
-               f"{summary['steps']} steps) to {out} in {summary['elapsed_s']:.1f} s")
+               f"{summary['steps']} steps) to {out} in {summary['elapsed_s']:.1f} s, "
+               f"{summary['bytes_per_approach'] / 1024:.1f} KiB per approach")
     for policy, rate in summary["success_rate"].items():
         click.echo(f"  {policy:>10}: success {100 * rate:5.1f} %")
     cal = summary["calibration"]

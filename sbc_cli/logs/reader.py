@@ -70,6 +70,7 @@ class ApproachInfo:
     bolt: int | None = None
     outcome: str | None = None
     duration: float | None = None
+    summary: dict[str, Any] | None = None  # the measures of an approach logged without steps
 
 
 @dataclass
@@ -271,10 +272,11 @@ def read_sbc_session(src: McapSource) -> Session:
     except (KeyError, TypeError) as e:
         raise src.fail(_diagnose(topic, d, e)) from None
 
-    if not rows:
+    if not rows and not (approaches and all(a.summary for a in approaches)):
         raise src.fail(f"no messages on {STEP_TOPIC}")
     try:
-        arr = np.array(rows, dtype=np.float64)
+        # a log whose approaches all carry summaries (--keep-steps) may have no steps
+        arr = np.array(rows, dtype=np.float64).reshape(len(rows), len(_STEP_COLUMNS))
     except (TypeError, ValueError) as e:
         raise src.fail(f"non-numeric value in a {STEP_TOPIC} message ({e})") from None
     del rows
@@ -309,7 +311,8 @@ def _approach_event(src: McapSource, d: dict[str, Any], approaches: list[Approac
         approaches[current] = ApproachInfo(
             index=approaches[current].index, bolt=approaches[current].bolt,
             outcome=d.get("outcome"),
-            duration=float(duration) if duration is not None else None)
+            duration=float(duration) if duration is not None else None,
+            summary=d.get("summary") if isinstance(d.get("summary"), dict) else None)
         return -1
     raise src.fail(f"{APPROACH_TOPIC}: unknown event {event!r}")
 

@@ -82,6 +82,12 @@ APPROACH_SCHEMA: dict[str, Any] = {
             "description": "simulator outcome (end events only)",
         },
         "duration": {"type": ["number", "null"], "description": "seconds (end events only)"},
+        "summary": {
+            "type": ["object", "null"],
+            "description": "end events of approaches logged without their steps only: "
+                           "n_steps, success, completion_time, helpfulness, friendliness, "
+                           "outcome_agrees as the simulating process measured them",
+        },
     },
     "required": ["approach", "event", "bolt", "t", "true"],
 }

@@ -48,6 +48,8 @@ __all__ = [
     "find_logs",
     "load_session",
     "session_metrics",
+    "approach_summary",
+    "SUMMARY_KEYS",
 ]
 
 APPROACH_COLUMNS: tuple[str, ...] = (
@@ -279,6 +281,8 @@ def session_metrics(session: Session, config: Config, per_step: bool = False
             "sim_outcome": outcome,
             "outcome_agrees": (tip_success == (outcome == "success")) if outcome else None,
         })
+        if n == 0 and info is not None and info.summary:
+            rows[-1].update(_from_summary(info.summary, base["derived"]))
         if per_step and n:
             cols: dict[str, Any] = {
                 "source": base["source"], "approach": index,
@@ -297,6 +301,31 @@ def session_metrics(session: Session, config: Config, per_step: bool = False
     if per_step:
         steps = pd.concat(step_frames, ignore_index=True) if step_frames else _empty_steps()
     return rows, steps
+
+
+SUMMARY_KEYS = ("n_steps", "success", "completion_time", "helpfulness", "friendliness",
+                "outcome_agrees")
+"""The measures an end event's `summary` carries for an approach logged without its steps."""
+
+
+def approach_summary(row: dict[str, Any]) -> dict[str, Any]:
+    """The end event's `summary` of an approach from its metrics row (NaN as null)."""
+    out = {}
+    for k in SUMMARY_KEYS:
+        v = row[k]
+        out[k] = None if isinstance(v, float) and math.isnan(v) else v
+    return out
+
+
+def _from_summary(summary: dict[str, Any], derived: str) -> dict[str, Any]:
+    """The measures of an approach logged without steps, as its end event states them."""
+    out: dict[str, Any] = {}
+    for k in SUMMARY_KEYS:
+        v = summary.get(k)
+        out[k] = (math.nan if v is None else float(v)) if k in ("completion_time", "helpfulness",
+                                                                 "friendliness") else v
+    out["derived"] = ",".join(d for d in (derived, "summary") if d)
+    return out
 
 
 def _outcome(session: Session, info: ApproachInfo | None, tip_success: bool, tip_time: float,

@@ -31,6 +31,7 @@ from sbc_cli.sim.approach import IntentSource
 from sbc_cli.sim.calibration import Calibration, calibrate
 from sbc_cli.sim.design import Condition, all_conditions
 from sbc_cli.sim.unit import (
+    KeepSteps,
     TrialRecord,
     WorkUnit,
     chunk_units,
@@ -116,9 +117,15 @@ class SweepResult:
             rates.setdefault(t.policy, []).extend(int(o == "success") for o in t.outcomes)
         return {p: float(np.mean(v)) for p, v in rates.items()}
 
+    @property
+    def bytes_per_approach(self) -> float:
+        """Log bytes written per approach (0 when nothing was written)."""
+        return sum(t.size for t in self.trials) / self.n_approaches if self.n_approaches else 0.0
+
     def summary(self) -> dict[str, Any]:
         return {"out": str(self.out), "trials": len(self.trials),
                 "approaches": self.n_approaches, "steps": self.n_steps,
+                "bytes_per_approach": round(self.bytes_per_approach, 1),
                 "elapsed_s": round(self.elapsed_s, 3), "success_rate": self.success_rates(),
                 "calibration": self.calibration.to_dict()}
 
@@ -129,7 +136,7 @@ def simulate(out: str | Path, config: Config, sets: int = 100, seed: int = 0,
              foxglove: bool = False, intent_model: str = "injected", force: bool = False,
              executor: Executor | None = None,
              progress: Callable[[int, int], None] | None = None,
-             metrics: bool = False) -> SweepResult:
+             metrics: bool = False, keep_steps: str = "all") -> SweepResult:
     """Run a sweep and write its logs and manifest into `out`.
 
     Args:
@@ -147,8 +154,11 @@ def simulate(out: str | Path, config: Config, sets: int = 100, seed: int = 0,
         progress: called with (units done, units total) after each unit.
         metrics: also compute each log's metrics rows in the simulating process
             (`TrialRecord.metrics`, the same `session_metrics` as `sbc metrics`).
+        keep_steps: which approaches keep their step records: all, none, failures,
+            sample:N or failures+sample:N (docs/log-format.md).
     """
     t_start = time.perf_counter()
+    KeepSteps.parse(keep_steps)
     if sets < 1:
         raise ConfigError(f"--sets must be >= 1, got {sets}")
     if intent_model not in INTENT_MODELS:
@@ -181,7 +191,7 @@ def simulate(out: str | Path, config: Config, sets: int = 100, seed: int = 0,
     units = [WorkUnit(condition=c, set_index=s, policies=tuple(policies),
                       config_json=config.to_json(), seed=seed, out=str(out_dir),
                       calibration=cal.to_dict(), foxglove=foxglove, intent_model=intent_model,
-                      metrics=metrics)
+                      metrics=metrics, keep_steps=keep_steps)
              for c in conds for s in range(sets)]
     planned = [{"path": log_relpath(u.condition, u.set_index, p), "policy": p,
                 "intent_level": u.condition.intent_level,

@@ -23,7 +23,9 @@ from typing import Any
 import numpy as np
 
 from sbc_cli.config import Config, config_from_dict
+from sbc_cli.errors import ConfigError
 from sbc_cli.logs.writer import SessionLogWriter, session_metadata
+from sbc_cli.metrics.compute import approach_summary
 from sbc_cli.model.policies import resolve_policy
 from sbc_cli.scene.kinematics import Chain
 from sbc_cli.sim.approach import InjectedIntent, IntentSource
@@ -40,7 +42,7 @@ from sbc_cli.sim.engine import (
 )
 
 __all__ = ["WorkUnit", "TrialRecord", "run_unit", "run_units", "chunk_units", "kinematics_for",
-           "log_relpath", "scene_for", "intent_source", "BATCH_APPROACHES"]
+           "log_relpath", "scene_for", "intent_source", "BATCH_APPROACHES", "KeepSteps"]
 
 
 @dataclass(frozen=True)
@@ -58,6 +60,47 @@ class WorkUnit:
     intent_model: str
     # also reduce each log to its metrics rows in this process (`TrialRecord.metrics`)
     metrics: bool = False
+    # which approaches' step records the log keeps (`KeepSteps.parse`)
+    keep_steps: str = "all"
+
+
+@dataclass(frozen=True)
+class KeepSteps:
+    """Which approaches keep their `/sbc/step` records (docs/log-format.md).
+
+    Spelled `all` (the default), `none`, `failures` (approaches that did not
+    succeed), `sample:N` (every approach of the sets whose index is a multiple
+    of N) or `failures+sample:N`. An approach without its steps keeps its
+    start and end events, and the end event carries its measures.
+    """
+
+    everything: bool = True
+    failures: bool = False
+    every: int = 0
+
+    @classmethod
+    def parse(cls, text: str) -> KeepSteps:
+        parts = [p.strip() for p in text.split("+")]
+        if parts == ["all"]:
+            return cls()
+        if parts == ["none"]:
+            return cls(everything=False)
+        failures, every = False, 0
+        for part in parts:
+            if part == "failures" and not failures:
+                failures = True
+            elif part.startswith("sample:") and not every and part[7:].isdigit() \
+                    and int(part[7:]) >= 1:
+                every = int(part[7:])
+            else:
+                raise ConfigError(f"--keep-steps {text!r}: use all, none, failures, sample:N "
+                                  "(N >= 1) or failures+sample:N")
+        return cls(everything=False, failures=failures, every=every)
+
+    def keeps(self, set_index: int, outcome: str) -> bool:
+        """Whether an approach of set `set_index` that ended `outcome` keeps its steps."""
+        return (self.everything or (self.failures and outcome != "success")
+                or (self.every > 0 and set_index % self.every == 0))
 
 
 @dataclass(frozen=True)
@@ -239,6 +282,11 @@ def _write_trial(trial: _Trial, steps: StepTable, outcomes: list[Outcome], confi
     dt_ns = round(1e9 / config.trial.rate_hz)
     clock = 0
     fox = _foxglove_scene(scene) if unit.foxglove else None
+    rule = KeepSteps.parse(unit.keep_steps)
+    keep = [rule.keeps(unit.set_index, outcomes[r].outcome) for r in trial.rows]
+    ended = [outcomes[r] for r in trial.rows]
+    rows = (_metrics_rows(trial, steps, ended, config, path)
+            if unit.metrics or not all(keep) else ())
     with SessionLogWriter(path, trial.meta, foxglove=fox) as log:
         for k, (row, plan) in enumerate(zip(trial.rows, trial.plans, strict=True)):
             out = outcomes[row]
@@ -248,24 +296,30 @@ def _write_trial(trial: _Trial, steps: StepTable, outcomes: list[Outcome], confi
                                        "duration": None})
             cols, i = steps.approach(row)
             ns = (clock + i * dt_ns).tolist()
-            if unit.foxglove:
+            if not keep[k]:
+                pass
+            elif unit.foxglove:
                 _write_foxglove_steps(log, k, ns, cols, steps.changed(row), steps.joints(row),
                                       plan)
             else:
                 log.write_steps(ns, k, cols)
             end = clock + (out.n_steps - 1) * dt_ns
-            log.approach_event(end, {"approach": k, "event": "end", "bolt": plan.bolt,
-                                     "t": out.duration, "true": true, "outcome": out.outcome,
-                                     "duration": out.duration})
+            event = {"approach": k, "event": "end", "bolt": plan.bolt, "t": out.duration,
+                     "true": true, "outcome": out.outcome, "duration": out.duration}
+            if not keep[k]:
+                event["summary"] = approach_summary(rows[k])
+            log.approach_event(end, event)
             clock = end + dt_ns
     data = path.read_bytes()
-    rows = [outcomes[r] for r in trial.rows]
-    metrics = _metrics_rows(trial, steps, rows, config, path) if unit.metrics else ()
+    for k, kept in enumerate(keep):
+        if not kept:  # as `sbc metrics` reads it back from the summary
+            rows[k]["derived"] = ",".join(d for d in (rows[k]["derived"], "summary") if d)
     return TrialRecord(path=rel, policy=name, intent_level=cond.intent_level,
                        autonomy_level=cond.autonomy_level, set=unit.set_index,
-                       outcomes=tuple(o.outcome for o in rows),
-                       n_steps=sum(o.n_steps for o in rows), size=len(data),
-                       sha256=hashlib.sha256(data).hexdigest(), metrics=metrics)
+                       outcomes=tuple(o.outcome for o in ended),
+                       n_steps=sum(o.n_steps for o in ended), size=len(data),
+                       sha256=hashlib.sha256(data).hexdigest(),
+                       metrics=rows if unit.metrics else ())
 
 
 def _metrics_rows(trial: _Trial, steps: StepTable, outcomes: list[Outcome], config: Config,
