@@ -270,3 +270,46 @@ def test_live_stream_serves_on_localhost(tmp_path):
 
     res = run_teleop(tmp_path / "live.mcap", config, factory, bolts=(2,))
     assert res.n_steps > 0 and ports[0] > 0
+
+
+def test_spacemouse_path_with_a_stand_in_library(monkeypatch):
+    import sys
+    import types
+
+    from sbc_cli.teleop.devices import Observation, SpaceMouseDevice
+
+    class State:
+        x, y, z, buttons = 0.5, 0.8, 0.3, [0, 0]
+
+    class Dev:
+        name = "SpaceMouse Compact"
+
+        def read(self):
+            return State()
+
+        def close(self):
+            pass
+
+    monkeypatch.setitem(sys.modules, "pyspacemouse", types.SimpleNamespace(open=lambda: Dev()))
+    dev = SpaceMouseDevice(TeleopConfig(invert_y=False, dead_zone=0.0))
+    z = np.zeros(3)
+    polled = dev.poll(Observation(0.0, z, z, z, z))
+    assert polled.axes == pytest.approx((0.5, 0.8))  # x, y used; z (depth) is not
+    assert not polled.quit and dev.name == "spacemouse:SpaceMouse Compact"
+    State.buttons = [0, 1]
+    assert dev.poll(Observation(0.0, z, z, z, z)).quit
+
+
+def test_window_questionnaire_takes_number_keys():
+    from sbc_cli.teleop.questionnaire import WindowQuestioner
+    from sbc_cli.teleop.session import LiveSession
+
+    with LiveSession(config_from_dict({**FAST, "teleop": {"device": "scripted"}}),
+                     view=True, realtime=False) as session:
+        for key in (pygame.K_4, pygame.K_9, pygame.K_2, pygame.K_5):  # 9 is off the scale
+            pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=key))
+        answers = WindowQuestioner(session.view, session.events).ask(
+            ["a", "b", "c"], 1, 5, "trial 1")
+        picture = session.view.frame_rgb()
+    assert answers == [4, 2, 5]
+    assert picture.shape == (480, 640, 3) and picture.std() > 0  # the statement was drawn
