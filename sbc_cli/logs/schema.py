@@ -95,7 +95,7 @@ APPROACH_SCHEMA: dict[str, Any] = {
 SESSION_KEYS: dict[str, str] = {
     "format": "always 'sbc-log'",
     "format_version": "format version, currently '1'",
-    "source": "what wrote the file ('sbc simulate')",
+    "source": "what wrote the file ('sbc simulate' or 'sbc teleop')",
     "tool_version": "sbc version that wrote it",
     "policy": "policy name (positive, negative, bell, or a plug-in's name)",
     "intent_level": "intent-uncertainty level index, 0..5",
@@ -114,6 +114,15 @@ SESSION_KEYS: dict[str, str] = {
     "bolts": "JSON list of the six bolt-head positions (base frame, m)",
     "config": "the full config as canonical JSON",
     "config_digest": "short SHA-256 of the config JSON",
+    "session_kind": "live logs only: 'experiment' (sbc experiment) or 'teleop' (sbc teleop)",
+    "participant": "live logs only: the lab's participant id",
+    "condition": "live logs only: the experiment condition label (e.g. LL, LH, HL, HH)",
+    "trial": "experiment logs only: the design cell's index (conditions x policies, 0-based)",
+    "trial_order": "experiment logs only: the position it ran at in the participant's order",
+    "device": "live logs only: the input device (keyboard, sdl:<name>, spacemouse:<name>, "
+              "scripted)",
+    "bolts_in_trial": "live logs only: JSON list of the bolts approached, in order",
+    "depth": "live logs only: the depth handling of the human input (follow or none)",
 }
 """Keys of the `sbc.session` metadata record (all values are strings)."""
 
