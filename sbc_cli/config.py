@@ -1,7 +1,7 @@
 """The one typed configuration object of sbc, loaded from TOML.
 
 Every default carries its source next to it: the paper, the MICO sheet
-(SPEC §9), or "our choice" with the reason. `docs/calibration.md` is the
+(docs/model.md §9), or "our choice" with the reason. `docs/calibration.md` is the
 long form of the same record. This module owns parsing and validation only;
 it must not import the simulator, the scene or any I/O beyond reading the
 TOML file it is given.
@@ -46,15 +46,19 @@ __all__ = [
 
 @dataclass(frozen=True)
 class ModelConfig:
-    """Arbitration model constants (SPEC §1)."""
+    """Arbitration model constants (docs/model.md §1)."""
 
-    # Range of shared control. Our choice: the paper's policy illustration
-    # (Fig. 15) gives the positive and bell-shaped policies alpha = 0 at the
-    # start, 200 mm from the target, which conf_in only does when D <= 0.2 m.
+    # Range of shared control. From the paper's policy illustration (Fig. 15):
+    # at its start, 200 mm from the target, the positive and bell-shaped
+    # policies give alpha = 0 (conf_in(d) = 0 for d >= D) while the negative
+    # one has nearly full authority (conf_au(d) > 0 needs d <= D): the start is
+    # at the edge of shared control, d = D (docs/world.md).
     D: float = 0.20
-    # Regulation constant of conf_in (CIIU7). Our choice: E = D^2 / 0.8 gives
-    # a = 0.2 for sigma_n = 0 and a -> 1 as sigma_n -> D, so a smaller sigma_n
-    # rises faster, as in the paper's Fig. 2.
+    # Regulation constant of conf_in (CIIU7). An open choice (the paper gives no
+    # value): E = D^2 / 0.8 gives a = 0.2 for sigma_n = 0 and a -> 1 as
+    # sigma_n -> D, so a smaller sigma_n rises faster, as in the paper's Fig. 2.
+    # It sets conf_in(0) = erf(1/a), the share the robot keeps at its target
+    # (docs/calibration.md has its sensitivity).
     E: float = 0.05
     # Autonomy-confidence level at d = sigma_a (CAU12); the paper: 0.45.
     gamma: float = 0.45
@@ -74,7 +78,7 @@ class HumanConfig:
 
 @dataclass(frozen=True)
 class TrialConfig:
-    """The trial loop of SPEC §4."""
+    """The trial loop of docs/model.md §4."""
 
     # The paper: 20 Hz.
     rate_hz: float = 20.0
@@ -82,7 +86,11 @@ class TrialConfig:
     success_radius: float = 0.01
     # Our choice: no progress (distance to the true target improved by less
     # than stuck_progress) for stuck_window seconds ends the approach as stuck.
-    stuck_window: float = 5.0
+    # W = 2 s: the paper's intent-L5 stalls at the wrong bolt need arrival by
+    # tau - W, and the earliest arrival is 7.2 s after the start (nearest wrong
+    # bolt 0.180 m at A'), so W must be under 2.8 s; 2 s is still 25 times the
+    # 0.08 s the human needs for stuck_progress ("longer than necessary").
+    stuck_window: float = 2.0
     stuck_progress: float = 0.002
     # Our choice: 60 s, five times the unassisted approach time.
     time_limit: float = 60.0
@@ -99,39 +107,37 @@ class TrialConfig:
 
 @dataclass(frozen=True)
 class SceneConfig:
-    """Bolt layout and home pose (SPEC §4, §9)."""
+    """Bolt layout and home pose (docs/model.md §4, §9)."""
 
-    # MICO home pose from SPEC §9 (kinova-ros).
-    home_q: tuple[float, ...] = (4.80469, 2.92482, 1.002, 4.20319, 1.4458, 1.3233)
-    # Our choice of layout: two parallel rows of three bolts 8 cm apart, rows
-    # 10 cm apart, the outer row at z = 0.14 m and the inner one 5 cm higher.
-    # With the tool pointing down the MICO's tip reaches only z <~ 0.27 m,
-    # and at z = 0.15-0.20 m only about 0.10-0.40 m from the base axis. This
-    # centre (0.31 m out, under the home tip's direction) keeps every point
-    # within 8 cm of a bolt reachable (of 10 cm offsets only upward ones leave
-    # the workspace) and puts every bolt 0.27-0.29 m from the home-pose tip,
-    # beyond D = 0.20 m, so each approach starts outside shared control. The
-    # rows run at 50 degrees, across the home direction, so neither is along
-    # an axis of the robot frame.
-    bolt_center: tuple[float, float, float] = (0.24, -0.19, 0.14)
+    # Home pose, found by IK (docs/world.md): the screwdriver straight down,
+    # the tip 0.19 m from the base axis at azimuth -40 deg and z = 0.25 m, on
+    # the kinova-ros home's arm branch; it is about D from every bolt.
+    home_q: tuple[float, ...] = (3.639589, 3.036526, 1.782195, 5.361562, 2.41626, -1.042393)
+    # Our choice of layout (docs/world.md): two parallel rows of three bolts,
+    # 8 cm apart along a row, rows 8 cm apart, the outer row (row 0) 4 cm
+    # higher, centred 0.29 m from the base axis at azimuth -40 deg. Every point
+    # within 10 cm of a bolt (the largest autonomy offset) lies in the MICO's
+    # tool-down workspace, and the home tip is 0.180-0.207 m from the bolts.
+    # The rows run at 50 degrees, along the tangent, so neither is along an
+    # axis of the robot's or the camera's frame.
+    bolt_center: tuple[float, float, float] = (0.2222, -0.1864, 0.08)
     row_yaw_deg: float = 50.0
     bolt_spacing: float = 0.08
-    row_separation: float = 0.10
-    row_heights: tuple[float, float] = (0.0, 0.05)
+    row_separation: float = 0.08
+    row_heights: tuple[float, float] = (0.04, 0.0)
     # Screwdriver length beyond the end-effector frame (our choice: 12 cm, a
     # hand screwdriver's shaft and bit).
     tool_length: float = 0.12
     # Fastest turn of the tool's orientation target toward straight down,
-    # rad/s. Our choice: at the SPEC home pose the screwdriver points
-    # sideways (87 deg from down) with its tip outside the tool-down
-    # workspace; turning at 0.2 rad/s keeps the tip within 0.6 mm of every
-    # command while the tool turns (about 7.6 s), faster turns make it stray.
+    # rad/s. Unused with the default home (the tool is already down); it only
+    # matters for a home_q that holds the tool tilted (the first wave's
+    # kinova-ros home held it 87 deg from down and needed 0.2 rad/s).
     max_turn_rate: float = 0.2
 
 
 @dataclass(frozen=True)
 class EstimateConfig:
-    """How the policies get sigma_n and sigma_a (SPEC §2)."""
+    """How the policies get sigma_n and sigma_a (docs/model.md §2)."""
 
     # "distance": sigma^2 is the mean squared distance between the robot's
     # target and the true target (the project's literal reading of the paper);
@@ -145,15 +151,21 @@ class EstimateConfig:
 
 @dataclass(frozen=True)
 class MetricsConfig:
-    """Per-timestep measures (SPEC §5)."""
+    """Per-timestep measures, paper eqs. MHF1-MHF2."""
 
-    # Norms at or below this are zero vectors in MHF1-MHF2 (our choice).
-    zero_tol: float = 1e-9
+    # An input (x_t, y_t, m_t, m/s) at or below this speed is zero in MHF1-MHF2.
+    # Our choice: 1 mm/s (4 % of A', 0.05 mm per 20 Hz step), so a stalled
+    # command (a residual near 1e-7 m/s) scores F = -1 and a standstill F = 1,
+    # as the paper's Discussion describes (docs/world.md).
+    zero_speed: float = 0.001
+    # v_cT (a displacement, m) at or below this is zero: the tip is at the true
+    # target only within a micrometre (our choice).
+    zero_distance: float = 1e-6
 
 
 @dataclass(frozen=True)
 class StatsConfig:
-    """Significance thresholds (SPEC §6)."""
+    """Significance thresholds (docs/model.md §6)."""
 
     # The paper: simulations p < 0.001 (solid dot) and p < 0.01 (circle).
     sim_thresholds: tuple[float, float] = (0.001, 0.01)
@@ -403,6 +415,9 @@ class Config:
         for name in ("success_radius", "stuck_window", "time_limit"):
             if not getattr(t, name) > 0:
                 raise ConfigError(f"trial.{name} must be > 0")
+        for name in ("zero_speed", "zero_distance"):
+            if not getattr(self.metrics, name) >= 0:
+                raise ConfigError(f"metrics.{name} must be >= 0, got {getattr(self.metrics, name)}")
         if not t.intent_levels_s or not t.autonomy_levels_m:
             raise ConfigError("trial.intent_levels_s and trial.autonomy_levels_m must be non-empty")
         self.experiment.validate()

@@ -10,6 +10,7 @@ docs/findings.md; `reproduce` runs end to end on a tiny configuration.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import re
@@ -169,8 +170,63 @@ def test_anti_world_violates_them():
     wrong = {k: (res[k].verdict, res[k].evidence) for k in ANTI_NO if res[k].verdict != "no"}
     assert not wrong
     for k in ANTI_NO:
-        assert res[k].explanation, k  # a "no" always says why
-        assert re.search(r"\d", res[k].evidence), k  # with the numbers
+        assert re.search(r"\d", res[k].evidence), k  # a "no" gives the numbers
+
+
+def _with_wrong_bolt(table: pd.DataFrame, reached: float, closest: float) -> pd.DataFrame:
+    """The table with the wrong-target columns metrics computes: tau 10 s at L5."""
+    t = table.copy()
+    tau = t["intent_level"].map({0: 0.0, 1: 2.0, 2: 4.0, 3: 6.0, 4: 8.0, 5: 10.0})
+    t["intent_tau_s"] = tau
+    t["wrong_closest_m"] = np.where(tau > 0, closest, math.nan)
+    t["wrong_reached_s"] = np.where(tau > 0, reached, math.nan)
+    return t
+
+
+L5_FAILURE_IDS = ("success-intent-l5-lowers", "success-l5-bell-more-successful",
+                  "success-l5-rises-with-autonomy")
+
+
+def all_succeed(i: int, a: int, p: str) -> dict[str, float]:
+    return {**paper_world(i, a, p), "rate": 1.0}
+
+
+def test_untestable_when_no_l5_approach_could_be_held_at_the_wrong_bolt():
+    # nobody fails, and the tip gets only to 40 mm of the wrong bolt: with the
+    # default window (2 s) nothing could stall there before tau = 10 s ends
+    table = _with_wrong_bolt(make_table(all_succeed), reached=math.nan, closest=0.04)
+    res = results(table)
+    for k in L5_FAILURE_IDS:
+        r = res[k]
+        assert r.verdict == "untestable", (k, r.verdict, r.evidence)
+        assert "40.0 mm" in r.explanation and "never arrived" in r.explanation
+        assert "W = 2 s" in r.explanation
+        assert r.reproduced is False
+    cr = CheckResult(list(res.values()))
+    assert {f.id for f in cr.not_reproduced} >= set(L5_FAILURE_IDS)
+    assert cr.exit_code(strict=True) == 1
+    assert cr.counts["untestable"] == 3
+
+
+def test_testable_when_the_wrong_bolt_was_reached_early_enough():
+    # arriving at 7.5 s leaves 2.5 s >= W before tau = 10 s: failures were possible,
+    # so "all succeed" is a plain "no" for the L5 findings
+    early = _with_wrong_bolt(make_table(all_succeed), reached=7.5, closest=0.0001)
+    res = results(early)
+    assert res["success-intent-l5-lowers"].verdict == "no"
+    # a later arrival (8.5 s) leaves less than W: untestable again
+    late = _with_wrong_bolt(make_table(all_succeed), reached=8.5, closest=0.0001)
+    assert results(late)["success-intent-l5-lowers"].verdict == "untestable"
+    # ... unless the window is shorter (the run's config decides)
+    cfg = Config(trial=dataclasses.replace(Config().trial, stuck_window=1.0))
+    got = {r.id: r for r in evaluate_findings(late, compare(late), None, config=cfg)}
+    assert got["success-intent-l5-lowers"].verdict == "no"
+
+
+def test_failures_make_the_l5_findings_testable():
+    table = _with_wrong_bolt(make_table(paper_world), reached=math.nan, closest=0.05)
+    res = results(table)
+    assert res["success-intent-l5-lowers"].verdict == "yes"
 
 
 def test_partly_when_half_the_cases_hold():
@@ -409,7 +465,11 @@ def test_sensitivity_small_study(tmp_path: Path):
 
     config = Config()
     names = [v.name for v in default_variants(config)]
-    assert "reading-per-axis" in names and len(names) == 17
+    assert "reading-per-axis" in names and len(names) == 21
+    # the stuck window over 1-10 s (docs/world.md), the baseline's 2 s not repeated
+    assert [n for n in names if n.startswith("stuck_window")] == [
+        "stuck_window=1s", "stuck_window=3s", "stuck_window=5s", "stuck_window=7s",
+        "stuck_window=10s"]
     for v in default_variants(config):
         v.apply(config)  # every default variant is a valid config
     tiny = Config().to_dict()

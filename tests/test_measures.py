@@ -23,7 +23,7 @@ def test_helpfulness_hand_values():
     alpha = np.array([0.3, 0.9, 0.5, 0.25])
     y = np.array([[2.0, 0, 0], [0.1, 0, 0], [1.0, 1.0, 0], [0, 0, -3.0]])
     v = np.array([[0.5, 0, 0], [0, 4.0, 0], [7.0, 0, 0], [0, 0, 0.01]])
-    h = helpfulness(alpha, y, v, TOL)
+    h = helpfulness(alpha, y, v, TOL, TOL)
     np.testing.assert_allclose(h, [0.3, 0.0, 0.5 / math.sqrt(2), -0.25], atol=1e-15)
 
 
@@ -31,16 +31,35 @@ def test_helpfulness_zero_vectors_give_zero():
     alpha = np.array([0.7, 0.7, 0.7])
     y = np.array([[0.0, 0, 0], [1.0, 0, 0], [0, 0, 0]])
     v = np.array([[1.0, 0, 0], [0.0, 0, 0], [0, 0, 0]])
-    np.testing.assert_array_equal(helpfulness(alpha, y, v, TOL), [0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(helpfulness(alpha, y, v, TOL, TOL), [0.0, 0.0, 0.0])
 
 
 def test_helpfulness_tolerance_is_a_parameter():
     # |y| = 1e-6: a vector with tol 1e-9, a zero vector with tol 1e-5.
     alpha, y, v = np.array([0.4]), np.array([[1e-6, 0, 0]]), np.array([[1.0, 0, 0]])
-    assert helpfulness(alpha, y, v, 1e-9)[0] == pytest.approx(0.4)
-    assert helpfulness(alpha, y, v, 1e-5)[0] == 0.0
+    assert helpfulness(alpha, y, v, 1e-9, 1e-9)[0] == pytest.approx(0.4)
+    assert helpfulness(alpha, y, v, 1e-5, 1e-9)[0] == 0.0
     # exactly at the tolerance counts as zero ("at or below")
-    assert helpfulness(alpha, y, v, 1e-6)[0] == 0.0
+    assert helpfulness(alpha, y, v, 1e-6, 1e-9)[0] == 0.0
+
+
+def test_helpfulness_speed_and_distance_tolerances_are_separate():
+    # y = 2 mm/s, v_cT = 0.5 mm: with the defaults (1 mm/s, 1 um) both are vectors;
+    # a 1 mm distance tolerance makes v_cT zero, a 5 mm/s speed tolerance makes y zero
+    alpha, y, v = np.array([0.5]), np.array([[0.002, 0, 0]]), np.array([[0.0005, 0, 0]])
+    assert helpfulness(alpha, y, v, 0.001, 1e-6)[0] == pytest.approx(0.5)
+    assert helpfulness(alpha, y, v, 0.001, 0.001)[0] == 0.0
+    assert helpfulness(alpha, y, v, 0.005, 1e-6)[0] == 0.0
+
+
+def test_a_stall_scores_minus_one_and_a_standstill_one():
+    # the paper's Discussion: F = -1 while stuck (the human pushes, the command is a
+    # numerical residual), 1 at a standstill (neither moves); zero speed 1 mm/s
+    pushing, residual = np.array([[0.025, 0, 0]]), np.array([[1e-7, -2e-8, 0]])
+    assert friendliness(pushing, residual, 0.001)[0] == -1.0
+    assert friendliness(residual, residual * 0.3, 0.001)[0] == 1.0
+    # with a purely numerical tolerance the residual counts as motion
+    assert -1.0 < friendliness(pushing, residual, 1e-9)[0] < 1.0
 
 
 def test_friendliness_hand_values():
@@ -66,14 +85,14 @@ def test_friendliness_tolerance_is_a_parameter():
 def test_single_step_shapes():
     assert float(friendliness(np.array([1.0, 0, 0]), np.array([1.0, 1.0, 0]), TOL)) == \
         pytest.approx(1 / math.sqrt(2))
-    assert float(helpfulness(0.5, np.array([0, 1.0, 0]), np.array([0, 2.0, 0]), TOL)) == 0.5
+    assert float(helpfulness(0.5, np.array([0, 1.0, 0]), np.array([0, 2.0, 0]), TOL, TOL)) == 0.5
 
 
 def test_parallel_vectors_never_exceed_one():
     # rounding can push a cosine of parallel vectors just above 1; it is clipped.
     v = np.array([[0.1, 0.2, 0.3]]) * 3.0000000000000004
     assert friendliness(v, v * 7.1, TOL)[0] <= 1.0
-    assert helpfulness(np.array([1.0]), v, -v * 1.3, TOL)[0] >= -1.0
+    assert helpfulness(np.array([1.0]), v, -v * 1.3, TOL, TOL)[0] >= -1.0
 
 
 vec3 = arrays(np.float64, (8, 3), elements=st.floats(-1e3, 1e3, allow_nan=False))
@@ -90,7 +109,7 @@ def test_friendliness_bounded(x, m):
 @settings(max_examples=200, deadline=None)
 @given(a=alphas, y=vec3, v=vec3)
 def test_helpfulness_bounded_by_alpha(a, y, v):
-    h = helpfulness(a, y, v, TOL)
+    h = helpfulness(a, y, v, TOL, TOL)
     assert np.all((h >= -1.0) & (h <= 1.0))
     assert np.all(np.abs(h) <= a + 1e-12)
 

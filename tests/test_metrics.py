@@ -137,15 +137,17 @@ def test_success_radius_from_metadata_then_config(tmp_path):
     assert list(compute_metrics([log2], wide).approaches["success"]) == [True, True]
 
 
-def test_zero_tol_comes_from_config(tmp_path):
-    # x = 1e-6 m/s: a vector with the default tolerance (F = -1 against m = 0), a zero
-    # vector with metrics.zero_tol = 1e-5 (F = 1, both zero)
+def test_zero_speed_comes_from_config(tmp_path):
+    # x = 2 mm/s: a vector with the default zero speed (1 mm/s; F = -1 against m = 0),
+    # a zero vector with metrics.zero_speed = 5 mm/s (F = 1, both zero)
     ap = dict(bolt=1, true=(0.1, 0, 0), outcome="timeout",
-              steps=[((0, 0, 0), (1e-6, 0, 0), (0, 0, 0), (0, 0, 0), 0.5)])
+              steps=[((0, 0, 0), (2e-3, 0, 0), (0, 0, 0), (0, 0, 0), 0.5)])
     log = write_log(tmp_path / "tiny.mcap", [ap])
     assert compute_metrics([log], Config()).approaches["friendliness"][0] == -1.0
-    loose = config_from_dict({"metrics": {"zero_tol": 1e-5}})
+    loose = config_from_dict({"metrics": {"zero_speed": 5e-3}})
     assert compute_metrics([log], loose).approaches["friendliness"][0] == 1.0
+    res = compute_metrics([log], loose)
+    assert res.summary["zero_speed"] == 5e-3 and res.summary["zero_distance"] == 1e-6
 
 
 def test_segmentation_without_events_uses_true_target(tmp_path):

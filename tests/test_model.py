@@ -1,4 +1,4 @@
-"""The arbitration model (SPEC §1) and uncertainty functions (SPEC §2)."""
+"""The arbitration model (docs/model.md §1) and uncertainty functions (docs/model.md §2)."""
 
 from __future__ import annotations
 

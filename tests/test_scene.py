@@ -11,7 +11,7 @@ import numpy as np
 import pybullet as pb
 import pytest
 
-from sbc_cli.config import SceneConfig
+from sbc_cli.config import Config, SceneConfig
 from sbc_cli.errors import ConfigError
 from sbc_cli.scene import (
     JOINT_LOWER,
@@ -85,8 +85,12 @@ def test_urdf_forward_kinematics_matches_dh(scene: MicoScene) -> None:
         scene.reset_home()
 
 
-def test_home_pose_end_effector_as_in_spec() -> None:
-    assert np.allclose(dh_forward(HOME)[:3, 3], (0.215, -0.203, 0.419), atol=2e-3)
+KINOVA_HOME = (4.80469, 2.92482, 1.002, 4.20319, 1.4458, 1.3233)
+"""The kinova-ros home pose, whose end effector the MICO sheet puts near (0.215, -0.203, 0.419)."""
+
+
+def test_kinova_home_end_effector_as_on_the_sheet() -> None:
+    assert np.allclose(dh_forward(KINOVA_HOME)[:3, 3], (0.215, -0.203, 0.419), atol=2e-3)
 
 
 def test_tool_tip_is_tool_length_along_approach_axis() -> None:
@@ -223,8 +227,11 @@ def test_layout_two_parallel_rows_at_two_heights() -> None:
 
 
 def test_default_layout_distances_from_home(scene: MicoScene) -> None:
+    # docs/world.md: every approach starts at about the edge of shared control
     d = np.linalg.norm(scene.bolts - scene.home_tip, axis=1)
-    assert np.all((d >= 0.15) & (d <= 0.30)), d
+    D = Config().model.D
+    assert abs(np.median(d) / D - 1) <= 0.15, d
+    assert np.all(np.abs(d / D - 1) <= 0.15), d
 
 
 # -- picture -----------------------------------------------------------------

@@ -1,4 +1,4 @@
-"""The trial loop, the sweep and `sbc simulate` (SPEC §4)."""
+"""The trial loop, the sweep and `sbc simulate` (docs/model.md §4)."""
 
 from __future__ import annotations
 

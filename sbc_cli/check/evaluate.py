@@ -89,7 +89,7 @@ class CheckResult:
 
     @property
     def not_reproduced(self) -> list[FindingResult]:
-        """The findings with verdict "no" or "partly" (what --strict fails on)."""
+        """The findings with verdict "no", "partly" or "untestable" (what --strict fails on)."""
         return [f for f in self.findings if f.verdict in NOT_REPRODUCED]
 
     @property
@@ -139,16 +139,19 @@ class CheckResult:
         """`to_json` as indented JSON text with a final newline."""
         return json.dumps(self.to_json(), indent=2, allow_nan=False) + "\n"
 
+    def counts_text(self) -> str:
+        """"14 yes, 11 partly, ..." for every verdict, in report order."""
+        return ", ".join(f"{n} {v}" for v, n in self.counts.items())
+
     def header_lines(self) -> list[str]:
-        c = self.counts
         return [
-            f"sbc check: {len(self.findings)} findings: {c['yes']} yes, {c['partly']} partly, "
-            f"{c['no']} no, {c['n/a']} n/a",
+            f"sbc check: {len(self.findings)} findings: {self.counts_text()}",
             f"data: {self.n_approaches} approaches in {len(self.conditions)} conditions, "
             f"{self.sets} set(s) per condition, seed {self.seed}; config {self.config_digest} "
             f"({self.config_source})",
             f"significant: p < {self.thresholds[1]:g} (two-sided Mann-Whitney U, correction "
-            f"{self.correction or 'none'}); --strict fails on: no, partly",
+            f"{self.correction or 'none'}); --strict fails on: "
+            + ", ".join(v for v in VERDICTS if v in NOT_REPRODUCED),
         ]
 
     def to_text(self, width: int = 100) -> str:
@@ -158,9 +161,10 @@ class CheckResult:
         lines += [f"skipped: {p}: {r}" for p, r in self.skipped]
         lines.append("")
         idw = max((len(f.id) for f in self.findings), default=2)
-        lines.append(f"{'verdict':<8} {'finding':<{idw}}  section")
+        vw = max(len(v) for v in VERDICTS)
+        lines.append(f"{'verdict':<{vw}} {'finding':<{idw}}  section")
         for f in self.findings:
-            lines.append(f"{f.verdict:<8} {f.id:<{idw}}  {f.section.split('/')[-1]}")
+            lines.append(f"{f.verdict:<{vw}} {f.id:<{idw}}  {f.section.split('/')[-1]}")
         for f in self.findings:
             lines.append("")
             lines.append(f"[{f.verdict}] {f.id} ({f.section})")
@@ -177,16 +181,17 @@ class CheckResult:
 
         rows = [[f.id, f"{f.statement} ({f.section})", f.rule, f.verdict, f.evidence,
                  f.explanation] for f in self.findings]
-        c = self.counts
         return ReportSection(
             id="findings", title="Findings of the paper: reproduced?",
             paragraphs=[
                 f"{len(self.findings)} qualitative findings of the paper's simulation results "
                 f"and policy illustration, each evaluated on this run by sbc check "
-                f"({c['yes']} yes, {c['partly']} partly, {c['no']} no, {c['n/a']} n/a).",
+                f"({self.counts_text()}).",
                 "Verdicts: a claim over a set of cases is \"yes\" when it holds in every case, "
                 "\"partly\" when in at least half, \"no\" otherwise; \"most\" claims are "
-                "\"yes\" above one half and \"partly\" from one quarter; \"n/a\" when the "
+                "\"yes\" above one half and \"partly\" from one quarter; \"untestable\" "
+                "when the run lacks a physical precondition of the finding (the reason "
+                "gives the run's numbers; counted as not reproduced); \"n/a\" when the "
                 "data needed is absent. \"Significant\" is p < "
                 f"{self.thresholds[1]:g} (two-sided Mann-Whitney U), \"the same\" is not "
                 "significant. Each row states its rule; docs/findings.md lists them all.",
@@ -197,9 +202,10 @@ class CheckResult:
             tables=[ReportTable(
                 id="table-findings", title="Findings and verdicts",
                 caption="Each finding: the paper's statement, our verdict, the measured "
-                        "evidence and, where it does not reproduce, the model's mechanism.",
+                        "evidence and, where it does not reproduce, what did not hold or "
+                        "why it could not be tested.",
                 columns=["finding", "the paper (section)", "rule", "verdict",
-                         "our evidence", "why it differs"],
+                         "our evidence", "what did not hold"],
                 rows=rows)],
             kind="findings")
 
@@ -323,7 +329,7 @@ def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = Non
     warnings.extend(compare_result.warnings)
     if illustration is None and run_illus:
         illustration = run_illustration(config)
-    results = evaluate_findings(placed, compare_result, illustration, findings)
+    results = evaluate_findings(placed, compare_result, illustration, findings, config)
 
     conds = sorted({(int(i), int(a)) for i, a in
                     zip(placed["intent_level"], placed["autonomy_level"], strict=True)})

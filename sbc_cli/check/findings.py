@@ -6,9 +6,10 @@ paraphrased) with its section, the rule that decides the verdict (with every
 threshold stated), and an evaluation function over the per-approach metrics
 table (docs/metrics.md), the `CompareResult` of `sbc_cli.stats.compare` and
 the 2D `Illustration`. Evaluating one gives a `FindingResult`: the measured
-evidence with its numbers, a verdict ("yes", "partly", "no", or "n/a" when
-the data it needs is absent) and, for "no" and "partly", the mechanism of
-the model that makes our result differ.
+evidence with its numbers, a verdict ("yes", "partly", "no"; "untestable"
+when the run lacks a physical precondition the finding needs, docs/world.md;
+"n/a" when the data it needs is absent) and, where the evidence does not
+already say it, what did not hold, computed from the run.
 
 The verdict rules are fixed before looking at any result (docs/findings.md):
 a claim about a set of cases is "yes" when it holds in all of them, "partly"
@@ -30,6 +31,7 @@ import numpy as np
 import pandas as pd
 from scipy.stats import mannwhitneyu, spearmanr
 
+from sbc_cli.config import Config
 from sbc_cli.sim.illustration import Illustration
 from sbc_cli.stats.compare import CompareResult
 
@@ -52,9 +54,9 @@ __all__ = [
     "verdict_most",
 ]
 
-VERDICTS: tuple[str, ...] = ("yes", "partly", "no", "n/a")
+VERDICTS: tuple[str, ...] = ("yes", "partly", "no", "untestable", "n/a")
 """Every verdict a finding can get, in report order."""
-NOT_REPRODUCED: frozenset[str] = frozenset({"no", "partly"})
+NOT_REPRODUCED: frozenset[str] = frozenset({"no", "partly", "untestable"})
 """The verdicts that `sbc check --strict` counts as not reproduced."""
 
 SECTION_SUCCESS = "Results of the Simulations/Success Rate and Completion Time"
@@ -98,10 +100,12 @@ class FindingResult:
         statement: the paper's statement (quoted or closely paraphrased).
         section: the paper's section, "Section/Subsection".
         rule: how the verdict is decided, with its thresholds.
-        verdict: "yes", "partly", "no" or "n/a".
+        verdict: "yes", "partly", "no", "untestable" or "n/a".
         evidence: the measured numbers, in one short paragraph.
-        explanation: for "no"/"partly", the mechanism of the model that makes it
-            differ; for "n/a", what data is missing; empty for "yes".
+        explanation: for "no"/"partly", what did not hold when the evidence does
+            not already say it (computed from the run); for "untestable", the
+            physical precondition the run lacks, with its numbers; for "n/a",
+            what data is missing; empty for "yes".
         details: the numbers behind the evidence, JSON-ready.
     """
 
@@ -116,7 +120,7 @@ class FindingResult:
 
     @property
     def reproduced(self) -> bool | None:
-        """True for "yes", False for "no"/"partly", None for "n/a"."""
+        """True for "yes", False for "no"/"partly"/"untestable", None for "n/a"."""
         if self.verdict == "n/a":
             return None
         return self.verdict == "yes"
@@ -156,9 +160,10 @@ class Finding:
     _check: Callable[[_Data], _Outcome] = field(repr=False, compare=False)
 
     def evaluate(self, metrics: pd.DataFrame, compare: CompareResult,
-                 illustration: Illustration | None) -> FindingResult:
+                 illustration: Illustration | None, config: Config | None = None
+                 ) -> FindingResult:
         """Evaluate on a per-approach table, its compare result and the illustration."""
-        return self._result(_Data(metrics, compare, illustration))
+        return self._result(_Data(metrics, compare, illustration, config))
 
     def _result(self, data: _Data) -> FindingResult:
         if self.needs == "illustration" and data.illus is None:
@@ -232,9 +237,12 @@ class _Data:
     """Per-condition, per-policy summaries and test lookups shared by all findings."""
 
     def __init__(self, metrics: pd.DataFrame, compare: CompareResult,
-                 illustration: Illustration | None):
+                 illustration: Illustration | None, config: Config | None = None):
         self.compare = compare
         self.illus = illustration
+        cfg = config if config is not None else Config()
+        self.stuck_window = float(cfg.trial.stuck_window)
+        self.success_radius = float(cfg.trial.success_radius)
         self.t_sig = float(compare.thresholds[1])
         self.t_strong = float(compare.thresholds[0])
         self.cells: dict[tuple[int, int, str], _Cell] = {}
@@ -257,6 +265,9 @@ class _Data:
                     else math.nan
             t["outcome"] = metrics.loc[keep, "sim_outcome"].astype(str) \
                 if "sim_outcome" in cols else ""
+            for c in ("intent_tau_s", "wrong_closest_m", "wrong_reached_s"):
+                t[c] = pd.to_numeric(metrics.loc[keep, c], errors="coerce") if c in cols \
+                    else math.nan
             self.table = t.reset_index(drop=True)
         self.empty = self.table.empty
         if not self.empty:
@@ -421,11 +432,7 @@ def _check_all_100_no_autonomy(data: _Data) -> _Outcome:
     if not all(holds):
         ev += f"; below: {_describe_cells(data, keys, holds)}"
     failed = [k for k, h in zip(keys, holds, strict=True) if not h]
-    expl = (f"Failed approaches: {_outcome_counts(data, failed)}. At autonomy L0 the "
-            "robot's target is the true bolt once the wrong-target period is over, so a "
-            "failure means the period's pull toward the wrong bolt kept the tip from making "
-            "progress for the stuck window (stuck), or the approach outlasted the time "
-            "limit (timeout).")
+    expl = f"Outcomes of the failed approaches: {_outcome_counts(data, failed)}."
     return _Outcome(verdict_all(holds), ev, expl,
                     {"cells": len(keys), "at_100": sum(holds)})
 
@@ -439,10 +446,7 @@ def _check_neg_bell_100(data: _Data) -> _Outcome:
     if not all(holds):
         ev += f"; below: {_describe_cells(data, keys, holds)}"
     failed = [k for k, h in zip(keys, holds, strict=True) if not h]
-    expl = (f"Failed approaches: {_outcome_counts(data, failed)}. Both policies hand control "
-            "back near the perceived bolt (conf_au < Gamma inside sigma_a of it), so a "
-            "failure means the tip stalled where (1 - alpha) x_t and alpha y_t cancel, "
-            "outside the success radius, for the stuck window.")
+    expl = f"Outcomes of the failed approaches: {_outcome_counts(data, failed)}."
     return _Outcome(verdict_all(holds), ev, expl, {"cells": len(keys), "at_100": sum(holds)})
 
 
@@ -457,12 +461,54 @@ def _check_positive_under_20(data: _Data) -> _Outcome:
     if not all(holds):
         ev += f"; at or above 20 %: {_describe_cells(data, keys, holds)}"
     stuck = _outcome_counts(data, keys)
-    expl = (f"Positive-policy failures: {stuck}. The positive policy succeeds when the "
-            "curved human path brings the tip within the success radius of the true bolt "
-            "before conf_in reaches 1 near the perceived bolt; small offsets (L1, 2 cm) "
-            "leave the true bolt close to the stall point.")
+    expl = f"Positive-policy outcomes in these cells: {stuck}."
     return _Outcome(verdict_all(holds), ev, expl,
                     {"cells": len(keys), "under_20": sum(holds), "mean_rate": np.mean(rates)})
+
+
+def _wrong_bolt_hold(data: _Data, autonomy: Callable[[int], bool]) -> _Outcome | None:
+    """None when the run could fail at intent L5, else why it could not.
+
+    The paper's intent-L5 failures are stalls at the wrong bolt during the
+    wrong-target period (docs/world.md, feasibility row F1): possible only when
+    some L5 approach failed, or reached its wrong bolt (the tip within the
+    success radius of the robot's target) by tau - W, early enough to be held
+    there for the stuck window W before the period ends. Logs without nominal
+    bolt ids cannot tell, and then the verdict rule alone decides.
+    """
+    t = data.table
+    rows = t[(t["i"] == 5) & t["a"].map(autonomy)]
+    if rows.empty or rows["wrong_closest_m"].isna().all() or (~rows["success"]).any():
+        return None
+    W, r_mm = data.stuck_window, 1000 * data.success_radius
+    deadline = rows["intent_tau_s"] - W
+    reached = rows["wrong_reached_s"]
+    if (reached.notna() & (reached <= deadline)).any():
+        return None
+    parts, details = [], {}
+    for a, g in rows.groupby("a", sort=True):
+        closest, first = g["wrong_closest_m"].dropna(), g["wrong_reached_s"].dropna()
+        when = f"first arrival {first.min():.2f} s" if len(first) else "never arrived"
+        parts.append(f"i5_a{a}: closest {1000 * closest.min():.1f} mm, {when}")
+        details[f"i5_a{a}"] = {"closest_m": closest.min(), "first_arrival_s":
+                               first.min() if len(first) else None}
+    tau = float(rows["intent_tau_s"].max())
+    why = (f"Untestable in this run: the finding needs intent-L5 approaches held at the "
+           f"wrong bolt for the stuck window W = {W:g} s before the wrong-target period "
+           f"(tau = {tau:g} s) ends, i.e. arriving within {r_mm:g} mm of it by "
+           f"{tau - W:g} s; none of the {len(rows)} approaches failed or arrived that "
+           f"early (closest approach of the tip to the wrong bolt during the period, and "
+           f"earliest arrival: {_list(parts, 6)}).")
+    return _Outcome("untestable", "", why, {"stuck_window_s": W, "wrong_bolt": details})
+
+
+def _unless_untestable(out: _Outcome, data: _Data, autonomy: Callable[[int], bool]
+                       ) -> _Outcome:
+    """`out`, or `untestable` with its evidence when the L5 failure mechanism was impossible."""
+    pre = _wrong_bolt_hold(data, autonomy)
+    if pre is None or out.verdict == "n/a":
+        return out
+    return _Outcome("untestable", out.evidence, pre.explanation, {**out.details, **pre.details})
 
 
 def _check_l5_lowers(data: _Data) -> _Outcome:
@@ -482,18 +528,10 @@ def _check_l5_lowers(data: _Data) -> _Outcome:
     if not holds:
         return _na("the policies at intent L5 and a lower level, autonomy L0")
     ev = "autonomy L0: " + "; ".join(parts)
-    expl = ("Our wrong-target period does not make approaches fail: the tip enters the "
-            "range D of the wrong bolt only after about (start distance - D)/A' s and then "
-            "needs another D/A' s (8 s with the default D = 0.2 m, A' = 25 mm/s) to reach it, so "
-            "even the "
-            "L5 period (10 s) ends before the robot has held the tip at the wrong bolt for "
-            "the stuck window; once the robot re-infers, every policy brings the tip to the "
-            "true bolt. The wrong period only lengthens the approach (see the completion "
-            "times). In this model the paper's L5 failures would need the tip to stall at "
-            "the wrong bolt, and with our speeds and stuck criterion it never gets there. "
-            "Failed approaches at i5_a0: "
+    expl = ("Outcomes at i5_a0: "
             f"{_outcome_counts(data, [(5, 0, p) for p in PAPER_POLICIES])}.")
-    return _Outcome(verdict_all(holds), ev, expl, {"reference_level": ref})
+    return _unless_untestable(_Outcome(verdict_all(holds), ev, expl, {"reference_level": ref}),
+                              data, lambda a: a == 0)
 
 
 def _check_bell_best(data: _Data) -> _Outcome:
@@ -510,10 +548,7 @@ def _check_bell_best(data: _Data) -> _Outcome:
     ev = f"bell's rate >= both others' in {_count(holds)} conditions"
     if bad:
         ev += f"; beaten in {_list(bad)}"
-    expl = ("Where another policy beats the bell-shaped one, the bell-shaped policy's stall "
-            "point (where (1-alpha) x_t and alpha y_t cancel) lies outside the success "
-            "radius and the human cannot leave it within the stuck window.")
-    return _Outcome(verdict_all(holds), ev, expl, {"conditions": len(conds)})
+    return _Outcome(verdict_all(holds), ev, "", {"conditions": len(conds)})
 
 
 def _check_l5_bell_more(data: _Data) -> _Outcome:
@@ -531,12 +566,11 @@ def _check_l5_bell_more(data: _Data) -> _Outcome:
           f"autonomy levels ({_list(parts, 6)})")
     ties = sum(1 for i, a in conds if data.cells[(i, a, "bell")].rate
                == data.cells[(i, a, "negative")].rate == 1.0)
-    expl = (f"In {ties} of {len(conds)} L5 conditions the bell-shaped and negative policies "
-            "both succeed in every approach, so neither can be more successful: the L5 "
-            "wrong-target period (10 s) does not cause failures in our model (see "
-            "success-intent-l5-lowers), and the positive policy's success at L5 depends on "
-            "the autonomy offset, not on the intent period.")
-    return _Outcome(verdict_all(holds), ev, expl, {"conditions": len(conds), "ties_at_100": ties})
+    expl = (f"Both the bell-shaped and the negative policy at 100 % in {ties} of {len(conds)} "
+            "L5 conditions.")
+    return _unless_untestable(_Outcome(verdict_all(holds), ev, expl,
+                                       {"conditions": len(conds), "ties_at_100": ties}),
+                              data, lambda a: True)
 
 
 def _check_l5_rises_with_autonomy(data: _Data) -> _Outcome:
@@ -561,14 +595,9 @@ def _check_l5_rises_with_autonomy(data: _Data) -> _Outcome:
         return _na("two or more autonomy levels at intent L5")
     ev = "intent L5: " + "; ".join(parts)
     flat = all(r == 1.0 for r in lowest)
-    expl = ("At intent L5 both policies already succeed in every approach at every autonomy "
-            "level, so there is nothing to increase: the paper's L5 failures (the premise of "
-            "this finding) do not occur in our model (see success-intent-l5-lowers)."
-            if flat else
-            "The rates do not rise with the autonomy offset. In our model the offset changes "
-            "where the robot pulls the tip (the perceived bolt), not how long it follows the "
-            "wrong bolt, so it does not rescue approaches from the wrong-target period.")
-    return _Outcome(verdict_all(holds), ev, expl, details)
+    expl = ("Both policies at 100 % at every autonomy level." if flat else "")
+    return _unless_untestable(_Outcome(verdict_all(holds), ev, expl, details), data,
+                              lambda a: True)
 
 
 def _spearman(x: Sequence[float], y: Sequence[float]) -> float:
@@ -617,13 +646,7 @@ def _check_time_rises(data: _Data) -> _Outcome:
     if not holds:
         return _na("adjacent levels with completion times (success >= 20 %)")
     ev = "median completion time between adjacent levels: " + "; ".join(parts)
-    expl = ("Along the intent levels the times rise less consistently than along the "
-            "autonomy levels: while the tip is farther than D from the wrong bolt (the first "
-            "~3 s from the home pose) the robot does not act (alpha = 0), so the L1 period "
-            "(2 s) changes nothing, and the bell-shaped policy's pull toward the wrong bolt "
-            "is weak (conf_in rises slowly for the large sigma_n of the high levels), so "
-            "its times change by a few control steps, within the set-to-set spread.")
-    return _Outcome(verdict_all(holds), ev, expl)
+    return _Outcome(verdict_all(holds), ev)
 
 
 def _check_negative_faster_low(data: _Data) -> _Outcome:
@@ -640,13 +663,7 @@ def _check_negative_faster_low(data: _Data) -> _Outcome:
     ev = f"negative faster and significant in {_count(holds)}: " + "; ".join(parts)
     n_faster = sum(1 for i, a in conds if data.cells[(i, a, "negative")].time
                    < data.cells[(i, a, "bell")].time)
-    expl = (f"The negative policy's median is faster in {n_faster} of {len(conds)} of these "
-            "conditions, by a few control steps only: both policies act only inside D of "
-            "the perceived bolt, and there, at low uncertainty, the bell-shaped alpha "
-            "(conf_in with a = 1 - (sigma_n - D)^2 / E, 0.2 at sigma_n = 0 by default, times "
-            "conf_au near 1) is close to 1 everywhere except the outer few centimetres of "
-            "D, so the negative policy's head start is a fraction of a second, too small "
-            "for p < 0.01 at this number of approaches.")
+    expl = f"The negative median is the faster one in {n_faster} of {len(conds)}."
     return _Outcome(verdict_all(holds), ev, expl)
 
 
@@ -673,19 +690,7 @@ def _check_bell_faster_count(data: _Data) -> _Outcome:
         verdict = "no"
     ev = (f"bell's median completion time shorter than negative's in {k} of {n} conditions "
           f"(paper: 22 of 36; {22 / 36 * n:.1f} expected of {n})")
-    expl = ("The bell-shaped policy is faster in fewer conditions than in the paper: in "
-            "our model the negative policy's pull toward the perceived or the wrong bolt "
-            "costs it less time (the wrong-target period ends before the tip reaches the "
-            "wrong bolt), and at low uncertainty the two policies' medians differ by a few "
-            "control steps, so their order there is decided by the set-to-set spread."
-            if k < expected else
-            "The bell-shaped policy is faster in more conditions than in the paper: at low "
-            "uncertainty the negative policy's advantage is a few control steps (see "
-            "time-negative-faster-when-low), so conditions where the paper's negative policy "
-            "was faster become ties decided by the set-to-set spread; at higher uncertainty "
-            "the negative policy's strong pull toward the perceived or the wrong bolt "
-            "(alpha = conf_au, near 1 far from it) costs it time, as in the paper.")
-    return _Outcome(verdict, ev, expl, {"bell_faster": k, "conditions": n,
+    return _Outcome(verdict, ev, "", {"bell_faster": k, "conditions": n,
                                         "expected": expected, "tolerance": tol})
 
 
@@ -701,10 +706,7 @@ def _check_bell_efficient_overall(data: _Data) -> _Outcome:
     verdict = "yes" if mb < mn else "no"
     ev = (f"median over all successful approaches: bell {mb:.2f} s (n={len(tb)}), negative "
           f"{mn:.2f} s (n={len(tn)}); pooled two-sided Mann-Whitney p={p:.2g}")
-    expl = ("Pooled over the conditions, the negative policy is as fast or faster: its "
-            "straight pull toward the perceived bolt saves time far from the target and "
-            "costs little near it, because conf_au returns control within about sigma_a.")
-    return _Outcome(verdict, ev, expl, {"bell": mb, "negative": mn, "p": p})
+    return _Outcome(verdict, ev, "", {"bell": mb, "negative": mn, "p": p})
 
 
 def _check_negative_advantage_shrinks(data: _Data) -> _Outcome:
@@ -730,9 +732,7 @@ def _check_negative_advantage_shrinks(data: _Data) -> _Outcome:
         return _na("two or more levels with both policies' completion times")
     ev = (f"bell minus negative median time (s) shrinks from the lowest to the highest level "
           f"in {_count(holds)} rows/columns: {_list(parts, 12)}")
-    expl = ("Where the gap does not shrink, the two medians differ by a few control steps "
-            "(0.05 s each) and the difference is within the set-to-set spread of Theta.")
-    return _Outcome(verdict_all(holds), ev, expl)
+    return _Outcome(verdict_all(holds), ev)
 
 
 def _larger_high_intent_steps(data: _Data, policies: Sequence[str], value: Callable[[_Cell], float],
@@ -771,30 +771,13 @@ def _check_time_steps_high_intent(data: _Data) -> _Outcome:
     out = _larger_high_intent_steps(data, ("negative", "bell"), lambda c: c.time,
                                     data.time_shown, 1.0, "completion-time increase (s)")
     failing = out.details.get("failing", [])
-    expl = (f"Not larger: {_list(failing) or 'none'}. The bell-shaped policy adapts to the "
-            "intent uncertainty: the calibrated sigma_n grows with the level, so "
-            "a = 1 - (sigma_n - D)^2 / E grows (with the defaults about 0.2 at L0, 0.87 at L5) "
-            "and conf_in "
-            "rises more slowly, which weakens its pull toward the wrong bolt exactly at the "
-            "high levels; its completion time then changes by a few control steps per level, "
-            "within the set-to-set spread. The negative policy (alpha = conf_au, blind to "
-            "sigma_n) follows the wrong bolt fully inside D, and its increments do grow at "
-            "the high levels.")
+    expl = f"Not larger: {_list(failing) or 'none'}."
     return _Outcome(out.verdict, out.evidence, expl if out.verdict != "n/a"
                     else out.explanation, out.details)
 
 
 # --------------------------------------------------------------------------- helpfulness
 
-_STALL_HELP = (
-    "With autonomy uncertainty the positive policy stalls at the perceived bolt. For "
-    "sigma_n > 0, conf_in(0) = erf(1/a) < 1 leaves the human a small share, so the tip "
-    "stops a fraction of a millimetre from the perceived bolt, where alpha y_t cancels "
-    "(1 - alpha) x_t: the robot's input points against the human's, who points roughly "
-    "at the true bolt. H_t = alpha cos(y_t, v_cT) ignores the input's magnitude (under "
-    "1 mm/s there), so it is about -alpha, near -1, for the whole stuck window, and the "
-    "positive policy's mean helpfulness falls below the bell-shaped one's. (At intent L0, "
-    "a = 0.2 (the defaults) gives alpha = 1 at the bolt, y_t = 0 and H_t = 0 instead.)")
 
 
 def _check_help_negative_highest(data: _Data) -> _Outcome:
@@ -811,14 +794,7 @@ def _check_help_negative_highest(data: _Data) -> _Outcome:
     ev = f"negative's median helpfulness above both others' in {_count(holds)} conditions"
     if bad:
         ev += f"; not in {_list(bad)}"
-    expl = ("Where the negative policy is not the most helpful, the positive one is, at low "
-            "intent levels: with sigma_n = 0, conf_in (a = 0.2 by default) is close to 1 over most "
-            "of D, "
-            "and the positive policy's stall is then exactly at the perceived bolt, where "
-            "y_t = 0 and H_t = 0 (not negative), so its helpfulness before the stall is that "
-            "of a robot in full control, while the negative policy's alpha falls below "
-            "Gamma within sigma_a of the perceived bolt.")
-    return _Outcome(verdict_all(holds), ev, expl)
+    return _Outcome(verdict_all(holds), ev)
 
 
 def _check_help_bell_lowest(data: _Data) -> _Outcome:
@@ -837,8 +813,7 @@ def _check_help_bell_lowest(data: _Data) -> _Outcome:
         i, a = pos_lowest[0]
         ev += (f" (e.g. {_c(i, a)}: positive {_f(data.cells[(i, a, 'positive')].help)}, bell "
                f"{_f(data.cells[(i, a, 'bell')].help)})")
-    expl = _STALL_HELP
-    return _Outcome(verdict_most(k, len(conds)), ev, expl,
+    return _Outcome(verdict_most(k, len(conds)), ev, "",
                     {"bell_lowest": k, "conditions": len(conds),
                      "positive_below_bell": len(pos_lowest)})
 
@@ -857,11 +832,7 @@ def _check_help_positive_equals_bell(data: _Data) -> _Outcome:
         parts.append(f"i{i}: pos vs bell {_pv(pp)}, neg {_f(hn)} vs bell {_f(hb)} {_pv(pn)}")
     ev = (f"autonomy L0: positive = bell and negative significantly higher in "
           f"{_count(holds)} checks; " + _list(parts, 6))
-    expl = ("With sigma_a = 0, conf_au = 1 for every d > 0, so the positive and bell-shaped "
-            "policies are the same function and equal by construction; where the negative "
-            "policy is not significantly more helpful, its extra pull (alpha = 1 inside D) "
-            "adds little because the tip is inside D only for the last D/A' seconds.")
-    return _Outcome(verdict_all(holds), ev, expl)
+    return _Outcome(verdict_all(holds), ev)
 
 
 def _check_help_autonomy_lowers(data: _Data) -> _Outcome:
@@ -885,10 +856,7 @@ def _check_help_autonomy_lowers(data: _Data) -> _Outcome:
     ev = f"median helpfulness below the autonomy-L0 value in {_count(holds)} cells"
     if bad:
         ev += f"; not in {_list(bad)}"
-    expl = ("Where helpfulness does not fall, the wrong-target period dominates (high intent "
-            "levels): the robot's pull toward the wrong bolt already lowers H_t at autonomy "
-            "L0, and a small offset adds less to that than the set-to-set spread.")
-    return _Outcome(verdict_all(holds), ev, expl)
+    return _Outcome(verdict_all(holds), ev)
 
 
 def _check_help_gap_shrinks(data: _Data) -> _Outcome:
@@ -908,11 +876,7 @@ def _check_help_gap_shrinks(data: _Data) -> _Outcome:
         return _na("autonomy L0 and a higher level with both policies")
     ev = f"negative minus bell median helpfulness shrinks in {_count(holds)}: " + \
         _list(parts, 6)
-    expl = ("Where the gap grows, the negative policy's pull (alpha = conf_au, large far "
-            "from the perceived bolt) still points roughly at the true bolt, while the "
-            "bell-shaped policy's alpha is cut by conf_in far from it, so its H_t stays "
-            "small whatever the offset.")
-    return _Outcome(verdict_all(holds), ev, expl)
+    return _Outcome(verdict_all(holds), ev)
 
 
 def _check_help_same_low(data: _Data) -> _Outcome:
@@ -925,13 +889,7 @@ def _check_help_same_low(data: _Data) -> _Outcome:
         holds.append(data.same(p))
         parts.append(f"{_c(i, a)} {_pv(p)}")
     ev = f"positive vs bell helpfulness not significant in {_count(holds)}: " + ", ".join(parts)
-    expl = ("At autonomy L1 (2 cm offset) the positive policy already stalls at the "
-            "perceived bolt for the stuck window (see success-positive-under-20), with H_t "
-            "about -alpha at intent L1 (the robot's input against the human's) and H_t = 0 "
-            "at intent L0 (alpha = 1, y_t = 0), while the bell-shaped policy hands control "
-            "back within sigma_a and keeps helping; the difference is small at intent L0 "
-            "and becomes significant with enough approaches.")
-    return _Outcome(verdict_all(holds), ev, expl)
+    return _Outcome(verdict_all(holds), ev)
 
 
 def _check_help_bell_below_positive(data: _Data) -> _Outcome:
@@ -945,8 +903,7 @@ def _check_help_bell_below_positive(data: _Data) -> _Outcome:
     ev = (f"bell's median helpfulness below positive's in {_count(holds)} conditions "
           f"(e.g. {_c(*ex)}: bell {_f(data.cells[(*ex, 'bell')].help)}, positive "
           f"{_f(data.cells[(*ex, 'positive')].help)})")
-    expl = _STALL_HELP
-    return _Outcome(verdict_all(holds), ev, expl)
+    return _Outcome(verdict_all(holds), ev)
 
 
 def _check_help_spread(data: _Data) -> _Outcome:
@@ -972,13 +929,7 @@ def _check_help_spread(data: _Data) -> _Outcome:
         return _na("helpfulness spreads at autonomy L0 and above")
     ev = (f"mean IQR of helpfulness at autonomy L1-L5 >= {SPREAD_FACTOR:g} x the L0 IQR in "
           f"{_count(holds)} (policy, intent) pairs; " + "; ".join(parts))
-    expl = ("The offset's random direction turns the robot's input away from the true bolt "
-            "by only about atan(offset / distance), which is small while alpha is large (far "
-            "from the bolt), and near the bolt conf_au < Gamma cuts alpha; the per-approach "
-            "mean helpfulness therefore spreads less than twofold in part of the (policy, "
-            "intent) pairs, where Theta (per set) and, at intent >= L2, the choice of wrong "
-            "bolt already spread it at autonomy L0.")
-    return _Outcome(verdict_all(holds), ev, expl)
+    return _Outcome(verdict_all(holds), ev)
 
 
 # --------------------------------------------------------------------------- friendliness
@@ -1005,15 +956,7 @@ def _check_friend_bell_highest(data: _Data) -> _Outcome:
     ev = f"bell higher and significantly different in {_count(holds)} comparisons"
     if bad:
         ev += f"; not in {_list(bad)}"
-    n_ap = min((c.n for c in data.cells.values()), default=0)
-    expl = ("Where the difference to the negative policy is not significant, both policies "
-            "follow the human almost everywhere (medians near 1) and differ by a few "
-            "hundredths: the negative policy overrides the human only inside D of the "
-            "perceived bolt, where the robot's straight path and the human's curved one "
-            "nearly agree (theta_t shrinks with the distance), and gives control back within "
-            f"sigma_a. With {n_ap} approaches per policy and condition such differences "
-            "do not reach p < 0.01.")
-    return _Outcome(verdict_all(holds), ev, expl)
+    return _Outcome(verdict_all(holds), ev)
 
 
 def _check_friend_positive_equals_bell(data: _Data) -> _Outcome:
@@ -1031,13 +974,7 @@ def _check_friend_positive_equals_bell(data: _Data) -> _Outcome:
                      f"{fb - fn:+.3f} ({_pv(pn)})")
     ev = (f"autonomy L0: positive = bell, and both slightly (< {SLIGHT:g}) and significantly "
           f"above negative, in {_count(holds)} checks; " + _list(parts, 6))
-    expl = ("Without autonomy offset the negative policy (alpha = conf_au = 1 inside D) "
-            "overrides the human only inside D, where the straight robot path and the "
-            "human's curved path still almost agree (theta_t shrinks with the distance), "
-            "so its friendliness is within a few hundredths of the bell-shaped policy's "
-            "and needs many approaches to differ significantly; at high intent levels the "
-            "wrong-target pull makes the gap larger than slight.")
-    return _Outcome(verdict_all(holds), ev, expl)
+    return _Outcome(verdict_all(holds), ev)
 
 
 def _check_friend_autonomy_drops_positive(data: _Data) -> _Outcome:
@@ -1059,11 +996,7 @@ def _check_friend_autonomy_drops_positive(data: _Data) -> _Outcome:
         return _na("the positive policy at autonomy L0 and above")
     ev = (f"positive's median friendliness drops >= {GREAT:g} at the first autonomy level and "
           f"less after, in {_count(holds)} checks; " + _list(parts, 6))
-    expl = ("The positive policy's friendliness falls wherever it stalls: during the stall "
-            "m_t is about 0 while the human pushes, so F_t = -1 for the stuck window; the "
-            "later levels add further drops because a larger offset makes the stall begin "
-            "earlier in the approach.")
-    return _Outcome(verdict_all(holds), ev, expl)
+    return _Outcome(verdict_all(holds), ev)
 
 
 def _check_friend_flat_neg_bell(data: _Data) -> _Outcome:
@@ -1090,10 +1023,7 @@ def _check_friend_flat_neg_bell(data: _Data) -> _Outcome:
           f"{_count(holds)} (policy, intent) pairs (largest {worst:.3f})")
     if bad:
         ev += f"; not in {_list(bad)}"
-    expl = ("Where the decline is visible, the negative policy pulls the tip toward the "
-            "perceived bolt inside D and the human's input points elsewhere for more steps "
-            "the larger the offset, so F_t = cos(x_t, m_t) falls with the offset.")
-    return _Outcome(verdict_all(holds), ev, expl)
+    return _Outcome(verdict_all(holds), ev)
 
 
 def _check_friend_positive_least(data: _Data) -> _Outcome:
@@ -1115,13 +1045,7 @@ def _check_friend_positive_least(data: _Data) -> _Outcome:
           f"negative: an extra two-sided Mann-Whitney U), in {_count(holds)} comparisons")
     if bad:
         ev += f"; not in {_list(bad)}"
-    n_ap = min((c.n for c in data.cells.values()), default=0)
-    expl = ("The positive policy's median is the lowest in these conditions, but with "
-            f"{n_ap} approaches per policy and condition the Mann-Whitney p does not always "
-            "reach 0.01: its per-approach friendliness depends on when the stall starts "
-            "(F_t = -1 while m_t is about 0), which varies widely with Theta and the offset "
-            "direction.")
-    return _Outcome(verdict_all(holds), ev, expl)
+    return _Outcome(verdict_all(holds), ev)
 
 
 def _check_friend_steps_high_intent(data: _Data) -> _Outcome:
@@ -1129,13 +1053,7 @@ def _check_friend_steps_high_intent(data: _Data) -> _Outcome:
                                     lambda i, a, p: (i, a, p) in data.cells, -1.0,
                                     "friendliness decline")
     failing = out.details.get("failing", [])
-    expl = (f"Not larger: {_list(failing) or 'none'}. The friendliness declines with the "
-            "intent period come from the robot pulling toward the wrong bolt inside D. The "
-            "bell-shaped and positive policies weaken that pull as the calibrated sigma_n "
-            "grows (conf_in with a larger a rises more slowly), so their declines per level "
-            "are a few thousandths; the positive policy's friendliness at autonomy >= L1 is "
-            "set by its stall at the perceived bolt, not by the intent period. The negative "
-            "policy, blind to sigma_n, shows the larger declines at the high levels.")
+    expl = f"Not larger: {_list(failing) or 'none'}."
     return _Outcome(out.verdict, out.evidence, expl if out.verdict != "n/a"
                     else out.explanation, out.details)
 
@@ -1163,10 +1081,7 @@ def _check_friend_advantage_grows(data: _Data) -> _Outcome:
         parts.insert(0, f"small at {_c(*lo)}: {g0:+.3f}")
     ev = (f"bell minus negative median friendliness small at low uncertainty and larger at "
           f"the highest intent level in {_count(holds)}: " + _list(parts, 8))
-    expl = ("Where the advantage does not grow with the intent period, the negative "
-            "policy's pull toward the wrong bolt is cut short by re-inference before it "
-            "makes many steps disagree with the human (see success-intent-l5-lowers).")
-    return _Outcome(verdict_all(holds), ev, expl)
+    return _Outcome(verdict_all(holds), ev)
 
 
 # --------------------------------------------------------------------------- illustration
@@ -1184,9 +1099,7 @@ def _check_illus_positive_stuck(data: _Data) -> _Outcome:
     holds = [run.outcome == "stuck", to_nominal < to_true]
     ev = (f"positive: {run.outcome} after {run.duration:.2f} s, ending {1000 * to_nominal:.1f} "
           f"mm from the nominal and {1000 * to_true:.1f} mm from the true target")
-    expl = ("The positive policy does not stall at the nominal target here: the human's "
-            "input wins before conf_in approaches 1.")
-    return _Outcome(verdict_all(holds), ev, expl,
+    return _Outcome(verdict_all(holds), ev, "",
                     {"outcome": run.outcome, "to_nominal_m": to_nominal, "to_true_m": to_true})
 
 
@@ -1204,22 +1117,9 @@ def _check_illus_times(data: _Data) -> _Outcome:
     ev = (f"negative {neg.outcome} in {neg.duration:.2f} s, bell {bell.outcome} in "
           f"{bell.duration:.2f} s (paper: 8.1 s and 8.8 s); {_count(holds)} checks hold")
     start_d = float(np.linalg.norm(illus.nominal))
-    a_neg0 = float(neg.steps["alpha"][0])
-    if a_neg0 == 0.0:
-        start = (f"The nominal target is {1000 * start_d:.0f} mm from the start, beyond D "
-                 "(0.2 m by default, the largest D that gives the positive and bell-shaped "
-                 "policies alpha = 0 at the start, as the paper's Fig. 15b shows), so the "
-                 "negative policy also starts with alpha = 0 and gets no head start; ")
-    else:
-        start = (f"D exceeds the start distance to the nominal target ({1000 * start_d:.0f} "
-                 f"mm), so the negative policy acts from the start (alpha {a_neg0:.2f}), and "
-                 "so do the others; ")
-    expl = (start + "inside D the negative alpha (conf_au) and the bell-shaped one "
-            "(conf_in x conf_au) both follow the robot's straight path, and their times "
-            f"differ by {abs(tn - tb) if math.isfinite(tn - tb) else math.nan:.2f} s. A' was "
-            "chosen so that this approach takes about 8-9 s with the defaults, so the "
-            "absolute times are a calibration, not a test.")
-    return _Outcome(verdict_all(holds), ev, expl, {"negative_s": tn, "bell_s": tb})
+    ev += (f"; the robot's target is {1000 * start_d:.1f} mm from the start, negative alpha "
+           f"{float(neg.steps['alpha'][0]):.3f} there")
+    return _Outcome(verdict_all(holds), ev, "", {"negative_s": tn, "bell_s": tb})
 
 
 def _check_illus_start(data: _Data) -> _Outcome:
@@ -1233,31 +1133,11 @@ def _check_illus_start(data: _Data) -> _Outcome:
     holds = [a_pos == 0.0, a_bell == 0.0, h_neg >= NEAR_ONE, abs(f_neg - 0.5) <= AROUND]
     ev = (f"at the start: alpha positive {a_pos:.3f}, bell {a_bell:.3f}; negative "
           f"H {h_neg:.3f} (paper: near 1), F {f_neg:.3f} (paper: about 0.5)")
-    start_d = float(np.linalg.norm(illus.nominal))
-    a_neg0 = float(runs["negative"].steps["alpha"][0])
-    if a_neg0 == 0.0:
-        start = (f"At the start the nominal target is {1000 * start_d:.0f} mm away, beyond D "
-                 "(0.2 m by default), so every policy (the negative one too) gives alpha = 0: "
-                 "the robot does not act, H = 0 and F = 1. The paper's negative policy acting "
-                 "at the start needs D above the start distance, which would also make the "
-                 "positive and bell-shaped alphas positive there, against the same figure. ")
-    else:
-        start = (f"D exceeds the start distance to the nominal target ({1000 * start_d:.0f} "
-                 f"mm), so the positive and bell-shaped policies also act at the start (alpha "
-                 f"{a_pos:.2f} and {a_bell:.2f}), against the paper's figure. ")
-    expl = (start + "Even with the robot in full control at the start, F = cos(x_t, m_t) "
-            "with m_t = y_t would be cos(Theta -/+ the offset's angle), "
-            f"{_cos_pair(illus.Theta_deg, illus.offset)} for Theta = mu_theta, not 0.5 (which "
-            "needs a 60 degree angle between the inputs).")
-    return _Outcome(verdict_all(holds), ev, expl,
+    ev += (f"; negative alpha {float(runs['negative'].steps['alpha'][0]):.3f}, the robot's "
+           f"target {1000 * float(np.linalg.norm(illus.nominal)):.1f} mm from the start")
+    return _Outcome(verdict_all(holds), ev, "",
                     {"alpha_positive": a_pos, "alpha_bell": a_bell, "H_negative": h_neg,
                      "F_negative": f_neg})
-
-
-def _cos_pair(theta_deg: float, offset: float) -> str:
-    off = math.atan2(offset, 0.2)
-    lo, hi = sorted(math.cos(math.radians(theta_deg) + s * off) for s in (1.0, -1.0))
-    return f"{lo:.2f}-{hi:.2f}"
 
 
 def _check_illus_friendliness_gap(data: _Data) -> _Outcome:
@@ -1270,10 +1150,7 @@ def _check_illus_friendliness_gap(data: _Data) -> _Outcome:
     holds = [abs(gap - 0.1) <= 0.05]
     ev = (f"mean friendliness bell {float(np.mean(bell.F)):.3f}, negative "
           f"{float(np.mean(neg.F)):.3f}: difference {gap:+.3f} (paper: 0.1, within 0.05)")
-    expl = ("Our negative policy starts with alpha = 0 (the nominal target is beyond D at "
-            "the start, see illus-start-step), so it overrides the human for fewer steps "
-            "than the paper's and its friendliness is close to the bell-shaped policy's.")
-    return _Outcome(verdict_all(holds), ev, expl, {"gap": gap})
+    return _Outcome(verdict_all(holds), ev, "", {"gap": gap})
 
 
 # --------------------------------------------------------------------------- the list
@@ -1544,7 +1421,12 @@ def finding_ids() -> list[str]:
 
 def evaluate_findings(metrics: pd.DataFrame, compare: CompareResult,
                       illustration: Illustration | None,
-                      findings: Sequence[Finding] = FINDINGS) -> list[FindingResult]:
-    """Evaluate every finding on one table, its compare result and the illustration."""
-    data = _Data(metrics, compare, illustration)
+                      findings: Sequence[Finding] = FINDINGS,
+                      config: Config | None = None) -> list[FindingResult]:
+    """Evaluate every finding on one table, its compare result and the illustration.
+
+    `config` gives the run's stuck window and success radius (the untestable
+    checks); default the documented defaults.
+    """
+    data = _Data(metrics, compare, illustration, config)
     return [f._result(data) for f in findings]

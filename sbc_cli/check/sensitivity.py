@@ -1,8 +1,9 @@
 """`sensitivity()`: which findings survive when each key parameter moves.
 
 For each parameter of `default_variants` (D, E, Gamma, A', mu_theta, the
-success radius, the stuck window, the time limit, and the sigma-estimate
-reading) the config is changed by a stated amount, a reduced sweep is run
+success radius, the time limit and the sigma-estimate reading moved by a
+stated amount; the stuck window set to each of `STUCK_WINDOWS`) the config is
+changed, a reduced sweep is run
 (by default intent L0/L2/L5 x autonomy L0/L2/L5, `DEFAULT_SETS` sets) with
 the same seed as the baseline, and every finding is re-evaluated exactly as
 `sbc check` does. A finding survives a variant when its verdict equals the
@@ -41,6 +42,8 @@ QUICK_SETS = 1
 DEFAULT_INTENT_LEVELS: tuple[int, ...] = (0, 2, 5)
 DEFAULT_AUTONOMY_LEVELS: tuple[int, ...] = (0, 2, 5)
 BASELINE = "baseline"
+STUCK_WINDOWS: tuple[float, ...] = (1.0, 2.0, 3.0, 5.0, 7.0, 10.0)
+"""Stuck windows (s) of the study: the paper's was "longer than necessary" (docs/world.md)."""
 
 
 @dataclass(frozen=True)
@@ -75,8 +78,10 @@ def default_variants(config: Config) -> list[Variant]:
     """The study's variants: ±25 % for the continuous parameters, the alternative reading.
 
     D moves with E = D^2 / 0.8 (the documented rule that keeps a = 0.2 at sigma_n = 0;
-    E = 0.05 is invalid for D = 0.25 m, where E must exceed D^2). E moves +25 % and
-    -15 %: -25 % (0.0375) would be below D^2 = 0.04 and break CIIU7 (a <= 0).
+    E = 0.05 is invalid for D = 0.25 m, where E must exceed D^2). E, an open choice,
+    moves -15 %, +25 % and +100 %: -25 % (0.0375) would be below D^2 = 0.04 and break
+    CIIU7 (a <= 0). The stuck window takes each value of `STUCK_WINDOWS` other than
+    the baseline's.
     """
     m, h, t = config.model, config.human, config.trial
     out: list[Variant] = []
@@ -86,7 +91,7 @@ def default_variants(config: Config) -> list[Variant]:
         out.append(Variant(f"D{_pct(m.D, f).replace(' ', '')}", "D",
                            f"D = {D:g} m ({_pct(m.D, f)}), E = D^2/0.8 = {E:g}",
                            {"model": {"D": D, "E": E}}))
-    for f in (0.85, 1.25):
+    for f in (0.85, 1.25, 2.0):
         E = round(m.E * f, 6)
         out.append(Variant(f"E{_pct(m.E, f).replace(' ', '')}", "E",
                            f"E = {E:g} ({_pct(m.E, f)})", {"model": {"E": E}}))
@@ -104,8 +109,12 @@ def default_variants(config: Config) -> list[Variant]:
         out.append(Variant(f"mu_theta{_pct(h.mu_theta_deg, f).replace(' ', '')}", "mu_theta",
                            f"mu_theta = {v:g} deg ({_pct(h.mu_theta_deg, f)})",
                            {"human": {"mu_theta_deg": v}}))
+    for w in STUCK_WINDOWS:
+        if w != t.stuck_window:
+            out.append(Variant(f"stuck_window={w:g}s", "stuck window",
+                               f"stuck window = {w:g} s (baseline {t.stuck_window:g} s)",
+                               {"trial": {"stuck_window": w}}))
     for key, label, unit, scale in (("success_radius", "success radius", "cm", 100.0),
-                                    ("stuck_window", "stuck window", "s", 1.0),
                                     ("time_limit", "time limit", "s", 1.0)):
         base = float(getattr(t, key))
         for f in (0.75, 1.25):

@@ -73,11 +73,9 @@ def reproduce_command(out: Path, sets: int | None, quick: bool, jobs: int | None
                        log=lambda msg: warn(msg))
     for path, reason in result.skipped:
         warn(f"skipped {path}: {reason}")
-    c = result.check.counts
     click.echo(f"reproduced into {out} in {result.elapsed_s:.0f} s: {len(result.table)} "
                f"approaches, {len(result.check.conditions)} conditions, {result.sets} set(s)")
-    click.echo(f"  findings: {c['yes']} yes, {c['partly']} partly, {c['no']} no, "
-               f"{c['n/a']} n/a (details: {out / 'findings.txt'})")
+    click.echo(f"  findings: {result.check.counts_text()} (details: {out / 'findings.txt'})")
     click.echo(f"  report:   {result.report}")
     code = EXIT_PARTIAL if result.skipped else EXIT_OK
     if code:

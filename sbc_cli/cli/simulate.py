@@ -132,6 +132,11 @@ def simulate_command(out: Path, sets: int, seed: int, jobs: int | None, policies
                f"{summary['bytes_per_approach'] / 1024:.1f} KiB per approach")
     for policy, rate in summary["success_rate"].items():
         click.echo(f"  {policy:>10}: success {100 * rate:5.1f} %")
+    tr = summary["tracking"]
+    if tr["steps"]:
+        click.echo(f"  tracking |dtip - m dt| over {tr['steps']} steps: "
+                   f"p50 {1e3 * tr['p50_m']:.4f} mm, p99 {1e3 * tr['p99_m']:.4f} mm, "
+                   f"max {1e3 * tr['max_m']:.4f} mm ({config.trial.mode} mode)")
     cal = summary["calibration"]
     click.echo("  sigma_n (m): " + ", ".join(f"{v:.4f}" for v in cal["sigma_n"]))
     click.echo("  sigma_a (m): " + ", ".join(f"{v:.4f}" for v in cal["sigma_a"]))

@@ -338,7 +338,7 @@ def answer_questionnaire(config: Config, model: ParticipantModel, trial: Synthet
                          for first, _, _, _ in rec.approaches])) / pace
     rel = float(np.mean(times)) / own if times else 2.0
     F = float(np.mean(friendliness(rec.x, (1 - rec.alpha)[:, None] * rec.x
-                                   + rec.alpha[:, None] * rec.y, config.metrics.zero_tol)))
+                                   + rec.alpha[:, None] * rec.y, config.metrics.zero_speed)))
     sat = model.w_success * (rate - 0.5) + model.w_time * (1 - rel) + \
         model.w_friend * (F - 0.5) + bias
     lo, hi = ex.likert_min, ex.likert_max

@@ -110,6 +110,9 @@ class Session:
     """Completion time from the approach events (`ApproachInfo.duration`) instead of the tip."""
     success_outcomes: tuple[str, ...] = ("success",)
     """Event outcomes that count as success when `event_outcome` (lower case)."""
+    nominal_id: Array | None = None
+    """Per step, the bolt the robot believes in (sbc logs; -1 where a step does not say);
+    None when the format has no such field."""
 
     @property
     def n_steps(self) -> int:
@@ -221,7 +224,7 @@ class _LinearReader(NonSeekingReader):
 
 # Field order of the flat per-step row; vectors are (x, y, z).
 _STEP_COLUMNS = (
-    "t", "alpha", "true_id",
+    "t", "alpha", "true_id", "nominal_id",
     "tip.x", "tip.y", "tip.z", "x.x", "x.y", "x.z", "y.x", "y.y", "y.z",
     "m.x", "m.y", "m.z", "true.x", "true.y", "true.z",
     "nominal.x", "nominal.y", "nominal.z",
@@ -261,7 +264,7 @@ def read_sbc_session(src: McapSource) -> Session:
             if topic == STEP_TOPIC:
                 tip, x, y, m, tr, nom = d["tip"], d["x"], d["y"], d["m"], d["true"], d["nominal"]
                 append_row((
-                    d["t"], d["alpha"], d["true_id"],
+                    d["t"], d["alpha"], d["true_id"], d.get("nominal_id", -1),
                     tip["x"], tip["y"], tip["z"], x["x"], x["y"], x["z"],
                     y["x"], y["y"], y["z"], m["x"], m["y"], m["z"],
                     tr["x"], tr["y"], tr["z"], nom["x"], nom["y"], nom["z"],
@@ -289,9 +292,9 @@ def read_sbc_session(src: McapSource) -> Session:
         raise src.fail(f"infinite value in {STEP_TOPIC}")
     return Session(
         path=src.path, metadata=meta,
-        t=arr[:, 0], alpha=arr[:, 1], true_id=arr[:, 2],
-        tip=arr[:, 3:6], x=arr[:, 6:9], y=arr[:, 9:12], m=arr[:, 12:15],
-        true=arr[:, 15:18], nominal=arr[:, 18:21],
+        t=arr[:, 0], alpha=arr[:, 1], true_id=arr[:, 2], nominal_id=arr[:, 3],
+        tip=arr[:, 4:7], x=arr[:, 7:10], y=arr[:, 10:13], m=arr[:, 13:16],
+        true=arr[:, 16:19], nominal=arr[:, 19:22],
         segment=np.asarray(segment, dtype=np.int64), approaches=approaches,
     )
 

@@ -88,6 +88,15 @@ APPROACH_SCHEMA: dict[str, Any] = {
                            "n_steps, success, completion_time, helpfulness, friendliness, "
                            "outcome_agrees as the simulating process measured them",
         },
+        "nominal_id": {"type": "integer",
+                       "description": "end only: the bolt the robot believed in at the last step"},
+        "to_nominal": {"type": "number", "description": "end only: distance (m) from the tip "
+                       "to the robot's target (perceived position of nominal_id) at the last "
+                       "step: where the tip stalled"},
+        "to_true": {"type": "number",
+                    "description": "end only: distance (m) from the tip to the true bolt"},
+        "last_progress_t": {"type": "number", "description": "end only: t (s) of the last "
+                            "step that made progress toward the true bolt"},
     },
     "required": ["approach", "event", "bolt", "t", "true"],
 }

@@ -37,7 +37,7 @@ from sbc_cli.logs.reader import (
 )
 from sbc_cli.logs.schema import SESSION_METADATA
 from sbc_cli.logs.sessions import SessionTables, apply_labels
-from sbc_cli.metrics.measures import friendliness, helpfulness
+from sbc_cli.metrics.measures import step_measures
 
 __all__ = [
     "APPROACH_COLUMNS",
@@ -57,7 +57,7 @@ APPROACH_COLUMNS: tuple[str, ...] = (
     "set", "participant", "condition", "trial", "trial_order", "session_kind", "bolt",
     "approach", "n_steps", "success", "completion_time", "helpfulness", "friendliness",
     "sim_outcome", "outcome_agrees", "derived", "measures", "measures_note", "seed",
-    "config_digest",
+    "config_digest", "wrong_target_s", "wrong_closest_m", "wrong_reached_s",
 )
 """The per-approach column set (docs/metrics.md), in this order."""
 
@@ -73,7 +73,7 @@ STEP_COLUMNS: tuple[str, ...] = (
 _INT_COLUMNS = ("intent_level", "autonomy_level", "set", "trial", "trial_order", "bolt",
                 "approach", "n_steps", "seed")
 _FLOAT_COLUMNS = ("intent_tau_s", "autonomy_offset_m", "completion_time", "helpfulness",
-                  "friendliness")
+                  "friendliness", "wrong_target_s", "wrong_closest_m", "wrong_reached_s")
 _STR_COLUMNS = ("source", "policy", "participant", "condition", "session_kind", "sim_outcome",
                 "derived", "measures", "measures_note", "config_digest")
 MEASURES: tuple[str, ...] = ("success", "completion_time", "helpfulness", "friendliness")
@@ -209,7 +209,7 @@ def _meta_value(meta: dict[str, str], key: str, kind: type, path: Path) -> Any:
 def session_metrics(session: Session, config: Config, per_step: bool = False
                     ) -> tuple[list[dict[str, Any]], pd.DataFrame | None]:
     """Per-approach rows (dicts keyed by `APPROACH_COLUMNS`) and optionally the step table."""
-    tol = config.metrics.zero_tol
+    mc = config.metrics
     meta, path = session.metadata, session.path
     radius = _meta_value(meta, "success_radius", float, path)
     if radius is None:
@@ -238,10 +238,12 @@ def session_metrics(session: Session, config: Config, per_step: bool = False
 
     v_cT = session.true - session.tip
     nan = np.full(session.n_steps, math.nan)
-    H = nan if "helpfulness" in session.unsupported else \
-        helpfulness(session.alpha, session.y, v_cT, tol)
-    F = nan if "friendliness" in session.unsupported else \
-        friendliness(session.x, session.m, tol)
+    H, F = step_measures(session.alpha, session.x, session.y, session.m, v_cT, mc.zero_speed,
+                         mc.zero_distance)
+    if "helpfulness" in session.unsupported:
+        H = nan
+    if "friendliness" in session.unsupported:
+        F = nan
     dist = np.sqrt(np.einsum("ij,ij->i", v_cT, v_cT))
     inside = dist <= radius
     seg = segment_steps(session.segment, session.true, session.has_events,
@@ -280,6 +282,7 @@ def session_metrics(session: Session, config: Config, per_step: bool = False
             "friendliness": float(F[idx].mean()) if n else math.nan,
             "sim_outcome": outcome,
             "outcome_agrees": (tip_success == (outcome == "success")) if outcome else None,
+            **_wrong_target(session, idx, t0, radius),
         })
         if n == 0 and info is not None and info.summary:
             rows[-1].update(_from_summary(info.summary, base["derived"]))
@@ -304,7 +307,7 @@ def session_metrics(session: Session, config: Config, per_step: bool = False
 
 
 SUMMARY_KEYS = ("n_steps", "success", "completion_time", "helpfulness", "friendliness",
-                "outcome_agrees")
+                "outcome_agrees", "wrong_target_s", "wrong_closest_m", "wrong_reached_s")
 """The measures an end event's `summary` carries for an approach logged without its steps."""
 
 
@@ -322,8 +325,7 @@ def _from_summary(summary: dict[str, Any], derived: str) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for k in SUMMARY_KEYS:
         v = summary.get(k)
-        out[k] = (math.nan if v is None else float(v)) if k in ("completion_time", "helpfulness",
-                                                                 "friendliness") else v
+        out[k] = (math.nan if v is None else float(v)) if k in _FLOAT_COLUMNS else v
     out["derived"] = ",".join(d for d in (derived, "summary") if d)
     return out
 
@@ -354,6 +356,30 @@ def _outcome(session: Session, info: ApproachInfo | None, tip_success: bool, tip
     return True, ctime
 
 
+def _wrong_target(session: Session, idx: np.ndarray, t0: float, radius: float
+                  ) -> dict[str, float]:
+    """The wrong-target period of one approach: how long, how close the tip came, when it arrived.
+
+    The period is the steps whose nominal bolt is not the true one (sbc logs
+    record both ids); `wrong_reached_s` is the first of them with the tip
+    within the success radius of the robot's target. All NaN when the log
+    has no nominal ids; `wrong_target_s` = 0 and the others NaN when the
+    approach has no such step.
+    """
+    nan = {"wrong_target_s": math.nan, "wrong_closest_m": math.nan, "wrong_reached_s": math.nan}
+    if session.nominal_id is None or idx.size == 0 or (session.nominal_id[idx] < 0).any():
+        return nan
+    wrong = idx[session.nominal_id[idx] != session.true_id[idx]]
+    if wrong.size == 0:
+        return {**nan, "wrong_target_s": 0.0}
+    dt = float(np.median(np.diff(session.t[idx]))) if idx.size > 1 else 0.0
+    gap = session.nominal[wrong] - session.tip[wrong]
+    d = np.sqrt(np.einsum("ij,ij->i", gap, gap))
+    near = wrong[d <= radius]
+    return {"wrong_target_s": wrong.size * dt, "wrong_closest_m": float(d.min()),
+            "wrong_reached_s": float(session.t[near[0]]) - t0 if near.size else math.nan}
+
+
 def _empty_steps() -> pd.DataFrame:
     df = pd.DataFrame({c: pd.Series(dtype="float64") for c in STEP_COLUMNS})
     df["source"] = df["source"].astype(object)
@@ -381,7 +407,7 @@ def _mean(s: pd.Series) -> float | None:
 
 
 def _summary(df: pd.DataFrame, n_inputs: int, n_processed: int, n_steps: int,
-             skipped: list[tuple[Path, str]], derived: dict[str, int], tol: float
+             skipped: list[tuple[Path, str]], derived: dict[str, int], metrics: Any
              ) -> dict[str, Any]:
     compared = df["outcome_agrees"].notna()
 
@@ -406,7 +432,8 @@ def _summary(df: pd.DataFrame, n_inputs: int, n_processed: int, n_steps: int,
         "outcomes_agree": int(df.loc[compared, "outcome_agrees"].astype(bool).sum()),
         "derived": dict(sorted(derived.items())),
         "by_policy": {str(p): block(g) for p, g in df.groupby("policy", sort=True)},
-        "zero_tol": tol,
+        "zero_speed": metrics.zero_speed,
+        "zero_distance": metrics.zero_distance,
         "skipped_files": [{"file": str(p), "reason": r} for p, r in skipped],
     }
 
@@ -418,7 +445,8 @@ def compute_metrics(inputs: list[Path], config: Config, mapping: Mapping | None 
 
     Args:
         inputs: files and folders (searched recursively for `*.mcap`).
-        config: supplies `metrics.zero_tol` and the fallback `trial.success_radius`.
+        config: supplies `metrics.zero_speed`, `metrics.zero_distance` and the fallback
+            `trial.success_radius`.
         mapping: how to read MCAP files that are not sbc logs; None reads sbc logs only.
         per_step: also return the per-step table (collected in memory).
         step_sink: instead of collecting it, hand each file's step table to this
@@ -443,7 +471,7 @@ def compute_metrics(inputs: list[Path], config: Config, mapping: Mapping | None 
             file_rows, file_steps = session_metrics(session, config, want_steps)
             if "mapping" in session.metadata or session.metadata.get("source") == "sbc teleop":
                 session.warnings.extend(plausibility_warnings(
-                    session, config.plausibility, config.metrics.zero_tol))
+                    session, config.plausibility, config.metrics.zero_speed))
         except LogReadError as e:
             skipped.append((path, e.problem))
             continue
@@ -470,7 +498,7 @@ def compute_metrics(inputs: list[Path], config: Config, mapping: Mapping | None 
     steps_df = None
     if per_step and step_sink is None:
         steps_df = pd.concat(steps, ignore_index=True) if steps else _empty_steps()
-    summary = _summary(df, n_inputs, processed, n_steps, skipped, derived, config.metrics.zero_tol)
+    summary = _summary(df, n_inputs, processed, n_steps, skipped, derived, config.metrics)
     summary["partial_files"] = partial
     summary["warnings"] = [{"file": str(p), "warning": w} for p, w in warnings]
     return MetricsResult(df, steps_df, skipped, summary, warnings)

@@ -1,4 +1,4 @@
-"""The arbitration model of SPEC §1: the two confidences and the blending.
+"""The arbitration model of docs/model.md §1: the two confidences and the blending.
 
 The three policies built from them live in `sbc_cli.model.policies`.
 
@@ -41,7 +41,7 @@ def conf_in(d: ArrayLike, sigma_n: ArrayLike, D: float, E: float) -> FloatArray:
 
 
 def conf_au(d: ArrayLike, sigma_a: ArrayLike, D: float, gamma: float) -> FloatArray:
-    """Autonomy confidence, paper eq. CAU11-CAU12 in SPEC §1's unit-safe form.
+    """Autonomy confidence, paper eq. CAU11-CAU12 in docs/model.md §1's unit-safe form.
 
     conf_au(d) = erf(d * erfinv(gamma) / sigma_a) for d <= D, so that
     conf_au(sigma_a) = gamma. sigma_a = 0 is a perfect robot (1 for d > 0);

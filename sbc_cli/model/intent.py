@@ -1,4 +1,4 @@
-"""Intent inference of SPEC §3: eye modality, hand modality and their fusion.
+"""Intent inference of docs/model.md §3: eye modality, hand modality and their fusion.
 
 This module owns the framework's front end: the gaze features and the
 eye-modality posterior p(T|E) (paper eq. IIEM), the maximum-entropy
@@ -44,7 +44,7 @@ IntArray = NDArray[np.int64]
 
 HAND_BETA = 50.0
 """Rationality of the hand model (1/m). Our choice: one e-fold per 2 cm of
-detour. Reaching a bolt's neighbour (8 cm spacing, SPEC §4 scene) *through*
+detour. Reaching a bolt's neighbour (8 cm spacing, docs/model.md §4 scene) *through*
 the bolt costs about 7 cm of detour, a likelihood ratio of e^-3.5 ~ 0.03,
 while the ~0.5 cm excess path of the simulated human's curved approach
 (SS2, mu_theta = 20 deg) costs only e^-0.25 for the true target."""

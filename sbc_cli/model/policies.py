@@ -40,7 +40,7 @@ __all__ = [
 
 @dataclass(frozen=True)
 class Estimates:
-    """The robot's uncertainty estimates (SPEC §2), standard deviations in metres."""
+    """The robot's uncertainty estimates (docs/model.md §2), standard deviations in metres."""
 
     sigma_n: float
     sigma_a: float
@@ -50,12 +50,12 @@ Policy = Callable[[NDArray[np.float64], Estimates, ModelConfig], ArrayLike]
 
 
 def positive(d: NDArray[np.float64], est: Estimates, model: ModelConfig) -> NDArray[np.float64]:
-    """Positive policy (SPEC §1): alpha = conf_in(d)."""
+    """Positive policy (docs/model.md §1): alpha = conf_in(d)."""
     return conf_in(d, est.sigma_n, model.D, model.E)
 
 
 def negative(d: NDArray[np.float64], est: Estimates, model: ModelConfig) -> NDArray[np.float64]:
-    """Negative policy (SPEC §1): alpha = conf_au(d)."""
+    """Negative policy (docs/model.md §1): alpha = conf_au(d)."""
     return conf_au(d, est.sigma_a, model.D, model.gamma)
 
 

@@ -1,4 +1,4 @@
-"""Uncertainty functions of SPEC §2 (CIIU4, CAU8, CAU10).
+"""Uncertainty functions of docs/model.md §2 (CIIU4, CAU8, CAU10).
 
 Pure functions; estimating sigma_n and sigma_a from a calibration run is the
 simulator's job (`sbc_cli.sim.calibration`), not this module's.

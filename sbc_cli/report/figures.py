@@ -1,4 +1,4 @@
-"""The paper's figures, each computed from data or from the model (SPEC §6).
+"""The paper's figures, each computed from data or from the model (docs/model.md §6).
 
 One function per figure, each returning a `matplotlib.figure.Figure`. The
 figures are built on the object-oriented API (`Figure`, rendered by the Agg
@@ -32,7 +32,6 @@ from matplotlib.transforms import blended_transform_factory
 from numpy.typing import NDArray
 
 from sbc_cli.config import Config
-from sbc_cli.metrics.measures import friendliness, helpfulness
 from sbc_cli.model.arbitration import conf_au, conf_in, intent_regulation
 from sbc_cli.model.intent import FusionDemo
 from sbc_cli.model.policies import (
@@ -376,8 +375,8 @@ def fig4_alpha(config: Config) -> Figure:
 
 
 def fig6_step(illustration: Illustration, policy: str = REFERENCE_POLICY,
-              distance: float = 0.110, tol: float = 1e-9) -> dict[str, Any]:
-    """The step Fig. 6 draws and its measures, computed by `sbc_cli.metrics.measures`.
+              distance: float = 0.110) -> dict[str, Any]:
+    """The step Fig. 6 draws and its measures (the illustration's own H_t and F_t).
 
     Returns a dict with the step index, tip, x, y, m, v_cT, alpha, the true
     and nominal targets, and H and F of that step.
@@ -393,8 +392,8 @@ def fig6_step(illustration: Illustration, policy: str = REFERENCE_POLICY,
         "policy": policy, "index": i, "t": float(s["t"][i]), "tip": tip, "x": x, "y": y, "m": m,
         "v_cT": v, "alpha": alpha, "true": illustration.target,
         "nominal": np.asarray(s["nominal"][i], dtype=float),
-        "H": float(helpfulness(np.array([alpha]), y[None, :], v[None, :], tol)[0]),
-        "F": float(friendliness(x[None, :], m[None, :], tol)[0]),
+        "H": float(run.H[i]),
+        "F": float(run.F[i]),
         "distance": float(np.linalg.norm(v)),
     }
 
@@ -410,7 +409,7 @@ def _arrow(ax: Axes, start: FloatArray, vec: FloatArray, color: str, label: str 
 
 
 def fig6_vectors(illustration: Illustration, policy: str = REFERENCE_POLICY,
-                 distance: float = 0.110, tol: float = 1e-9) -> Figure:
+                 distance: float = 0.110) -> Figure:
     """The vectors of one step and its helpfulness and friendliness (paper Fig. 6).
 
     The step is taken from the policy illustration's run of `policy`, the
@@ -418,7 +417,7 @@ def fig6_vectors(illustration: Illustration, policy: str = REFERENCE_POLICY,
     common scale (the human speed maps to 60 % of |v_cT|), v_cT to its true
     length, and proj_y v_cT is y's projection on v_cT.
     """
-    st = fig6_step(illustration, policy, distance, tol)
+    st = fig6_step(illustration, policy, distance)
     mm = 1000.0
     c = st["tip"][:2] * mm
     v = st["v_cT"][:2] * mm

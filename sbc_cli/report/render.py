@@ -1,4 +1,4 @@
-"""`render_report`: one self-contained HTML report of a run (SPEC §6).
+"""`render_report`: one self-contained HTML report of a run (docs/model.md §6).
 
 It gathers the data (a run folder's manifest and its metrics table or logs,
 or metrics tables and logs named directly), runs `sbc_cli.stats.compare`,
@@ -655,7 +655,7 @@ def render_report(inputs: list[Path], out: Path, config: Config | None = None,
         lambda: figs.fig2_conf_in(config, sig_n, n_labels), failures))
     model.append(_figure(
         "fig3", "Fig. 3", "Autonomy confidence for several sigma_a",
-        "conf_au(d) = erf(d erfinv(\u0393)/sigma_a) (CAU11-12 in SPEC \u00a71's unit-safe "
+        "conf_au(d) = erf(d erfinv(\u0393)/sigma_a) (CAU11-12 in docs/model.md \u00a71's unit-safe "
         f"form) for {sig_a_src}, and an extremely large sigma_a (M). Within sigma_a of the "
         f"target the confidence is below \u0393 = {config.model.gamma:g} (dots mark "
         "conf_au(sigma_a) = \u0393).",
@@ -687,7 +687,7 @@ def render_report(inputs: list[Path], out: Path, config: Config | None = None,
     except Exception as e:
         failures.append(f"the policy illustration (Figs. 6, 15) could not be run: {e}")
     if illus is not None and REFERENCE_POLICY in illus.runs:
-        st = figs.fig6_step(illus, tol=config.metrics.zero_tol)
+        st = figs.fig6_step(illus)
         model.append(_figure(
             "fig6", "Fig. 6", "Helpfulness and friendliness of one step",
             "The vectors of one control step of the bell-shaped policy in the policy "
@@ -699,7 +699,7 @@ def render_report(inputs: list[Path], out: Path, config: Config | None = None,
             f"Step {st['index']} (t = {st['t']:.2f} s) of run_illustration with config "
             f"{digest}; no run data.",
             f"Vector diagram at one step: H = {st['H']:.3f}, F = {st['F']:.3f}.",
-            lambda: figs.fig6_vectors(illus, tol=config.metrics.zero_tol), failures))
+            lambda: figs.fig6_vectors(illus), failures))
 
     def scene_image() -> Figure:
         from sbc_cli.scene.mico import MicoScene
@@ -850,7 +850,8 @@ def render_report(inputs: list[Path], out: Path, config: Config | None = None,
         items=missing, notes=[scope]))
     all_sections.append(ReportSection(
         id="model", title="The arbitration model",
-        paragraphs=["Figures computed from the model of SPEC \u00a71\u20133 (no run data)."],
+        paragraphs=["Figures computed from the model of docs/model.md \u00a71\u20133 "
+                    "(no run data)."],
         figures=[f for f in model if f is not None and f.id != "fig7a"]))
     scene_figs = [f for f in model if f is not None and f.id == "fig7a"]
     if scene_figs:

@@ -1,4 +1,4 @@
-"""The headless PyBullet scene of the simulations (SPEC §4, §9).
+"""The headless PyBullet scene of the simulations (docs/model.md §4, §9).
 
 `urdf` describes the Kinova MICO arm with a screwdriver as URDF text of
 primitive shapes and gives its independent DH kinematics; `mico` holds the

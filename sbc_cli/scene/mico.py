@@ -1,9 +1,9 @@
 """The headless PyBullet scene: a MICO arm with a screwdriver over six bolts.
 
-This module owns the bolt layout of SPEC §4, one PyBullet physics client per
+This module owns the bolt layout of docs/model.md §4, one PyBullet physics client per
 `MicoScene` (always DIRECT, never a GUI, so several scenes can live in one
 process), the 20 Hz tool-tip control step (IK with the tool pointing down,
-clamped to the joint and joint-speed limits of SPEC §9) and the TinyRenderer
+clamped to the joint and joint-speed limits of docs/model.md §9) and the TinyRenderer
 picture of the scene (the paper's Fig. 7a). It must not know about policies,
 trials or logs: the simulator decides where the tip should go, this module
 only moves it there as the arm can.

@@ -1,6 +1,6 @@
 """The Kinova MICO 6-DOF arm as URDF text of primitive shapes, and its DH kinematics.
 
-This module owns the arm's description: the joint chain of SPEC §9 (origins,
+This module owns the arm's description: the joint chain of docs/model.md §9 (origins,
 axes, limits, masses), capsule-like cylinder geometry between the joints, a
 fixed end-effector frame and a fixed screwdriver whose tip frame is the point
 that approaches the bolt heads. `dh_forward` is the same arm from Kinova's DH
@@ -32,7 +32,7 @@ __all__ = [
 
 _PI = math.pi
 
-# SPEC §9: joint origins (xyz, rpy) in the parent link frame; every axis is z.
+# docs/model.md §9: joint origins (xyz, rpy) in the parent link frame; every axis is z.
 _JOINTS: tuple[tuple[tuple[float, float, float], tuple[float, float, float]], ...] = (
     ((0.0, 0.0, 0.15675), (0.0, _PI, 0.0)),
     ((0.0, 0.0016, -0.11875), (-_PI / 2, 0.0, _PI)),
@@ -41,7 +41,7 @@ _JOINTS: tuple[tuple[tuple[float, float, float], tuple[float, float, float]], ..
     ((0.0, -0.03703, -0.06414), (_PI / 3, 0.0, _PI)),
     ((0.0, -0.03703, -0.06414), (_PI / 3, 0.0, _PI)),
 )
-# SPEC §9: the fixed end-effector frame in link 6.
+# docs/model.md §9: the fixed end-effector frame in link 6.
 _EE_ORIGIN: tuple[tuple[float, float, float], tuple[float, float, float]] = (
     (0.0, 0.0, -0.16),
     (_PI, 0.0, _PI / 2),
@@ -50,7 +50,7 @@ _EE_ORIGIN: tuple[tuple[float, float, float], tuple[float, float, float]] = (
 JOINT_NAMES: tuple[str, ...] = tuple(f"joint_{i}" for i in range(1, 7))
 """The six revolute joints, in chain order."""
 EE_LINK = "end_effector"
-"""Fixed end-effector frame (SPEC §9); its +z axis is the approach axis."""
+"""Fixed end-effector frame (docs/model.md §9); its +z axis is the approach axis."""
 TOOL_LINK = "screwdriver"
 """The screwdriver body, fixed at the end effector."""
 TIP_LINK = "tool_tip"
@@ -65,19 +65,19 @@ LINK_NAMES: tuple[str, ...] = (
 """Every link, root first, in URDF order."""
 
 _INF = math.inf
-# SPEC §9 limits; joints 1, 4, 5, 6 are continuous.
+# docs/model.md §9 limits; joints 1, 4, 5, 6 are continuous.
 JOINT_LOWER: tuple[float, ...] = (-_INF, 0.8727, 0.6109, -_INF, -_INF, -_INF)
-"""Lower position limits (rad), -inf for continuous joints (SPEC §9)."""
+"""Lower position limits (rad), -inf for continuous joints (docs/model.md §9)."""
 JOINT_UPPER: tuple[float, ...] = (_INF, 5.4105, 5.6723, _INF, _INF, _INF)
-"""Upper position limits (rad), +inf for continuous joints (SPEC §9)."""
+"""Upper position limits (rad), +inf for continuous joints (docs/model.md §9)."""
 JOINT_SPEED: tuple[float, ...] = (0.63, 0.63, 0.63, 0.84, 0.84, 0.84)
-"""Joint speed limits (rad/s), the MICO sheet via SPEC §9."""
+"""Joint speed limits (rad/s), the MICO sheet via docs/model.md §9."""
 # Our choice: about the MICO actuators' peak torques (large 30 N m for 1-3,
 # small 6.8 N m for 4-6), enough for position control against gravity.
 JOINT_EFFORT: tuple[float, ...] = (30.0, 30.0, 30.0, 6.8, 6.8, 6.8)
 """Joint torque limits (N m) used by dynamic-mode position control."""
 
-# SPEC §9 masses (kg); link 6 is the wrist-hand segment that carries the
+# docs/model.md §9 masses (kg); link 6 is the wrist-hand segment that carries the
 # two-finger hand. The end-effector frame, the screwdriver and its tip are
 # our choice (a 0.1 kg screwdriver; frames get a token 1 g so pybullet does
 # not default them to 1 kg).
@@ -237,7 +237,7 @@ def mico_urdf(tool_length: float) -> str:
     return "".join(parts)
 
 
-# Kinova "DH Parameters of Mico" v1.0.1 (SPEC §9), classic DH.
+# Kinova "DH Parameters of Mico" v1.0.1 (docs/model.md §9), classic DH.
 _D1, _D2, _D3, _D4, _D5, _D6, _E2 = 0.2755, 0.2900, 0.1233, 0.0741, 0.0741, 0.1600, 0.0070
 _AA = math.radians(30.0)  # half the 60-degree wrist angle
 _D4B = _D3 + math.sin(_AA) / math.sin(2 * _AA) * _D4

@@ -1,4 +1,4 @@
-"""The calibration run that gives the policies their sigma_n and sigma_a (SPEC §2).
+"""The calibration run that gives the policies their sigma_n and sigma_a (docs/model.md §2).
 
 The paper: "the variance is known by evaluating a modality's historic
 inference performance, which is mean of squared deviations from the inferred

@@ -1,4 +1,4 @@
-"""The experimental design of SPEC §4: conditions, sets, random streams, draws.
+"""The experimental design of docs/model.md §4: conditions, sets, random streams, draws.
 
 Every random number of a sweep comes from a stream derived from
 (seed, stream kind, intent level, autonomy level, set) with numpy's

@@ -1,4 +1,4 @@
-"""The batched trial loop: many approaches stepped in lockstep as arrays (SPEC §4).
+"""The batched trial loop: many approaches stepped in lockstep as arrays (docs/model.md §4).
 
 At each 20 Hz step every running approach reads its tip, gets the nominal
 target from its intent source, builds the human input (SS1-SS2, or a live
@@ -30,6 +30,7 @@ from sbc_cli.config import Config
 from sbc_cli.model.arbitration import blend, conf_au, conf_in
 from sbc_cli.model.policies import Estimates, Policy, evaluate_policy
 from sbc_cli.sim.inputs import human_inputs, robot_inputs
+from sbc_cli.sim.tracking import TrackingStats
 
 __all__ = ["Kinematics", "PointKinematics", "MoverKinematics", "ApproachSpec", "StepBatch",
            "StepSink", "Engine", "run_batch", "Outcome", "StepRecorder", "StepTable"]
@@ -120,11 +121,27 @@ StepSink = Callable[[StepBatch], None]
 
 @dataclass(frozen=True)
 class Outcome:
-    """How one approach ended."""
+    """How one approach ended, and where the tip was then.
+
+    `to_nominal` and `to_true` are the tip's distances (m) at the last step
+    to the robot's target (the perceived position of `nominal_id`, the bolt
+    it believed in) and to the true bolt: where a stuck approach stalled.
+    `last_progress_t` is the t (s) of the last step that made progress toward
+    the true bolt.
+    """
 
     outcome: str  # success | stuck | timeout
     duration: float  # t of the last step, s
     n_steps: int
+    nominal_id: int = -1
+    to_nominal: float = float("nan")
+    to_true: float = float("nan")
+    last_progress_t: float = 0.0
+
+    def end_record(self) -> dict[str, Any]:
+        """The stall fields of the approach-end event (docs/log-format.md)."""
+        return {"nominal_id": self.nominal_id, "to_nominal": self.to_nominal,
+                "to_true": self.to_true, "last_progress_t": self.last_progress_t}
 
 
 class Engine:
@@ -168,6 +185,8 @@ class Engine:
         self.prev_nid = np.full(n, -1, dtype=np.int64)
         self.running = np.arange(n, dtype=np.int64)
         self.outcomes: list[Outcome | None] = [None] * n
+        self._track_idx: list[IntArr] = []
+        self._track_err: list[Arr] = []
         self.i = 0
 
     @property
@@ -223,7 +242,7 @@ class Engine:
         y = robot_inputs(tip, npos, speed if robot_speed is None else robot_speed,
                          cfg.trial.rate_hz)
         d = np.sqrt(((tip - npos) ** 2).sum(axis=1))
-        # The two confidences are logged for every policy (SPEC §1).
+        # The two confidences are logged for every policy (docs/model.md §1).
         ci = conf_in(d, self.sigma_n[idx], model.D, model.E)
         ca = conf_au(d, self.sigma_a[idx], model.D, model.gamma)
         alpha = self._alpha(d, idx)
@@ -231,19 +250,23 @@ class Engine:
         rec = StepBatch(self.i, t, idx, tip, x, y, m, alpha, ci, ca, nid, npos,
                         self.true_id[idx], true, nid != self.prev_nid[idx])
         self.prev_nid[idx] = nid
-        ended = self._outcomes(t, idx, tip, true)
+        ended = self._outcomes(t, idx, tip, true, d, nid)
         rec.ended = idx[ended]
         if sink is not None:
             sink(rec)
         go = ~ended
         if go.any():
             moving = idx[go]
-            self.tip[moving] = self.kin.move(moving, tip[go] + m[go] * dt)
+            aim = tip[go] + m[go] * dt
+            self.tip[moving] = self.kin.move(moving, aim)
+            self._track_idx.append(moving)
+            self._track_err.append(np.sqrt(((self.tip[moving] - aim) ** 2).sum(axis=1)))
         self.running = idx[go]
         self.i += 1
         return rec
 
-    def _outcomes(self, t: float, idx: IntArr, tip: Arr, true: Arr) -> NDArray[np.bool_]:
+    def _outcomes(self, t: float, idx: IntArr, tip: Arr, true: Arr, d: Arr, nid: IntArr
+                  ) -> NDArray[np.bool_]:
         trial = self.config.trial
         b = np.sqrt(((tip - true) ** 2).sum(axis=1))
         success = b <= trial.success_radius
@@ -253,9 +276,25 @@ class Engine:
         stuck = ~success & ~progress & (t - self.last_progress[idx] >= trial.stuck_window)
         timeout = ~success & ~stuck & (t >= trial.time_limit)
         for name, hit in (("success", success), ("stuck", stuck), ("timeout", timeout)):
-            for k in idx[hit]:
-                self.outcomes[k] = Outcome(name, t, self.i + 1)
+            for r in np.flatnonzero(hit):
+                k = idx[r]
+                self.outcomes[k] = Outcome(name, t, self.i + 1, int(nid[r]), float(d[r]),
+                                           float(b[r]), float(self.last_progress[k]))
         return success | stuck | timeout
+
+    def tracking(self, approaches: Sequence[int] | None = None) -> TrackingStats:
+        """How closely the tips followed their commands: |tip_{i+1} - (tip_i + m_i dt)|.
+
+        Over the given approaches (rows of `specs`), default all.
+        """
+        stats = TrackingStats()
+        if not self._track_err:
+            return stats
+        idx, err = np.concatenate(self._track_idx), np.concatenate(self._track_err)
+        if approaches is not None:
+            err = err[np.isin(idx, np.asarray(approaches, dtype=np.int64))]
+        stats.add(err)
+        return stats
 
     def run(self, sink: StepSink | None = None) -> list[Outcome]:
         """Step until every approach has ended; their outcomes in spec order."""

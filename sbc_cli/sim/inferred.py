@@ -1,4 +1,4 @@
-"""`--intent-model inferred`: the nominal target from eye-hand inference (SPEC §3).
+"""`--intent-model inferred`: the nominal target from eye-hand inference (docs/model.md §3).
 
 Instead of the paper's injected wrong-target period, the robot runs the
 `IntentTracker` of `sbc_cli.model.intent` on synthesized gaze and on the

@@ -38,15 +38,17 @@ def human_inputs(tip: Vec, true_target: Vec, Theta: Vec, D: float, speed: float,
                  axis_hint: Vec) -> Vec:
     """Synthesized human inputs x'_t = R(theta_t) u_t A', paper eqs. SS1-SS2 (rows: approaches).
 
-    theta_t = Theta * b_t / D with b_t the distance to the true target; the
-    rotation axis is the part of the approach's fixed axis_hint perpendicular
-    to u_t (docs/simulation.md). Arrays (N, 3), Theta (N,); zero at the target.
+    theta_t = Theta * min(1, b_t / D) with b_t the distance to the true target:
+    Theta is the initial angle, never exceeded where b_t > D (docs/world.md);
+    the rotation axis is the part of the approach's fixed axis_hint
+    perpendicular to u_t (docs/simulation.md). Arrays (N, 3), Theta (N,);
+    zero at the target.
     """
     v = true_target - tip
     b = _norms(v)
     far = b > 1e-12
     u = v / np.where(far, b, 1.0)[:, None]
-    theta = Theta * b / D
+    theta = Theta * np.minimum(1.0, b / D)
     k = axis_hint - (axis_hint * u).sum(axis=1)[:, None] * u
     parallel = (k * k).sum(axis=1) < 1e-18
     if parallel.any():

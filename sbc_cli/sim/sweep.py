@@ -1,4 +1,4 @@
-"""`simulate()`: the sweep of SPEC §4 over conditions, sets and policies.
+"""`simulate()`: the sweep of docs/model.md §4 over conditions, sets and policies.
 
 A work unit is one (condition, set): it draws the set's initial condition
 once and runs every selected policy from it, writing one MCAP log per
@@ -30,6 +30,7 @@ from sbc_cli.model.policies import resolve_policy
 from sbc_cli.sim.approach import IntentSource
 from sbc_cli.sim.calibration import Calibration, calibrate
 from sbc_cli.sim.design import Condition, all_conditions
+from sbc_cli.sim.tracking import TrackingStats
 from sbc_cli.sim.unit import (
     KeepSteps,
     TrialRecord,
@@ -121,12 +122,17 @@ class SweepResult:
     def bytes_per_approach(self) -> float:
         """Log bytes written per approach (0 when nothing was written)."""
         return sum(t.size for t in self.trials) / self.n_approaches if self.n_approaches else 0.0
+    def tracking(self) -> TrackingStats:
+        """How closely the tip followed its commands over every written trial."""
+        return TrackingStats.combine(TrackingStats.from_dict(t.tracking) for t in self.trials
+                                     if t.tracking)
 
     def summary(self) -> dict[str, Any]:
         return {"out": str(self.out), "trials": len(self.trials),
                 "approaches": self.n_approaches, "steps": self.n_steps,
                 "bytes_per_approach": round(self.bytes_per_approach, 1),
                 "elapsed_s": round(self.elapsed_s, 3), "success_rate": self.success_rates(),
+                "tracking": self.tracking().summary(),
                 "calibration": self.calibration.to_dict()}
 
 
@@ -148,7 +154,7 @@ def simulate(out: str | Path, config: Config, sets: int = 100, seed: int = 0,
         policies: policy names (built-in, entry point or module:function).
         jobs: worker processes when no executor is given (1 = in this process).
         foxglove: also write Foxglove 3D channels.
-        intent_model: "injected" (the paper's) or "inferred" (SPEC §3 front end).
+        intent_model: "injected" (the paper's) or "inferred" (docs/model.md §3 front end).
         force: overwrite an existing sweep folder's manifest and logs.
         executor: a custom Executor (overrides jobs).
         progress: called with (units done, units total) after each unit.
@@ -222,6 +228,7 @@ def simulate(out: str | Path, config: Config, sets: int = 100, seed: int = 0,
         result.trials.sort(key=lambda r: r.path)
         manifest["written"] = [r.manifest_entry() for r in result.trials]
         manifest["complete"] = len(result.trials) == len(planned)
+        manifest["tracking"] = {"mode": config.trial.mode, **result.tracking().to_dict()}
         result.elapsed_s = time.perf_counter() - t_start
         manifest["elapsed_s"] = round(result.elapsed_s, 3)
         atomic_write_text(manifest_path, json.dumps(manifest, indent=1))

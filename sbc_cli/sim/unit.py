@@ -116,6 +116,7 @@ class TrialRecord:
     n_steps: int
     size: int
     sha256: str
+    tracking: dict[str, Any] = field(default_factory=dict)
     # The log's per-approach metrics rows (`sbc_cli.metrics.compute.session_metrics` of the
     # steps just written), when the unit asked for them; not part of the manifest.
     metrics: tuple[dict[str, Any], ...] = field(default=(), compare=False, repr=False)
@@ -253,9 +254,11 @@ def run_units(units: Sequence[WorkUnit]) -> list[TrialRecord]:
     foxglove = any(u.foxglove for u in units)
     kin = kinematics_for(config, len(specs))
     recorder = StepRecorder(kin if foxglove else None)
-    outcomes = Engine(config, specs, kin).run(recorder)
+    engine = Engine(config, specs, kin)
+    outcomes = engine.run(recorder)
     steps = recorder.table()
-    return [_write_trial(t, steps, outcomes, config, scene) for t in trials]
+    return [_write_trial(t, steps, outcomes, config, scene, engine.tracking(t.rows).to_dict())
+            for t in trials]
 
 
 def _metadata(unit: WorkUnit, name: str, config: Config, Theta: float, est: Any, tau: float,
@@ -274,7 +277,7 @@ def _metadata(unit: WorkUnit, name: str, config: Config, Theta: float, est: Any,
 
 
 def _write_trial(trial: _Trial, steps: StepTable, outcomes: list[Outcome], config: Config,
-                 scene: Any) -> TrialRecord:
+                 scene: Any, tracking: dict[str, Any]) -> TrialRecord:
     unit, name = trial.unit, trial.policy
     cond = unit.condition
     rel = log_relpath(cond, unit.set_index, name)
@@ -305,7 +308,8 @@ def _write_trial(trial: _Trial, steps: StepTable, outcomes: list[Outcome], confi
                 log.write_steps(ns, k, cols)
             end = clock + (out.n_steps - 1) * dt_ns
             event = {"approach": k, "event": "end", "bolt": plan.bolt, "t": out.duration,
-                     "true": true, "outcome": out.outcome, "duration": out.duration}
+                     "true": true, "outcome": out.outcome, "duration": out.duration,
+                     **out.end_record()}
             if not keep[k]:
                 event["summary"] = approach_summary(rows[k])
             log.approach_event(end, event)
@@ -319,7 +323,7 @@ def _write_trial(trial: _Trial, steps: StepTable, outcomes: list[Outcome], confi
                        outcomes=tuple(o.outcome for o in ended),
                        n_steps=sum(o.n_steps for o in ended), size=len(data),
                        sha256=hashlib.sha256(data).hexdigest(),
-                       metrics=rows if unit.metrics else ())
+                       metrics=rows if unit.metrics else (), tracking=tracking)
 
 
 def _metrics_rows(trial: _Trial, steps: StepTable, outcomes: list[Outcome], config: Config,
@@ -329,13 +333,15 @@ def _metrics_rows(trial: _Trial, steps: StepTable, outcomes: list[Outcome], conf
     from sbc_cli.logs.reader import ApproachInfo, Session
     from sbc_cli.metrics.compute import session_metrics
 
-    parts: dict[str, list[Any]] = {k: [] for k in ("t", "alpha", "true_id", "tip", "x", "y",
-                                                   "m", "true", "nominal", "segment")}
+    parts: dict[str, list[Any]] = {k: [] for k in ("t", "alpha", "true_id", "nominal_id",
+                                                   "tip", "x", "y", "m", "true", "nominal",
+                                                   "segment")}
     infos = []
     for k, (row, plan, out) in enumerate(zip(trial.rows, trial.plans, outcomes, strict=True)):
         cols, _ = steps.approach(row)
-        t, tip, x, y, m, alpha, _ci, _ca, _nid, nominal, tid, true = cols
+        t, tip, x, y, m, alpha, _ci, _ca, nid, nominal, tid, true = cols
         for key, val in (("t", t), ("alpha", alpha), ("true_id", tid.astype(float)),
+                         ("nominal_id", nid.astype(float)),
                          ("tip", tip), ("x", x), ("y", y), ("m", m), ("true", true),
                          ("nominal", nominal), ("segment", np.full(len(t), k))):
             parts[key].append(val)
@@ -345,7 +351,8 @@ def _metrics_rows(trial: _Trial, steps: StepTable, outcomes: list[Outcome], conf
     session = Session(path=path, metadata=session_metadata(trial.meta), t=arr["t"],
                       tip=arr["tip"], x=arr["x"], y=arr["y"], m=arr["m"], alpha=arr["alpha"],
                       true=arr["true"], nominal=arr["nominal"], true_id=arr["true_id"],
-                      segment=arr["segment"].astype(np.int64), approaches=infos)
+                      segment=arr["segment"].astype(np.int64), approaches=infos,
+                      nominal_id=arr["nominal_id"])
     rows, _ = session_metrics(session, config)
     return tuple(rows)
 

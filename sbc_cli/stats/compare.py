@@ -58,7 +58,7 @@ __all__ = [
 DEFAULT_MEASURES: tuple[str, ...] = ("completion_time", "helpfulness", "friendliness")
 DEFAULT_GROUP_BY: tuple[str, ...] = ("intent_level", "autonomy_level")
 SUCCESS_ONLY_MEASURES: frozenset[str] = frozenset({"completion_time"})
-"""Measures compared over successful approaches only (SPEC §4)."""
+"""Measures compared over successful approaches only (docs/model.md §4)."""
 
 MARKERS: tuple[str, ...] = ("dot", "circle", "cross", "none")
 """p_adjusted < thresholds[0], < thresholds[1], otherwise, and "no test possible"."""
