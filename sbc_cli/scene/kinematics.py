@@ -44,13 +44,13 @@ MAX_TIP_STEP = 0.0025
 # `sbc_cli.scene.mico`): at most 5 iterations of dq = (J^T J + diag(0.001))^-1
 # J^T e, e the position error and the rotation vector to the target
 # orientation, each step scaled to at most 45 degrees on any joint, stopping
-# once the position residual is below 1e-6 m. Where the target is reachable
+# once the position residual is below 1e-8 m. Where the target is reachable
 # both converge to the same solution; where it is not (the tool still
 # turning, a target beyond the workspace) the same iteration keeps the two
 # engines within a few micrometres of each other (docs/engine.md).
 _DLS_DAMPING = 0.001
 _DLS_ITERATIONS = 5
-_DLS_RESIDUAL = 1e-6
+_DLS_RESIDUAL = 1e-8
 _DLS_MAX_ANGLE = math.radians(45.0)
 
 

@@ -54,9 +54,13 @@ _PEDESTAL_MARGIN = 0.04
 # damping and converges as slowly, and with a 6-D task on a 6-DOF arm there is
 # no null space, so its pull toward a rest pose such as home leaks into the
 # task (5-90 mm misses). The joint limits are enforced by clamping instead.
+# The iterations stop once the tip is within 1e-8 m of the aim: with 1e-6 the
+# sub-micrometre residuals of the PyBullet and numpy solvers differ and add
+# up to 50 um apart over an approach in the tool-down world (docs/world.md),
+# enough to move a success by one step; with 1e-8 they stay within 0.3 um.
 _IK_DAMPING = 0.001
 _IK_ITERATIONS = 5
-_IK_RESIDUAL = 1e-6
+_IK_RESIDUAL = 1e-8
 # Our choice: 2.5 mm per 50 ms (0.05 m/s, twice the human's 25 mm/s) is the
 # farthest a single step aims, so a far target is solved as a sequence of
 # local problems. Aiming farther lets the tip outrun the tool's turn from the
