@@ -238,7 +238,7 @@ class ExperimentConfig:
 class PlausibilityConfig:
     """Warnings for mapped logs whose units or frames look wrong (docs/mapping.md)."""
 
-    # Our choice: the MICO reaches 0.72 m from its shoulder (SPEC §9), so a
+    # Our choice: the MICO reaches 0.72 m from its shoulder (docs/model.md §9), so a
     # tip or bolt more than 2 m from the base origin is not in metres.
     max_position_m: float = 2.0
     # Our choice: teleoperated hand motion and the MICO's tip stay well below

@@ -1,4 +1,4 @@
-"""The paper's experiment figures, Figs. 11-14, from experiment data (SPEC §6-§7).
+"""The paper's experiment figures, Figs. 11-14, from experiment data (docs/model.md §6-§7).
 
 One panel per experiment condition (LL, LH, HL, HH, in the config's
 order), one box per policy in the paper's colours, and the significance
