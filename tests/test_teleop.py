@@ -257,21 +257,41 @@ def test_virtual_joystick_experiment_feeds_metrics_compare_and_report(tmp_path, 
     assert "36 approaches" in r.output
 
 
-def test_live_stream_serves_on_localhost(tmp_path):
+def test_live_stream_reaches_a_foxglove_client(tmp_path):
+    """A WebSocket client on localhost sees sbc's channels and receives the step records."""
+    import struct
+
+    ws = pytest.importorskip("websockets.sync.client")
     from sbc_cli.teleop.protocol import run_teleop
     from sbc_cli.teleop.session import LiveSession
 
-    config = config_from_dict({**FAST, "teleop": {"device": "scripted", "foxglove_port": 0},
+    config = config_from_dict({**FAST, "teleop": {"device": "scripted"},
                                "trial": {"time_limit": 1.0}})
-    ports = []
-
-    def factory():
-        s = LiveSession(config, view=False, live_port=0, realtime=False)
-        ports.append(s.live.port)
-        return s
-
-    res = run_teleop(tmp_path / "live.mcap", config, factory, bolts=(2,))
-    assert res.n_steps > 0 and ports[0] > 0
+    session = LiveSession(config, view=False, live_port=0, realtime=False)
+    with ws.connect(f"ws://127.0.0.1:{session.live.port}",
+                    subprotocols=["foxglove.sdk.v1"]) as client:
+        channels = {}
+        while "/sbc/step" not in channels:
+            msg = json.loads(client.recv(timeout=5))
+            if msg.get("op") == "advertise":
+                channels.update({c["topic"]: c for c in msg["channels"]})
+        assert {"/tf", "/sbc/arm", "/sbc/scene", "/sbc/commands", "/sbc/approach"} <= set(
+            channels)
+        assert channels["/tf"]["schemaName"] == "foxglove.FrameTransforms"
+        client.send(json.dumps({"op": "subscribe", "subscriptions": [
+            {"id": 7, "channelId": channels["/sbc/step"]["id"]}]}))
+        import time
+        time.sleep(0.3)  # let the server take the subscription before the trial starts
+        res = run_teleop(tmp_path / "live.mcap", config, lambda: session, bolts=(2,))
+        steps = []
+        while len(steps) < res.n_steps:
+            frame = client.recv(timeout=5)
+            if isinstance(frame, bytes) and frame[0] == 1:
+                sub, = struct.unpack_from("<I", frame, 1)
+                assert sub == 7
+                steps.append(json.loads(frame[13:]))
+    assert [s["t"] for s in steps] == pytest.approx([i / 20 for i in range(res.n_steps)])
+    assert all(0.0 <= s["alpha"] <= 1.0 for s in steps)
 
 
 def test_spacemouse_path_with_a_stand_in_library(monkeypatch):
