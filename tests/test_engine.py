@@ -111,7 +111,7 @@ def test_units_give_the_same_bytes_alone_or_batched(tmp_path):
     conds = [Condition(3, 2), Condition(0, 4)]
     alone = {r.path: r.sha256 for u in _units(cfg, tmp_path / "a", conds, 2) for r in run_unit(u)}
     units = _units(cfg, tmp_path / "b", conds, 2)
-    assert [len(c) for c in chunk_units(units)] == [2, 2]
+    assert [len(c) for c in chunk_units(units)] == [4]  # conditions share a batch too
     batched = {r.path: r.sha256 for r in run_units(units)}
     assert batched == alone
 

@@ -35,6 +35,8 @@ __all__ = [
     "bell",
     "resolve_policy",
     "evaluate_policy",
+    "takes_array_estimates",
+    "ARRAY_ESTIMATES",
 ]
 
 
@@ -66,6 +68,19 @@ def bell(d: NDArray[np.float64], est: Estimates, model: ModelConfig) -> NDArray[
 
 BUILTIN_POLICIES: dict[str, Policy] = {"positive": positive, "negative": negative, "bell": bell}
 """The paper's three policies, in the paper's order."""
+
+ARRAY_ESTIMATES = "array_estimates"
+"""A policy with this attribute set true accepts `Estimates` whose sigma_n and sigma_a are
+arrays shaped like d (one value per row), so one call serves approaches with different
+estimates (docs/policies.md)."""
+
+for _policy in BUILTIN_POLICIES.values():
+    setattr(_policy, ARRAY_ESTIMATES, True)
+
+
+def takes_array_estimates(policy: Policy) -> bool:
+    """Whether `policy` declared that it accepts per-row estimates."""
+    return bool(getattr(policy, ARRAY_ESTIMATES, False))
 
 REFERENCE_POLICY = "bell"
 """The policy every other one is compared against."""

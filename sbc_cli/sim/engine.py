@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 
 from sbc_cli.config import Config
 from sbc_cli.model.arbitration import blend, conf_au, conf_in
-from sbc_cli.model.policies import Estimates, Policy, evaluate_policy
+from sbc_cli.model.policies import Estimates, Policy, evaluate_policy, takes_array_estimates
 from sbc_cli.sim.inputs import human_inputs, robot_inputs
 from sbc_cli.sim.tracking import TrackingStats
 
@@ -169,10 +169,11 @@ class Engine:
         self.axis_hint = np.array([p.axis_hint for p in plans], dtype=float).reshape(n, 3)
         self.sigma_n = np.array([s.estimates.sigma_n for s in self.specs], dtype=float)
         self.sigma_a = np.array([s.estimates.sigma_a for s in self.specs], dtype=float)
-        # one policy call per (policy, estimates) group and step
-        keys: dict[tuple[int, Estimates], int] = {}
-        self.group = np.array([keys.setdefault((id(s.policy), s.estimates), len(keys))
-                               for s in self.specs], dtype=np.int64)
+        # one policy call per step and policy, or per (policy, estimates) pair for a
+        # policy that takes only one pair of estimates at a time
+        keys: dict[tuple[int, Estimates | None], int] = {}
+        self.group = np.array([keys.setdefault((id(s.policy), None if takes_array_estimates(
+            s.policy) else s.estimates), len(keys)) for s in self.specs], dtype=np.int64)
         self._group_spec = {g: self.specs[int(np.flatnonzero(self.group == g)[0])]
                             for g in range(len(keys))}
         self.intents = [s.intent for s in self.specs]
@@ -209,8 +210,11 @@ class Engine:
         for g in np.unique(groups):
             rows = np.flatnonzero(groups == g)
             spec = self._group_spec[int(g)]
-            alpha[rows] = evaluate_policy(spec.policy, d[rows], spec.estimates, model,
-                                          spec.policy_name)
+            est = spec.estimates
+            if takes_array_estimates(spec.policy):
+                est = Estimates(sigma_n=self.sigma_n[idx[rows]],  # type: ignore[arg-type]
+                                sigma_a=self.sigma_a[idx[rows]])  # type: ignore[arg-type]
+            alpha[rows] = evaluate_policy(spec.policy, d[rows], est, model, spec.policy_name)
         return alpha
 
     def step(self, sink: StepSink | None = None, human: Arr | None = None,

@@ -173,9 +173,8 @@ def chunk_units(units: Sequence[WorkUnit]) -> list[list[WorkUnit]]:
     """Consecutive units grouped into batches of about `BATCH_APPROACHES` approaches.
 
     A unit's logs do not depend on the batch it runs in, so any grouping
-    gives the same bytes; units of one condition share a group where they
-    can (their policies then share one call per step), dynamic-mode units run
-    alone (each arm keeps its own physics world).
+    gives the same bytes; dynamic-mode units run alone (each arm keeps its
+    own physics world).
     """
     chunks: list[list[WorkUnit]] = []
     size = 0
@@ -185,7 +184,7 @@ def chunk_units(units: Sequence[WorkUnit]) -> list[list[WorkUnit]]:
         single = cfg.get("trial", {}).get("mode") == "dynamic"
         last = chunks[-1][-1] if chunks else None
         if (last is None or single or size + n > BATCH_APPROACHES
-                or last.condition != u.condition or last.config_json != u.config_json):
+                or last.config_json != u.config_json):
             chunks.append([u])
             size = n
         else:
