@@ -179,13 +179,13 @@ class StatsConfig:
 class EngineConfig:
     """How the trial loop moves the arms (docs/engine.md)."""
 
-    # Inverse kinematics of the kinematic mode: "pybullet" (one
-    # calculateInverseKinematics call per arm and step, the reference) or
-    # "numpy" (batched damped least squares on the URDF chain, tips within
-    # 0.1 mm of the reference). Our choice, measured (docs/engine.md): pybullet,
-    # as fast as numpy today (36 vs 39 us of CPU per approach-step, batch 216)
-    # and the reference. The dynamic mode always steps PyBullet.
-    kinematics: str = "pybullet"
+    # Inverse kinematics of the kinematic mode: "numpy" (batched damped least
+    # squares on the URDF chain, the same iteration as PyBullet's solver, tips
+    # within 0.1 mm of it, a test) or "pybullet" (one calculateInverseKinematics
+    # call per arm and step, the reference). Our choice, measured
+    # (docs/engine.md): numpy, 7-20 % less CPU per approach-step than pybullet
+    # on every measurement. The dynamic mode always steps PyBullet.
+    kinematics: str = "numpy"
 
 
 @dataclass(frozen=True)

@@ -153,7 +153,7 @@ def reproduce(out: str | Path, config: Config | None = None, sets: int | None = 
               quick: bool = False, jobs: int | None = None, seed: int = 0,
               force: bool = False, conditions: Sequence[Condition] | None = None,
               progress: Callable[[int, int], None] | None = None,
-              log: Log | None = None) -> ReproduceResult:
+              log: Log | None = None, keep_steps: str = "all") -> ReproduceResult:
     """Run simulate -> metrics -> compare -> check -> report into one run folder.
 
     Args:
@@ -167,6 +167,8 @@ def reproduce(out: str | Path, config: Config | None = None, sets: int | None = 
         conditions: a subset of conditions (default all; for tests and partial looks).
         progress: the sweep's progress callback (units done, units total).
         log: called with one line per stage (e.g. to print on stderr).
+        keep_steps: which approaches keep their step records (`simulate`'s option);
+            the metrics do not depend on it.
 
     Returns:
         A ReproduceResult.
@@ -201,7 +203,7 @@ def reproduce(out: str | Path, config: Config | None = None, sets: int | None = 
     say(f"simulate: {sets} set(s) per condition, seed {seed}, {jobs} job(s) -> {out}")
     sweep = simulate(out, config, sets=sets, seed=seed,
                      conditions=list(conditions) if conditions else None, jobs=jobs,
-                     force=force, progress=progress, metrics=True)
+                     force=force, progress=progress, metrics=True, keep_steps=keep_steps)
     timings["simulate"] = time.perf_counter() - t
     files["manifest"] = sweep.manifest
 

@@ -33,6 +33,10 @@ __all__ = ["reproduce_command"]
 @click.option("--jobs", "-j", type=click.IntRange(min=1), default=None,
               help="Worker processes for the sweep and the metrics [default: os.cpu_count()].")
 @click.option("--seed", type=int, default=0, show_default=True, help="Sweep seed.")
+@click.option("--keep-steps", default="all", show_default=True,
+              help="Which approaches keep their per-step records in the logs: all, none, "
+                   "failures, sample:N or failures+sample:N (docs/log-format.md); the "
+                   "metrics are the same either way.")
 @click.option("--intent-levels", default=None, hidden=True,
               help="Intent levels to run (a partial look; tests).")
 @click.option("--autonomy-levels", default=None, hidden=True,
@@ -41,7 +45,7 @@ __all__ = ["reproduce_command"]
 @force_option
 @handle_errors
 def reproduce_command(out: Path, sets: int | None, quick: bool, jobs: int | None, seed: int,
-                      intent_levels: str | None, autonomy_levels: str | None,
+                      keep_steps: str, intent_levels: str | None, autonomy_levels: str | None,
                       config_path: Path | None, force: bool) -> None:
     """Reproduce the paper's simulation results and say which findings hold.
 
@@ -70,7 +74,7 @@ def reproduce_command(out: Path, sets: int | None, quick: bool, jobs: int | None
     result = reproduce(out, config, sets=sets, quick=quick,
                        jobs=jobs if jobs is not None else (os.cpu_count() or 1), seed=seed,
                        force=force, conditions=conditions, progress=Progress("simulate"),
-                       log=lambda msg: warn(msg))
+                       log=lambda msg: warn(msg), keep_steps=keep_steps)
     for path, reason in result.skipped:
         warn(f"skipped {path}: {reason}")
     click.echo(f"reproduced into {out} in {result.elapsed_s:.0f} s: {len(result.table)} "
