@@ -1,4 +1,4 @@
-"""`compare`, `load_tables` and `sbc compare` on tables and logs built in tmp_path.
+"""`compare`, `gather` and `sbc compare` on tables and logs built in tmp_path.
 
 Statistics are checked against scipy on constructed samples and against
 values worked out by hand (rank-biserial, Holm, markers at the thresholds);
@@ -23,14 +23,13 @@ from scipy.stats import binomtest, mannwhitneyu
 from sbc_cli.cli import main
 from sbc_cli.errors import ConfigError, SbcError
 from sbc_cli.logs.writer import SessionLogWriter, vec
+from sbc_cli.runs.gather import gather
 from sbc_cli.stats.compare import (
     SUCCESS_COLUMNS,
     TEST_COLUMNS,
     CompareError,
     compare,
     holm,
-    load_inputs,
-    load_tables,
     marker,
     rank_biserial,
 )
@@ -285,13 +284,16 @@ def test_load_tables_csv_parquet_json(tmp_path):
     table.to_parquet(tmp_path / "b.parquet", index=False)
     (tmp_path / "c.json").write_text(table.to_json(orient="records"), encoding="utf-8")
     for name in ("a.csv", "b.parquet", "c.json"):
-        got = load_tables([tmp_path / name])
-        assert len(got) == len(table) and got.attrs["skipped"] == []
+        loaded = gather([tmp_path / name])
+        got = loaded.table
+        assert len(got) == len(table) and loaded.skipped == []
         assert got["completion_time"].dtype == float  # not parsed as a date from JSON
         res = compare(got)
         pd.testing.assert_series_equal(res.tests["p"], compare(table).tests["p"])
-    both = load_tables([tmp_path / "a.csv", tmp_path / "c.json", tmp_path / "a.csv"])
-    assert len(both) == 2 * len(table)
+    # the same file twice is read once; the same trials in another file count once too
+    both = gather([tmp_path / "a.csv", tmp_path / "c.json", tmp_path / "a.csv"])
+    assert len(both.table) == len(table)
+    assert [(p.name, "same trial" in r) for p, r in both.skipped] == [("c.json", True)]
 
 
 def test_load_tables_skips_unusable_files(tmp_path):
@@ -300,13 +302,13 @@ def test_load_tables_skips_unusable_files(tmp_path):
     pd.DataFrame({"x": [1]}).to_csv(tmp_path / "steps.csv", index=False)
     (tmp_path / "notes.txt").write_text("hello", encoding="utf-8")
     (tmp_path / "empty").mkdir()
-    loaded = load_inputs([tmp_path / n for n in ("ok.csv", "bad.json", "steps.csv",
-                                                 "notes.txt", "empty")])
+    loaded = gather([tmp_path / n for n in ("ok.csv", "bad.json", "steps.csv",
+                                            "notes.txt", "empty")])
     reasons = {p.name: r for p, r in loaded.skipped}
     assert set(reasons) == {"bad.json", "steps.csv", "notes.txt", "empty"}
     assert "policy" in reasons["steps.csv"] and "extension" in reasons["notes.txt"]
-    assert "no .mcap" in reasons["empty"]
-    assert len(loaded.table) == 12 and loaded.n_inputs == 5
+    assert "no metrics table or .mcap" in reasons["empty"]
+    assert len(loaded.table) == 12 and loaded.given == 5
 
 
 def write_log(path: Path, policy: str, times: list[float | None]) -> Path:
@@ -340,7 +342,7 @@ def test_logs_are_measured_on_the_way(tmp_path):
     runs.mkdir()
     write_log(runs / "bell.mcap", "bell", [0.5, 0.6, None])
     write_log(runs / "positive.mcap", "positive", [1.0, 1.5])
-    res = compare(load_tables([runs]), measures=("completion_time",))
+    res = compare(gather([runs]).table, measures=("completion_time",))
     row = res.tests.iloc[0]
     assert (row["intent_level"], row["autonomy_level"], row["policy"]) == (1, 2, "positive")
     assert (row["n_policy"], row["n_reference"]) == (2, 2)

@@ -368,10 +368,10 @@ def test_streaming_holds_one_session_at_a_time(tmp_path, monkeypatch):
     alive: list[weakref.ref] = []
     real = compute.load_session
 
-    def spy(path, mapping=None):
+    def spy(path, mapping=None, config=None):
         gc.collect()
         assert all(r() is None for r in alive), "a previous file's session is still alive"
-        s = real(path, mapping)
+        s = real(path, mapping, config)
         alive.append(weakref.ref(s))
         return s
 

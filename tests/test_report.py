@@ -41,9 +41,10 @@ from sbc_cli.report.render import (
     ReportSection,
     ReportTable,
     config_toml,
-    gather_inputs,
     render_report,
 )
+from sbc_cli.runs.gather import gather
+from sbc_cli.runs.manifest import log_entry
 
 ROOT = Path(__file__).resolve().parents[1]
 POLICIES = ("positive", "negative", "bell")
@@ -118,17 +119,20 @@ def make_run(folder: Path, cfg: Config, seed: int = 7, sets: int = 3,
              conditions: tuple[tuple[int, int], ...] = ((0, 0), (0, 1), (1, 0), (1, 1))
              ) -> Path:
     """A sweep folder as `sbc simulate` writes it: logs/ and manifest.json."""
-    planned = []
+    planned, written = [], []
     for il, al in conditions:
         for s in range(sets):
             for p in POLICIES:
                 rel = f"logs/i{il}_a{al}/set{s:04d}_{p}.mcap"
                 write_trial(folder / rel, cfg, p, il, al, s, seed)
-                planned.append({"path": rel, "policy": p, "intent_level": il,
-                                "autonomy_level": al, "set": s})
+                item = {"path": rel, "policy": p, "intent_level": il, "autonomy_level": al,
+                        "set": s}
+                planned.append(item)
+                written.append(log_entry(folder, rel, **{k: v for k, v in item.items()
+                                                         if k != "path"}))
     manifest = {"format": "sbc-sweep", "format_version": "1", "complete": True, "seed": seed,
                 "sets": sets, "policies": list(POLICIES), "config": cfg.to_dict(),
-                "config_digest": cfg.digest(), "planned": planned, "written": planned,
+                "config_digest": cfg.digest(), "planned": planned, "written": written,
                 "calibration": {"reading": "distance", "sigma_n": [0.0, 0.1],
                                 "sigma_a": [0.0, 0.04], "sets": 2}}
     (folder / "manifest.json").write_text(json.dumps(manifest, indent=1))
@@ -316,7 +320,7 @@ def test_cli_exit_3_when_inputs_skipped_or_logs_missing(tmp_path: Path):
     assert result.exit_code == 3, result.output
     assert "skipped" in result.output and "nope.csv" in result.output
     text = out.read_text(encoding="utf-8")
-    assert "planned log(s) are not on disk" in text
+    assert "recorded in manifest.json but not on disk" in text
     assert "set0000_negative.mcap" in text
     assert "No data of the negative policy" in text
 
@@ -328,15 +332,15 @@ def test_folder_table_is_used_only_when_it_covers_the_logs(run_dir: Path, tmp_pa
     shutil.copytree(run_dir, folder)
     table = compute_metrics([folder], small_config()).approaches
     table.to_csv(folder / "metrics.csv", index=False)
-    run, cfg, source = gather_inputs([folder])
-    assert cfg == small_config() and "manifest" in source
+    run = gather([folder])
+    assert run.config == small_config() and "manifest" in run.config_source
     assert run.used[0][1] == "metrics table in the run folder"
     assert len(run.table) == 72
     # A log newer than the table: the table may be stale, so the logs are read.
     log = next(folder.rglob("*.mcap"))
     t = (folder / "metrics.csv").stat().st_mtime + 10
     os.utime(log, (t, t))
-    run, _, _ = gather_inputs([folder])
+    run = gather([folder])
     assert "log(s), metrics computed" in run.used[0][1]
     assert len(run.table) == 72
     assert any("newer" in w for w in run.warnings)
@@ -484,20 +488,24 @@ def test_wheel_ships_the_templates(tmp_path: Path):
 
 
 def test_folder_tables_skip_other_outputs_and_cover_is_by_path_suffix(tmp_path):
-    from sbc_cli.report.render import _folder_tables, _table_covers
+    from sbc_cli.runs.discover import Source, folder_tables
+    from sbc_cli.runs.tables import table_is_current
 
     for name in ("compare.csv", "findings.json", "reproduce.json", "a.csv", "metrics.csv"):
         (tmp_path / name).write_text("x\n")
-    assert [p.name for p in _folder_tables(tmp_path)] == ["metrics.csv", "a.csv"]
+    assert [p.name for p in folder_tables(tmp_path)] == ["metrics.csv", "a.csv"]
     logs = [tmp_path / "logs" / "i0_a0" / f"set{i:04d}_bell.mcap" for i in range(3)]
     for f in logs:
         f.parent.mkdir(parents=True, exist_ok=True)
         f.write_bytes(b"")
     table_path = tmp_path / "metrics.csv"
     table_path.touch()
+    source = Source(tmp_path, "folder", logs=logs)
     rows = pd.DataFrame({"source": [f"/elsewhere/run/logs/i0_a0/set{i:04d}_bell.mcap"
                                     for i in range(3)]})
-    assert _table_covers(rows, table_path, tmp_path, logs) is None
+    assert table_is_current(rows, table_path, source) is None
     partial = pd.DataFrame({"source": ["/x/logs/i0_a0/set0000_bell.mcap",
                                        "/x/logs/i0_a0/xset0001_bell.mcap"]})
-    assert "2 log(s)" in _table_covers(partial, table_path, tmp_path, logs)
+    assert "2 log(s)" in table_is_current(partial, table_path, source)
+    extra = pd.DataFrame({"source": [*rows["source"], "/x/logs/i0_a0/set0009_bell.mcap"]})
+    assert "not in the run" in table_is_current(extra, table_path, source)

@@ -209,7 +209,7 @@ def test_cli_simulate(tmp_path):
     again = runner.invoke(main, args)
     assert again.exit_code == 2 and "--force" in again.stderr
     bad = runner.invoke(main, ["simulate", "--out", str(out), "--policy", "nope", "--force"])
-    assert bad.exit_code == 1 and "unknown policy" in bad.stderr
+    assert bad.exit_code == 2 and "unknown policy" in bad.stderr
     levels = runner.invoke(main, ["simulate", "--out", str(out), "--intent-levels", "9"])
     assert levels.exit_code == 2 and "outside" in levels.stderr
 

@@ -1,8 +1,9 @@
 """`check()`: evaluate the paper's findings on a run folder or metrics tables.
 
-`check` gathers the per-approach table (a run folder's `metrics.csv` when it
-is current, else its logs; or tables and logs named directly) and the config
-(the run's manifest, else the one given, else the defaults), runs
+`check` gathers the per-approach table with `sbc_cli.runs.gather` (a run
+folder's current metrics table, else its verified logs; or tables and logs
+named directly) and the config (the one given, else the run's manifest,
+else the defaults), runs
 `sbc_cli.stats.compare.compare` at the config's simulation thresholds and the
 2D policy illustration with that config, and evaluates every `Finding` of
 `sbc_cli.check.findings`. The `CheckResult` renders itself as a text table,
@@ -33,6 +34,7 @@ from sbc_cli.check.findings import (
 )
 from sbc_cli.config import Config
 from sbc_cli.errors import EXIT_FAILURE, EXIT_OK, EXIT_PARTIAL, SbcError
+from sbc_cli.runs.gather import gather
 from sbc_cli.sim.illustration import Illustration, run_illustration
 from sbc_cli.stats.compare import DEFAULT_MEASURES, CompareResult, compare
 
@@ -54,6 +56,7 @@ class CheckResult:
         findings: the results, in the order of `FINDINGS`.
         inputs: the inputs as given.
         skipped: (input, reason) for every input that could not be used.
+        incomplete: (run folder, reason) for runs whose manifest plans logs not written.
         warnings: notes on the inputs (mixed configs, ignored files, ...).
         n_approaches: rows of the per-approach table with condition levels.
         conditions: condition labels with data ("i0_a2", ...).
@@ -71,6 +74,7 @@ class CheckResult:
     inputs: list[str] = field(default_factory=list)
     skipped: list[tuple[Path, str]] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
+    incomplete: list[tuple[Path, str]] = field(default_factory=list)
     n_approaches: int = 0
     conditions: list[str] = field(default_factory=list)
     sets: str = "unknown"
@@ -94,14 +98,14 @@ class CheckResult:
 
     @property
     def partial(self) -> bool:
-        """True when some inputs were skipped (exit code 3)."""
-        return bool(self.skipped)
+        """True when some inputs were skipped or a run is incomplete (exit code 3)."""
+        return bool(self.skipped or self.incomplete)
 
     def exit_code(self, strict: bool = False) -> int:
-        """1 if strict and a finding is not reproduced, else 3 if inputs were skipped, else 0."""
+        """1 if strict and a finding is not reproduced, else 3 if data is missing, else 0."""
         if strict and self.not_reproduced:
             return EXIT_FAILURE
-        return EXIT_PARTIAL if self.skipped else EXIT_OK
+        return EXIT_PARTIAL if self.partial else EXIT_OK
 
     def get(self, finding_id: str) -> FindingResult:
         """The result of one finding by id (KeyError if unknown)."""
@@ -119,6 +123,7 @@ class CheckResult:
             "tool_version": __version__,
             "inputs": list(self.inputs),
             "skipped_files": [{"file": str(p), "reason": r} for p, r in self.skipped],
+            "incomplete": [{"run": str(p), "reason": r} for p, r in self.incomplete],
             "warnings": list(self.warnings),
             "data": {"approaches": int(self.n_approaches), "conditions": list(self.conditions),
                      "sets": self.sets, "seed": self.seed},
@@ -159,6 +164,7 @@ class CheckResult:
         lines = self.header_lines()
         lines += [f"note: {w}" for w in self.warnings]
         lines += [f"skipped: {p}: {r}" for p, r in self.skipped]
+        lines += [f"incomplete: {p}: {r}" for p, r in self.incomplete]
         lines.append("")
         idw = max((len(f.id) for f in self.findings), default=2)
         vw = max(len(v) for v in VERDICTS)
@@ -225,43 +231,6 @@ def placed_rows(table: pd.DataFrame) -> pd.DataFrame:
     return out.reset_index(drop=True)
 
 
-def _manifest_approaches(manifest: Path) -> int | None:
-    try:
-        data = json.loads(manifest.read_text(encoding="utf-8"))
-        return sum(len(w.get("outcomes", [])) for w in data.get("written", []))
-    except (OSError, ValueError, AttributeError, TypeError):
-        return None
-
-
-def _expand(inputs: Sequence[Path]) -> tuple[list[Path], list[str]]:
-    """Run folders with a current metrics.csv are read from it (and the manifest) alone.
-
-    A run folder written by `sbc reproduce` also holds compare.csv, findings.json and
-    the like; reading the folder as a whole would try those as tables. metrics.csv is
-    current when it is newer than the manifest (written after the last log) and has
-    one row per approach the manifest lists; otherwise the folder goes to the report's
-    gathering, which recomputes from the logs.
-    """
-    out: list[Path] = []
-    notes: list[str] = []
-    for p in inputs:
-        manifest, table = p / "manifest.json", p / "metrics.csv"
-        if p.is_dir() and manifest.is_file() and table.is_file():
-            n = _manifest_approaches(manifest)
-            try:
-                rows = sum(1 for _ in table.open(encoding="utf-8")) - 1
-            except OSError:
-                rows = -1
-            if table.stat().st_mtime >= manifest.stat().st_mtime and n is not None \
-                    and rows == n:
-                out.extend([manifest, table])
-                continue
-            notes.append(f"{table}: not current (older than the manifest or a different "
-                         "number of approaches); the logs are read instead")
-        out.append(p)
-    return out, notes
-
-
 def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = None,
           config: Config | None = None, compare_result: CompareResult | None = None,
           illustration: Illustration | None = None, run_illus: bool = True,
@@ -287,23 +256,19 @@ def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = Non
         CheckError: no input gave an approach with condition levels.
         ConfigError: a bad config.
     """
-    from sbc_cli.report.render import gather_inputs
-
     paths = [Path(p) for p in inputs]
     skipped: list[tuple[Path, str]] = []
     warnings: list[str] = []
     frames: list[pd.DataFrame] = []
     manifests: list[tuple[Path, dict[str, Any]]] = []
     source = "the caller" if config is not None else "the documented defaults"
+    incomplete: list[tuple[Path, str]] = []
     if paths:
-        expanded, notes = _expand(paths)
-        warnings.extend(notes)
-        run, config, source = gather_inputs(expanded, config)
+        run = gather(paths, config)
+        config, source = run.config, run.config_source
         skipped.extend(run.skipped)
         warnings.extend(run.warnings)
-        warnings.extend(run.incomplete)
-        if run.missing_logs:
-            warnings.append(f"{len(run.missing_logs)} planned log(s) are not on disk")
+        incomplete = list(run.incomplete)
         manifests = run.manifests
         if len(run.table):
             frames.append(run.table)
@@ -358,6 +323,7 @@ def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = Non
                         f"config used for the illustration ({config.digest()})")
     return CheckResult(
         findings=results, inputs=[str(p) for p in inputs], skipped=skipped,
+        incomplete=incomplete,
         warnings=_unique(warnings), n_approaches=len(placed),
         conditions=[f"i{i}_a{a}" for i, a in conds], sets=sets,
         seed=", ".join(seeds) if seeds else "unknown", config_digest=config.digest(),

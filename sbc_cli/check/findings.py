@@ -32,6 +32,7 @@ import pandas as pd
 from scipy.stats import mannwhitneyu, spearmanr
 
 from sbc_cli.config import Config
+from sbc_cli.runs.tables import as_bool
 from sbc_cli.sim.illustration import Illustration
 from sbc_cli.stats.compare import CompareResult
 
@@ -220,14 +221,6 @@ class _Cell:
     outcomes: dict[str, int]
 
 
-def _as_bool(s: pd.Series) -> pd.Series:
-    if pd.api.types.is_bool_dtype(s):
-        return s.fillna(False).astype(bool)
-    words = {"true": True, "1": True, "1.0": True}
-    return s.map(lambda v: v is True or (isinstance(v, (bool, np.bool_)) and bool(v))
-                 or str(v).strip().lower() in words).astype(bool)
-
-
 def _median(v: pd.Series) -> float:
     v = pd.to_numeric(v, errors="coerce").dropna()
     return float(v.median()) if len(v) else math.nan
@@ -258,8 +251,8 @@ class _Data:
             keep = il.notna() & al.notna() & (pol.str.strip() != "")
             t = pd.DataFrame({"i": il[keep].astype(int), "a": al[keep].astype(int),
                               "policy": pol[keep]})
-            t["success"] = _as_bool(metrics.loc[keep, "success"]) if "success" in cols \
-                else False
+            t["success"] = as_bool(metrics.loc[keep, "success"]).fillna(False).astype(bool) \
+                if "success" in cols else False
             for m in MEASURES:
                 t[m] = pd.to_numeric(metrics.loc[keep, m], errors="coerce") if m in cols \
                     else math.nan

@@ -30,8 +30,9 @@ from sbc_cli import __version__
 from sbc_cli.check.evaluate import CheckResult, check
 from sbc_cli.config import Config
 from sbc_cli.errors import ConfigError, OutputExistsError
-from sbc_cli.logs.writer import atomic_write_text
-from sbc_cli.metrics.compute import APPROACH_COLUMNS, compute_metrics, find_logs
+from sbc_cli.metrics.compute import APPROACH_COLUMNS, compute_metrics
+from sbc_cli.runs.atomic import write_text
+from sbc_cli.runs.discover import find_logs
 from sbc_cli.sim.design import Condition
 from sbc_cli.sim.sweep import SweepResult, simulate
 from sbc_cli.stats.compare import CompareResult, compare
@@ -146,7 +147,7 @@ def sweep_metrics(sweep: SweepResult) -> pd.DataFrame:
 
 
 def _write_csv(df: pd.DataFrame, path: Path) -> None:
-    atomic_write_text(path, df.to_csv(index=False))
+    write_text(path, df.to_csv(index=False))
 
 
 def reproduce(out: str | Path, config: Config | None = None, sets: int | None = None,
@@ -221,7 +222,7 @@ def reproduce(out: str | Path, config: Config | None = None, sets: int | None = 
     doc = cmp.to_json()
     doc["inputs"] = [str(files["metrics"])]
     files["compare_json"] = out / "compare.json"
-    atomic_write_text(files["compare_json"], json.dumps(doc, indent=2, allow_nan=False) + "\n")
+    write_text(files["compare_json"], json.dumps(doc, indent=2, allow_nan=False) + "\n")
     files["compare_csv"] = out / "compare.csv"
     _write_csv(cmp.tests, files["compare_csv"])
     timings["compare"] = time.perf_counter() - t
@@ -233,9 +234,9 @@ def reproduce(out: str | Path, config: Config | None = None, sets: int | None = 
     result.inputs = [str(out)]
     result.config_source = "the reproduce run's config, as in manifest.json"
     files["findings_json"] = out / "findings.json"
-    atomic_write_text(files["findings_json"], result.json_text())
+    write_text(files["findings_json"], result.json_text())
     files["findings_txt"] = out / "findings.txt"
-    atomic_write_text(files["findings_txt"], result.to_text())
+    write_text(files["findings_txt"], result.to_text())
     timings["check"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -254,5 +255,5 @@ def reproduce(out: str | Path, config: Config | None = None, sets: int | None = 
                           compare=cmp, check=result, report=report.out, files=files,
                           timings=timings, skipped=skipped + list(report.skipped))
     files["summary"] = out / "reproduce.json"
-    atomic_write_text(files["summary"], json.dumps(res.summary(), indent=2) + "\n")
+    write_text(files["summary"], json.dumps(res.summary(), indent=2) + "\n")
     return res

@@ -30,7 +30,7 @@ import pandas as pd
 from sbc_cli import __version__
 from sbc_cli.config import Config, config_from_dict
 from sbc_cli.errors import ConfigError, OutputExistsError
-from sbc_cli.logs.writer import atomic_write_text
+from sbc_cli.runs.atomic import write_text
 
 __all__ = ["DEFAULT_SETS", "QUICK_SETS", "DEFAULT_INTENT_LEVELS", "DEFAULT_AUTONOMY_LEVELS",
            "Variant", "VariantResult", "SensitivityResult", "default_variants", "sensitivity"]
@@ -237,9 +237,9 @@ def _run_variant(args: tuple[str, str, str, int, int, list[tuple[int, int]]]
         sweep = simulate(out, config, sets=sets, seed=seed,
                          conditions=[Condition(i, a) for i, a in conds], jobs=1, force=True)
         res = compute_metrics([out / "logs"], config)
-        atomic_write_text(out / "metrics.csv", res.approaches.to_csv(index=False))
+        write_text(out / "metrics.csv", res.approaches.to_csv(index=False))
         result = check(table=res.approaches, config=config)
-        atomic_write_text(out / "findings.json", result.json_text())
+        write_text(out / "findings.json", result.json_text())
         return {"verdicts": {f.id: f.verdict for f in result.findings},
                 "evidence": {f.id: f.evidence for f in result.findings},
                 "calibration": sweep.calibration.to_dict(),
@@ -317,10 +317,10 @@ def sensitivity(out: str | Path, config: Config | None = None, sets: int | None 
                               conditions=[f"i{i}_a{a}" for i, a in conds], baseline=base,
                               variants=[results[v.name] for v in chosen],
                               elapsed_s=time.perf_counter() - t_start)
-    atomic_write_text(out / "sensitivity.json", json.dumps(study.to_json(), indent=2) + "\n")
-    atomic_write_text(out / "sensitivity.csv", study.table().to_csv(index=False))
-    atomic_write_text(out / "sensitivity.md", study.markdown())
-    atomic_write_text(out / "sensitivity.txt", study.to_text())
+    write_text(out / "sensitivity.json", json.dumps(study.to_json(), indent=2) + "\n")
+    write_text(out / "sensitivity.csv", study.table().to_csv(index=False))
+    write_text(out / "sensitivity.md", study.markdown())
+    write_text(out / "sensitivity.txt", study.to_text())
     return study
 
 

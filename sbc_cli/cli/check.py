@@ -14,10 +14,17 @@ from pathlib import Path
 
 import click
 
-from sbc_cli.cli.common import check_output, config_option, force_option, handle_errors, warn
+from sbc_cli.cli.common import (
+    config_option,
+    explicit,
+    force_option,
+    handle_errors,
+    warn,
+    warn_skipped,
+)
 from sbc_cli.config import load_config
-from sbc_cli.errors import ConfigError
-from sbc_cli.logs.writer import atomic_write_text
+from sbc_cli.runs.atomic import check_outputs, write_text
+from sbc_cli.runs.formats import output_format
 
 __all__ = ["check_command"]
 
@@ -25,7 +32,9 @@ __all__ = ["check_command"]
 @click.command("check")
 @click.argument("inputs", nargs=-1, required=True, type=click.Path(path_type=Path))
 @click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
-              show_default=True, help="Output format (JSON: docs/findings.md).")
+              show_default=True,
+              help="Output format (JSON: docs/findings.md); with --out, the extension "
+                   "(.txt, .json) decides.")
 @click.option("--strict", is_flag=True,
               help="Exit 1 when any finding is not reproduced (verdict no or partly; n/a "
                    "does not fail). For CI gates.")
@@ -48,8 +57,9 @@ def check_command(inputs: tuple[Path, ...], fmt: str, strict: bool, out: Path | 
     rules are in docs/findings.md.
 
     Exit codes: 0 ok (whatever the verdicts), 1 with --strict when a finding
-    is "no" or "partly", or when no approach could be read, 2 usage error, 3
-    some inputs were skipped.
+    is "no" or "partly", or when no approach could be read, 2 usage error
+    (including no input exists), 3 some inputs were skipped or a run is
+    incomplete. The same trial given twice is counted once.
 
     \b
     Examples:
@@ -60,18 +70,18 @@ def check_command(inputs: tuple[Path, ...], fmt: str, strict: bool, out: Path | 
     from sbc_cli.check.evaluate import check
 
     if out is not None:
-        check_output(out, force)
-        if any(out.resolve() == Path(p).resolve() for p in inputs):
-            raise ConfigError(f"{out}: --out names one of the inputs")
+        fmt = output_format(out, ("text", "json"), fmt if explicit("fmt") else None,
+                            default=fmt)
+    check_outputs([out], force, inputs)
     config = load_config(config_path) if config_path is not None else None
     result = check(list(inputs), config=config)
-    for path, reason in result.skipped:
-        warn(f"skipped {path}: {reason}")
+    warn_skipped(result.skipped)
+    warn_skipped(result.incomplete)
     for note in result.warnings:
         warn(f"note: {note}")
     text = result.json_text() if fmt == "json" else result.to_text()
     if out is not None:
-        atomic_write_text(out, text)
+        write_text(out, text)
         warn(f"wrote {out}")
         click.echo(result.header_lines()[0])
     else:

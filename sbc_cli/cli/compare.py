@@ -1,4 +1,4 @@
-"""`sbc compare`: parse options, call `load_inputs` and `compare`, print or write the result.
+"""`sbc compare`: parse options, call `gather` and `compare`, print or write the result.
 
 The command owns the option syntax, the three output formats (a text table,
 CSV of one table, the JSON of docs/compare.md) and the exit code: 0 when
@@ -10,18 +10,28 @@ without --force). The statistics are `sbc_cli.stats.compare.compare`.
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 from typing import Any
 
 import click
 import pandas as pd
 
-from sbc_cli.cli.common import check_output, config_option, fail, force_option, handle_errors, warn
+from sbc_cli.cli.common import (
+    config_option,
+    explicit,
+    fail,
+    force_option,
+    handle_errors,
+    warn,
+    warn_skipped,
+)
 from sbc_cli.config import Config, load_config
 from sbc_cli.errors import EXIT_FAILURE, EXIT_OK, EXIT_PARTIAL, ConfigError
 from sbc_cli.logs.mapping import load_mapping
 from sbc_cli.model.policies import REFERENCE_POLICY
+from sbc_cli.runs.atomic import check_outputs, refuse_inputs, write_text
+from sbc_cli.runs.formats import output_format
+from sbc_cli.runs.gather import gather
 from sbc_cli.stats.compare import (
     CI_LEVEL,
     CI_METHOD,
@@ -29,7 +39,6 @@ from sbc_cli.stats.compare import (
     DEFAULT_MEASURES,
     CompareResult,
     compare,
-    load_inputs,
 )
 
 __all__ = ["compare_command", "parse_columns", "parse_thresholds", "text_output",
@@ -110,18 +119,8 @@ def json_output(result: CompareResult, inputs: list[Path], skipped: list[tuple[P
     return json.dumps(doc, indent=2, allow_nan=False) + "\n"
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        tmp.write_text(text, encoding="utf-8")
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-
-
 @click.command("compare")
-@click.argument("inputs", nargs=-1, required=True,
-                type=click.Path(exists=True, path_type=Path))
+@click.argument("inputs", nargs=-1, required=True, type=click.Path(path_type=Path))
 @click.option("--by", "by", default=",".join(DEFAULT_GROUP_BY), show_default=True,
               help="Comma-separated columns of the table to group by; '' for none.")
 @click.option("--measure", "measures", multiple=True,
@@ -134,7 +133,8 @@ def _write_atomic(path: Path, text: str) -> None:
                    "sim/exp come from [stats] of the config.")
 @click.option("--holm", is_flag=True, help="Holm correction across all tests of the output.")
 @click.option("--format", "fmt", type=click.Choice(["text", "csv", "json"]), default="text",
-              show_default=True, help="Output format.")
+              show_default=True,
+              help="Output format; with --out, the extension (.txt, .csv, .json) decides.")
 @click.option("--table", "which", type=click.Choice(["tests", "success"]), default="tests",
               show_default=True, help="Which table --format csv writes.")
 @click.option("--out", "out", type=click.Path(dir_okay=False, path_type=Path), default=None,
@@ -158,7 +158,9 @@ def compare_command(inputs: tuple[Path, ...], by: str, measures: tuple[str, ...]
     effect size and the paper's marker. See docs/compare.md.
 
     Exit codes: 0 ok, 1 no approach could be read, 2 usage error (including
-    an existing --out without --force), 3 some inputs were skipped.
+    an existing --out without --force, an unknown --reference, or no input
+    exists), 3 some inputs were skipped or a run is incomplete. The same
+    trial given twice is counted once.
 
     \b
     Examples:
@@ -168,27 +170,33 @@ def compare_command(inputs: tuple[Path, ...], by: str, measures: tuple[str, ...]
       sbc compare m.csv --by participant --measure helpfulness --format csv
     """
     if out is not None:
-        check_output(out, force)
-        if any(out.resolve() == Path(p).resolve() for p in inputs):
-            raise ConfigError(f"{out}: --out names one of the inputs")
-    config = load_config(config_path)
-    levels = parse_thresholds(thresholds, config)
+        fmt = output_format(out, ("text", "csv", "json"), fmt if explicit("fmt") else None,
+                            default=fmt)
+    check_outputs([out], force, inputs)
+    config = load_config(config_path) if config_path is not None else None
+    mapping = load_mapping(mapping_path) if mapping_path is not None else None
+    parse_thresholds(thresholds, config or Config())  # a usage error before any reading
+    loaded = gather(list(inputs), config, mapping)
+    refuse_inputs([out], loaded.files)
+    levels = parse_thresholds(thresholds, loaded.config)
     group_by = parse_columns(by, DEFAULT_GROUP_BY) if by.strip() else ()
     chosen = parse_columns(measures, DEFAULT_MEASURES)
-    mapping = load_mapping(mapping_path) if mapping_path is not None else None
 
-    loaded = load_inputs(list(inputs), config, mapping)
-    for path, reason in loaded.skipped:
-        warn(f"skipped {path}: {reason}")
+    warn_skipped(loaded.skipped)
+    warn_skipped(loaded.incomplete)
     if len(loaded.table) == 0:
         n = len(loaded.skipped)
         fail("no approaches to compare" + (f" ({n} input(s) skipped)" if n else ""),
              EXIT_FAILURE)
+    present = set(loaded.table["policy"].dropna().astype(str))
+    if reference not in present:
+        raise ConfigError(f"--reference {reference!r}: no such policy in the inputs (they "
+                          f"have {', '.join(sorted(present)) or 'none'})")
     result = compare(loaded.table, measures=chosen, group_by=group_by, reference=reference,
                      thresholds=levels, correction="holm" if holm else None)
     for w in result.warnings:
         warn(f"warning: {w}")
-    code = EXIT_PARTIAL if loaded.skipped else EXIT_OK
+    code = EXIT_PARTIAL if loaded.partial else EXIT_OK
 
     if fmt == "json":
         text = json_output(result, list(inputs), loaded.skipped, code)
@@ -197,7 +205,7 @@ def compare_command(inputs: tuple[Path, ...], by: str, measures: tuple[str, ...]
     else:
         text = text_output(result)
     if out is not None:
-        _write_atomic(out, text)
+        write_text(out, text)
         warn(f"wrote {out} ({len(result.tests)} tests, {len(result.success)} success rows)")
     else:
         click.echo(text, nl=False)

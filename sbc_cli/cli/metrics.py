@@ -10,126 +10,32 @@ usage errors. The computation is `sbc_cli.metrics.compute.compute_metrics`.
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
-from typing import IO, Any
 
 import click
-import pandas as pd
 
-from sbc_cli.cli.common import check_output, config_option, fail, force_option, handle_errors, warn
+from sbc_cli.cli.common import (
+    config_option,
+    fail,
+    force_option,
+    handle_errors,
+    warn,
+    warn_skipped,
+)
 from sbc_cli.config import load_config
 from sbc_cli.errors import (
     EXIT_FAILURE,
     EXIT_OK,
     EXIT_PARTIAL,
-    EXIT_USAGE,
-    ConfigError,
-    OutputExistsError,
     SbcError,
 )
 from sbc_cli.logs.mapping import load_mapping
 from sbc_cli.metrics.compute import STEP_COLUMNS, MetricsResult, compute_metrics
+from sbc_cli.runs.atomic import check_outputs
+from sbc_cli.runs.formats import TABLE_FORMATS, output_format
+from sbc_cli.runs.tables import StepTableWriter, write_table
 
-__all__ = ["metrics_command", "table_format", "write_table", "StepTableWriter"]
-
-FORMATS = ("csv", "parquet", "json")
-_EXTENSIONS = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet", ".json": "json"}
-
-
-def table_format(path: Path, override: str | None) -> str:
-    """The table format of an output: --format-out, else the file extension."""
-    if override:
-        return override
-    fmt = _EXTENSIONS.get(path.suffix.lower())
-    if fmt is None:
-        raise ConfigError(f"{path}: cannot tell the table format from the extension "
-                          f"{path.suffix or '(none)'}; use .csv, .parquet or .json, "
-                          "or --format-out")
-    return fmt
-
-
-def _tmp(path: Path) -> Path:
-    return path.with_name(f".{path.name}.{os.getpid()}.tmp")
-
-
-def write_table(df: pd.DataFrame, path: Path, fmt: str) -> None:
-    """Write a table atomically in csv, parquet or json (array of records)."""
-    tmp = _tmp(path)
-    try:
-        if fmt == "csv":
-            df.to_csv(tmp, index=False)
-        elif fmt == "parquet":
-            df.to_parquet(tmp, index=False)
-        else:
-            tmp.write_text(df.to_json(orient="records", double_precision=15) + "\n",
-                           encoding="utf-8")
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-
-
-class StepTableWriter:
-    """Streams per-step chunks to a temporary file; `commit` renames it into place."""
-
-    def __init__(self, path: Path, fmt: str):
-        self.path, self.fmt, self.tmp = path, fmt, _tmp(path)
-        self.rows = 0
-        self._pq: Any = None
-        self._fh: IO[str] | None = None
-        if fmt != "parquet":
-            self._fh = open(self.tmp, "w", encoding="utf-8", newline="")  # noqa: SIM115
-            if fmt == "json":
-                self._fh.write("[")
-
-    def __call__(self, df: pd.DataFrame) -> None:
-        """Append one file's steps."""
-        if df.empty:
-            return
-        if self.fmt == "parquet":
-            import pyarrow as pa
-            import pyarrow.parquet as pq
-            if self._pq is None:
-                table = pa.Table.from_pandas(df, preserve_index=False)
-                self._pq = pq.ParquetWriter(self.tmp, table.schema)
-            else:
-                table = pa.Table.from_pandas(df, schema=self._pq.schema, preserve_index=False)
-            self._pq.write_table(table)
-        else:
-            assert self._fh is not None
-            if self.fmt == "csv":
-                df.to_csv(self._fh, index=False, header=self.rows == 0)
-            else:
-                body = df.to_json(orient="records", double_precision=15)[1:-1]
-                self._fh.write(("," if self.rows else "") + body)
-        self.rows += len(df)
-
-    def commit(self) -> None:
-        """Finish the file and rename it into place."""
-        if self.fmt == "parquet":
-            if self._pq is None:
-                pd.DataFrame(columns=list(STEP_COLUMNS)).to_parquet(self.tmp, index=False)
-            else:
-                self._pq.close()
-                self._pq = None
-        else:
-            assert self._fh is not None
-            if self.fmt == "csv" and self.rows == 0:
-                self._fh.write(",".join(STEP_COLUMNS) + "\n")
-            if self.fmt == "json":
-                self._fh.write("]\n")
-            self._fh.close()
-        os.replace(self.tmp, self.path)
-
-    def discard(self) -> None:
-        """Drop the temporary file (idempotent)."""
-        if self._pq is not None:
-            self._pq.close()
-            self._pq = None
-        if self._fh is not None and not self._fh.closed:
-            self._fh.close()
-        self.tmp.unlink(missing_ok=True)
-
+__all__ = ["metrics_command"]
 
 def _fmt(v: float | None, spec: str = ".3f") -> str:
     return "n/a" if v is None else format(v, spec)
@@ -173,11 +79,10 @@ def summary_text(result: MetricsResult, out: Path, steps_out: Path | None, rows:
 
 
 @click.command("metrics")
-@click.argument("inputs", nargs=-1, required=True,
-                type=click.Path(exists=True, path_type=Path))
+@click.argument("inputs", nargs=-1, required=True, type=click.Path(path_type=Path))
 @click.option("--out", "out", type=click.Path(dir_okay=False, path_type=Path), required=True,
               help="Per-approach table (.csv, .parquet or .json).")
-@click.option("--format-out", "format_out", type=click.Choice(FORMATS), default=None,
+@click.option("--format-out", "format_out", type=click.Choice(TABLE_FORMATS), default=None,
               help="Table format of --out and --steps (default: from the extension).")
 @click.option("--steps", "steps_out", type=click.Path(dir_okay=False, path_type=Path),
               default=None, help="Also write the per-step table here (streamed).")
@@ -196,12 +101,15 @@ def metrics_command(inputs: tuple[Path, ...], out: Path, format_out: str | None,
 
     INPUTS are MCAP files and folders (searched recursively for *.mcap). sbc's
     own logs are read as they are; other MCAP files (e.g. ROS 2 bags) need
-    --mapping, or a session table beside them that names one. Each skipped
-    file, and each warning (a typo in the mapping, implausible units), is one
-    line on stderr; --format json prints its summary at every exit code.
+    --mapping, or a session table beside them that names one. A run folder
+    gives only the logs its manifest verifies; without --config the run's
+    manifest config is used. Each skipped file, and each warning (a typo in
+    the mapping, implausible units), is one line on stderr; --format json
+    prints its summary at every exit code.
 
     Exit codes: 0 ok, 1 nothing could be processed, 2 usage error (including
-    an existing output without --force), 3 some inputs were skipped.
+    an existing output without --force, or no input exists), 3 some inputs
+    were skipped.
 
     \b
     Examples:
@@ -213,36 +121,28 @@ def metrics_command(inputs: tuple[Path, ...], out: Path, format_out: str | None,
         _metrics(inputs, out, format_out, steps_out, mapping_path, config_path, fmt, force)
     except SbcError as e:
         if fmt == "json":  # the summary still comes, saying why nothing was done
-            usage = isinstance(e, (ConfigError, OutputExistsError))
             click.echo(json.dumps({
                 "inputs": len(inputs), "processed": 0, "skipped": 0, "error": str(e),
                 "skipped_files": [], "warnings": [], "out": None, "steps_out": None,
-                "exit_code": EXIT_USAGE if usage else EXIT_FAILURE}, indent=2))
+                "exit_code": e.exit_code}, indent=2))
         raise
 
 
 def _metrics(inputs: tuple[Path, ...], out: Path, format_out: str | None,
              steps_out: Path | None, mapping_path: Path | None, config_path: Path | None,
              fmt: str, force: bool) -> None:
-    out_fmt = table_format(out, format_out)
-    steps_fmt = table_format(steps_out, format_out) if steps_out is not None else None
-    if steps_out is not None and steps_out.resolve() == out.resolve():
-        raise ConfigError(f"{out}: --out and --steps name the same file")
-    check_output(out, force)
-    if steps_out is not None:
-        check_output(steps_out, force)
-    config = load_config(config_path)
+    out_fmt = output_format(out, TABLE_FORMATS, format_out, override="--format-out")
+    steps_fmt = output_format(steps_out, TABLE_FORMATS, format_out, option="--steps",
+                              override="--format-out") if steps_out is not None else None
+    check_outputs([out, steps_out], force, inputs)
+    config = load_config(config_path) if config_path is not None else None
     mapping = load_mapping(mapping_path) if mapping_path is not None else None
-    for p in (out, steps_out):
-        if p is not None:
-            p.parent.mkdir(parents=True, exist_ok=True)
 
-    sink = StepTableWriter(steps_out, steps_fmt) if steps_out is not None and steps_fmt \
-        else None
+    sink = StepTableWriter(steps_out, steps_fmt, STEP_COLUMNS) \
+        if steps_out is not None and steps_fmt else None
     try:
         result = compute_metrics(list(inputs), config, mapping, step_sink=sink)
-        for path, reason in result.skipped:
-            warn(f"skipped {path}: {reason}")
+        warn_skipped(result.skipped)
         for path, note in result.warnings:
             warn(f"warning: {path}: {note}")
         if result.summary["processed"] == 0:

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import click
 
-from sbc_cli.cli.common import config_option, force_option, handle_errors, warn
+from sbc_cli.cli.common import config_option, force_option, handle_errors, warn, warn_skipped
 from sbc_cli.config import load_config
 from sbc_cli.errors import EXIT_OK, EXIT_PARTIAL
 
@@ -41,8 +41,8 @@ def report_command(inputs: tuple[Path, ...], out: Path, title: str | None,
     --config the config of the run's manifest is used.
 
     Exit codes: 0 ok, 1 no input held any approach, 2 usage error (including
-    an existing --out without --force), 3 written but some inputs were skipped
-    or planned logs are missing.
+    an existing --out without --force, or no input exists), 3 written but
+    some inputs were skipped or planned logs are missing.
 
     \b
     Examples:
@@ -53,10 +53,9 @@ def report_command(inputs: tuple[Path, ...], out: Path, title: str | None,
 
     config = load_config(config_path) if config_path is not None else None
     result = render_report(list(inputs), out, config=config, force=force, title=title)
-    for path, reason in result.skipped:
-        warn(f"skipped {path}: {reason}")
+    warn_skipped(result.skipped)
     if result.missing_logs:
-        warn(f"{len(result.missing_logs)} planned log(s) not on disk, e.g. "
+        warn(f"{len(result.missing_logs)} planned log(s) were never written, e.g. "
              f"{result.missing_logs[0]}")
     for note in result.warnings:
         warn(f"note: {note}")

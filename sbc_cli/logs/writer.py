@@ -1,8 +1,9 @@
 """Writing sbc's MCAP logs atomically (docs/log-format.md).
 
 `SessionLogWriter` writes one trial (one policy, one condition, one set,
-six approaches) to a temporary file beside the destination and renames it
-into place only when the file is complete, so an interrupted sweep never
+six approaches) through sbc's one atomic writer
+(`sbc_cli.runs.atomic.AtomicFile`): a temporary file beside the destination,
+renamed into place only when the file is complete, so an interrupted sweep never
 leaves a half-written log under a final name. This module knows the format
 constants (`sbc_cli.logs.schema`) and mcap's writer, nothing about the
 simulator; the optional Foxglove 3D channels are built by
@@ -12,7 +13,6 @@ simulator; the optional Foxglove 3D channels are built by
 from __future__ import annotations
 
 import json
-import os
 import struct
 from collections.abc import Sequence
 from pathlib import Path
@@ -34,8 +34,9 @@ from sbc_cli.logs.schema import (
     STEP_TOPIC,
     schema_bytes,
 )
+from sbc_cli.runs.atomic import AtomicFile
 
-__all__ = ["SessionLogWriter", "atomic_write_text", "session_metadata", "vec"]
+__all__ = ["SessionLogWriter", "session_metadata", "vec"]
 
 
 def vec(v: Any) -> dict[str, float]:
@@ -48,13 +49,6 @@ def session_metadata(metadata: dict[str, Any]) -> dict[str, str]:
     meta = {"format": FORMAT_NAME, "format_version": FORMAT_VERSION, "tool_version": __version__,
             **metadata}
     return {k: _text(v) for k, v in meta.items()}
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write text to path through a temporary file and a rename."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
 
 
 class SessionLogWriter:
@@ -70,9 +64,8 @@ class SessionLogWriter:
     def __init__(self, path: str | Path, metadata: dict[str, Any],
                  foxglove: FoxgloveScene | None = None):
         self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._tmp = self.path.with_name(f".{self.path.name}.{os.getpid()}.tmp")
-        self._stream: IO[bytes] = open(self._tmp, "wb")  # noqa: SIM115 - closed in close()
+        self._file = AtomicFile(self.path, "wb")
+        self._stream: IO[bytes] = self._file.stream
         self._writer = Writer(self._stream, compression=CompressionType.ZSTD, enable_data_crcs=True)
         self._writer.start(profile="", library=f"sbc {__version__}")
         self._writer.add_metadata(SESSION_METADATA, session_metadata(metadata))
@@ -178,18 +171,14 @@ class SessionLogWriter:
         if self._closed:
             return
         self._writer.finish()
-        self._stream.flush()
-        os.fsync(self._stream.fileno())
-        self._stream.close()
-        os.replace(self._tmp, self.path)
+        self._file.commit()
         self._closed = True
 
     def abort(self) -> None:
         """Drop the temporary file; the destination is left untouched."""
         if self._closed:
             return
-        self._stream.close()
-        self._tmp.unlink(missing_ok=True)
+        self._file.discard()
         self._closed = True
 
     def __enter__(self) -> SessionLogWriter:

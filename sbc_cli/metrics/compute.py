@@ -1,10 +1,11 @@
 """Per-approach metrics of any number of logs: success, time, helpfulness, friendliness.
 
-`compute_metrics` expands files and folders to MCAP logs (sorted, so the
-output order is deterministic), reads one file at a time (sbc's own format,
-or a foreign MCAP through a `Mapping`), segments it into approaches, and
-reduces each approach to one row of the documented column set
-(docs/metrics.md). Only the per-approach rows are kept across files, so
+`compute_metrics` expands files and folders to MCAP logs with
+`sbc_cli.runs.discover.find_logs` (sorted, so the output order is
+deterministic; run folders verified against their manifest), reads one
+file at a time (sbc's own format, or a foreign MCAP through a `Mapping`),
+segments it into approaches, and reduces each approach to one row of the
+documented column set (docs/metrics.md). Only the per-approach rows are kept across files, so
 memory stays bounded by one file plus the table; the per-step table is
 either streamed to a sink or, when asked for, collected. A file that cannot
 be used is skipped with its reason. This module owns the reduction; the
@@ -38,6 +39,7 @@ from sbc_cli.logs.reader import (
 from sbc_cli.logs.schema import SESSION_METADATA
 from sbc_cli.logs.sessions import SessionTables, apply_labels
 from sbc_cli.metrics.measures import step_measures
+from sbc_cli.runs.discover import choose_config, discover
 
 __all__ = [
     "APPROACH_COLUMNS",
@@ -45,7 +47,6 @@ __all__ = [
     "MetricsResult",
     "SessionLoader",
     "compute_metrics",
-    "find_logs",
     "load_session",
     "session_metrics",
     "approach_summary",
@@ -102,37 +103,8 @@ class MetricsResult:
     """(file, warning) for problems that did not stop a file: typos, implausible units."""
 
 
-def find_logs(inputs: Iterable[str | Path]) -> tuple[list[Path], list[tuple[Path, str]]]:
-    """Expand files and folders (recursively, `*.mcap`, sorted) into log files.
-
-    Files named directly are taken whatever their extension; hidden files in
-    folders (such as a writer's temporary files) are not. Returns the files,
-    without duplicates, and (path, reason) for inputs that do not exist.
-    """
-    files: list[Path] = []
-    missing: list[tuple[Path, str]] = []
-    seen: set[Path] = set()
-    for raw in inputs:
-        p = Path(raw)
-        if p.is_dir():
-            found = sorted((f for f in p.rglob("*.mcap")
-                            if f.is_file() and not any(part.startswith(".")
-                                                       for part in f.relative_to(p).parts)),
-                           key=lambda f: f.relative_to(p).parts)
-        elif p.exists():
-            found = [p]
-        else:
-            missing.append((p, "no such file or directory"))
-            continue
-        for f in found:
-            key = f.resolve()
-            if key not in seen:
-                seen.add(key)
-                files.append(f)
-    return files, missing
-
-
-def load_session(path: str | Path, mapping: Mapping | None = None) -> Session:
+def load_session(path: str | Path, mapping: Mapping | None = None,
+                 config: Config | None = None) -> Session:
     """Read one log: sbc's format when it has `sbc.session` metadata, else through mapping.
 
     Raises:
@@ -173,7 +145,7 @@ class SessionLoader:
             raise got
         return got
 
-    def load(self, path: Path) -> Session:
+    def load(self, path: Path, config: Config | None = None) -> Session:
         """The session of one file, labelled; raises LogError naming the file."""
         try:
             table = self.tables.for_log(path, self._root(path))
@@ -181,7 +153,7 @@ class SessionLoader:
             mapping = self._mapping(named) if named is not None else self.mapping
         except ConfigError as e:
             raise LogReadError(path, f"cannot be labelled: {e}") from None
-        session = load_session(path, mapping)
+        session = load_session(path, mapping, config)
         if table is not None and table.listed(path):
             session.metadata, notes = apply_labels(session.metadata, table.labels(path),
                                                    table.path)
@@ -438,15 +410,38 @@ def _summary(df: pd.DataFrame, n_inputs: int, n_processed: int, n_steps: int,
     }
 
 
-def compute_metrics(inputs: list[Path], config: Config, mapping: Mapping | None = None,
-                    per_step: bool = False, *, step_sink: StepSink | None = None
-                    ) -> MetricsResult:
+def _read_one(path: Path, config: Config, loader: SessionLoader, want_steps: bool
+              ) -> tuple[list[dict[str, Any]], pd.DataFrame | None, Session] | str:
+    """One file's rows, steps and session, or the reason it cannot be used."""
+    try:
+        session = loader.load(path, config)
+        rows, steps = session_metrics(session, config, want_steps)
+        if "mapping" in session.metadata or session.metadata.get("source") == "sbc teleop":
+            session.warnings.extend(plausibility_warnings(
+                session, config.plausibility, config.metrics.zero_speed))
+        return rows, steps, session
+    except LogReadError as e:
+        return e.problem
+    except LogError as e:
+        return str(e)
+    except (MemoryError, RecursionError, OverflowError) as e:
+        return f"too large or too deeply nested to read ({type(e).__name__})"
+    except Exception as e:  # one file never takes the batch down (docs/robustness.md)
+        return (f"cannot be read ({type(e).__name__}: {str(e)[:200]}); if the file is valid "
+                "this is a bug in sbc")
+
+
+def compute_metrics(inputs: list[Path], config: Config | None = None,
+                    mapping: Mapping | None = None, per_step: bool = False, *,
+                    step_sink: StepSink | None = None) -> MetricsResult:
     """Metrics of every approach in the given log files and folders.
 
     Args:
-        inputs: files and folders (searched recursively for `*.mcap`).
-        config: supplies `metrics.zero_speed`, `metrics.zero_distance` and the fallback
-            `trial.success_radius`.
+        inputs: files and folders (searched recursively for `*.mcap`; run folders
+            give only the logs their manifest verifies).
+        config: supplies `metrics.zero_speed`, `metrics.zero_distance`, the value checks
+            of `[inputs]` and the fallback `trial.success_radius`; default the first run
+            manifest's config, else the documented defaults.
         mapping: how to read MCAP files that are not sbc logs; None reads sbc logs only.
         per_step: also return the per-step table (collected in memory).
         step_sink: instead of collecting it, hand each file's step table to this
@@ -454,8 +449,17 @@ def compute_metrics(inputs: list[Path], config: Config, mapping: Mapping | None 
 
     Returns:
         A MetricsResult; unusable files are listed in `skipped`, not raised.
+
+    Raises:
+        NoInputError: none of the inputs exists.
     """
-    files, skipped = find_logs(inputs)
+    found = discover(inputs)
+    found.require_some()
+    config = choose_config(found, config)[0]
+    files = found.logs
+    skipped = list(found.skipped) + list(found.incomplete)
+    skipped += [(s.path, "a per-approach table, not a log") for s in found.sources
+                if s.kind == "table"]
     loader = SessionLoader(mapping, [Path(p) for p in inputs if Path(p).is_dir()])
     n_inputs = len(files) + len(skipped)
     want_steps = per_step or step_sink is not None
@@ -466,18 +470,11 @@ def compute_metrics(inputs: list[Path], config: Config, mapping: Mapping | None 
     partial: list[dict[str, str]] = []
     processed = n_steps = 0
     for path in files:
-        try:
-            session = loader.load(path)
-            file_rows, file_steps = session_metrics(session, config, want_steps)
-            if "mapping" in session.metadata or session.metadata.get("source") == "sbc teleop":
-                session.warnings.extend(plausibility_warnings(
-                    session, config.plausibility, config.metrics.zero_speed))
-        except LogReadError as e:
-            skipped.append((path, e.problem))
+        got = _read_one(path, config, loader, want_steps)
+        if isinstance(got, str):
+            skipped.append((path, got))
             continue
-        except LogError as e:
-            skipped.append((path, str(e)))
-            continue
+        file_rows, file_steps, session = got
         processed += 1
         warnings.extend((path, w) for w in session.warnings)
         if session.unsupported:

@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from sbc_cli.config import ModelConfig
-from sbc_cli.errors import PolicyError
+from sbc_cli.errors import PolicyError, PolicyFailedError
 from sbc_cli.model.arbitration import conf_au, conf_in
 
 __all__ = [
@@ -131,12 +131,19 @@ def evaluate_policy(policy: Policy, d: ArrayLike, est: Estimates, model: ModelCo
                     name: str = "policy") -> NDArray[np.float64]:
     """Call a policy and check its answer: finite, in [0, 1], shaped like d."""
     dd = np.asarray(d, dtype=float)
-    alpha = np.asarray(policy(dd, est, model), dtype=float)
+    try:
+        alpha = np.asarray(policy(dd, est, model), dtype=float)
+    except Exception as e:  # a user's policy failing is its failure, named, not sbc's bug
+        raise PolicyFailedError(f"policy {name!r} raised {type(e).__name__}: {e}") from e
     if alpha.shape != dd.shape:
-        alpha = np.broadcast_to(alpha, dd.shape).astype(float)
+        try:
+            alpha = np.broadcast_to(alpha, dd.shape).astype(float)
+        except ValueError:
+            raise PolicyFailedError(f"policy {name!r} returned alpha of shape {alpha.shape} for d "
+                               f"of shape {dd.shape}") from None
     bad = ~(np.isfinite(alpha) & (alpha >= 0) & (alpha <= 1))
     if np.any(bad):
         i = np.flatnonzero(bad)[0]
-        raise PolicyError(f"policy {name!r} returned alpha = {alpha.flat[i]} at "
-                          f"d = {dd.flat[i]:.4g} m, outside [0, 1] or not finite")
+        raise PolicyFailedError(f"policy {name!r} returned alpha = {alpha.flat[i]} at "
+                           f"d = {dd.flat[i]:.4g} m, outside [0, 1] or not finite")
     return alpha

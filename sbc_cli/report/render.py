@@ -1,7 +1,7 @@
 """`render_report`: one self-contained HTML report of a run (docs/model.md §6).
 
-It gathers the data (a run folder's manifest and its metrics table or logs,
-or metrics tables and logs named directly), runs `sbc_cli.stats.compare`,
+It gathers the data with `sbc_cli.runs.gather` (a run folder's verified
+logs or its current metrics table, or tables and logs named directly), runs `sbc_cli.stats.compare`,
 draws every figure of `sbc_cli.report.figures` as an inline PNG, and renders
 the jinja2 templates of the package `sbc_cli.templates` (the top-level
 `templates/` folder, shipped in the wheel) with autoescape on, so text from
@@ -13,7 +13,7 @@ It is written atomically and never over an existing file without `force`.
 Extension point: `render_report(..., sections=[ReportSection(...)])` adds
 sections (a later `sbc check` adds its findings this way) after the
 results and before the configuration; they go through the same escaping
-templates. This module owns the gathering and the HTML; it must
+templates. This module owns the HTML; it must
 not compute statistics (compare does) or draw (figures does).
 """
 
@@ -22,7 +22,6 @@ from __future__ import annotations
 import base64
 import json
 import math
-import os
 import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -36,10 +35,13 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from sbc_cli import __version__
-from sbc_cli.config import Config, config_from_dict
-from sbc_cli.errors import ConfigError, OutputExistsError, SbcError
+from sbc_cli.config import Config
+from sbc_cli.errors import SbcError
 from sbc_cli.model.policies import BUILTIN_POLICIES, POLICY_LABELS, REFERENCE_POLICY
 from sbc_cli.report import figures as figs
+from sbc_cli.runs.atomic import check_outputs, refuse_inputs, write_text
+from sbc_cli.runs.formats import output_format
+from sbc_cli.runs.gather import gather
 
 __all__ = [
     "ReportError",
@@ -47,15 +49,9 @@ __all__ = [
     "ReportTable",
     "ReportSection",
     "ReportResult",
-    "RunData",
-    "gather_inputs",
     "render_report",
     "config_toml",
-    "TABLE_SUFFIXES",
 ]
-
-TABLE_SUFFIXES = (".csv", ".parquet", ".pq", ".json")
-"""Extensions read as per-approach metrics tables (docs/metrics.md)."""
 
 _REPORT_STREAM = 101
 """SeedSequence spawn key of the report's own random stream (Fig. 1's gaze)."""
@@ -179,183 +175,6 @@ class ReportResult:
     def partial(self) -> bool:
         """True when inputs were skipped or planned logs are missing (the CLI's exit 3)."""
         return bool(self.skipped or self.missing_logs)
-
-
-# --------------------------------------------------------------------------- gathering inputs
-
-
-@dataclass
-class RunData:
-    """Everything `gather_inputs` found: the table, the manifests and what went wrong."""
-
-    table: pd.DataFrame
-    manifests: list[tuple[Path, dict[str, Any]]] = field(default_factory=list)
-    used: list[tuple[str, str, int]] = field(default_factory=list)
-    """(input, how it was read, rows) for every input that gave data."""
-    skipped: list[tuple[Path, str]] = field(default_factory=list)
-    warnings: list[str] = field(default_factory=list)
-    missing_logs: list[str] = field(default_factory=list)
-    incomplete: list[str] = field(default_factory=list)
-
-
-def _read_manifest(path: Path) -> dict[str, Any]:
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as e:
-        raise ReportError(f"{path}: cannot read the sweep manifest: {e}") from None
-    if not isinstance(data, dict):
-        raise ReportError(f"{path}: not a sweep manifest (not a JSON object)")
-    return data
-
-
-# Outputs that other commands write into a run folder; they are not tables.
-_NOT_TABLES = {"manifest", "compare", "findings", "reproduce", "sensitivity"}
-
-
-def _folder_tables(folder: Path) -> list[Path]:
-    """Candidate per-approach tables at a folder's top level, `metrics.*` first."""
-    found = [f for f in folder.iterdir()
-             if f.is_file() and f.suffix.lower() in TABLE_SUFFIXES
-             and f.stem not in _NOT_TABLES and not f.name.startswith(".")]
-    return sorted(found, key=lambda f: (f.stem != "metrics", f.name))
-
-
-def _folder_logs(folder: Path) -> list[Path]:
-    return sorted(f for f in folder.rglob("*.mcap")
-                  if f.is_file() and not any(p.startswith(".")
-                                             for p in f.relative_to(folder).parts))
-
-
-def _table_covers(table: pd.DataFrame, table_path: Path, folder: Path, logs: list[Path]
-                  ) -> str | None:
-    """Why a folder's table cannot stand in for its logs, or None when it can."""
-    if not logs:
-        return None
-    # A log is covered when some row's source ends with its path inside the
-    # folder; index every path-component suffix of the sources (linear, not
-    # logs x sources: a 100-set sweep has 10,800 logs).
-    tails: set[str] = set()
-    for src in set(table.get("source", pd.Series(dtype=str)).astype(str)):
-        parts = src.replace("\\", "/").split("/")
-        tails.update("/".join(parts[i:]) for i in range(len(parts)))
-    uncovered = [f for f in logs if f.relative_to(folder).as_posix() not in tails]
-    if uncovered:
-        return f"it has no rows of {len(uncovered)} log(s) in the folder"
-    newest = max(f.stat().st_mtime for f in logs)
-    if table_path.stat().st_mtime < newest:
-        return "a log in the folder is newer than it"
-    return None
-
-
-def gather_inputs(inputs: Sequence[Path], config: Config | None = None,
-                  ) -> tuple[RunData, Config, str]:
-    """Read manifests, tables and logs; choose the config.
-
-    A folder's `manifest.json` gives the seed, sets, planned logs and config.
-    A folder with a per-approach table at its top level (as `sbc metrics
-    DIR --out DIR/metrics.csv` writes) is read from that table when the
-    table has rows of every log in the folder and is newer than all of
-    them; otherwise its logs are read through `compute_metrics`. Never both,
-    so no approach counts twice. Files are read by extension.
-
-    Returns:
-        (data, config, where the config came from).
-    """
-    from sbc_cli.stats.compare import load_inputs
-
-    paths = [Path(p) for p in inputs]
-    manifests: list[tuple[Path, dict[str, Any]]] = []
-    for p in paths:
-        m = p / "manifest.json" if p.is_dir() else p if p.name == "manifest.json" else None
-        if m is not None and m.is_file():
-            manifests.append((m, _read_manifest(m)))
-
-    source = "the documented defaults"
-    warnings: list[str] = []
-    if config is not None:
-        source = "the --config file or the caller"
-    else:
-        for m, data in manifests:
-            if isinstance(data.get("config"), dict):
-                try:
-                    config = config_from_dict(data["config"], where=str(m))
-                    source = f"the manifest {m}"
-                    break
-                except ConfigError as e:
-                    warnings.append(f"the config in {m} cannot be used ({e}); "
-                                    "the defaults are used instead")
-        if config is None:
-            config = Config()
-    config.validate()
-
-    run = RunData(table=pd.DataFrame(), manifests=manifests, warnings=warnings)
-    frames: list[pd.DataFrame] = []
-    seen: set[Path] = set()
-
-    def add(paths_to_read: list[Path], label: str, how: str) -> None:
-        loaded = load_inputs(paths_to_read, config)
-        run.skipped.extend(loaded.skipped)
-        if len(loaded.table):
-            frames.append(loaded.table)
-            run.used.append((label, how, len(loaded.table)))
-
-    for p in paths:
-        key = p.resolve()
-        if key in seen:
-            continue
-        seen.add(key)
-        if p.is_dir():
-            tables, logs = _folder_tables(p), _folder_logs(p)
-            chosen = None
-            for t in tables:
-                loaded = load_inputs([t], config)
-                if loaded.skipped or not len(loaded.table):
-                    warnings.append(f"{t}: ignored, not a per-approach metrics table")
-                    continue
-                why = _table_covers(loaded.table, t, p, logs)
-                if why is None:
-                    chosen = (t, loaded.table)
-                    break
-                warnings.append(f"{t}: not used ({why}); the logs were read instead")
-            if chosen is not None:
-                frames.append(chosen[1])
-                run.used.append((str(chosen[0]), "metrics table in the run folder",
-                                 len(chosen[1])))
-                seen.add(chosen[0].resolve())
-            elif logs:
-                add([p], str(p), f"{len(logs)} log(s), metrics computed")
-            elif (p / "manifest.json").is_file():
-                run.skipped.append((p, "the run folder has a manifest but no logs or "
-                                       "metrics table"))
-            else:
-                run.skipped.append((p, "no metrics table or .mcap log in this folder"))
-        elif p.name == "manifest.json":
-            continue
-        elif not p.exists():
-            run.skipped.append((p, "no such file or directory"))
-        else:
-            how = "log, metrics computed" if p.suffix.lower() == ".mcap" else "metrics table"
-            add([p], str(p), how)
-
-    frames = [f for f in frames if len(f)]
-    run.table = pd.concat(frames, ignore_index=True, sort=False) if frames else pd.DataFrame()
-    if len(run.table) and {"source", "approach"} <= set(run.table.columns):
-        dup = run.table.duplicated(subset=["source", "approach", "policy"], keep="first")
-        if dup.any():
-            warnings.append(f"{int(dup.sum())} duplicate row(s) (same source, approach and "
-                            "policy) dropped")
-            run.table = run.table.loc[~dup].reset_index(drop=True)
-
-    for m, data in manifests:
-        if data.get("complete") is False:
-            run.incomplete.append(f"{m}: the sweep's manifest says it did not complete")
-        root = m.parent
-        planned = data.get("planned") or []
-        for item in planned:
-            rel = item.get("path") if isinstance(item, dict) else None
-            if isinstance(rel, str) and not (root / rel).is_file():
-                run.missing_logs.append(str(root / rel))
-    return run, config, source
 
 
 # --------------------------------------------------------------------------- helpers
@@ -529,18 +348,20 @@ def render_report(inputs: list[Path], out: Path, config: Config | None = None,
         A ReportResult; `skipped` lists the inputs that could not be used.
 
     Raises:
-        OutputExistsError: `out` exists and not force.
+        OutputExistsError: `out` exists and not force, or it is one of the inputs.
+        OutputError: `out` cannot be written.
         ReportError: no input gave any data.
-        ConfigError: a bad config.
+        NoInputError: no input exists.
+        ConfigError: a bad config, or an --out extension that is not .html.
     """
     out = Path(out)
-    if out.exists() and not force:
-        raise OutputExistsError(f"{out}: exists; use --force to overwrite")
-    if out.is_dir():
-        raise OutputExistsError(f"{out}: is a directory")
+    output_format(out, ("html",), default="html")
+    check_outputs([out], force, inputs)
     if not inputs:
         raise ReportError("no inputs given")
-    run, config, config_source = gather_inputs(inputs, config)
+    run = gather(inputs, config)
+    refuse_inputs([out], run.files)
+    config, config_source = run.config, run.config_source
     table = run.table
     if table.empty:
         reasons = "; ".join(f"{p}: {r}" for p, r in run.skipped[:5]) or "nothing found"
@@ -790,7 +611,7 @@ def render_report(inputs: list[Path], out: Path, config: Config | None = None,
     missing: list[str] = []
     for p, reason in run.skipped:
         missing.append(f"Input skipped: {p}: {reason}")
-    missing.extend(run.incomplete)
+    missing.extend(f"{p}: {r}" for p, r in run.incomplete)
     if run.missing_logs:
         missing.append(f"{len(run.missing_logs)} planned log(s) are not on disk: "
                        f"{_summarise(run.missing_logs, 6)}")
@@ -897,22 +718,10 @@ def render_report(inputs: list[Path], out: Path, config: Config | None = None,
                ("data config digest", ", ".join(data_digests) or "unknown")],
         partial=bool(missing),
     )
-    _atomic_write(out, html, force)
+    write_text(out, html)
     return ReportResult(out=out, title=report_title, sections=all_sections, missing=missing,
                         skipped=list(run.skipped), warnings=warnings, n_approaches=len(table),
                         conditions=[_condition_label(i, a) for i, a in conds],
                         policies=policies, seed=seed_text, sets=sets_text,
                         config_digest=digest, compare=cmp,
                         missing_logs=list(run.missing_logs))
-
-
-def _atomic_write(out: Path, text: str, force: bool) -> None:
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
-    try:
-        tmp.write_text(text, encoding="utf-8")
-        if out.exists() and not force:
-            raise OutputExistsError(f"{out}: exists; use --force to overwrite")
-        os.replace(tmp, out)
-    finally:
-        tmp.unlink(missing_ok=True)

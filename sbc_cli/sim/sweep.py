@@ -25,8 +25,8 @@ import numpy as np
 from sbc_cli import __version__
 from sbc_cli.config import Config
 from sbc_cli.errors import ConfigError, OutputExistsError
-from sbc_cli.logs.writer import atomic_write_text
 from sbc_cli.model.policies import resolve_policy
+from sbc_cli.runs.atomic import write_text
 from sbc_cli.sim.approach import IntentSource
 from sbc_cli.sim.calibration import Calibration, calibrate
 from sbc_cli.sim.design import Condition, all_conditions
@@ -211,7 +211,7 @@ def simulate(out: str | Path, config: Config, sets: int = 100, seed: int = 0,
         "calibration": cal.to_dict(), "bolts": bolts.tolist(), "home_tip": home_tip.tolist(),
         "planned": planned, "written": [],
     }
-    atomic_write_text(manifest_path, json.dumps(manifest, indent=1))
+    write_text(manifest_path, json.dumps(manifest, indent=1))
 
     if executor is None:
         executor = SerialExecutor() if jobs <= 1 else ProcessExecutor(jobs)
@@ -231,5 +231,5 @@ def simulate(out: str | Path, config: Config, sets: int = 100, seed: int = 0,
         manifest["tracking"] = {"mode": config.trial.mode, **result.tracking().to_dict()}
         result.elapsed_s = time.perf_counter() - t_start
         manifest["elapsed_s"] = round(result.elapsed_s, 3)
-        atomic_write_text(manifest_path, json.dumps(manifest, indent=1))
+        write_text(manifest_path, json.dumps(manifest, indent=1))
     return result

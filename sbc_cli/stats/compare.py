@@ -6,21 +6,18 @@ and every non-reference policy, runs a two-sided `scipy.stats.mannwhitneyu`
 of that policy's approaches against the reference policy's, with medians,
 the rank-biserial effect size and the paper's significance marker; it also
 gives each policy's success rate with a binomial confidence interval.
-`load_tables` reads per-approach tables (CSV, Parquet, JSON) or computes
-them from MCAP logs. docs/compare.md is the long form, including the JSON
-schema of `CompareResult.to_json`. This module owns the statistics; it must
-not print, write files or import click, and it reads logs only through
-`sbc_cli.metrics.compute.compute_metrics`.
+Inputs are gathered by `sbc_cli.runs.gather` (tables, logs, run folders).
+docs/compare.md is the long form, including the JSON schema of
+`CompareResult.to_json`. This module owns the statistics; it must not
+print, read or write files or import click.
 """
 
 from __future__ import annotations
 
 import contextlib
-import json
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -28,11 +25,9 @@ import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 from scipy.stats import binomtest, mannwhitneyu
 
-from sbc_cli.config import Config
 from sbc_cli.errors import ConfigError
-from sbc_cli.logs.mapping import Mapping
-from sbc_cli.metrics.compute import APPROACH_COLUMNS, compute_metrics, find_logs
 from sbc_cli.model.policies import POLICY_LABELS, REFERENCE_POLICY
+from sbc_cli.runs.tables import TableError, as_bool
 
 __all__ = [
     "CI_LEVEL",
@@ -46,11 +41,8 @@ __all__ = [
     "TEST_COLUMNS",
     "CompareError",
     "CompareResult",
-    "LoadedTables",
     "compare",
     "holm",
-    "load_inputs",
-    "load_tables",
     "marker",
     "rank_biserial",
 ]
@@ -79,9 +71,6 @@ SUCCESS_COLUMNS: tuple[str, ...] = ("policy", "n", "successes", "rate", "ci_low"
 """Columns of `CompareResult.success` after the group_by columns."""
 
 _CORRECTIONS = (None, "holm")
-_TABLE_SUFFIXES = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet", ".json": "json"}
-_TEXT_COLUMNS = ("source", "policy", "participant", "condition", "session_kind", "sim_outcome",
-                 "derived", "measures", "measures_note", "config_digest")
 
 
 class CompareError(ConfigError):
@@ -208,25 +197,6 @@ def _policy_order(policies: Iterable[str]) -> list[str]:
     return known + sorted(present - set(known))
 
 
-def _as_bool(s: pd.Series) -> pd.Series:
-    """success as a nullable boolean (accepts bool, 0/1 and "true"/"false" text)."""
-    if pd.api.types.is_bool_dtype(s):
-        return s.astype("boolean")
-    words = {"true": True, "false": False, "1": True, "0": False, "1.0": True, "0.0": False}
-
-    def one(v: Any) -> Any:
-        if v is None or v is pd.NA or (isinstance(v, float) and math.isnan(v)):
-            return pd.NA
-        if isinstance(v, (bool, np.bool_)):
-            return bool(v)
-        word = str(v).strip().lower()
-        if word in words:
-            return words[word]
-        raise CompareError(f"column success has a value that is not a boolean: {v!r}")
-
-    return pd.Series(pd.array([one(v) for v in s], dtype="boolean"), index=s.index)
-
-
 def _numeric(table: pd.DataFrame, column: str) -> pd.Series:
     s = table[column]
     if pd.api.types.is_bool_dtype(s):
@@ -340,7 +310,10 @@ def compare(table: pd.DataFrame,
         data[f"__m_{m}"] = _numeric(table, m)[has_policy].to_numpy()
     has_success = "success" in table.columns
     if has_success:
-        data["__success"] = _as_bool(table.loc[has_policy, "success"])
+        try:
+            data["__success"] = as_bool(table.loc[has_policy, "success"])
+        except TableError as e:
+            raise CompareError(str(e)) from None
     else:
         warnings.append("the table has no success column: no success rates, and "
                         "completion_time uses every non-empty value")
@@ -423,97 +396,3 @@ def _test(x: NDArray[np.float64], y: NDArray[np.float64]) -> dict[str, Any]:
         U = float(res.statistic)
         row.update(U=U, p=float(res.pvalue), effect_size=rank_biserial(U, x.size, y.size))
     return row
-
-
-@dataclass
-class LoadedTables:
-    """What `load_inputs` returns: the concatenated table and the inputs it could not use."""
-
-    table: pd.DataFrame
-    skipped: list[tuple[Path, str]] = field(default_factory=list)
-    n_inputs: int = 0
-
-
-def _read_table(path: Path, kind: str) -> pd.DataFrame:
-    if kind == "csv":
-        header = pd.read_csv(path, nrows=0)
-        dtype = {c: str for c in _TEXT_COLUMNS if c in header.columns}
-        df = pd.read_csv(path, dtype=dtype)  # type: ignore[arg-type]
-    elif kind == "parquet":
-        df = pd.read_parquet(path)
-    else:
-        # json.load rather than pd.read_json: the latter would parse *_time columns as dates.
-        with open(path, encoding="utf-8") as fh:
-            data = json.load(fh)
-        if not isinstance(data, list) or not all(isinstance(r, dict) for r in data):
-            raise ValueError("not a JSON array of records")
-        df = pd.DataFrame.from_records(data) if data else pd.DataFrame(columns=["policy"])
-    if "policy" not in df.columns:
-        raise ValueError("no policy column; not a per-approach table (docs/metrics.md)")
-    for c in _TEXT_COLUMNS:
-        if c in df.columns:
-            df[c] = df[c].fillna("").astype(str).astype(object)
-    return df
-
-
-def load_inputs(paths: Sequence[str | Path], config: Config | None = None,
-                mapping: Mapping | None = None) -> LoadedTables:
-    """Per-approach rows of tables and logs, with the inputs that could not be used.
-
-    Files ending in .csv, .parquet/.pq or .json are read as per-approach tables;
-    .mcap files and folders (searched recursively for *.mcap) go through
-    `compute_metrics` with `config` (default: the documented defaults) and
-    `mapping`. Any other file, and any unreadable one, is skipped with its reason.
-    """
-    tables: list[pd.DataFrame] = []
-    skipped: list[tuple[Path, str]] = []
-    logs: list[Path] = []
-    seen: set[Path] = set()
-    n_inputs = 0
-    for raw in paths:
-        p = Path(raw)
-        if p.is_dir() or p.suffix.lower() == ".mcap" or not p.exists():
-            found, missing = find_logs([p])
-            if found or missing:
-                logs.append(p)
-            else:
-                n_inputs += 1
-                skipped.append((p, "no .mcap files found in this folder"))
-            continue
-        key = p.resolve()
-        if key in seen:
-            continue
-        seen.add(key)
-        n_inputs += 1
-        kind = _TABLE_SUFFIXES.get(p.suffix.lower())
-        if kind is None:
-            skipped.append((p, f"unknown table extension {p.suffix or '(none)'}; "
-                               "use .csv, .parquet, .json or .mcap"))
-            continue
-        try:
-            tables.append(_read_table(p, kind))
-        except (OSError, ValueError, TypeError) as e:
-            skipped.append((p, str(e).splitlines()[0] if str(e) else type(e).__name__))
-    if logs:
-        result = compute_metrics(logs, config if config is not None else Config(), mapping)
-        n_inputs += int(result.summary["inputs"])
-        skipped.extend(result.skipped)
-        tables.append(result.approaches)
-    frames = [t for t in tables if len(t)]
-    if frames:
-        table = pd.concat(frames, ignore_index=True, sort=False)
-    else:
-        table = pd.DataFrame({c: pd.Series(dtype=object) for c in APPROACH_COLUMNS})
-    return LoadedTables(table=table, skipped=skipped, n_inputs=n_inputs)
-
-
-def load_tables(paths: list[Path], config: Config | None = None,
-                mapping: Mapping | None = None) -> pd.DataFrame:
-    """The per-approach table of all inputs (tables by extension, MCAP logs, folders).
-
-    Unusable inputs are skipped, not raised; they are listed as (path, reason)
-    in `table.attrs["skipped"]`. See `load_inputs` for the rules.
-    """
-    loaded = load_inputs(paths, config, mapping)
-    loaded.table.attrs["skipped"] = list(loaded.skipped)
-    return loaded.table
