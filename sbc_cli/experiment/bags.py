@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -32,6 +31,7 @@ from mcap_ros2.writer import Writer
 from numpy.typing import NDArray
 
 from sbc_cli.logs.ros2 import MSGDEFS
+from sbc_cli.runs.atomic import AtomicFile
 
 __all__ = ["TOPICS", "DEVICE_ROTATION", "TrialRecord", "rounded", "write_trial_bag"]
 
@@ -179,21 +179,15 @@ def write_trial_bag(path: str | Path, rec: TrialRecord, roles: Sequence[str] = t
         start_ns: wall-clock time of the trial's first cycle, ns.
     """
     p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    tmp = p.with_name(f".{p.name}.{os.getpid()}.tmp")
-    try:
-        with open(tmp, "wb") as fh:
-            w = _BagWriter(fh)
-            schemas = {name: w.register_msgdef(name, text) for name, text in MSGDEFS.items()}
-            for name, values in (metadata or {}).items():
-                w.add_metadata(name, values)
-            msgs = sorted(_messages(rec, set(roles), start_ns), key=lambda m: m[0])
-            for seq, (ns, role, msg) in enumerate(msgs):
-                topic, typ = TOPICS[role]
-                w.write_message(topic, schemas[typ], msg, log_time=ns, publish_time=ns,
-                                sequence=seq)
-            w.finish()
-        os.replace(tmp, p)
-    finally:
-        tmp.unlink(missing_ok=True)
+    with AtomicFile(p, "wb") as fh:
+        w = _BagWriter(fh.stream)
+        schemas = {name: w.register_msgdef(name, text) for name, text in MSGDEFS.items()}
+        for name, values in (metadata or {}).items():
+            w.add_metadata(name, values)
+        msgs = sorted(_messages(rec, set(roles), start_ns), key=lambda m: m[0])
+        for seq, (ns, role, msg) in enumerate(msgs):
+            topic, typ = TOPICS[role]
+            w.write_message(topic, schemas[typ], msg, log_time=ns, publish_time=ns,
+                            sequence=seq)
+        w.finish()
     return p

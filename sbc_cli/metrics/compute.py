@@ -484,7 +484,7 @@ def compute_metrics(inputs: list[Path], config: Config | None = None,
         n_steps += sum(r["n_steps"] for r in file_rows)
         for d in session.derived:
             derived[d] = derived.get(d, 0) + 1
-        del session
+        del session, got  # one file's session at a time
         rows.extend(file_rows)
         if file_steps is not None:
             if step_sink is not None:
