@@ -32,8 +32,8 @@ import numpy as np
 from sbc_cli import __version__
 from sbc_cli.config import Config
 from sbc_cli.errors import ConfigError, OutputExistsError, SbcError
-from sbc_cli.logs.writer import atomic_write_text
 from sbc_cli.model.policies import Estimates, resolve_policy
+from sbc_cli.runs.atomic import write_text
 from sbc_cli.sim.approach import ApproachPlan
 from sbc_cli.sim.design import STREAM_EXPERIMENT, STREAM_ORDER, draw_set, stream
 from sbc_cli.teleop.questionnaire import QUESTIONNAIRE_FILE, Questioner, read_rows, write_rows
@@ -248,7 +248,7 @@ def run_experiment(out: str | Path, participant: str, config: Config,
         else:
             rows = list(read_rows(qpath))
             result.resumed_from = len(manifest["done"])
-        atomic_write_text(mpath, json.dumps(manifest, indent=1))
+        write_text(mpath, json.dumps(manifest, indent=1))
         result.done = manifest["done"]
         ask = questioner(session) if questioner is not None else None
         _run_cells(session, manifest, mpath, conds, config, participant, seed, ask,
@@ -281,16 +281,16 @@ def _run_cells(session: LiveSession, manifest: dict[str, Any], mpath: Path,
                    "outcomes": list(res.outcomes), "durations": list(res.durations),
                    "questionnaire": False}
             manifest["done"].append(rec)
-            atomic_write_text(mpath, json.dumps(manifest, indent=1))
+            write_text(mpath, json.dumps(manifest, indent=1))
             if progress is not None:
                 progress(f"trial {cell['trial_order'] + 1}/{n} ({cell['condition']}): "
                          + ", ".join(res.outcomes))
         if not rec["questionnaire"] and questioner is not None:
             rec["questionnaire"] = _ask(questioner, config, participant, cell, rows, qpath)
-            atomic_write_text(mpath, json.dumps(manifest, indent=1))
+            write_text(mpath, json.dumps(manifest, indent=1))
     manifest["complete"] = len(manifest["done"]) == n and (
         questioner is None or all(r["questionnaire"] for r in manifest["done"]))
-    atomic_write_text(mpath, json.dumps(manifest, indent=1))
+    write_text(mpath, json.dumps(manifest, indent=1))
     result.complete = bool(manifest["complete"])
 
 

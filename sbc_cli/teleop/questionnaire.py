@@ -23,7 +23,7 @@ from typing import Any, Protocol
 import click
 
 from sbc_cli.experiment.questionnaire import ANSWER_COLUMNS, QUESTIONNAIRE_NAME
-from sbc_cli.logs.writer import atomic_write_text
+from sbc_cli.runs.atomic import write_text
 
 __all__ = [
     "QUESTIONNAIRE_COLUMNS",
@@ -104,4 +104,4 @@ def write_rows(path: Path, rows: Sequence[dict[str, Any]]) -> None:
     writer.writeheader()
     for row in rows:
         writer.writerow({k: row[k] for k in QUESTIONNAIRE_COLUMNS})
-    atomic_write_text(path, buf.getvalue())
+    write_text(path, buf.getvalue())
