@@ -301,7 +301,7 @@ def test_escaping_partial_data_and_extra_sections(tmp_path: Path):
     assert res.conditions == ["i0_a1"]
     missing = " ".join(res.missing)
     assert "3 of 4 conditions have no data" in missing
-    assert "No data of the positive, negative policies" in missing
+    assert "No simulation data of the positive, negative policies" in missing
     assert "nothing to be compared with" in missing
     assert "Partial data" in text
     assert [f.id for f in res.figures if f.id in ("fig8", "fig9", "fig10")] == \
@@ -322,7 +322,7 @@ def test_cli_exit_3_when_inputs_skipped_or_logs_missing(tmp_path: Path):
     text = out.read_text(encoding="utf-8")
     assert "recorded in manifest.json but not on disk" in text
     assert "set0000_negative.mcap" in text
-    assert "No data of the negative policy" in text
+    assert "No simulation data of the negative policy" in text
 
 
 def test_folder_table_is_used_only_when_it_covers_the_logs(run_dir: Path, tmp_path: Path):

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pandas as pd
+import pytest
 from click.testing import CliRunner
 
 from sbc_cli.cli import main
@@ -32,3 +33,16 @@ def test_phantom_sample(tmp_path):
     assert result.exit_code == 0, result.output
     table = pd.read_csv(out)
     assert len(table) == 2 and (table["participant"] == "P07").all()
+
+
+@pytest.mark.slow
+def test_report_of_the_sample_folder_draws_both_parts(tmp_path):
+    """The documented `sbc report sample_logs --out r.html`: Figs. 11-14 with the rest."""
+    out = tmp_path / "r.html"
+    result = CliRunner().invoke(main, ["report", str(SAMPLES), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    text = out.read_text(encoding="utf-8")
+    for fid in ("fig8", "fig11", "fig12", "fig13", "fig14", "fig15"):
+        assert f'<figure id="{fid}"' in text, fid
+    assert "SYNTHETIC" in text and 'id="experiments"' in text
+    assert "Figs. 11\u201314 (no experiment" not in text

@@ -24,6 +24,7 @@ from typing import Any
 import pandas as pd
 
 from sbc_cli import __version__
+from sbc_cli.check.experiment import evaluate_experiment_findings
 from sbc_cli.check.findings import (
     FINDINGS,
     NOT_REPRODUCED,
@@ -34,6 +35,8 @@ from sbc_cli.check.findings import (
 )
 from sbc_cli.config import Config
 from sbc_cli.errors import EXIT_FAILURE, EXIT_OK, EXIT_PARTIAL, SbcError
+from sbc_cli.experiment.analysis import ExperimentData, experiment_analysis
+from sbc_cli.experiment.questionnaire import find_questionnaires, is_questionnaire
 from sbc_cli.runs.gather import gather
 from sbc_cli.sim.illustration import Illustration, run_illustration
 from sbc_cli.stats.compare import DEFAULT_MEASURES, CompareResult, compare
@@ -66,8 +69,12 @@ class CheckResult:
         config_source: where that config came from.
         thresholds: the significance thresholds of the compare result.
         correction: the compare result's multiple-testing correction.
-        compare: the CompareResult the findings were evaluated on.
+        compare: the CompareResult the simulation findings were evaluated on (None
+            without simulation data).
         illustration: the Illustration, or None when it was not run.
+        experiment: the experiment data the experiment findings were evaluated on, or
+            None without any.
+        exp_thresholds: the experiment thresholds (stats.exp_thresholds).
     """
 
     findings: list[FindingResult]
@@ -85,6 +92,8 @@ class CheckResult:
     correction: str | None = None
     compare: CompareResult | None = None
     illustration: Illustration | None = None
+    experiment: ExperimentData | None = None
+    exp_thresholds: tuple[float, float] = (0.01, 0.05)
 
     @property
     def counts(self) -> dict[str, int]:
@@ -134,11 +143,32 @@ class CheckResult:
                              "test": "two-sided Mann-Whitney U",
                              "correction": self.correction},
             "illustration": self.illustration is not None,
+            "experiment": self._experiment_json(),
             "counts": self.counts,
             "strict_fails_on": sorted(NOT_REPRODUCED),
             "reproduced_all": not self.not_reproduced,
             "findings": [f.to_dict() for f in self.findings],
         }
+
+    def _experiment_json(self) -> dict[str, Any] | None:
+        ed = self.experiment
+        if ed is None:
+            return None
+        return {"approaches": int(len(ed.rows)), "trials": int(len(ed.trials)),
+                "questionnaires": int(len(ed.scores)), "participants": ed.participants,
+                "conditions": list(ed.conditions), "policies": list(ed.policies),
+                "thresholds": [float(t) for t in self.exp_thresholds]}
+
+    def experiment_line(self) -> str | None:
+        """One line saying what experiment data the experiment findings used."""
+        ed = self.experiment
+        if ed is None:
+            return None
+        t0, t1 = self.exp_thresholds
+        return (f"experiment: {len(ed.rows)} approaches in {len(ed.trials)} trials of "
+                f"{len(ed.participants)} participant(s), {len(ed.scores)} questionnaires, "
+                f"conditions {', '.join(ed.conditions) or 'none'}; significant: p < {t1:g}, "
+                f"highly: p < {t0:g}")
 
     def json_text(self) -> str:
         """`to_json` as indented JSON text with a final newline."""
@@ -162,6 +192,9 @@ class CheckResult:
     def to_text(self, width: int = 100) -> str:
         """The human table: a summary line per finding, then each finding in full."""
         lines = self.header_lines()
+        exp_line = self.experiment_line()
+        if exp_line:
+            lines.append(exp_line)
         lines += [f"note: {w}" for w in self.warnings]
         lines += [f"skipped: {p}: {r}" for p, r in self.skipped]
         lines += [f"incomplete: {p}: {r}" for p, r in self.incomplete]
@@ -204,7 +237,9 @@ class CheckResult:
                 f"Data: {self.n_approaches} approaches, {len(self.conditions)} conditions, "
                 f"{self.sets} set(s) per condition, seed {self.seed}, config "
                 f"{self.config_digest}.",
+                *([self.experiment_line() or ""] if self.experiment is not None else []),
             ],
+            counts={v: n for v, n in self.counts.items() if n},
             tables=[ReportTable(
                 id="table-findings", title="Findings and verdicts",
                 caption="Each finding: the paper's statement, our verdict, the measured "
@@ -212,7 +247,7 @@ class CheckResult:
                         "why it could not be tested.",
                 columns=["finding", "the paper (section)", "rule", "verdict",
                          "our evidence", "what did not hold"],
-                rows=rows)],
+                rows=rows, full=True, verdict_column=3)],
             kind="findings")
 
 
@@ -253,7 +288,8 @@ def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = Non
         A CheckResult.
 
     Raises:
-        CheckError: no input gave an approach with condition levels.
+        CheckError: no input gave a simulated approach (condition levels), an experiment
+            approach (an experiment condition) or a questionnaire.
         ConfigError: a bad config.
     """
     paths = [Path(p) for p in inputs]
@@ -263,8 +299,9 @@ def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = Non
     manifests: list[tuple[Path, dict[str, Any]]] = []
     source = "the caller" if config is not None else "the documented defaults"
     incomplete: list[tuple[Path, str]] = []
-    if paths:
-        run = gather(paths, config)
+    logs_and_tables = [p for p in paths if not is_questionnaire(p)]
+    if logs_and_tables:
+        run = gather(logs_and_tables, config)
         config, source = run.config, run.config_source
         skipped.extend(run.skipped)
         warnings.extend(run.warnings)
@@ -279,26 +316,56 @@ def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = Non
         frames.append(table)
     data = pd.concat(frames, ignore_index=True, sort=False) if frames else pd.DataFrame()
     placed = placed_rows(data)
-    if placed.empty:
+    exp = experiment_analysis(data, config, find_questionnaires(paths))
+    warnings.extend(exp.warnings)
+    skipped.extend(exp.skipped + exp.dropped)
+    if placed.empty and exp.empty:
         why = "; ".join(f"{p}: {r}" for p, r in skipped[:5]) or "no rows with intent and " \
-            "autonomy levels"
-        raise CheckError(f"no simulated approach to evaluate ({why})")
-    if len(placed) < len(data):
-        warnings.append(f"{len(data) - len(placed)} row(s) without condition levels ignored "
-                        "(e.g. experiment sessions)")
+            "autonomy levels or an experiment condition, and no questionnaire"
+        raise CheckError(f"no simulated or experiment approach to evaluate ({why})")
+    other = len(data) - len(placed) - len(exp.rows)
+    if other > 0:
+        warnings.append(f"{other} row(s) with neither condition levels nor an experiment "
+                        "condition ignored")
 
-    if compare_result is None:
-        measures = tuple(m for m in DEFAULT_MEASURES if m in placed.columns)
-        compare_result = compare(placed, measures=measures or DEFAULT_MEASURES,
-                                 thresholds=config.stats.sim_thresholds)
-    warnings.extend(compare_result.warnings)
-    if illustration is None and run_illus:
-        illustration = run_illustration(config)
-    results = evaluate_findings(placed, compare_result, illustration, findings, config)
+    results: list[FindingResult] = []
+    if not placed.empty:
+        if compare_result is None:
+            measures = tuple(m for m in DEFAULT_MEASURES if m in placed.columns)
+            compare_result = compare(placed, measures=measures or DEFAULT_MEASURES,
+                                     thresholds=config.stats.sim_thresholds)
+        warnings.extend(compare_result.warnings)
+        if illustration is None and run_illus:
+            illustration = run_illustration(config)
+        results = evaluate_findings(placed, compare_result, illustration, findings,
+                                    config)
+    if not exp.empty:
+        results += evaluate_experiment_findings(exp, config, placed)
+    sets, seeds, conds = _provenance(placed, manifests[0][1] if manifests else {}, config,
+                                     warnings)
+    thresholds = compare_result.thresholds if compare_result is not None else \
+        config.stats.sim_thresholds
+    return CheckResult(
+        findings=results, inputs=[str(p) for p in inputs], skipped=skipped,
+        incomplete=incomplete,
+        warnings=_unique(warnings), n_approaches=len(placed),
+        conditions=conds, sets=sets, seed=", ".join(seeds) if seeds else "unknown",
+        config_digest=config.digest(), config_source=source,
+        thresholds=(float(thresholds[0]), float(thresholds[1])),
+        correction=compare_result.correction if compare_result is not None else None,
+        compare=compare_result, illustration=illustration,
+        experiment=exp if not exp.empty else None,
+        exp_thresholds=(float(config.stats.exp_thresholds[0]),
+                        float(config.stats.exp_thresholds[1])))
 
+
+def _provenance(placed: pd.DataFrame, manifest: dict[str, Any], config: Config,
+                warnings: list[str]) -> tuple[str, list[str], list[str]]:
+    """Sets per condition, seeds and condition labels of the simulation rows."""
+    if placed.empty:
+        return "unknown", [], []
     conds = sorted({(int(i), int(a)) for i, a in
                     zip(placed["intent_level"], placed["autonomy_level"], strict=True)})
-    manifest = manifests[0][1] if manifests else {}
     if "sets" in manifest:
         sets = str(manifest["sets"])
     elif "set" in placed.columns:
@@ -321,16 +388,7 @@ def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = Non
     if digests and config.digest() not in digests:
         warnings.append(f"the data's config digest ({', '.join(digests)}) differs from the "
                         f"config used for the illustration ({config.digest()})")
-    return CheckResult(
-        findings=results, inputs=[str(p) for p in inputs], skipped=skipped,
-        incomplete=incomplete,
-        warnings=_unique(warnings), n_approaches=len(placed),
-        conditions=[f"i{i}_a{a}" for i, a in conds], sets=sets,
-        seed=", ".join(seeds) if seeds else "unknown", config_digest=config.digest(),
-        config_source=source, thresholds=(float(compare_result.thresholds[0]),
-                                          float(compare_result.thresholds[1])),
-        correction=compare_result.correction, compare=compare_result,
-        illustration=illustration)
+    return sets, seeds, [f"i{i}_a{a}" for i, a in conds]
 
 
 def _unique(items: list[str]) -> list[str]:

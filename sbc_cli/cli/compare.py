@@ -27,6 +27,8 @@ from sbc_cli.cli.common import (
 )
 from sbc_cli.config import Config, load_config
 from sbc_cli.errors import EXIT_FAILURE, EXIT_OK, EXIT_PARTIAL, ConfigError
+from sbc_cli.experiment.analysis import SCORE_MEASURES, experiment_analysis, sort_by_condition
+from sbc_cli.experiment.questionnaire import find_questionnaires, is_questionnaire
 from sbc_cli.logs.mapping import load_mapping
 from sbc_cli.model.policies import REFERENCE_POLICY
 from sbc_cli.runs.atomic import check_outputs, refuse_inputs, write_text
@@ -84,8 +86,8 @@ def _text_table(df: pd.DataFrame, specs: dict[str, str]) -> str:
     return shown.to_string(index=False)
 
 
-def text_output(result: CompareResult) -> str:
-    """The human tables printed on stdout."""
+def text_output(result: CompareResult, success: bool = True) -> str:
+    """The human tables printed on stdout (`success`: with the success-rate table)."""
     t0, t1 = result.thresholds
     corr = ", Holm-adjusted" if result.correction == "holm" else ""
     lines = [
@@ -101,6 +103,8 @@ def text_output(result: CompareResult) -> str:
     lines.append(_text_table(tests.rename(columns={"effect_size": "r"}),
                              {("r" if k == "effect_size" else k): v for k, v in specs.items()})
                  if len(tests) else "(no tests)")
+    if not success:
+        return "\n".join(lines) + "\n"
     lines.append("")
     lines.append(f"Success rate with {CI_METHOD.capitalize()} {100 * CI_LEVEL:g} % interval")
     lines.append(_text_table(result.success, {"rate": ".3f", "ci_low": ".3f",
@@ -110,9 +114,14 @@ def text_output(result: CompareResult) -> str:
 
 
 def json_output(result: CompareResult, inputs: list[Path], skipped: list[tuple[Path, str]],
-                exit_code: int) -> str:
-    """The JSON document: `CompareResult.to_json` plus the CLI's inputs and skipped files."""
+                exit_code: int, questionnaires: CompareResult | None = None) -> str:
+    """The JSON document: `CompareResult.to_json` plus the CLI's inputs and skipped files.
+
+    With `--experiment` and questionnaires, `questionnaires` holds their comparison.
+    """
     doc = result.to_json()
+    if questionnaires is not None:
+        doc["questionnaires"] = questionnaires.to_json()
     doc["inputs"] = [str(p) for p in inputs]
     doc["skipped_files"] = [{"file": str(p), "reason": r} for p, r in skipped]
     doc["exit_code"] = exit_code
@@ -139,6 +148,10 @@ def json_output(result: CompareResult, inputs: list[Path], skipped: list[tuple[P
               show_default=True, help="Which table --format csv writes.")
 @click.option("--out", "out", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Write the output to this file (atomically) instead of stdout.")
+@click.option("--experiment", is_flag=True,
+              help="Experiment sessions only (rows with an experiment condition), grouped by "
+                   "condition at the experiment thresholds unless --by/--thresholds say "
+                   "otherwise; questionnaires among the inputs are compared too.")
 @click.option("--mapping", "mapping_path",
               type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
               help="TOML mapping for MCAP inputs that are not sbc logs (docs/mapping.md).")
@@ -147,8 +160,8 @@ def json_output(result: CompareResult, inputs: list[Path], skipped: list[tuple[P
 @handle_errors
 def compare_command(inputs: tuple[Path, ...], by: str, measures: tuple[str, ...],
                     reference: str, thresholds: str, holm: bool, fmt: str, which: str,
-                    out: Path | None, mapping_path: Path | None, config_path: Path | None,
-                    force: bool) -> None:
+                    out: Path | None, experiment: bool, mapping_path: Path | None,
+                    config_path: Path | None, force: bool) -> None:
     """Mann-Whitney U of each policy against the bell-shaped one, and success rates.
 
     INPUTS are per-approach tables from `sbc metrics` (.csv, .parquet, .json)
@@ -168,6 +181,7 @@ def compare_command(inputs: tuple[Path, ...], by: str, measures: tuple[str, ...]
       sbc compare runs/smoke --holm --format json --out runs/smoke/compare.json
       sbc compare exp.csv --by intent_tau_s,autonomy_offset_m --thresholds exp
       sbc compare m.csv --by participant --measure helpfulness --format csv
+      sbc compare sample_logs/experiment --experiment
     """
     if out is not None:
         fmt = output_format(out, ("text", "csv", "json"), fmt if explicit("fmt") else None,
@@ -175,35 +189,58 @@ def compare_command(inputs: tuple[Path, ...], by: str, measures: tuple[str, ...]
     check_outputs([out], force, inputs)
     config = load_config(config_path) if config_path is not None else None
     mapping = load_mapping(mapping_path) if mapping_path is not None else None
+    ctx = click.get_current_context()
+    given = {n: ctx.get_parameter_source(n) != click.core.ParameterSource.DEFAULT
+             for n in ("by", "thresholds")}
+    if experiment and not given["thresholds"]:
+        thresholds = "exp"
+    if experiment and not given["by"]:
+        by = "condition"
     parse_thresholds(thresholds, config or Config())  # a usage error before any reading
-    loaded = gather(list(inputs), config, mapping)
+    questionnaires = find_questionnaires(inputs) if experiment else []
+    tables_and_logs = [p for p in inputs if not is_questionnaire(p)]
+    loaded = gather(tables_and_logs or list(inputs), config, mapping)
     refuse_inputs([out], loaded.files)
     levels = parse_thresholds(thresholds, loaded.config)
     group_by = parse_columns(by, DEFAULT_GROUP_BY) if by.strip() else ()
     chosen = parse_columns(measures, DEFAULT_MEASURES)
 
-    warn_skipped(loaded.skipped)
+    table, skipped, scores = loaded.table, list(loaded.skipped), None
+    if experiment:
+        ed = experiment_analysis(table, loaded.config, questionnaires)
+        table, skipped = ed.rows, skipped + ed.skipped + ed.dropped
+        for w in ed.warnings:
+            warn(f"warning: {w}")
+        if len(ed.scores):
+            scores = sort_by_condition(compare(
+                ed.scores, measures=SCORE_MEASURES, group_by=group_by, reference=reference,
+                thresholds=levels, correction="holm" if holm else None), ed.conditions)
+    warn_skipped(skipped)
     warn_skipped(loaded.incomplete)
-    if len(loaded.table) == 0:
-        n = len(loaded.skipped)
-        fail("no approaches to compare" + (f" ({n} input(s) skipped)" if n else ""),
-             EXIT_FAILURE)
-    present = set(loaded.table["policy"].dropna().astype(str))
+    if len(table) == 0:
+        n = len(skipped)
+        fail(f"no {'experiment ' if experiment else ''}approaches to compare"
+             + (f" ({n} input(s) skipped)" if n else ""), EXIT_FAILURE)
+    present = set(table["policy"].dropna().astype(str))
     if reference not in present:
         raise ConfigError(f"--reference {reference!r}: no such policy in the inputs (they "
                           f"have {', '.join(sorted(present)) or 'none'})")
-    result = compare(loaded.table, measures=chosen, group_by=group_by, reference=reference,
+    result = compare(table, measures=chosen, group_by=group_by, reference=reference,
                      thresholds=levels, correction="holm" if holm else None)
+    if experiment:
+        result = sort_by_condition(result, ed.conditions)
     for w in result.warnings:
         warn(f"warning: {w}")
-    code = EXIT_PARTIAL if loaded.partial else EXIT_OK
+    code = EXIT_PARTIAL if loaded.partial or skipped else EXIT_OK
 
     if fmt == "json":
-        text = json_output(result, list(inputs), loaded.skipped, code)
+        text = json_output(result, list(inputs), skipped, code, scores)
     elif fmt == "csv":
         text = (result.tests if which == "tests" else result.success).to_csv(index=False)
     else:
-        text = text_output(result)
+        text = text_output(result) + ("\nQuestionnaire portions (higher is better)\n"
+                                      + text_output(scores, success=False)
+                                      if scores is not None else "")
     if out is not None:
         write_text(out, text)
         warn(f"wrote {out} ({len(result.tests)} tests, {len(result.success)} success rows)")

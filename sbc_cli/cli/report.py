@@ -54,6 +54,7 @@ def report_command(inputs: tuple[Path, ...], out: Path, title: str | None,
     config = load_config(config_path) if config_path is not None else None
     result = render_report(list(inputs), out, config=config, force=force, title=title)
     warn_skipped(result.skipped)
+    warn_skipped(result.dropped)
     if result.missing_logs:
         warn(f"{len(result.missing_logs)} planned log(s) were never written, e.g. "
              f"{result.missing_logs[0]}")

@@ -43,6 +43,7 @@ __all__ = [
     "condition_order",
     "experiment_analysis",
     "experiment_rows",
+    "sort_by_condition",
     "trial_table",
 ]
 
@@ -204,12 +205,26 @@ def _policies(*frames: pd.DataFrame) -> list[str]:
 
 
 def _compare(table: pd.DataFrame, measures: tuple[str, ...], config: Config,
-             warnings: list[str]) -> CompareResult | None:
+             order: list[str], warnings: list[str]) -> CompareResult | None:
+    """Each policy against the bell-shaped one per condition, rows in condition order."""
     if table.empty:
         return None
     res = compare(table, measures=measures, group_by=("condition",),
                   thresholds=config.stats.exp_thresholds)
     warnings.extend(w for w in res.warnings if not w.startswith(_NO_SUCCESS_WARNING))
+    return sort_by_condition(res, order)
+
+
+def sort_by_condition(res: CompareResult, order: Sequence[str]) -> CompareResult:
+    """The result's tables with their rows in condition order (stable otherwise)."""
+    if "condition" not in res.group_by:
+        return res
+    rank = {c: k for k, c in enumerate(order)}
+    for name in ("tests", "success"):
+        df = getattr(res, name)
+        if len(df):
+            key = df["condition"].map(lambda c: rank.get(str(c), len(rank)))
+            setattr(res, name, df.iloc[key.argsort(kind="stable")].reset_index(drop=True))
     return res
 
 
@@ -245,9 +260,9 @@ def experiment_analysis(table: pd.DataFrame, config: Config,
                         "the questionnaire figure can be drawn")
     conditions = condition_order([*_text(rows, "condition"), *_text(scores, "condition")], ex)
     measures = tuple(m for m in DEFAULT_MEASURES if m in rows.columns) or DEFAULT_MEASURES
-    cmp = _compare(rows, measures, config, warnings)
+    cmp = _compare(rows, measures, config, conditions, warnings)
     score_table = scores[[*KEY_COLUMNS, *SCORE_MEASURES]] if len(scores) else scores
-    score_cmp = _compare(score_table, SCORE_MEASURES, config, warnings)
+    score_cmp = _compare(score_table, SCORE_MEASURES, config, conditions, warnings)
     return ExperimentData(rows=rows, trials=trials, scores=scores, conditions=conditions,
                           policies=_policies(rows, scores), compare=cmp,
                           score_compare=score_cmp, questionnaires=q, warnings=warnings)

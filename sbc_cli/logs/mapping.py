@@ -74,7 +74,7 @@ QUANTITIES: dict[str, tuple[str, bool]] = {
 }
 
 METADATA_KEYS = (
-    "policy", "participant", "condition", "trial", "trial_order", "session_kind",
+    "policy", "participant", "condition", "trial", "trial_order", "session_kind", "synthetic",
     "intent_level", "autonomy_level", "intent_tau_s", "autonomy_offset_m", "set", "seed",
     "config_digest", "success_radius",
 )

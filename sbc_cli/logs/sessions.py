@@ -42,7 +42,7 @@ TABLE_NAMES = ("sessions.toml", "sessions.csv")
 """The file names of a session table, looked for in every folder up the tree."""
 
 LABEL_KEYS: tuple[str, ...] = (
-    "participant", "condition", "policy", "trial", "trial_order", "session_kind",
+    "participant", "condition", "policy", "trial", "trial_order", "session_kind", "synthetic",
     "intent_tau_s", "autonomy_offset_m", "intent_level", "autonomy_level", "set", "seed",
     "success_radius", "config_digest",
 )

@@ -55,7 +55,8 @@ __all__ = [
 
 APPROACH_COLUMNS: tuple[str, ...] = (
     "source", "policy", "intent_level", "autonomy_level", "intent_tau_s", "autonomy_offset_m",
-    "set", "participant", "condition", "trial", "trial_order", "session_kind", "bolt",
+    "set", "participant", "condition", "trial", "trial_order", "session_kind", "synthetic",
+    "bolt",
     "approach", "n_steps", "success", "completion_time", "helpfulness", "friendliness",
     "sim_outcome", "outcome_agrees", "derived", "measures", "measures_note", "seed",
     "config_digest", "wrong_target_s", "wrong_closest_m", "wrong_reached_s",
@@ -75,7 +76,8 @@ _INT_COLUMNS = ("intent_level", "autonomy_level", "set", "trial", "trial_order",
                 "approach", "n_steps", "seed")
 _FLOAT_COLUMNS = ("intent_tau_s", "autonomy_offset_m", "completion_time", "helpfulness",
                   "friendliness", "wrong_target_s", "wrong_closest_m", "wrong_reached_s")
-_STR_COLUMNS = ("source", "policy", "participant", "condition", "session_kind", "sim_outcome",
+_STR_COLUMNS = ("source", "policy", "participant", "condition", "session_kind", "synthetic",
+                "sim_outcome",
                 "derived", "measures", "measures_note", "config_digest")
 MEASURES: tuple[str, ...] = ("success", "completion_time", "helpfulness", "friendliness")
 """Every per-approach measure, in the `measures` column's order."""
@@ -201,6 +203,8 @@ def session_metrics(session: Session, config: Config, per_step: bool = False
         "trial": _meta_value(meta, "trial", int, path),
         "trial_order": _meta_value(meta, "trial_order", int, path),
         "session_kind": meta.get("session_kind", ""),
+        "synthetic": "true" if meta.get("synthetic", "").strip().lower() in ("true", "1", "yes")
+        else "",
         "seed": _meta_value(meta, "seed", int, path),
         "config_digest": meta.get("config_digest", ""),
         "derived": ",".join(session.derived),
