@@ -6,7 +6,7 @@ condition. A **session table** beside the bags does (docs/mapping.md,
 MCAP files of that folder and its subfolders, one entry per file, with any
 of the metadata keys a mapping may set (participant, condition, policy,
 trial, trial_order, ...), and may name the mapping that reads them. The
-nearest table up the folder tree governs a file. Labels from the table win
+nearest table up the folder tree from a file governs it. Labels from the table win
 over the file's own metadata; where both give a different non-empty value
 the file's is replaced and a warning says so.
 
@@ -198,26 +198,22 @@ class SessionTables:
             self._by_dir[folder] = entry
         return self._by_dir[folder]
 
-    def for_log(self, log: Path, root: Path | None = None) -> SessionTable | None:
-        """The nearest table from the log's folder up to `root` (inclusive), or None.
+    def for_log(self, log: Path) -> SessionTable | None:
+        """The nearest table in the log's folder or a folder above it, or None.
 
-        Without a root (a file named directly) only the log's own folder counts, so
-        a table far up the tree never labels a file by accident.
+        The same rule however the file was found (named directly or inside a
+        folder given as input), as `.editorconfig` files are found.
 
         Raises:
             ConfigError: the governing table is broken (the log cannot be labelled).
         """
-        folder = log.resolve().parent
-        top = root.resolve() if root is not None else folder
-        while True:
+        for folder in log.resolve().parents:
             entry = self._at(folder)
             if isinstance(entry, ConfigError):
                 raise entry
             if entry is not None:
                 return entry
-            if folder == top or folder.parent == folder or top not in folder.parents:
-                return None
-            folder = folder.parent
+        return None
 
 
 def apply_labels(metadata: dict[str, str], labels: dict[str, str], table: Path

@@ -16,7 +16,7 @@ and it must not print, write files or import click.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -121,20 +121,15 @@ def load_session(path: str | Path, mapping: Mapping | None = None,
 class SessionLoader:
     """Reads each log with its session table's labels and mapping (docs/mapping.md).
 
-    The nearest `sessions.toml`/`sessions.csv` from a log's folder up to the
-    input folder it was found in labels it and may name its mapping, which
-    then wins over `mapping` (the one given for every other foreign file).
+    The nearest `sessions.toml`/`sessions.csv` in a log's folder or above it
+    labels it and may name its mapping, which then wins over `mapping` (the
+    one given for every other foreign file).
     """
 
-    def __init__(self, mapping: Mapping | None, roots: Iterable[Path] = ()):
+    def __init__(self, mapping: Mapping | None):
         self.mapping = mapping
-        self.roots = sorted((Path(r).resolve() for r in roots), key=lambda r: -len(r.parts))
         self.tables = SessionTables()
         self._mappings: dict[Path, Mapping | ConfigError] = {}
-
-    def _root(self, path: Path) -> Path | None:
-        full = path.resolve()
-        return next((r for r in self.roots if r in full.parents), None)
 
     def _mapping(self, file: Path) -> Mapping:
         if file not in self._mappings:
@@ -150,7 +145,7 @@ class SessionLoader:
     def load(self, path: Path, config: Config | None = None) -> Session:
         """The session of one file, labelled; raises LogError naming the file."""
         try:
-            table = self.tables.for_log(path, self._root(path))
+            table = self.tables.for_log(path)
             named = table.mapping_for(path) if table is not None else None
             mapping = self._mapping(named) if named is not None else self.mapping
         except ConfigError as e:
@@ -464,7 +459,7 @@ def compute_metrics(inputs: list[Path], config: Config | None = None,
     skipped = list(found.skipped) + list(found.incomplete)
     skipped += [(s.path, "a per-approach table, not a log") for s in found.sources
                 if s.kind == "table"]
-    loader = SessionLoader(mapping, [Path(p) for p in inputs if Path(p).is_dir()])
+    loader = SessionLoader(mapping)
     n_inputs = len(files) + len(skipped)
     want_steps = per_step or step_sink is not None
     rows: list[dict[str, Any]] = []
