@@ -190,3 +190,22 @@ def test_docs_list_every_experiment_finding():
     text = (ROOT / "docs" / "findings.md").read_text()
     for fid in experiment_finding_ids():
         assert f"| `{fid}` |" in text, fid
+
+
+def test_simulation_rule_texts_come_from_the_thresholds():
+    """The simulation findings' rules state the thresholds they were evaluated with."""
+    from sbc_cli.check.findings import evaluate_findings
+    from sbc_cli.config import StatsConfig
+    from sbc_cli.stats.compare import compare
+
+    rows = pd.DataFrame({"intent_level": [0, 0], "autonomy_level": [0, 0],
+                         "policy": ["bell", "negative"], "success": [True, True],
+                         "completion_time": [9.0, 8.0], "helpfulness": [0.2, 0.5],
+                         "friendliness": [0.9, 0.8]})
+    cfg = Config(stats=StatsConfig(min_success_for_box=0.3))
+    res = evaluate_findings(rows, compare(rows, thresholds=(0.004, 0.02)), None, config=cfg)
+    rules = {f.id: f.rule for f in res}
+    assert "p < 0.02" in rules["time-negative-faster-when-low"]
+    assert "p >= 0.02" in rules["help-positive-bell-same-when-low"]
+    assert ">= 30 % success" in rules["time-rises-with-uncertainty"]
+    assert not any("$" in r or "p < 0.01" in r for r in rules.values())

@@ -39,9 +39,15 @@ def test_phantom_sample(tmp_path):
 def test_report_of_the_sample_folder_draws_both_parts(tmp_path):
     """The documented `sbc report sample_logs --out r.html`: Figs. 11-14 with the rest."""
     out = tmp_path / "r.html"
-    result = CliRunner().invoke(main, ["report", str(SAMPLES), "--out", str(out)])
+    result = CliRunner().invoke(main, ["report", str(SAMPLES), "--out", str(out),
+                                       "--findings"])
     assert result.exit_code == 0, result.output
     text = out.read_text(encoding="utf-8")
+    # the findings' verdict counts as badges at the top, the table in full
+    head = text.split('<nav class="toc"')[0]
+    assert 'class="verdict verdict-yes"' in head and 'href="#findings"' in head
+    assert 'class="table-wrap full" id="table-findings"' in text
+    assert 'exp-bell-most-successful' in text
     for fid in ("fig8", "fig11", "fig12", "fig13", "fig14", "fig15"):
         assert f'<figure id="{fid}"' in text, fid
     assert "SYNTHETIC" in text and 'id="experiments"' in text

@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
+from string import Template
 from typing import Any
 
 import numpy as np
@@ -179,8 +180,20 @@ class Finding:
             raise ValueError(f"finding {self.id}: bad verdict {out.verdict!r}")
         explanation = "" if out.verdict == "yes" else out.explanation
         return FindingResult(id=self.id, statement=self.statement, section=self.section,
-                             rule=self.rule, verdict=out.verdict, evidence=out.evidence,
-                             explanation=explanation, details=out.details)
+                             rule=self.rule_text(data), verdict=out.verdict,
+                             evidence=out.evidence, explanation=explanation,
+                             details=out.details)
+
+    def rule_text(self, data: _Data) -> str:
+        """The rule with its thresholds filled in from the values it is evaluated with.
+
+        `$sig` and `$strong` are the compare result's significance thresholds,
+        `$min_box` the config's `stats.min_success_for_box` (in %), `$paper_low`
+        the paper's 20 % of the positive policy's success.
+        """
+        return Template(self.rule).safe_substitute(
+            sig=f"{data.t_sig:g}", strong=f"{data.t_strong:g}",
+            min_box=f"{100 * data.min_box:g}", paper_low=f"{100 * PAPER_MIN_SUCCESS:g}")
 
 
 # --------------------------------------------------------------------------- verdict rules
@@ -238,6 +251,7 @@ class _Data:
         self.success_radius = float(cfg.trial.success_radius)
         self.t_sig = float(compare.thresholds[1])
         self.t_strong = float(compare.thresholds[0])
+        self.min_box = float(cfg.stats.min_success_for_box)
         self.cells: dict[tuple[int, int, str], _Cell] = {}
         self.samples: dict[tuple[int, int, str, str], np.ndarray] = {}
         self.tests: dict[tuple[int, int, str, str], dict[str, Any]] = {}
@@ -334,9 +348,9 @@ class _Data:
         return float(mannwhitneyu(sx, sy, alternative="two-sided").pvalue)
 
     def time_shown(self, i: int, a: int, p: str) -> bool:
-        """The paper draws a completion-time box only at >= 20 % success."""
+        """The paper draws a completion-time box only at >= 20 % success (config)."""
         c = self.cell(i, a, p)
-        return c is not None and c.n_time > 0 and c.rate >= PAPER_MIN_SUCCESS
+        return c is not None and c.n_time > 0 and c.rate >= self.min_box
 
 
 # --------------------------------------------------------------------------- formatting
@@ -449,10 +463,11 @@ def _check_positive_under_20(data: _Data) -> _Outcome:
     if not keys:
         return _na("the positive policy at autonomy L1-L5 with intent L0-L4")
     rates = [data.cells[k].rate for k in keys]
-    ev = (f"{_count(holds)} cells under 20 % (mean {_pct(float(np.mean(rates)))}, max "
+    low = f"{100 * PAPER_MIN_SUCCESS:g} %"
+    ev = (f"{_count(holds)} cells under {low} (mean {_pct(float(np.mean(rates)))}, max "
           f"{_pct(max(rates))})")
     if not all(holds):
-        ev += f"; at or above 20 %: {_describe_cells(data, keys, holds)}"
+        ev += f"; at or above {low}: {_describe_cells(data, keys, holds)}"
     stuck = _outcome_counts(data, keys)
     expl = f"Positive-policy outcomes in these cells: {stuck}."
     return _Outcome(verdict_all(holds), ev, expl,
@@ -637,7 +652,8 @@ def _check_time_rises(data: _Data) -> _Outcome:
             holds.append(2 * r > n)
             parts.append(f"{p}/{direction}: {r}/{n} steps rise")
     if not holds:
-        return _na("adjacent levels with completion times (success >= 20 %)")
+        return _na(f"adjacent levels with completion times (success >= "
+                   f"{100 * data.min_box:g} %)")
     ev = "median completion time between adjacent levels: " + "; ".join(parts)
     return _Outcome(verdict_all(holds), ev)
 
@@ -1176,7 +1192,8 @@ FINDINGS: tuple[Finding, ...] = (
         "success-positive-under-20", SECTION_SUCCESS,
         "\"The positive policy resulted in the robot's end-effector stuck at the nominal "
         "target due to the autonomy uncertainty and had success rates lower than 20%.\"",
-        f"Positive success rate < 20 % at autonomy L1-L5, intent L0-L4; cases: conditions; "
+        f"Positive success rate < $paper_low % at autonomy L1-L5, intent L0-L4; cases: "
+        f"conditions; "
         f"{_ALL}.",
         _check_positive_under_20),
     _finding(
@@ -1211,7 +1228,7 @@ FINDINGS: tuple[Finding, ...] = (
         "time-rises-with-uncertainty", SECTION_SUCCESS,
         "\"The completion times of applying three policies increased gradually when "
         "increasing the uncertainty levels.\"",
-        "Median completion time (successes; cells with >= 20 % success, as the paper "
+        "Median completion time (successes; cells with >= $min_box % success, as the paper "
         "shows) rises in more than half of the steps between adjacent levels, along intent "
         f"(fixed autonomy) and along autonomy (fixed intent); cases: (policy, direction); "
         f"{_ALL}.",
@@ -1222,7 +1239,7 @@ FINDINGS: tuple[Finding, ...] = (
         "accomplish the task quicker, and their difference was statistically significant.\"",
         "Low = intent and autonomy L0-L1 (the paper's \"less than L2\"); in each such "
         "condition the negative policy's median completion time is below the bell-shaped "
-        f"one's with p < 0.01 (two-sided Mann-Whitney); cases: conditions; {_ALL}.",
+        f"one's with p < $sig (two-sided Mann-Whitney); cases: conditions; {_ALL}.",
         _check_negative_faster_low),
     _finding(
         "time-bell-faster-22-of-36", SECTION_SUCCESS,
@@ -1275,8 +1292,8 @@ FINDINGS: tuple[Finding, ...] = (
         "\"When no autonomy uncertainty was presented, the positive policy and the "
         "bell-shaped policy had the same helpfulness, which was significantly lower than "
         "the negative policy.\"",
-        "At autonomy L0, per intent level: positive vs bell not significant (p >= 0.01: "
-        "\"the same\"), and negative's median above bell's with p < 0.01; cases: the two "
+        "At autonomy L0, per intent level: positive vs bell not significant (p >= $sig: "
+        "\"the same\"), and negative's median above bell's with p < $sig; cases: the two "
         f"checks per level; {_ALL}.",
         _check_help_positive_equals_bell),
     _finding(
@@ -1297,7 +1314,7 @@ FINDINGS: tuple[Finding, ...] = (
         "help-positive-bell-same-when-low", SECTION_HELPFULNESS,
         "\"When both uncertainties were low (less than L2), the helpfulness of bell-shaped "
         "and positive policies were not statistically different.\"",
-        f"At intent and autonomy L0-L1: positive vs bell helpfulness p >= 0.01; {_ALL}.",
+        f"At intent and autonomy L0-L1: positive vs bell helpfulness p >= $sig; {_ALL}.",
         _check_help_same_low),
     _finding(
         "help-bell-below-positive-at-higher", SECTION_HELPFULNESS,
@@ -1318,7 +1335,7 @@ FINDINGS: tuple[Finding, ...] = (
         "\"Among all the uncertainty conditions, the bell-shaped policy had the highest "
         "friendliness, and its friendliness was statistically different from others.\"",
         "In each condition the bell-shaped median friendliness is above the other policy's "
-        "with p < 0.01, for negative everywhere and for positive at autonomy >= L1 (the "
+        "with p < $sig, for negative everywhere and for positive at autonomy >= L1 (the "
         "paper itself says positive = bell at L0); cases: (condition, policy); "
         f"{_ALL}.",
         _check_friend_bell_highest),
@@ -1327,8 +1344,8 @@ FINDINGS: tuple[Finding, ...] = (
         "\"When no autonomy uncertainty was presented, the positive policy and the "
         "bell-shaped policy had the same friendliness. Both [...] slightly higher than the "
         "negative policy, and this difference was statistically significant.\"",
-        f"At autonomy L0, per intent level: positive vs bell p >= 0.01; and bell's median "
-        f"above negative's by less than {SLIGHT:g} (\"slightly\") with p < 0.01; cases: the "
+        f"At autonomy L0, per intent level: positive vs bell p >= $sig; and bell's median "
+        f"above negative's by less than {SLIGHT:g} (\"slightly\") with p < $sig; cases: the "
         f"two checks per level; {_ALL}.",
         _check_friend_positive_equals_bell),
     _finding(
@@ -1353,7 +1370,7 @@ FINDINGS: tuple[Finding, ...] = (
         "\"This made the positive policy significantly unfriendly compared to the other "
         "policies.\" (with autonomy uncertainty)",
         "At autonomy >= L1 the positive median friendliness is below bell's and negative's, "
-        "each with p < 0.01 (positive vs negative by an extra two-sided Mann-Whitney U); "
+        "each with p < $sig (positive vs negative by an extra two-sided Mann-Whitney U); "
         f"cases: (condition, other policy); {_ALL}.",
         _check_friend_positive_least),
     _finding(

@@ -26,10 +26,14 @@ __all__ = ["report_command"]
 @click.option("--out", "out", type=click.Path(dir_okay=False, path_type=Path), required=True,
               help="The HTML file to write (one self-contained file).")
 @click.option("--title", default=None, help="Report title (default: names the inputs).")
+@click.option("--findings", "with_findings", is_flag=True,
+              help="Also evaluate the paper's findings (as sbc check does) and add them as a "
+                   "section, with the verdict counts at the top of the report.")
 @config_option
 @force_option
 @handle_errors
 def report_command(inputs: tuple[Path, ...], out: Path, title: str | None,
+                   with_findings: bool,
                    config_path: Path | None, force: bool) -> None:
     """One self-contained HTML report with the paper's figures, tables and config.
 
@@ -48,11 +52,18 @@ def report_command(inputs: tuple[Path, ...], out: Path, title: str | None,
     Examples:
       sbc report runs/smoke --out runs/smoke/report.html
       sbc report runs/smoke/metrics.csv --out report.html --title "Smoke sweep"
+      sbc report sample_logs --out r.html --findings
     """
     from sbc_cli.report.render import render_report
 
     config = load_config(config_path) if config_path is not None else None
-    result = render_report(list(inputs), out, config=config, force=force, title=title)
+    sections = []
+    if with_findings:
+        from sbc_cli.check.evaluate import check
+
+        sections = [check(list(inputs), config=config).report_section()]
+    result = render_report(list(inputs), out, config=config, force=force, title=title,
+                           sections=sections)
     warn_skipped(result.skipped)
     warn_skipped(result.dropped)
     if result.missing_logs:
