@@ -63,18 +63,16 @@ _IK_ITERATIONS = 5
 _IK_RESIDUAL = 1e-8
 # Our choice: 2.5 mm per 50 ms (0.05 m/s, twice the human's 25 mm/s) is the
 # farthest a single step aims, so a far target is solved as a sequence of
-# local problems. Aiming farther lets the tip outrun the tool's turn from the
-# home pose and pin joint 3 at its lower limit with the tool still sideways
-# (measured at 5 mm a step); the simulator's commands (at most 1.25 mm a
-# step) never reach this bound.
+# local problems (with a tilted home such as kinova-ros's, aiming farther let
+# the tip outrun the tool's turn and pin joint 3 at its lower limit, measured
+# at 5 mm a step); the simulator's commands (at most 1.25 mm a step) never
+# reach this bound.
 MAX_TIP_STEP = 0.0025
-# Our choice, measured: the home pose holds the tool sideways and its tip
-# lies above the tool-down workspace (z <~ 0.27 m). Turned at 0.2 rad/s the
-# tool needs about 7.6 s for the quarter turn to straight down; by then a
-# 25 mm/s approach has brought the tip into the workspace, and the tip stays
-# within 0.6 mm of every command on the way to each default bolt. Turning at
-# 0.4 rad/s drags the tip along the workspace's rim (up to 4.9 mm off its
-# command), at 0.8 rad/s up to 9 mm.
+# Fastest turn of the tool's orientation target toward straight down (rad/s).
+# The default home already holds the tool down (docs/world.md), so nothing
+# turns; the bound matters only for a home_q with a tilted tool, such as the
+# kinova-ros home (87 deg from down), where 0.2 rad/s kept the tip within
+# 0.6 mm of its commands while the tool turned and faster turns made it stray.
 MAX_TURN_RATE = 0.2
 # Our choice: the camera of Fig. 7a, looking at the arm and both rows.
 _CAMERA_DISTANCE = 1.2
