@@ -1,0 +1,247 @@
+"""What the inputs of a command are, and which log files they hold.
+
+An input is a run folder (it holds `manifest.json`: its logs are verified
+against the manifest, see `sbc_cli.runs.manifest`), any other folder (its
+`*.mcap` files, recursively, and perhaps a per-approach table at its top;
+run folders inside it are run folders), a log file (`.mcap`, or any file
+that starts with the MCAP magic bytes), a per-approach table (`.csv`,
+`.parquet`, `.json`) or a manifest named directly (its config and plan,
+no data). Hidden files and folders (a writer's temporary files) are never
+inputs. A name that does not exist, or a dangling link, is skipped with its
+reason and counted, so a command can tell "some inputs were skipped" (exit
+3) from "no input exists" (exit 2). This module owns that classification;
+it reads no log and no table.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from sbc_cli.config import Config, config_from_dict
+from sbc_cli.errors import ConfigError, NoInputError
+from sbc_cli.logs.container import MCAP_MAGIC
+from sbc_cli.runs.formats import EXTENSIONS, MANIFEST_NAME, TABLE_FORMATS, input_kind
+from sbc_cli.runs.manifest import (
+    MANIFEST_FORMAT,
+    Manifest,
+    ManifestError,
+    RunCheck,
+    read_manifest,
+    verify_run,
+)
+
+__all__ = ["InputSet", "Source", "choose_config", "discover", "find_logs", "folder_tables",
+           "NOT_TABLES"]
+
+NOT_TABLES = frozenset({"manifest", "compare", "findings", "reproduce", "sensitivity"})
+"""Stems of files other commands write into a run folder; never per-approach tables."""
+
+
+@dataclass
+class Source:
+    """One input (or one run folder found inside a folder input).
+
+    Attributes:
+        path: the input as given (or the run folder found).
+        kind: "run", "folder", "log", "table" or "manifest".
+        logs: the log files to read: for a run folder only the verified ones.
+        tables: per-approach table candidates at a folder's top level, `metrics.*` first.
+        check: a run folder's verification against its manifest.
+        manifest: a run folder's manifest, or the manifest named directly.
+    """
+
+    path: Path
+    kind: str
+    logs: list[Path] = field(default_factory=list)
+    tables: list[Path] = field(default_factory=list)
+    check: RunCheck | None = None
+    manifest: Manifest | None = None
+
+
+@dataclass
+class InputSet:
+    """Everything `discover` found.
+
+    Attributes:
+        sources: the usable inputs in the order given.
+        skipped: (path, reason) for inputs and logs that must not be used.
+        incomplete: (run folder, reason) for each whose manifest plans logs never written.
+        missing_logs: those planned, never written logs (paths).
+        given: how many inputs were named; missing: how many of them do not exist.
+    """
+
+    sources: list[Source] = field(default_factory=list)
+    skipped: list[tuple[Path, str]] = field(default_factory=list)
+    incomplete: list[tuple[Path, str]] = field(default_factory=list)
+    missing_logs: list[str] = field(default_factory=list)
+    given: int = 0
+    missing: int = 0
+
+    @property
+    def logs(self) -> list[Path]:
+        """Every log file to read, in input order."""
+        return [f for s in self.sources for f in s.logs]
+
+    @property
+    def manifests(self) -> list[Manifest]:
+        """The manifests of the run folders and of the manifests named, in input order."""
+        return [s.manifest for s in self.sources if s.manifest is not None]
+
+    def require_some(self) -> None:
+        """Raise NoInputError when every input named is missing."""
+        if self.given and self.missing == self.given:
+            names = ", ".join(str(p) for p, _ in self.skipped[:3])
+            raise NoInputError(f"no input exists ({names})")
+
+
+def _starts_with_magic(p: Path) -> bool:
+    try:
+        with open(p, "rb") as f:
+            return f.read(len(MCAP_MAGIC)) == MCAP_MAGIC
+    except OSError:
+        return False
+
+
+def folder_tables(folder: Path) -> list[Path]:
+    """Candidate per-approach tables at a folder's top level, `metrics.*` first."""
+    try:
+        entries = list(folder.iterdir())
+    except OSError:
+        return []
+    found = [f for f in entries
+             if f.is_file() and EXTENSIONS.get(f.suffix.lower()) in TABLE_FORMATS
+             and f.stem not in NOT_TABLES and not f.name.startswith(".")]
+    return sorted(found, key=lambda f: (f.stem != "metrics", f.name))
+
+
+def _walk(folder: Path, out: InputSet, seen: set[Path]) -> list[Path]:
+    """Logs under a folder that is not a run folder; run folders inside become sources."""
+    logs: list[Path] = []
+    for root, dirs, files in os.walk(folder):
+        base = Path(root)
+        keep = []
+        for d in sorted(dirs):
+            if d.startswith("."):
+                continue
+            sub = base / d
+            if (sub / MANIFEST_NAME).is_file() and not sub.is_symlink():
+                _run_folder(sub, out, seen)
+            else:
+                keep.append(d)
+        dirs[:] = keep
+        for n in files:
+            if n.startswith(".") or not n.lower().endswith(".mcap"):
+                continue
+            f = base / n
+            if not f.exists():
+                out.skipped.append((f, "dangling symbolic link"))
+            elif _new(f, seen):
+                logs.append(f)
+    return sorted(logs, key=lambda f: f.relative_to(folder).parts)
+
+
+def _new(f: Path, seen: set[Path]) -> bool:
+    key = f.resolve()
+    if key in seen:
+        return False
+    seen.add(key)
+    return True
+
+
+def _run_folder(folder: Path, out: InputSet, seen: set[Path]) -> None:
+    try:
+        manifest = read_manifest(folder / MANIFEST_NAME)
+    except ManifestError as e:
+        if e.foreign:  # another program's manifest.json: an ordinary folder
+            out.sources.append(Source(folder, "folder", logs=_walk(folder, out, seen),
+                                      tables=folder_tables(folder)))
+            return
+        out.skipped.append((folder, f"{e.problem}; its logs cannot be verified (give its "
+                                    "logs/ folder to read them unverified)"))
+        return
+    check = verify_run(manifest)
+    out.skipped.extend(check.problems)
+    if check.unwritten:
+        n = len(manifest.planned)
+        how = (f"`sbc simulate --resume --out {folder}` finishes it"
+               if manifest.data.get("format") == MANIFEST_FORMAT
+               else "resuming the command that wrote it finishes it")
+        out.incomplete.append((folder, f"incomplete run: {len(check.unwritten)} of {n} "
+                                       f"planned log(s) not written (e.g. "
+                                       f"{check.unwritten[0]}); {how}"))
+        out.missing_logs.extend(str(folder / rel) for rel in check.unwritten)
+    logs = [f for f in check.usable if _new(f, seen)]
+    out.sources.append(Source(folder, "run", logs=logs, tables=folder_tables(folder),
+                              check=check, manifest=manifest))
+
+
+def discover(inputs: Iterable[str | Path]) -> InputSet:
+    """Classify the inputs and list their logs (see the module docstring for the rules)."""
+    out = InputSet()
+    seen: set[Path] = set()
+    for raw in inputs:
+        p = Path(raw)
+        out.given += 1
+        if not p.exists():
+            out.missing += 1
+            out.skipped.append((p, "dangling symbolic link" if p.is_symlink()
+                                else "no such file or directory"))
+        elif p.is_dir():
+            if (p / MANIFEST_NAME).is_file():
+                _run_folder(p, out, seen)
+            else:
+                logs = _walk(p, out, seen)
+                out.sources.append(Source(p, "folder", logs=logs, tables=folder_tables(p)))
+        else:
+            kind = input_kind(p)
+            if kind is None and _starts_with_magic(p):
+                kind = "log"
+            if kind is None:
+                out.skipped.append((p, f"unknown extension {p.suffix or '(none)'}; use "
+                                       ".mcap (a log), .csv, .parquet or .json (a table)"))
+            elif kind == "manifest":
+                try:
+                    out.sources.append(Source(p, kind, manifest=read_manifest(p)))
+                except ManifestError as e:
+                    out.skipped.append((p, e.problem))
+            elif _new(p, seen):
+                out.sources.append(Source(p, kind, logs=[p] if kind == "log" else []))
+    return out
+
+
+def choose_config(found: InputSet, config: Config | None = None
+                  ) -> tuple[Config, str, list[str]]:
+    """The config to read the inputs with: the caller's, else the first manifest's, else
+    the documented defaults; with where it came from and notes on manifests not used."""
+    notes: list[str] = []
+    if config is not None:
+        config.validate()
+        return config, "the --config file or the caller", notes
+    for m in found.manifests:
+        if isinstance(m.data.get("config"), dict):
+            try:
+                return (config_from_dict(m.data["config"], where=str(m.path)),
+                        f"the manifest {m.path}", notes)
+            except ConfigError as e:
+                notes.append(f"the config in {m.path} cannot be used ({e}); the defaults are "
+                             "used instead")
+    cfg = Config()
+    cfg.validate()
+    return cfg, "the documented defaults", notes
+
+
+def find_logs(inputs: Iterable[str | Path]) -> tuple[list[Path], list[tuple[Path, str]]]:
+    """The log files of the inputs (run folders verified), and (path, reason) for the rest.
+
+    Tables and manifests named directly are not logs and are listed with a reason.
+    """
+    found = discover(inputs)
+    skipped = list(found.skipped)
+    skipped.extend(found.incomplete)
+    for s in found.sources:
+        if s.kind == "table":
+            skipped.append((s.path, "a per-approach table, not a log"))
+    return found.logs, skipped

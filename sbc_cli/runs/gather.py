@@ -1,0 +1,176 @@
+"""The per-approach table of any inputs, the one way report, check and compare read them.
+
+`gather` classifies the inputs (`discover`), takes the config (the caller's,
+else the first run manifest's, else the documented defaults), and reads
+each input once: a folder from its top-level table when `table_is_current`
+says it stands for the folder's logs, otherwise from its logs through
+`compute_metrics` (run folders: only the logs the manifest verifies);
+tables by extension; logs one file at a time. Rows of the same trial
+given twice are counted once and the repeat is named. Everything that
+could not be used is in `skipped` with its reason; nothing is raised for a
+bad input, only `NoInputError` when no input exists at all. This module
+owns the gathering; it computes no measure itself.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from sbc_cli.config import Config
+from sbc_cli.logs.mapping import Mapping
+from sbc_cli.metrics.compute import APPROACH_COLUMNS, compute_metrics
+from sbc_cli.runs.discover import Source, choose_config, discover
+from sbc_cli.runs.tables import TableError, duplicate_sources, read_table, table_is_current
+
+__all__ = ["Gathered", "gather", "empty_table"]
+
+
+def empty_table() -> pd.DataFrame:
+    """A per-approach table with the documented columns and no rows."""
+    return pd.DataFrame({c: pd.Series(dtype=object) for c in APPROACH_COLUMNS})
+
+
+@dataclass
+class Gathered:
+    """Everything `gather` found.
+
+    Attributes:
+        table: the per-approach rows of every usable input.
+        config: the config used; config_source says where it came from.
+        manifests: (manifest path, document) of each run folder or manifest named.
+        used: (input, how it was read, rows) for every input that gave rows.
+        files: every file read (logs and tables), to refuse an output that is one.
+        skipped: (path, reason) for every input, log or repeat that was not used.
+        warnings: notes on inputs that were ignored or do not fit together.
+        incomplete: (run folder, reason) for runs whose manifest plans unwritten logs.
+        missing_logs: those planned logs.
+        given, missing: inputs named, and how many of them do not exist.
+    """
+
+    table: pd.DataFrame
+    config: Config
+    config_source: str
+    manifests: list[tuple[Path, dict[str, Any]]] = field(default_factory=list)
+    used: list[tuple[str, str, int]] = field(default_factory=list)
+    files: list[Path] = field(default_factory=list)
+    skipped: list[tuple[Path, str]] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    incomplete: list[tuple[Path, str]] = field(default_factory=list)
+    missing_logs: list[str] = field(default_factory=list)
+    given: int = 0
+    missing: int = 0
+
+    @property
+    def partial(self) -> bool:
+        """True when an input was skipped or planned data is missing (exit 3)."""
+        return bool(self.skipped or self.incomplete or self.missing_logs)
+
+
+class _Reader:
+    """Reads sources into frames, keeping the bookkeeping of `Gathered`."""
+
+    def __init__(self, out: Gathered, mapping: Mapping | None):
+        self.out, self.mapping = out, mapping
+        self.frames: list[pd.DataFrame] = []
+        self.owner: dict[str, str] = {}
+
+    def add(self, df: pd.DataFrame, label: str, how: str) -> None:
+        if not len(df):
+            return
+        if "source" in df.columns:
+            srcs = df["source"].astype(str)
+            again = srcs.map(lambda s: s in self.owner)
+            for s in sorted(set(srcs[again])):
+                self.out.skipped.append((Path(s), f"already read from {self.owner[s]}; "
+                                                  "counted once"))
+            df = df.loc[~again]
+            for s in set(srcs[~again]):
+                self.owner[s] = label
+        if len(df):
+            self.frames.append(df)
+            self.out.used.append((label, how, len(df)))
+
+    def logs(self, files: list[Path], label: str, how: str) -> None:
+        res = compute_metrics(files, self.out.config, self.mapping)
+        self.out.skipped.extend(res.skipped)
+        self.out.files.extend(files)
+        self.add(res.approaches, label, how)
+
+    def folder(self, s: Source) -> None:
+        for t in s.tables:
+            try:
+                df = read_table(t)
+            except TableError as e:
+                self.out.warnings.append(f"{t}: ignored, not a per-approach metrics table "
+                                         f"({e})")
+                continue
+            why = table_is_current(df, t, s)
+            if why is None:
+                self.out.files.append(t)
+                self.add(df, str(t), f"metrics table in the {'run ' if s.check else ''}folder")
+                return
+            self.out.warnings.append(f"{t}: not used ({why}); the logs were read instead")
+        if s.logs:
+            self.logs(s.logs, str(s.path), f"{len(s.logs)} log(s), metrics computed")
+        elif s.kind == "folder":
+            self.out.skipped.append((s.path, "no metrics table or .mcap log in this folder"))
+        elif s.check is not None and not s.check.problems and not s.check.unwritten:
+            self.out.skipped.append((s.path, "the run folder has no logs or metrics table"))
+
+    def table(self, s: Source) -> None:
+        try:
+            df = read_table(s.path)
+        except TableError as e:
+            self.out.skipped.append((s.path, str(e)))
+            return
+        self.out.files.append(s.path)
+        if "source" not in df.columns:  # the file is the rows' provenance
+            df.insert(0, "source", str(s.path))
+        self.add(df, str(s.path), "metrics table")
+
+
+def gather(inputs: Sequence[str | Path], config: Config | None = None,
+           mapping: Mapping | None = None) -> Gathered:
+    """Read manifests, tables and logs into one per-approach table; choose the config.
+
+    Args:
+        inputs: run folders, folders, MCAP logs, per-approach tables, manifests.
+        config: the config to use; default the first run manifest's, else the defaults.
+        mapping: how to read MCAP files that are not sbc logs (None: sbc logs only).
+
+    Raises:
+        NoInputError: none of the inputs exists (every other problem is in `skipped`).
+        ConfigError: the config given is invalid.
+    """
+    found = discover(inputs)
+    found.require_some()
+    cfg, source, warnings = choose_config(found, config)
+    out = Gathered(table=empty_table(), config=cfg, config_source=source,
+                   manifests=[(m.path, m.data) for m in found.manifests],
+                   skipped=list(found.skipped), warnings=warnings,
+                   incomplete=list(found.incomplete), missing_logs=list(found.missing_logs),
+                   given=found.given, missing=found.missing)
+    reader = _Reader(out, mapping)
+    for s in found.sources:
+        if s.kind in ("run", "folder"):
+            reader.folder(s)
+        elif s.kind == "log":
+            reader.logs([s.path], str(s.path), "log, metrics computed")
+        elif s.kind == "table":
+            reader.table(s)
+    if reader.frames:
+        out.table = pd.concat(reader.frames, ignore_index=True, sort=False)
+    dups = duplicate_sources(out.table)
+    for dup, first in dups:
+        out.skipped.append((Path(dup), f"the same trial as {first} (same session metadata "
+                                       "and content); counted once"))
+    if dups:
+        drop = out.table["source"].astype(str).isin({d for d, _ in dups})
+        out.table = out.table.loc[~drop]
+    out.table = out.table.reset_index(drop=True)
+    return out

@@ -1,0 +1,327 @@
+"""Per-approach tables: reading and writing them, and judging what they stand for.
+
+`read_table` reads a table of docs/metrics.md from CSV, Parquet or JSON and
+checks it (a policy column, `success` as booleans, numeric measures in
+range); `table_is_current` says whether a folder's table can stand in for
+the folder's logs; `duplicate_sources` finds the same trial given twice;
+`write_table` and `StepTableWriter` write tables through the one atomic
+writer. This module owns table files; it computes no measure.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from sbc_cli.runs.atomic import AtomicFile
+from sbc_cli.runs.discover import Source
+from sbc_cli.runs.formats import EXTENSIONS, TABLE_FORMATS
+
+__all__ = [
+    "MAX_TABLE_BYTES",
+    "StepTableWriter",
+    "TEXT_COLUMNS",
+    "TableError",
+    "as_bool",
+    "duplicate_sources",
+    "read_table",
+    "table_is_current",
+    "write_table",
+]
+
+TEXT_COLUMNS = ("source", "policy", "participant", "condition", "session_kind", "sim_outcome",
+                "derived", "measures", "measures_note", "config_digest")
+"""Columns always read as text (a policy named "1" stays "1")."""
+
+MAX_TABLE_BYTES = 4 * 2**30
+"""A table file larger than this is refused (a 100-set sweep's metrics.csv is ~15 MB)."""
+
+_RANGES = {"helpfulness": (-1.0, 1.0), "friendliness": (-1.0, 1.0),
+           "completion_time": (0.0, math.inf), "n_steps": (0.0, math.inf)}
+_INT_COLUMNS = ("intent_level", "autonomy_level", "set", "approach", "bolt")
+
+
+class TableError(ValueError):
+    """A table that cannot be used; the message is the problem (no file name)."""
+
+
+_WORDS = {"true": True, "false": False, "1": True, "0": False, "1.0": True, "0.0": False}
+
+
+def as_bool(s: pd.Series) -> pd.Series:
+    """A column of truth values as a nullable boolean Series.
+
+    Accepts booleans, 0/1 and the words true/false (any case); missing values
+    stay missing. Anything else raises TableError naming the value.
+    """
+    if pd.api.types.is_bool_dtype(s):
+        return s.astype("boolean")
+
+    def one(v: Any) -> Any:
+        if v is None or v is pd.NA or (isinstance(v, float) and math.isnan(v)):
+            return pd.NA
+        if isinstance(v, (bool, np.bool_)):
+            return bool(v)
+        word = str(v).strip().lower()
+        if word in _WORDS:
+            return _WORDS[word]
+        raise TableError(f"column {s.name or 'success'} has a value that is not a boolean: "
+                         f"{str(v)[:40]!r}")
+
+    return pd.Series(pd.array([one(v) for v in s], dtype="boolean"), index=s.index,
+                     name=s.name)
+
+
+def _load(path: Path, kind: str) -> pd.DataFrame:
+    if kind == "csv":
+        header = pd.read_csv(path, nrows=0)
+        dtype = {c: str for c in TEXT_COLUMNS if c in header.columns}
+        return pd.read_csv(path, dtype=dtype)  # type: ignore[arg-type]
+    if kind == "parquet":
+        return pd.read_parquet(path)
+    # json.load rather than pd.read_json: the latter would parse *_time columns as dates.
+    with open(path, encoding="utf-8") as fh:
+        data = json.load(fh)
+    if not isinstance(data, list) or not all(isinstance(r, dict) for r in data):
+        raise TableError("not a JSON array of records")
+    return pd.DataFrame.from_records(data) if data else pd.DataFrame(columns=["policy"])
+
+
+def _check(df: pd.DataFrame) -> pd.DataFrame:
+    if "policy" not in df.columns:
+        raise TableError("no policy column; not a per-approach table (docs/metrics.md)")
+    if df.columns.duplicated().any():
+        raise TableError("a column name appears twice")
+    for c in TEXT_COLUMNS:
+        if c in df.columns:
+            df[c] = df[c].fillna("").astype(str).astype(object)
+    if "success" in df.columns:
+        df["success"] = as_bool(df["success"])
+    for c, (lo, hi) in _RANGES.items():
+        if c not in df.columns:
+            continue
+        col = df[c]
+        if pd.api.types.is_bool_dtype(col):
+            raise TableError(f"column {c} holds booleans, not numbers")
+        num = pd.to_numeric(col, errors="coerce").astype(float)
+        bad = (num.isna() & col.notna()) | np.isinf(num) | (num < lo) | (num > hi)
+        if bad.any():
+            raise TableError(f"column {c} has a value that is not a number in "
+                             f"[{lo:g}, {hi:g}]: {str(col[bad].iloc[0])[:40]!r}")
+        df[c] = num
+    for c in _INT_COLUMNS:
+        if c not in df.columns:
+            continue
+        col = df[c]
+        num = pd.to_numeric(col, errors="coerce")
+        bad = (num.isna() & col.notna() & (col.astype(str).str.strip() != "")) \
+            | (num.notna() & ((num < 0) | (num != np.floor(num)) | np.isinf(num)))
+        if bad.any():
+            raise TableError(f"column {c} has a value that is not a non-negative integer: "
+                             f"{str(col[bad].iloc[0])[:40]!r}")
+    return df
+
+
+def read_table(path: str | Path) -> pd.DataFrame:
+    """Read and check one per-approach table (format from the extension).
+
+    Raises:
+        TableError: the problem, without the file name (the caller names the file).
+    """
+    p = Path(path)
+    kind = EXTENSIONS.get(p.suffix.lower())
+    if kind not in TABLE_FORMATS:
+        raise TableError(f"unknown table extension {p.suffix or '(none)'}; use .csv, "
+                         ".parquet or .json")
+    try:
+        if p.stat().st_size > MAX_TABLE_BYTES:
+            raise TableError(f"larger than the {MAX_TABLE_BYTES} bytes sbc reads as a table")
+        return _check(_load(p, kind))
+    except TableError:
+        raise
+    except RecursionError:
+        raise TableError("JSON nested too deeply") from None
+    except UnicodeDecodeError:
+        raise TableError("not UTF-8 text") from None
+    except OSError as e:
+        raise TableError(f"cannot be read ({e.strerror or e})") from None
+    except Exception as e:  # pandas/pyarrow raise many types for malformed files
+        first = str(e).splitlines()[0] if str(e) else ""
+        raise TableError(f"not a readable {kind} table ({type(e).__name__}: {first[:200]})"
+                         ) from None
+
+
+def _tails(sources: Sequence[str]) -> dict[str, set[str]]:
+    """Every path-component suffix of each source -> the sources that end with it."""
+    index: dict[str, set[str]] = {}
+    for src in sources:
+        parts = src.replace("\\", "/").split("/")
+        for i in range(len(parts)):
+            index.setdefault("/".join(parts[i:]), set()).add(src)
+    return index
+
+
+def table_is_current(table: pd.DataFrame, table_path: Path, source: Source) -> str | None:
+    """Why a folder's table cannot stand in for the folder's logs, or None when it can.
+
+    It can when its rows are exactly those of the logs to read (every one of them
+    has rows, no row names another log), it is newer than all of them, and, in
+    a run folder, each log has as many rows as the manifest records approaches
+    and the table's seed and config digest are the run's.
+    """
+    logs = source.logs
+    if not logs and source.kind == "folder":
+        return None
+    srcs = sorted(set(table["source"].astype(str))) if "source" in table.columns else []
+    index = _tails(srcs)
+    rels = {f: f.relative_to(source.path).as_posix() for f in logs}
+    uncovered = [f for f, rel in rels.items() if rel not in index]
+    if uncovered:
+        return f"it has no rows of {len(uncovered)} log(s) in the folder"
+    matched = set().union(*(index[rel] for rel in rels.values())) if rels else set()
+    extra = [s for s in srcs if s not in matched]
+    if extra:
+        return f"it has rows of {len(extra)} log(s) that are not in the run, e.g. {extra[0]}"
+    newest = max((f.stat().st_mtime for f in logs), default=0.0)
+    if table_path.stat().st_mtime < newest:
+        return "a log in the folder is newer than it"
+    check = source.check
+    if check is not None:
+        run = check.manifest
+        counts = table["source"].astype(str).value_counts()
+        for rel in rels.values():
+            want = run.written.get(rel, {}).get("outcomes")
+            have = sum(int(counts[s]) for s in index[rel])
+            if isinstance(want, list) and have != len(want):
+                return f"it has {have} row(s) of {rel}, the manifest records {len(want)}"
+        for col, key in (("seed", "seed"), ("config_digest", "config_digest")):
+            want = run.data.get(key)
+            if col in table.columns and want is not None:
+                values = {str(v) for v in table[col].dropna().tolist() if str(v) != ""}
+                if values and values != {str(want)}:
+                    return f"its {col} ({', '.join(sorted(values))}) is not the run's ({want})"
+    return None
+
+
+def _plain(v: Any) -> Any:
+    if v is None or v is pd.NA or (isinstance(v, float) and math.isnan(v)):
+        return None
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    if isinstance(v, (int, np.integer)):
+        return int(v)
+    return str(v)
+
+
+def _source_rows(rows: pd.DataFrame, cols: list[str], floats: list[str]
+                 ) -> tuple[tuple[Any, ...], np.ndarray]:
+    """A source's rows as (exact key of the non-float columns, float matrix), sorted."""
+    exact = [c for c in cols if c not in floats]
+    keyed = sorted(
+        ((tuple(_plain(v) for v in r[:len(exact)]), tuple(float(x) for x in r[len(exact):]))
+         for r in rows[exact + floats].itertuples(index=False)),
+        key=lambda kv: (repr(kv[0]), kv[1]))
+    key = tuple(k for k, _ in keyed)
+    values = np.array([v for _, v in keyed], dtype=float).reshape(len(keyed), len(floats))
+    return key, values
+
+
+def duplicate_sources(table: pd.DataFrame) -> list[tuple[str, str]]:
+    """(duplicate, first) for each source whose rows repeat an earlier source's.
+
+    Two sources are the same trial when their rows match on every column but
+    `source`: text, integer and boolean columns exactly, numbers to a relative
+    1e-8 (so a CSV or JSON round trip, which rounds, still matches): the same
+    session metadata and the same content.
+    """
+    if "source" not in table.columns or table.empty:
+        return []
+    cols = [c for c in table.columns if c != "source"]
+    floats = [c for c in cols if pd.api.types.is_float_dtype(table[c])]
+    first: dict[tuple[Any, ...], list[tuple[str, np.ndarray]]] = {}
+    dups: list[tuple[str, str]] = []
+    for src, rows in table.groupby("source", sort=False):
+        key, values = _source_rows(rows, cols, floats)
+        candidates = first.setdefault(key, [])
+        same = next((name for name, v in candidates
+                     if np.allclose(v, values, rtol=1e-8, atol=1e-10, equal_nan=True)), None)
+        if same is not None:
+            dups.append((str(src), same))
+        else:
+            candidates.append((str(src), values))
+    return dups
+
+
+def write_table(df: pd.DataFrame, path: Path, fmt: str) -> Path:
+    """Write a table atomically in csv, parquet or json (an array of records)."""
+    if fmt == "parquet":
+        with AtomicFile(path, "wb") as f:
+            df.to_parquet(f.stream, index=False)
+    else:
+        with AtomicFile(path, "w") as f:
+            if fmt == "csv":
+                df.to_csv(f.stream, index=False)
+            else:
+                f.write(df.to_json(orient="records", double_precision=15) + "\n")
+    return path
+
+
+class StepTableWriter:
+    """Streams per-step chunks to a temporary file; `commit` renames it into place."""
+
+    def __init__(self, path: Path, fmt: str, columns: Sequence[str]):
+        self.path, self.fmt, self.columns = path, fmt, list(columns)
+        self.rows = 0
+        self._pq: Any = None
+        self._file = AtomicFile(path, "wb" if fmt == "parquet" else "w")
+        if fmt == "json":
+            self._file.write("[")
+
+    def __call__(self, df: pd.DataFrame) -> None:
+        """Append one file's steps."""
+        if df.empty:
+            return
+        if self.fmt == "parquet":
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+            if self._pq is None:
+                table = pa.Table.from_pandas(df, preserve_index=False)
+                self._pq = pq.ParquetWriter(self._file.stream, table.schema)
+            else:
+                table = pa.Table.from_pandas(df, schema=self._pq.schema, preserve_index=False)
+            self._pq.write_table(table)
+        elif self.fmt == "csv":
+            df.to_csv(self._file.stream, index=False, header=self.rows == 0)
+        else:
+            body = df.to_json(orient="records", double_precision=15)[1:-1]
+            self._file.write(("," if self.rows else "") + body)
+        self.rows += len(df)
+
+    def commit(self) -> None:
+        """Finish the file and rename it into place."""
+        if self.fmt == "parquet":
+            if self._pq is None:
+                pd.DataFrame(columns=self.columns).to_parquet(self._file.stream, index=False)
+            else:
+                self._pq.close()
+                self._pq = None
+        elif self.fmt == "csv" and self.rows == 0:
+            self._file.write(",".join(self.columns) + "\n")
+        elif self.fmt == "json":
+            self._file.write("]\n")
+        self._file.commit()
+
+    def discard(self) -> None:
+        """Drop the temporary file (idempotent)."""
+        if self._pq is not None:
+            with contextlib.suppress(Exception):  # closing a writer of a file being dropped
+                self._pq.close()
+            self._pq = None
+        self._file.discard()
