@@ -34,6 +34,7 @@ __all__ = [
     "EstimateConfig",
     "MetricsConfig",
     "StatsConfig",
+    "InputsConfig",
     "EngineConfig",
     "ExperimentConfig",
     "PlausibilityConfig",
@@ -273,6 +274,34 @@ class PlausibilityConfig:
 
 
 @dataclass(frozen=True)
+class InputsConfig:
+    """What sbc accepts when it reads logs (docs/robustness.md)."""
+
+    # Our choice: alpha may leave [0, 1] by this much (a recorder's float32
+    # round-off is ~6e-8) before a step is refused as invalid.
+    alpha_tol: float = 1e-6
+    # Our choice: bounds that keep a damaged or hostile file from making the
+    # reader allocate without limit; sbc's own logs are ~1 MB, a chunk ~1 MB.
+    # Longest MCAP record (bytes).
+    max_record_bytes: int = 1 << 30
+    # Largest uncompressed chunk (bytes; mcap writes 1 MiB, rosbag2 4 MiB).
+    max_chunk_bytes: int = 1 << 28
+    # Most uncompressed chunk data in one file (bytes).
+    max_file_bytes: int = 1 << 34
+    # Largest metadata record (bytes; sbc's, with the config, is ~10 kB).
+    max_metadata_bytes: int = 1 << 24
+
+    def validate(self) -> None:
+        """Every bound must be positive; raises ConfigError."""
+        if not 0 <= self.alpha_tol < 1:
+            raise ConfigError(f"inputs.alpha_tol must be in [0, 1), got {self.alpha_tol}")
+        for name in ("max_record_bytes", "max_chunk_bytes", "max_file_bytes",
+                     "max_metadata_bytes"):
+            if not getattr(self, name) > 0:
+                raise ConfigError(f"inputs.{name} must be > 0")
+
+
+@dataclass(frozen=True)
 class TeleopConfig:
     """A live session's input device, its axis mapping and the view (docs/teleop.md)."""
 
@@ -377,6 +406,7 @@ class Config:
     plausibility: PlausibilityConfig = field(default_factory=PlausibilityConfig)
     teleop: TeleopConfig = field(default_factory=TeleopConfig)
     protocol: ProtocolConfig = field(default_factory=ProtocolConfig)
+    inputs: InputsConfig = field(default_factory=InputsConfig)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain nested dict (tuples become lists), suitable for JSON/TOML."""
@@ -420,6 +450,13 @@ class Config:
                 raise ConfigError(f"metrics.{name} must be >= 0, got {getattr(self.metrics, name)}")
         if not t.intent_levels_s or not t.autonomy_levels_m:
             raise ConfigError("trial.intent_levels_s and trial.autonomy_levels_m must be non-empty")
+        for name in ("intent_levels_s", "autonomy_levels_m"):
+            if not all(v >= 0 for v in getattr(t, name)):
+                raise ConfigError(f"trial.{name} must be >= 0, got {list(getattr(t, name))}")
+        if not self.estimate.calibration_sets >= 1:
+            raise ConfigError("estimate.calibration_sets must be >= 1, got "
+                              f"{self.estimate.calibration_sets}")
+        self.inputs.validate()
         self.experiment.validate()
         self.plausibility.validate()
         self.teleop.validate()
@@ -453,6 +490,7 @@ _SECTIONS: dict[str, type] = {
     "plausibility": PlausibilityConfig,
     "teleop": TeleopConfig,
     "protocol": ProtocolConfig,
+    "inputs": InputsConfig,
 }
 
 
@@ -468,13 +506,10 @@ def _coerce(cls: type, name: str, values: dict[str, Any], where: str) -> Any:
         if isinstance(default, tuple):
             if not isinstance(value, (list, tuple)):
                 raise ConfigError(f"{where}: [{name}].{key} must be a list")
-            value = tuple(float(v) if isinstance(default[0], float) else v for v in value)
+            value = tuple(_item(v, default[0] if default else None, f"{where}: [{name}].{key}")
+                          for v in value)
         elif isinstance(default, float):
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ConfigError(f"{where}: [{name}].{key} must be a number")
-            value = float(value)
-            if not math.isfinite(value):
-                raise ConfigError(f"{where}: [{name}].{key} must be finite")
+            value = _number(value, f"{where}: [{name}].{key}")
         elif isinstance(default, int) and not isinstance(default, bool):
             if isinstance(value, bool) or not isinstance(value, int):
                 raise ConfigError(f"{where}: [{name}].{key} must be an integer")
@@ -482,6 +517,34 @@ def _coerce(cls: type, name: str, values: dict[str, Any], where: str) -> Any:
             raise ConfigError(f"{where}: [{name}].{key} must be a string")
         kwargs[key] = value
     return cls(**kwargs)
+
+
+def _number(value: Any, what: str) -> float:
+    """A finite float from a TOML number; booleans, text and overflowing ints refused."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"{what} must be a number, got {type(value).__name__}")
+    try:
+        out = float(value)
+    except OverflowError:
+        raise ConfigError(f"{what} is too large") from None
+    if not math.isfinite(out):
+        raise ConfigError(f"{what} must be finite")
+    return out
+
+
+def _item(value: Any, like: Any, what: str) -> Any:
+    """One element of a list key, of the type of the default's elements."""
+    if isinstance(like, float):
+        return _number(value, f"{what} elements")
+    if isinstance(like, bool):
+        if not isinstance(value, bool):
+            raise ConfigError(f"{what} elements must be true or false")
+    elif isinstance(like, int):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{what} elements must be integers")
+    elif isinstance(like, str) and not isinstance(value, str):
+        raise ConfigError(f"{what} elements must be strings")
+    return value
 
 
 def config_from_dict(data: dict[str, Any], where: str = "config") -> Config:
@@ -514,6 +577,10 @@ def load_config(path: str | Path | None) -> Config:
         data = tomllib.loads(p.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ConfigError(f"{p}: no such config file") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{p}: not UTF-8 text, so not a TOML config") from None
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"{p}: not valid TOML: {e}") from None
+    except (OSError, RecursionError) as e:
+        raise ConfigError(f"{p}: cannot read the config ({type(e).__name__}: {e})") from None
     return config_from_dict(data, where=str(p))

@@ -437,7 +437,7 @@ def test_unindexed_file_still_crc_checked(tmp_path):
     # without chunk indexes mcap falls back to a linear reader; CRCs must still be checked
     s = read_session(_unindexed(tmp_path / "ok.mcap", corrupt=False))
     assert s.alpha.tolist() == [0.1, 0.1, 0.1]
-    with pytest.raises(LogError, match="CRC check failed"):
+    with pytest.raises(LogError, match="CRC"):
         read_session(_unindexed(tmp_path / "bad.mcap", corrupt=True))
 
 

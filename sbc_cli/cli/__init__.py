@@ -6,6 +6,8 @@ Exit codes (the contract scripts rely on): 0 ok, 1 failure, 2 usage error
 
 from __future__ import annotations
 
+import warnings
+
 import click
 
 from sbc_cli import __version__
@@ -24,6 +26,8 @@ def main(debug: bool) -> None:
 
     Example: sbc simulate --sets 2 --out runs/smoke
     """
+    if not debug:  # stderr carries sbc's own lines only; --debug shows library warnings
+        warnings.simplefilter("ignore")
 
 
 def _register() -> None:

@@ -49,6 +49,8 @@ class ContainerInfo:
     """What the walk found."""
 
     metadata: dict[str, list[dict[str, str]]] = field(default_factory=dict)
+    library: str = ""
+    """The header's library field (sbc writes "sbc VERSION")."""
     data_crc: int | None = None
     """The DataEnd record's CRC (0 means the writer did not compute one)."""
     summary_crc: int = 0
@@ -216,6 +218,14 @@ def scan(path: Path, f: IO[bytes], limits: Limits) -> ContainerInfo:
         if length > limits.max_record_bytes:
             raise ContainerError(f"record at byte {pos} of {length} bytes, more than the "
                                  f"{limits.max_record_bytes} sbc reads")
+        if opcode == _HEADER and pos == len(MCAP_MAGIC):
+            body = f.read(length)
+            b = _Body(body, "header")
+            b.text()
+            info.library = b.text()
+            crc = zlib.crc32(body, zlib.crc32(head, crc))
+            pos += 9 + length
+            continue
         if opcode == _FOOTER:
             if length != _FOOTER_BODY:
                 raise ContainerError("footer record of the wrong length")

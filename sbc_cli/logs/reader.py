@@ -28,6 +28,7 @@ from mcap.stream_reader import CRCValidationError
 from numpy.typing import NDArray
 
 from sbc_cli.errors import LogError
+from sbc_cli.logs.container import MCAP_MAGIC, ContainerError, ContainerInfo, Limits, scan
 from sbc_cli.logs.schema import (
     APPROACH_TOPIC,
     FORMAT_NAME,
@@ -35,6 +36,7 @@ from sbc_cli.logs.schema import (
     SESSION_METADATA,
     STEP_TOPIC,
 )
+from sbc_cli.logs.validate import bad_step_bytes, event_problem, step_array_problem
 
 __all__ = [
     "ApproachInfo",
@@ -47,8 +49,6 @@ __all__ = [
     "segment_steps",
     "MCAP_MAGIC",
 ]
-
-MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 Array = NDArray[np.float64]
 
@@ -134,38 +134,29 @@ class McapSource:
     metadata: dict[str, dict[str, str]]
     topics: dict[str, str]
     """topic -> schema name, from the summary (empty when the file has none)."""
+    container: ContainerInfo = field(default_factory=ContainerInfo)
+    """What the bounded walk over the records found (metadata records, CRCs)."""
 
     def fail(self, problem: str) -> LogReadError:
         """A LogReadError for this file."""
         return LogReadError(self.path, problem)
 
 
-def _check_container(path: Path, f: IO[bytes]) -> None:
-    head = f.read(len(MCAP_MAGIC))
-    if head != MCAP_MAGIC:
-        raise LogReadError(path, "not an MCAP file (bad magic bytes)")
-    f.seek(0, 2)
-    size = f.tell()
-    if size < 2 * len(MCAP_MAGIC) + 29:  # header magic + footer record + end magic
-        raise LogReadError(path, "truncated MCAP file (no footer)")
-    f.seek(-len(MCAP_MAGIC), 2)
-    if f.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
-        raise LogReadError(path, "truncated MCAP file (no end magic; the writer did not finish)")
-    f.seek(0)
-
-
 @contextmanager
-def open_mcap(path: str | Path,
-              decoder_factories: Iterable[DecoderFactory] = ()) -> Iterator[McapSource]:
-    """Open an MCAP file with CRC validation; any failure becomes a LogReadError.
+def open_mcap(path: str | Path, decoder_factories: Iterable[DecoderFactory] = (),
+              limits: Limits | None = None) -> Iterator[McapSource]:
+    """Open an MCAP file after a bounded walk over its records; any failure is a LogReadError.
 
+    The walk (`sbc_cli.logs.container.scan`) checks record lengths, chunk
+    sizes, the data-section and summary CRCs and collects the metadata
+    records; mcap's reader then reads the messages with chunk CRCs on.
     Errors raised inside the `with` block (reading messages, decoding) are
     translated as well, so callers iterate without their own try/except.
     """
     p = Path(path)
     try:
         with open(p, "rb") as f:
-            _check_container(p, f)
+            info = scan(p, f, limits or Limits())
             reader: McapReader = make_reader(f, validate_crcs=True,
                                              decoder_factories=decoder_factories)
             summary = reader.get_summary()
@@ -177,10 +168,19 @@ def open_mcap(path: str | Path,
             if summary is None or not summary.chunk_indexes:
                 # mcap's own fallback for unindexed files drops validate_crcs
                 reader = _LinearReader(f)
-            metadata = {rec.name: dict(rec.metadata) for rec in reader.iter_metadata()}
-            yield McapSource(p, reader, metadata, topics)
+            if len(info.metadata.get(SESSION_METADATA, ())) > 1:
+                raise LogReadError(p, f"two '{SESSION_METADATA}' metadata records (a file "
+                                      "holds one session)")
+            metadata = {name: recs[-1] for name, recs in info.metadata.items()}
+            yield McapSource(p, reader, metadata, topics, info)
     except LogError:
         raise
+    except ContainerError as e:
+        raise LogReadError(p, str(e)) from None
+    except RecursionError:
+        raise LogReadError(p, "a message is nested too deeply") from None
+    except MemoryError:
+        raise LogReadError(p, "too large to read into memory") from None
     except FileNotFoundError:
         raise LogReadError(p, "no such file") from None
     except IsADirectoryError:
@@ -191,7 +191,7 @@ def open_mcap(path: str | Path,
         raise LogReadError(p, f"CRC check failed ({e})") from None
     except json.JSONDecodeError as e:
         raise LogReadError(p, f"message is not valid JSON ({e})") from None
-    except (McapError, struct.error, EOFError, OSError, ValueError, KeyError,
+    except (McapError, struct.error, EOFError, OSError, ValueError, KeyError, OverflowError,
             IndexError, TypeError, AttributeError, UnicodeDecodeError) as e:
         # zstandard.ZstdError is a subclass of Exception only; caught below.
         raise LogReadError(p, f"corrupt MCAP data ({type(e).__name__}: {e})") from None
@@ -231,8 +231,7 @@ _STEP_COLUMNS = (
 )
 
 
-def read_sbc_session(src: McapSource) -> Session:
-    """Read an opened sbc log (`sbc.session` metadata, `/sbc/step`, `/sbc/approach`)."""
+def _check_session_record(src: McapSource) -> dict[str, str]:
     meta = src.metadata.get(SESSION_METADATA)
     if meta is None:
         raise src.fail(f"not an sbc log (no '{SESSION_METADATA}' metadata record); "
@@ -242,12 +241,24 @@ def read_sbc_session(src: McapSource) -> Session:
     if meta.get("format_version") != FORMAT_VERSION:
         raise src.fail(f"unsupported sbc log format version {meta.get('format_version')!r} "
                        f"(this reader knows {FORMAT_VERSION!r})")
+    if src.container.library.startswith("sbc ") and not src.container.data_crc:
+        raise src.fail("written by sbc but without its data-section CRC (the file was "
+                       "changed after it was written)")
     if src.topics and STEP_TOPIC not in src.topics:
         raise src.fail(f"missing topic {STEP_TOPIC}")
+    return meta
 
+
+def read_sbc_session(src: McapSource, alpha_tol: float = 1e-6) -> Session:
+    """Read an opened sbc log (`sbc.session` metadata, `/sbc/step`, `/sbc/approach`).
+
+    Every value is checked (`sbc_cli.logs.validate`); the first problem is raised.
+    """
+    meta = _check_session_record(src)
     rows: list[tuple[Any, ...]] = []
     segment: list[int] = []
     approaches: list[ApproachInfo] = []
+    seen: set[int] = set()
     current = -1
     loads = json.loads
     append_row = rows.append
@@ -259,10 +270,19 @@ def read_sbc_session(src: McapSource) -> Session:
         # log-time order of sbc's writer; it spares mcap's log-time heap (~30 % of the time).
         for _schema, channel, message in src.reader.iter_messages(
                 topics=[STEP_TOPIC, APPROACH_TOPIC], log_time_order=False):
-            d = loads(message.data)
             topic = channel.topic
+            d = None
             if topic == STEP_TOPIC:
+                why = bad_step_bytes(message.data)
+                if why is not None:
+                    raise src.fail(f"{STEP_TOPIC} record {len(rows)}: {why}")
+                d = loads(message.data)
                 tip, x, y, m, tr, nom = d["tip"], d["x"], d["y"], d["m"], d["true"], d["nominal"]
+                if current >= 0 and d.get("approach", approaches[current].index) \
+                        != approaches[current].index:
+                    raise src.fail(f"{STEP_TOPIC} record {len(rows)} says approach "
+                                   f"{str(d.get('approach'))[:20]} inside approach "
+                                   f"{approaches[current].index}")
                 append_row((
                     d["t"], d["alpha"], d["true_id"], d.get("nominal_id", -1),
                     tip["x"], tip["y"], tip["z"], x["x"], x["y"], x["z"],
@@ -271,25 +291,17 @@ def read_sbc_session(src: McapSource) -> Session:
                 ))
                 append_seg(current)
             else:
-                current = _approach_event(src, d, approaches, current)
-    except (KeyError, TypeError) as e:
+                d = loads(message.data)
+                current = _approach_event(src, d, approaches, current, seen)
+    except (KeyError, TypeError, AttributeError) as e:
         raise src.fail(_diagnose(topic, d, e)) from None
-
+    if current >= 0:
+        raise src.fail(f"approach {approaches[current].index} starts but never ends (a "
+                       "truncated or damaged log)")
     if not rows and not (approaches and all(a.summary for a in approaches)):
         raise src.fail(f"no messages on {STEP_TOPIC}")
-    try:
-        # a log whose approaches all carry summaries (--keep-steps) may have no steps
-        arr = np.array(rows, dtype=np.float64).reshape(len(rows), len(_STEP_COLUMNS))
-    except (TypeError, ValueError) as e:
-        raise src.fail(f"non-numeric value in a {STEP_TOPIC} message ({e})") from None
+    arr = _step_array(src, rows, np.asarray(segment, dtype=np.int64), alpha_tol)
     del rows
-    bad = np.isnan(arr)
-    if bad.any():
-        i, j = (int(v[0]) for v in np.nonzero(bad))
-        raise src.fail(f"NaN or null value in {STEP_TOPIC} field '{_STEP_COLUMNS[j]}' "
-                       f"(step {i}); {int(bad.sum())} such value(s)")
-    if not np.isfinite(arr).all():
-        raise src.fail(f"infinite value in {STEP_TOPIC}")
     return Session(
         path=src.path, metadata=meta,
         t=arr[:, 0], alpha=arr[:, 1], true_id=arr[:, 2], nominal_id=arr[:, 3],
@@ -299,25 +311,49 @@ def read_sbc_session(src: McapSource) -> Session:
     )
 
 
-def _approach_event(src: McapSource, d: dict[str, Any], approaches: list[ApproachInfo],
-                    current: int) -> int:
-    event = d["event"]
-    if event == "start":
-        bolt = d.get("bolt")
-        approaches.append(ApproachInfo(index=int(d["approach"]),
-                                       bolt=int(bolt) if bolt is not None else None))
+def _step_array(src: McapSource, rows: list[tuple[Any, ...]], segment: NDArray[np.int64],
+                alpha_tol: float) -> Array:
+    """The rows as one float array, every value finite and in range."""
+    try:
+        # a log whose approaches all carry summaries (--keep-steps) may have no steps
+        arr = np.array(rows, dtype=np.float64).reshape(len(rows), len(_STEP_COLUMNS))
+    except (TypeError, ValueError, OverflowError) as e:
+        raise src.fail(f"non-numeric value in a {STEP_TOPIC} message ({e})") from None
+    bad = ~np.isfinite(arr)
+    if bad.any():
+        i, j = (int(v[0]) for v in np.nonzero(bad))
+        raise src.fail(f"{STEP_TOPIC} record {i}: field '{_STEP_COLUMNS[j]}' is "
+                       f"{arr[i, j]!r}, not a finite number; {int(bad.sum())} such value(s)")
+    why = step_array_problem(arr[:, 0], arr[:, 1], segment, alpha_tol,
+                             {"true_id": arr[:, 2], "nominal_id": arr[:, 3]})
+    if why is not None:
+        raise src.fail(f"{STEP_TOPIC} {why}")
+    return arr
+
+
+def _approach_event(src: McapSource, d: Any, approaches: list[ApproachInfo],
+                    current: int, seen: set[int]) -> int:
+    why = event_problem(d)
+    if why is not None:
+        raise src.fail(f"{APPROACH_TOPIC} record {len(approaches)}: {why}")
+    index = d["approach"]
+    if d["event"] == "start":
+        if current >= 0:
+            raise src.fail(f"{APPROACH_TOPIC}: approach {index} starts before approach "
+                           f"{approaches[current].index} ended")
+        if index in seen:
+            raise src.fail(f"{APPROACH_TOPIC}: approach {index} starts twice")
+        seen.add(index)
+        approaches.append(ApproachInfo(index=index, bolt=d.get("bolt")))
         return len(approaches) - 1
-    if event == "end":
-        if current < 0 or approaches[current].index != d["approach"]:
-            raise src.fail(f"{APPROACH_TOPIC}: end of approach {d['approach']} without its start")
-        duration = d.get("duration")
-        approaches[current] = ApproachInfo(
-            index=approaches[current].index, bolt=approaches[current].bolt,
-            outcome=d.get("outcome"),
-            duration=float(duration) if duration is not None else None,
-            summary=d.get("summary") if isinstance(d.get("summary"), dict) else None)
-        return -1
-    raise src.fail(f"{APPROACH_TOPIC}: unknown event {event!r}")
+    if current < 0 or approaches[current].index != index:
+        raise src.fail(f"{APPROACH_TOPIC}: end of approach {index} without its start")
+    duration = d.get("duration")
+    approaches[current] = ApproachInfo(
+        index=index, bolt=approaches[current].bolt, outcome=d.get("outcome"),
+        duration=float(duration) if duration is not None else None,
+        summary=d.get("summary"))
+    return -1
 
 
 def _diagnose(topic: str, d: Any, e: Exception) -> str:
@@ -339,14 +375,15 @@ def _diagnose(topic: str, d: Any, e: Exception) -> str:
     return f"malformed {topic} message ({type(e).__name__}: {e})"
 
 
-def read_session(path: str | Path) -> Session:
-    """Read one sbc log file.
+def read_session(path: str | Path, alpha_tol: float = 1e-6,
+                 limits: Limits | None = None) -> Session:
+    """Read one sbc log file, every value checked.
 
     Raises:
         LogReadError: (a LogError) naming the file and the problem.
     """
-    with open_mcap(path) as src:
-        return read_sbc_session(src)
+    with open_mcap(path, limits=limits) as src:
+        return read_sbc_session(src, alpha_tol)
 
 
 def segment_steps(segment: NDArray[np.int64], true: Array, has_events: bool,

@@ -24,8 +24,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from sbc_cli.config import Config
+from sbc_cli.config import Config, InputsConfig
 from sbc_cli.errors import ConfigError, LogError
+from sbc_cli.logs.container import Limits
 from sbc_cli.logs.mapping import Mapping, load_mapping
 from sbc_cli.logs.plausibility import plausibility_warnings
 from sbc_cli.logs.reader import (
@@ -38,6 +39,7 @@ from sbc_cli.logs.reader import (
 )
 from sbc_cli.logs.schema import SESSION_METADATA
 from sbc_cli.logs.sessions import SessionTables, apply_labels
+from sbc_cli.logs.validate import meta_float, meta_int, step_array_problem
 from sbc_cli.metrics.measures import step_measures
 from sbc_cli.runs.discover import choose_config, discover
 
@@ -112,10 +114,19 @@ def load_session(path: str | Path, mapping: Mapping | None = None,
     Raises:
         LogError: naming the file and the problem.
     """
-    with open_mcap(path) as src:
+    cfg = config.inputs if config is not None else InputsConfig()
+    limits = Limits(cfg.max_record_bytes, cfg.max_chunk_bytes, cfg.max_file_bytes,
+                    cfg.max_metadata_bytes)
+    with open_mcap(path, limits=limits) as src:
         if SESSION_METADATA in src.metadata or mapping is None:
-            return read_sbc_session(src)
-        return mapping.read(src)
+            return read_sbc_session(src, cfg.alpha_tol)
+        session = mapping.read(src)
+    seg = segment_steps(session.segment, session.true, session.has_events,
+                        session.target_change_tol)
+    why = step_array_problem(session.t, session.alpha, seg, cfg.alpha_tol)
+    if why is not None:
+        raise LogReadError(path, f"mapped steps: {why}")
+    return session
 
 
 class SessionLoader:
@@ -161,51 +172,45 @@ class SessionLoader:
         return session
 
 
-def _meta_value(meta: dict[str, str], key: str, kind: type, path: Path) -> Any:
-    raw = meta.get(key)
-    if raw is None or raw == "" or raw == "None":
-        return None
+def _metadata_columns(session: Session, config: Config) -> tuple[dict[str, Any], float]:
+    """The per-approach columns the metadata gives, and the success radius, all checked.
+
+    Levels must be integers within the config's levels; numbers must be finite.
+    """
+    meta, t = session.metadata, config.trial
     try:
-        value = kind(float(raw)) if kind is int and "." in raw else kind(raw)
-    except ValueError:
-        raise LogReadError(path, f"metadata {key}={raw!r} is not a "
-                                 f"{'number' if kind is float else 'integer'}") from None
-    if kind is float and not math.isfinite(value):
-        raise LogReadError(path, f"metadata {key}={raw!r} is not finite")
-    return value
+        radius = meta_float(meta, "success_radius")
+        levels = {"intent_level": meta_int(meta, "intent_level", 0, len(t.intent_levels_s) - 1),
+                  "autonomy_level": meta_int(meta, "autonomy_level", 0,
+                                             len(t.autonomy_levels_m) - 1)}
+        numbers = {k: meta_float(meta, k, 0.0) for k in ("intent_tau_s", "autonomy_offset_m")}
+        ints = {k: meta_int(meta, k) for k in ("set", "trial", "trial_order", "seed")}
+    except ValueError as e:
+        raise LogReadError(session.path, str(e)) from None
+    if radius is None:
+        radius = t.success_radius
+    if not radius > 0:
+        raise LogReadError(session.path, f"success radius {radius!r} is not > 0")
+    base = {
+        "source": str(session.path), "policy": meta.get("policy", ""), **levels, **numbers,
+        "set": ints["set"], "participant": meta.get("participant", ""),
+        "condition": meta.get("condition", ""), "trial": ints["trial"],
+        "trial_order": ints["trial_order"], "session_kind": meta.get("session_kind", ""),
+        "synthetic": "true" if meta.get("synthetic", "").strip().lower() in ("true", "1", "yes")
+        else "",
+        "seed": ints["seed"], "config_digest": meta.get("config_digest", ""),
+        "derived": ",".join(session.derived),
+        "measures": ",".join(m for m in MEASURES if m not in session.unsupported),
+        "measures_note": "; ".join(f"{m}: {why}" for m, why in session.unsupported.items()),
+    }
+    return base, radius
 
 
 def session_metrics(session: Session, config: Config, per_step: bool = False
                     ) -> tuple[list[dict[str, Any]], pd.DataFrame | None]:
     """Per-approach rows (dicts keyed by `APPROACH_COLUMNS`) and optionally the step table."""
     mc = config.metrics
-    meta, path = session.metadata, session.path
-    radius = _meta_value(meta, "success_radius", float, path)
-    if radius is None:
-        radius = config.trial.success_radius
-    if not radius > 0:
-        raise LogReadError(path, f"success radius {radius!r} is not > 0")
-    base = {
-        "source": str(path),
-        "policy": meta.get("policy", ""),
-        "intent_level": _meta_value(meta, "intent_level", int, path),
-        "autonomy_level": _meta_value(meta, "autonomy_level", int, path),
-        "intent_tau_s": _meta_value(meta, "intent_tau_s", float, path),
-        "autonomy_offset_m": _meta_value(meta, "autonomy_offset_m", float, path),
-        "set": _meta_value(meta, "set", int, path),
-        "participant": meta.get("participant", ""),
-        "condition": meta.get("condition", ""),
-        "trial": _meta_value(meta, "trial", int, path),
-        "trial_order": _meta_value(meta, "trial_order", int, path),
-        "session_kind": meta.get("session_kind", ""),
-        "synthetic": "true" if meta.get("synthetic", "").strip().lower() in ("true", "1", "yes")
-        else "",
-        "seed": _meta_value(meta, "seed", int, path),
-        "config_digest": meta.get("config_digest", ""),
-        "derived": ",".join(session.derived),
-        "measures": ",".join(m for m in MEASURES if m not in session.unsupported),
-        "measures_note": "; ".join(f"{m}: {why}" for m, why in session.unsupported.items()),
-    }
+    base, radius = _metadata_columns(session, config)
 
     v_cT = session.true - session.tip
     nan = np.full(session.n_steps, math.nan)

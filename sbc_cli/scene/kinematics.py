@@ -281,7 +281,7 @@ class PyBulletIK:
     uses_fk = False
 
     def __init__(self, scene: Any):
-        import pybullet as pb
+        from sbc_cli.scene.bullet import pb
 
         self._pb = pb
         self._scene = scene

@@ -18,10 +18,10 @@ from pathlib import Path
 from types import TracebackType
 
 import numpy as np
-import pybullet as pb
 
 from sbc_cli.config import SceneConfig
 from sbc_cli.errors import ConfigError
+from sbc_cli.scene.bullet import pb
 from sbc_cli.scene.urdf import (
     EE_LINK,
     JOINT_EFFORT,

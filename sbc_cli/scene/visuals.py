@@ -150,7 +150,7 @@ _PB_KIND = {3: "cube", 2: "sphere", 4: "cylinder"}  # pybullet GEOM_BOX, GEOM_SP
 
 def body_primitives(client_id: int, bodies: Sequence[int]) -> list[Primitive]:
     """The visual shapes of single-link PyBullet bodies, posed in the world (base) frame."""
-    import pybullet as pb
+    from sbc_cli.scene.bullet import pb
 
     out = []
     for body in bodies:

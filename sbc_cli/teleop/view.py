@@ -132,7 +132,7 @@ def _arrow(pg: Any, screen: Any, color: tuple[int, int, int], a: Any, b: Any) ->
 
 def _render_without_arm(scene: Any, width: int, height: int) -> NDArray[np.uint8]:
     """The scene's picture with the arm moved out of sight for one render."""
-    import pybullet as pb
+    from sbc_cli.scene.bullet import pb
 
     cid, robot = scene.client_id, scene.robot
     pos, quat = pb.getBasePositionAndOrientation(robot, physicsClientId=cid)
