@@ -36,6 +36,32 @@ print(json.dumps({"maxrss_kib": resource.getrusage(resource.RUSAGE_SELF).ru_maxr
 """
 
 
+def _spin(n: int) -> int:
+    total = 0
+    for i in range(n):
+        total += i * i
+    return total
+
+
+def capacity(n: int = 10_000_000) -> float:
+    """The machine's parallel capacity right now: 2 x (one spin) / (two spins in parallel).
+
+    The floor of the parallel benchmark: on a shared 2-core machine another
+    user's job can leave us one core, and no sweep can beat this.
+    """
+    import multiprocessing as mp
+
+    t = time.perf_counter()
+    _spin(n)
+    one = time.perf_counter() - t
+    with mp.get_context("spawn").Pool(2) as pool:
+        pool.map(_spin, [1, 1])  # start the workers first
+        t = time.perf_counter()
+        pool.map(_spin, [n, n])
+        two = time.perf_counter() - t
+    return 2 * one / two
+
+
 def parallel(sets: int, repeat: int) -> None:
     from sbc_cli.config import config_from_dict
     from sbc_cli.sim.sweep import simulate
@@ -53,8 +79,11 @@ def parallel(sets: int, repeat: int) -> None:
                 hashes[jobs] = {x.path: x.sha256 for x in res.trials}
         walls[jobs] = best
         print(f"--jobs {jobs}: {best:.1f} s ({len(hashes[jobs])} logs)")
+    cap = capacity()
     print(f"speed-up --jobs 2 / --jobs 1: {walls[1] / walls[2]:.2f}x (goal >= 1.8x); "
           f"logs identical: {hashes[1] == hashes[2]}")
+    print(f"floor: the machine's parallel capacity now (two CPU spins): {cap:.2f}x; "
+          f"the sweep reaches {walls[1] / walls[2] / cap:.2f} of it")
 
 
 def memory(sets_list: list[int]) -> None:

@@ -184,8 +184,8 @@ class EngineConfig:
     # squares on the URDF chain, the same iteration as PyBullet's solver, tips
     # within 0.1 mm of it, a test) or "pybullet" (one calculateInverseKinematics
     # call per arm and step, the reference). Our choice, measured
-    # (docs/engine.md): numpy, 7-20 % less CPU per approach-step than pybullet
-    # on every measurement. The dynamic mode always steps PyBullet.
+    # (docs/engine.md): numpy, less CPU per approach-step than pybullet in most
+    # runs on this shared machine. The dynamic mode always steps PyBullet.
     kinematics: str = "numpy"
 
 

@@ -219,7 +219,9 @@ def simulate(out: str | Path, config: Config, sets: int = 100, seed: int = 0,
     done = 0
     try:
         # A unit's logs do not depend on the batch it runs in (sbc_cli.sim.unit).
-        for records in executor.map_unordered(run_units, chunk_units(units)):
+        # At least four batches per worker, so that the workers share the load evenly.
+        parts = 4 * int(getattr(executor, "jobs", 1))
+        for records in executor.map_unordered(run_units, chunk_units(units, parts)):
             result.trials.extend(records)
             done += len(records) // len(policies)
             if progress is not None:

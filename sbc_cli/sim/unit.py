@@ -169,13 +169,18 @@ def intent_source(intent_model: str, config: Config, bolts: np.ndarray, seed: in
 BATCH_APPROACHES = 216
 
 
-def chunk_units(units: Sequence[WorkUnit]) -> list[list[WorkUnit]]:
+def chunk_units(units: Sequence[WorkUnit], parts: int = 1) -> list[list[WorkUnit]]:
     """Consecutive units grouped into batches of about `BATCH_APPROACHES` approaches.
+
+    With `parts`, batches are small enough that there are at least that many
+    (when there are enough units), so that parallel workers share the load.
 
     A unit's logs do not depend on the batch it runs in, so any grouping
     gives the same bytes; dynamic-mode units run alone (each arm keeps its
     own physics world).
     """
+    total = sum(len(u.policies) * 6 for u in units)
+    limit = min(BATCH_APPROACHES, max(1, -(-total // max(parts, 1))))
     chunks: list[list[WorkUnit]] = []
     size = 0
     for u in units:
@@ -183,7 +188,7 @@ def chunk_units(units: Sequence[WorkUnit]) -> list[list[WorkUnit]]:
         cfg = json.loads(u.config_json)
         single = cfg.get("trial", {}).get("mode") == "dynamic"
         last = chunks[-1][-1] if chunks else None
-        if (last is None or single or size + n > BATCH_APPROACHES
+        if (last is None or single or size + n > limit
                 or last.config_json != u.config_json):
             chunks.append([u])
             size = n
