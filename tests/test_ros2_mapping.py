@@ -22,6 +22,7 @@ from mcap_ros2.writer import Writer
 from sbc_cli.cli.metrics import metrics_command
 from sbc_cli.config import Config
 from sbc_cli.errors import ConfigError
+from sbc_cli.logs import ros2
 from sbc_cli.logs.mapping import load_mapping, mapping_from_dict, read_mapped
 from sbc_cli.metrics.compute import compute_metrics
 
@@ -33,37 +34,17 @@ else:  # pragma: no cover
 ROOT = Path(__file__).resolve().parents[1]
 MAPPING = ROOT / "sample_logs" / "phantom_mapping.toml"
 
-TIME = "MSG: builtin_interfaces/Time\nint32 sec\nuint32 nanosec\n"
-HEADER = "MSG: std_msgs/Header\nbuiltin_interfaces/Time stamp\nstring frame_id\n"
-POINT = "MSG: geometry_msgs/Point\nfloat64 x\nfloat64 y\nfloat64 z\n"
-QUAT = "MSG: geometry_msgs/Quaternion\nfloat64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n"
-VEC3 = "MSG: geometry_msgs/Vector3\nfloat64 x\nfloat64 y\nfloat64 z\n"
-POSE = "MSG: geometry_msgs/Pose\nPoint position\nQuaternion orientation\n"
-TWIST = "MSG: geometry_msgs/Twist\nVector3 linear\nVector3 angular\n"
-SEP = "=" * 80 + "\n"
-
-
-def _defs(main: str, *deps: str) -> str:
-    return main + "".join(SEP + d for d in deps)
-
-
+DEP = ros2.DEPENDENCIES
 MSGDEFS = {
     # omni_msgs/OmniState as published by the Geomagic Touch ROS drivers.
-    "omni_msgs/msg/OmniState": _defs(
+    "omni_msgs/msg/OmniState": ros2.definition(
         "std_msgs/Header header\nbool locked\nbool close_gripper\n"
         "geometry_msgs/Pose pose\ngeometry_msgs/Vector3 current\ngeometry_msgs/Vector3 velocity\n",
-        HEADER, TIME, POSE, POINT, QUAT, VEC3),
+        *(DEP[t] for t in ("std_msgs/Header", "builtin_interfaces/Time", "geometry_msgs/Pose",
+                           "geometry_msgs/Point", "geometry_msgs/Quaternion",
+                           "geometry_msgs/Vector3"))),
     "omni_msgs/msg/OmniButtonEvent": "int32 grey_button\nint32 white_button\n",
-    "geometry_msgs/msg/PoseStamped": _defs(
-        "std_msgs/Header header\ngeometry_msgs/Pose pose\n", HEADER, TIME, POSE, POINT, QUAT),
-    "geometry_msgs/msg/Twist": _defs(
-        "geometry_msgs/Vector3 linear\ngeometry_msgs/Vector3 angular\n", VEC3),
-    "geometry_msgs/msg/TwistStamped": _defs(
-        "std_msgs/Header header\ngeometry_msgs/Twist twist\n", HEADER, TIME, TWIST, VEC3),
-    "geometry_msgs/msg/PointStamped": _defs(
-        "std_msgs/Header header\ngeometry_msgs/Point point\n", HEADER, TIME, POINT),
-    "std_msgs/msg/Float64": "float64 data\n",
-    "std_msgs/msg/String": "string data\n",
+    **ros2.MSGDEFS,
 }
 
 T0 = 1_700_000_000 * 10**9  # wall clock of the recording, ns

@@ -293,28 +293,8 @@ def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = Non
         ConfigError: a bad config.
     """
     paths = [Path(p) for p in inputs]
-    skipped: list[tuple[Path, str]] = []
-    warnings: list[str] = []
-    frames: list[pd.DataFrame] = []
-    manifests: list[tuple[Path, dict[str, Any]]] = []
-    source = "the caller" if config is not None else "the documented defaults"
-    incomplete: list[tuple[Path, str]] = []
-    logs_and_tables = [p for p in paths if not is_questionnaire(p)]
-    if logs_and_tables:
-        run = gather(logs_and_tables, config)
-        config, source = run.config, run.config_source
-        skipped.extend(run.skipped)
-        warnings.extend(run.warnings)
-        incomplete = list(run.incomplete)
-        manifests = run.manifests
-        if len(run.table):
-            frames.append(run.table)
-    if config is None:
-        config = Config()
-    config.validate()
-    if table is not None and len(table):
-        frames.append(table)
-    data = pd.concat(frames, ignore_index=True, sort=False) if frames else pd.DataFrame()
+    g = _gather(paths, table, config)
+    config, data, skipped, warnings = g.config, g.table, g.skipped, g.warnings
     placed = placed_rows(data)
     exp = experiment_analysis(data, config, find_questionnaires(paths))
     warnings.extend(exp.warnings)
@@ -341,22 +321,55 @@ def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = Non
                                     config)
     if not exp.empty:
         results += evaluate_experiment_findings(exp, config, placed)
-    sets, seeds, conds = _provenance(placed, manifests[0][1] if manifests else {}, config,
+    sets, seeds, conds = _provenance(placed, g.manifests[0][1] if g.manifests else {}, config,
                                      warnings)
     thresholds = compare_result.thresholds if compare_result is not None else \
         config.stats.sim_thresholds
     return CheckResult(
         findings=results, inputs=[str(p) for p in inputs], skipped=skipped,
-        incomplete=incomplete,
+        incomplete=g.incomplete,
         warnings=_unique(warnings), n_approaches=len(placed),
         conditions=conds, sets=sets, seed=", ".join(seeds) if seeds else "unknown",
-        config_digest=config.digest(), config_source=source,
+        config_digest=config.digest(), config_source=g.source,
         thresholds=(float(thresholds[0]), float(thresholds[1])),
         correction=compare_result.correction if compare_result is not None else None,
         compare=compare_result, illustration=illustration,
         experiment=exp if not exp.empty else None,
         exp_thresholds=(float(config.stats.exp_thresholds[0]),
                         float(config.stats.exp_thresholds[1])))
+
+
+@dataclass
+class _Inputs:
+    config: Config
+    source: str
+    table: pd.DataFrame
+    skipped: list[tuple[Path, str]] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    incomplete: list[tuple[Path, str]] = field(default_factory=list)
+    manifests: list[tuple[Path, dict[str, Any]]] = field(default_factory=list)
+
+
+def _gather(paths: list[Path], table: pd.DataFrame | None, config: Config | None) -> _Inputs:
+    """The inputs' rows (questionnaires are left to the experiment part) and the config."""
+    frames: list[pd.DataFrame] = []
+    out = _Inputs(config=config or Config(), table=pd.DataFrame(),
+                  source="the caller" if config is not None else "the documented defaults")
+    logs_and_tables = [p for p in paths if not is_questionnaire(p)]
+    if logs_and_tables:
+        run = gather(logs_and_tables, config)
+        out.config, out.source = run.config, run.config_source
+        out.skipped.extend(run.skipped)
+        out.warnings.extend(run.warnings)
+        out.incomplete = list(run.incomplete)
+        out.manifests = run.manifests
+        if len(run.table):
+            frames.append(run.table)
+    out.config.validate()
+    if table is not None and len(table):
+        frames.append(table)
+    out.table = pd.concat(frames, ignore_index=True, sort=False) if frames else pd.DataFrame()
+    return out
 
 
 def _provenance(placed: pd.DataFrame, manifest: dict[str, Any], config: Config,

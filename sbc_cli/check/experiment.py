@@ -34,7 +34,14 @@ import pandas as pd
 from scipy.special import comb
 from scipy.stats import mannwhitneyu
 
-from sbc_cli.check.findings import VERDICTS, FindingResult, verdict_all, verdict_most
+from sbc_cli.check.findings import (
+    PAPER_POLICIES,
+    SLIGHT,
+    VERDICTS,
+    FindingResult,
+    verdict_all,
+    verdict_most,
+)
 from sbc_cli.config import Config
 from sbc_cli.experiment.analysis import SCORE_MEASURES, ExperimentData
 
@@ -65,9 +72,9 @@ PAPER_POSITIVE_LOW = 0.37
 """The paper: the positive policy's success rate was "as low as 37%" in two settings."""
 LOW_MARGIN = 0.10
 """A rate counts as "as low as 37 %" up to 10 points above it."""
-SMALL = 0.10
-"""A "small" friendliness change is below 0.1 (the paper's own small difference, Discussion)."""
-POLICIES = ("positive", "negative", "bell")
+SMALL = SLIGHT
+"""A "small" friendliness change: below the simulation findings' `SLIGHT` (0.1)."""
+POLICIES = PAPER_POLICIES
 
 
 # --------------------------------------------------------------------------- the data view
@@ -498,14 +505,20 @@ def _portion(m: str) -> str:
     return m.replace("_score", " portion")
 
 
+def _pooled_medians(v: _View, measure: str) -> dict[str, float] | None:
+    """Each policy's median score over all conditions, or None when one has none."""
+    med = {p: float(np.median(x)) if len(x := v.pooled(p, measure)) else math.nan
+           for p in POLICIES}
+    return med if all(math.isfinite(x) for x in med.values()) else None
+
+
 def _check_quest_bell_highest(v: _View) -> _Outcome:
     if not len(v.ed.scores):
         return _na("questionnaires")
     cases = []
     for m in SCORE_MEASURES:
-        med = {p: float(np.median(x)) if len(x := v.pooled(p, m)) else math.nan
-               for p in POLICIES}
-        if not all(math.isfinite(x) for x in med.values()):
+        med = _pooled_medians(v, m)
+        if med is None:
             continue
         cases.append((f"{_portion(m)}: " + ", ".join(f"{p} {x:g}" for p, x in med.items()),
                       med["bell"] >= max(med["positive"], med["negative"])))
@@ -563,9 +576,8 @@ def _check_quest_order(v: _View) -> _Outcome:
         return _na("questionnaires")
     cases = []
     for m in SCORE_MEASURES:
-        med = {p: float(np.median(x)) if len(x := v.pooled(p, m)) else math.nan
-               for p in POLICIES}
-        if all(math.isfinite(x) for x in med.values()):
+        med = _pooled_medians(v, m)
+        if med is not None:
             cases.append((f"{_portion(m)}: bell {med['bell']:g}, negative "
                           f"{med['negative']:g}, positive {med['positive']:g}",
                           med["bell"] > med["negative"] > med["positive"]))

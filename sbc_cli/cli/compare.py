@@ -128,6 +128,23 @@ def json_output(result: CompareResult, inputs: list[Path], skipped: list[tuple[P
     return json.dumps(doc, indent=2, allow_nan=False) + "\n"
 
 
+def _experiment(table: pd.DataFrame, config: Config, questionnaires: list[Path],
+                group_by: tuple[str, ...], reference: str, levels: tuple[float, float],
+                holm: bool) -> tuple[pd.DataFrame, list[tuple[Path, str]],
+                                     CompareResult | None, list[str]]:
+    """--experiment: the experiment rows, lost questionnaire data, the questionnaires'
+    comparison and the condition order."""
+    ed = experiment_analysis(table, config, questionnaires)
+    for w in ed.warnings:
+        warn(f"warning: {w}")
+    scores = None
+    if len(ed.scores):
+        scores = sort_by_condition(compare(
+            ed.scores, measures=SCORE_MEASURES, group_by=group_by, reference=reference,
+            thresholds=levels, correction="holm" if holm else None), ed.conditions)
+    return ed.rows, ed.skipped + ed.dropped, scores, ed.conditions
+
+
 @click.command("compare")
 @click.argument("inputs", nargs=-1, required=True, type=click.Path(path_type=Path))
 @click.option("--by", "by", default=",".join(DEFAULT_GROUP_BY), show_default=True,
@@ -205,16 +222,13 @@ def compare_command(inputs: tuple[Path, ...], by: str, measures: tuple[str, ...]
     group_by = parse_columns(by, DEFAULT_GROUP_BY) if by.strip() else ()
     chosen = parse_columns(measures, DEFAULT_MEASURES)
 
-    table, skipped, scores = loaded.table, list(loaded.skipped), None
+    table, skipped = loaded.table, list(loaded.skipped)
+    scores: CompareResult | None = None
+    order: list[str] = []
     if experiment:
-        ed = experiment_analysis(table, loaded.config, questionnaires)
-        table, skipped = ed.rows, skipped + ed.skipped + ed.dropped
-        for w in ed.warnings:
-            warn(f"warning: {w}")
-        if len(ed.scores):
-            scores = sort_by_condition(compare(
-                ed.scores, measures=SCORE_MEASURES, group_by=group_by, reference=reference,
-                thresholds=levels, correction="holm" if holm else None), ed.conditions)
+        table, lost, scores, order = _experiment(loaded.table, loaded.config, questionnaires,
+                                                 group_by, reference, levels, holm)
+        skipped += lost
     warn_skipped(skipped)
     warn_skipped(loaded.incomplete)
     if len(table) == 0:
@@ -228,7 +242,7 @@ def compare_command(inputs: tuple[Path, ...], by: str, measures: tuple[str, ...]
     result = compare(table, measures=chosen, group_by=group_by, reference=reference,
                      thresholds=levels, correction="holm" if holm else None)
     if experiment:
-        result = sort_by_condition(result, ed.conditions)
+        result = sort_by_condition(result, order)
     for w in result.warnings:
         warn(f"warning: {w}")
     code = EXIT_PARTIAL if loaded.partial or skipped else EXIT_OK

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import re
 
-__all__ = ["MSGDEFS", "PRIMITIVES", "definition", "missing_dependencies"]
+__all__ = ["DEPENDENCIES", "MSGDEFS", "PRIMITIVES", "definition", "missing_dependencies"]
 
 PRIMITIVES = frozenset({
     "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
@@ -29,6 +29,14 @@ _QUAT = "MSG: geometry_msgs/Quaternion\nfloat64 x 0\nfloat64 y 0\nfloat64 z 0\nf
 _VEC3 = "MSG: geometry_msgs/Vector3\nfloat64 x\nfloat64 y\nfloat64 z\n"
 _POSE = "MSG: geometry_msgs/Pose\nPoint position\nQuaternion orientation\n"
 _TWIST = "MSG: geometry_msgs/Twist\nVector3 linear\nVector3 angular\n"
+
+
+DEPENDENCIES: dict[str, str] = {
+    "builtin_interfaces/Time": _TIME, "std_msgs/Header": _HEADER, "geometry_msgs/Point": _POINT,
+    "geometry_msgs/Quaternion": _QUAT, "geometry_msgs/Vector3": _VEC3,
+    "geometry_msgs/Pose": _POSE, "geometry_msgs/Twist": _TWIST,
+}
+"""The `MSG:` sections of the standard types, to build other types' definitions."""
 
 
 def definition(main: str, *deps: str) -> str:

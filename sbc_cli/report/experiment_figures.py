@@ -22,12 +22,18 @@ import numpy as np
 import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
-from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
 from sbc_cli.config import Config
 from sbc_cli.model.policies import REFERENCE_POLICY
-from sbc_cli.report.figures import draw_marker, policy_color, policy_label, policy_order
+from sbc_cli.report.figures import (
+    draw_marker,
+    policy_box,
+    policy_color,
+    policy_label,
+    policy_order,
+    significance_handles,
+)
 
 __all__ = ["fig11_experiment_completion", "fig12_experiment_helpfulness",
            "fig13_experiment_friendliness", "fig14_questionnaire"]
@@ -49,34 +55,12 @@ def _success(s: pd.Series) -> pd.Series:
 
 
 def _legend(fig: Figure, policies: Sequence[str], config: Config, width: float) -> None:
-    t0, t1 = config.stats.exp_thresholds
     handles: list[Any] = [Patch(facecolor=policy_color(p, policies), alpha=0.55,
                                 edgecolor=policy_color(p, policies), label=policy_label(p))
                           for p in policies]
-    handles += [
-        Line2D([], [], marker="o", color="#444444", ls="none", ms=7,
-               label=f"p < {t0:g} vs bell-shaped"),
-        Line2D([], [], marker="o", mfc="none", mec="#444444", mew=1.6, ls="none", ms=7,
-               label=f"p < {t1:g} vs bell-shaped"),
-        Line2D([], [], marker="x", color="black", mew=1.6, ls="none", ms=7,
-               label="not significant"),
-    ]
+    handles += significance_handles(config.stats.exp_thresholds)
     fig.legend(handles=handles, loc="upper center", ncols=min(len(handles), int(width / 1.7)),
                fontsize=9.5, frameon=False, bbox_to_anchor=(0.5, 1.0))
-
-
-def _box(ax: Axes, k: int, v: np.ndarray, color: str) -> Any:
-    bp = ax.boxplot([v], positions=[k], widths=0.6, patch_artist=True, showfliers=True,
-                    manage_ticks=False,
-                    flierprops={"marker": ".", "ms": 3, "mec": color, "mfc": color,
-                                "alpha": 0.6},
-                    medianprops={"color": "black", "lw": 1.2},
-                    whiskerprops={"color": color}, capprops={"color": color},
-                    boxprops={"edgecolor": color})
-    for patch in bp["boxes"]:
-        patch.set_facecolor(color)
-        patch.set_alpha(0.55)
-    return bp
 
 
 def _ylim(values: list[np.ndarray], default: tuple[float, float]) -> tuple[float, float]:
@@ -153,7 +137,7 @@ def _panel(ax: Axes, condition: str, policies: Sequence[str],
         color = policy_color(p, policies)
         v = values.get(key, np.empty(0))
         if len(v):
-            _box(ax, k, v, color)
+            policy_box(ax, k, v, color)
             if completion:
                 med = float(np.median(v))
                 ax.text(k, med, f"{med:.1f}", ha="center", va="bottom", fontsize=8,

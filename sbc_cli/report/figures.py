@@ -49,6 +49,8 @@ __all__ = [
     "ILLUSTRATION_DISTANCES",
     "policy_color",
     "draw_marker",
+    "significance_handles",
+    "policy_box",
     "policy_label",
     "policy_order",
     "fig1_fusion",
@@ -504,6 +506,34 @@ def _marker_lookup(tests: pd.DataFrame | None, measure: str) -> dict[tuple[int, 
     return out
 
 
+def policy_box(ax: Axes, x: float, values: FloatArray, color: str) -> Any:
+    """One policy's boxplot at x in its colour (the style of every box figure)."""
+    bp = ax.boxplot([values], positions=[x], widths=0.6, patch_artist=True, showfliers=True,
+                    manage_ticks=False,
+                    flierprops={"marker": ".", "ms": 3, "mec": color, "mfc": color,
+                                "alpha": 0.6},
+                    medianprops={"color": "black", "lw": 1.2},
+                    whiskerprops={"color": color}, capprops={"color": color},
+                    boxprops={"edgecolor": color})
+    for patch in bp["boxes"]:
+        patch.set_facecolor(color)
+        patch.set_alpha(0.55)
+    return bp
+
+
+def significance_handles(thresholds: tuple[float, float]) -> list[Any]:
+    """Legend entries of the three markers, with the thresholds they stand for."""
+    t0, t1 = thresholds
+    return [
+        Line2D([], [], marker="o", color="#444444", ls="none", ms=7,
+               label=f"p < {t0:g} vs bell-shaped"),
+        Line2D([], [], marker="o", mfc="none", mec="#444444", mew=1.6, ls="none", ms=7,
+               label=f"p < {t1:g} vs bell-shaped"),
+        Line2D([], [], marker="x", color="black", mew=1.6, ls="none", ms=7,
+               label="not significant"),
+    ]
+
+
 def draw_marker(ax: Axes, x: float, marker: str, color: str) -> None:
     """The significance marker of `compare` above position x, in the paper's style."""
     style = MARKER_STYLES.get(marker)
@@ -595,16 +625,7 @@ def _condition_grid(table: pd.DataFrame, config: Config, measure: str,
                 v = values[key]
                 hidden = success and rate < min_rate
                 if len(v) and not hidden:
-                    bp = ax.boxplot([v], positions=[k], widths=0.6, patch_artist=True,
-                                    showfliers=True, manage_ticks=False,
-                                    flierprops={"marker": ".", "ms": 3, "mec": color,
-                                                "mfc": color, "alpha": 0.6},
-                                    medianprops={"color": "black", "lw": 1.2},
-                                    whiskerprops={"color": color}, capprops={"color": color},
-                                    boxprops={"edgecolor": color})
-                    for patch in bp["boxes"]:
-                        patch.set_facecolor(color)
-                        patch.set_alpha(0.55)
+                    policy_box(ax, k, v, color)
                     if p != REFERENCE_POLICY and key in markers:
                         draw_marker(ax, k, markers[key], color)
                 if success:
@@ -615,15 +636,7 @@ def _condition_grid(table: pd.DataFrame, config: Config, measure: str,
     handles: list[Any] = [Patch(facecolor=policy_color(p, policies), alpha=0.55,
                                 edgecolor=policy_color(p, policies), label=policy_label(p))
                           for p in policies]
-    t0, t1 = config.stats.sim_thresholds
-    handles += [
-        Line2D([], [], marker="o", color="#444444", ls="none", ms=7,
-               label=f"p < {t0:g} vs bell-shaped"),
-        Line2D([], [], marker="o", mfc="none", mec="#444444", mew=1.6, ls="none", ms=7,
-               label=f"p < {t1:g} vs bell-shaped"),
-        Line2D([], [], marker="x", color="black", mew=1.6, ls="none", ms=7,
-               label="not significant"),
-    ]
+    handles += significance_handles(config.stats.sim_thresholds)
     ncols = max(1, min(len(handles), int(width / 1.9)))
     legend_rows = math.ceil(len(handles) / ncols)
     fig.legend(handles=handles, loc="upper center", ncols=ncols, fontsize=10,
