@@ -36,7 +36,8 @@ from sbc_cli.runs.manifest import (
 __all__ = ["InputSet", "Source", "choose_config", "discover", "find_logs", "folder_tables",
            "NOT_TABLES"]
 
-NOT_TABLES = frozenset({"manifest", "compare", "findings", "reproduce", "sensitivity"})
+NOT_TABLES = frozenset({"manifest", "compare", "findings", "reproduce", "sensitivity",
+                        "questionnaire", "sessions"})
 """Stems of files other commands write into a run folder; never per-approach tables."""
 
 

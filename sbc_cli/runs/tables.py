@@ -36,7 +36,8 @@ __all__ = [
     "write_table",
 ]
 
-TEXT_COLUMNS = ("source", "policy", "participant", "condition", "session_kind", "sim_outcome",
+TEXT_COLUMNS = ("source", "policy", "participant", "condition", "session_kind", "synthetic",
+                "sim_outcome",
                 "derived", "measures", "measures_note", "config_digest")
 """Columns always read as text (a policy named "1" stays "1")."""
 
