@@ -11,7 +11,15 @@ import pytest
 
 from sbc_cli.config import Config, config_from_dict
 from sbc_cli.model.policies import BUILTIN_POLICIES, Estimates
-from sbc_cli.scene.kinematics import ArmBatch, Chain, NumpyIK, PyBulletIK, quat_to_rot, rot_to_quat
+from sbc_cli.scene.kinematics import (
+    IK_RESIDUAL,
+    ArmBatch,
+    Chain,
+    NumpyIK,
+    PyBulletIK,
+    quat_to_rot,
+    rot_to_quat,
+)
 from sbc_cli.scene.mico import MicoScene
 from sbc_cli.sim.approach import ApproachPlan
 from sbc_cli.sim.design import Condition
@@ -77,15 +85,19 @@ def test_ik_solvers_agree_and_follow_the_step_rule(scene):
         arms = ArmBatch(chain, cfg.scene.home_q, 6, ik, cfg.dt, cfg.scene.max_turn_rate)
         tip = arms.home(6)
         path = []
+        miss = 0.0
         for _ in range(300):
             d = scene.bolts - tip
             dist = np.linalg.norm(d, axis=1)[:, None]
-            tip = arms.move(np.arange(6), tip + d / np.maximum(dist, 1e-12)
-                            * np.minimum(dist, 0.00125))
+            aim = tip + d / np.maximum(dist, 1e-12) * np.minimum(dist, 0.00125)
+            tip = arms.move(np.arange(6), aim)
+            miss = max(miss, float(np.linalg.norm(tip - aim, axis=1).max()))
             path.append(tip.copy())
             step = np.abs(arms.q - getattr(arms, "_q_prev", arms.q))
             assert np.all(step <= np.array([0.63] * 3 + [0.84] * 3) * cfg.dt + 1e-12)
             arms._q_prev = arms.q.copy()
+        # every step converges to the residual threshold (none ends on the iteration cap)
+        assert miss < IK_RESIDUAL, (name, miss)
         runs[name] = np.array(path)
     assert np.abs(runs["numpy"] - runs["pybullet"]).max() < 1e-4
     assert np.linalg.norm(runs["numpy"][-1] - scene.bolts, axis=1).max() < 1e-5

@@ -30,28 +30,51 @@ from numpy.typing import NDArray
 from sbc_cli.scene.urdf import JOINT_LOWER, JOINT_SPEED, JOINT_UPPER, chain_origins
 
 __all__ = ["Chain", "IKSolver", "NumpyIK", "PyBulletIK", "ArmBatch", "TOOL_DOWN",
-           "MAX_TIP_STEP", "rot_to_quat", "quat_to_rot", "rotvec"]
+           "MAX_TIP_STEP", "IK_DAMPING", "IK_ITERATIONS", "IK_RESIDUAL", "IK_MAX_ANGLE",
+           "rot_to_quat", "quat_to_rot", "rotvec"]
 
 Arr = NDArray[np.float64]
 
 TOOL_DOWN = np.array([0.0, 0.0, -1.0])
 """World direction of the screwdriver axis while it works on the bolts."""
+# Our choice: 2.5 mm per 50 ms (0.05 m/s, twice the human's 25 mm/s) is the
+# farthest a single step aims, so a far target is solved as a sequence of
+# local problems (with a tilted home such as kinova-ros's, aiming farther let
+# the tip outrun the tool's turn and pin joint 3 at its lower limit, measured
+# at 5 mm a step); the simulator's commands (at most 1.25 mm a step) never
+# reach this bound.
 MAX_TIP_STEP = 0.0025
-"""Farthest a single control step aims (m); the reason is in `sbc_cli.scene.mico`."""
+"""Farthest a single control step aims (m)."""
 
-# The same damped least squares as the PyBullet engine's solver (its
-# IK2_VEL_DLS_WITH_ORIENTATION with the scene's settings, see
-# `sbc_cli.scene.mico`): at most 5 iterations of dq = (J^T J + diag(0.001))^-1
+# The IK settings of both engines, in one place: `sbc_cli.scene.mico` hands
+# them to PyBullet's damped least squares (IK2_VEL_DLS_WITH_ORIENTATION with
+# jointDamping, maxNumIterations, residualThreshold) and `NumpyIK` runs the
+# same iteration: at most IK_ITERATIONS of dq = (J^T J + diag(IK_DAMPING))^-1
 # J^T e, e the position error and the rotation vector to the target
-# orientation, each step scaled to at most 45 degrees on any joint, stopping
-# once the position residual is below 1e-8 m. Where the target is reachable
-# both converge to the same solution; where it is not (the tool still
-# turning, a target beyond the workspace) the same iteration keeps the two
-# engines within a few micrometres of each other (docs/engine.md).
-_DLS_DAMPING = 0.001
-_DLS_ITERATIONS = 5
-_DLS_RESIDUAL = 1e-8
-_DLS_MAX_ANGLE = math.radians(45.0)
+# orientation, each step scaled to at most 45 degrees on any joint (PyBullet's
+# own bound), stopping once the position residual is below IK_RESIDUAL. These
+# are numerical settings, not physical ones (docs/engine.md, docs/world.md):
+# - Damping 1e-6 (our choice, measured, docs/engine.md): from the previous
+#   step's solution (at most 1.25 mm away) the iteration reaches 1e-8 m in two
+#   iterations for 97 % of arm-steps and never needs more than two in a
+#   sweep, in both engines. With PyBullet's default (0.1) 10-15 % of a step was
+#   left undone after 20 iterations; with the first wave's 0.001 the weak
+#   directions converge linearly (factor 0.001 / (sigma^2 + 0.001) per
+#   iteration), 89 % of arm-steps used all five iterations and 44 % stopped
+#   above 1e-8 m (p99 0.6 um).
+# - The null-space variant (joint limits, ranges and rest poses) is not used:
+#   it ignores the joint damping and converges slowly, and with a 6-D task on
+#   a 6-DOF arm there is no null space, so its pull toward a rest pose such
+#   as home leaks into the task (5-90 mm misses). The joint limits are
+#   enforced by clamping instead.
+# - Residual 1e-8 m: with 1e-6 the sub-micrometre residuals of the two solvers
+#   differ and add up to 50 um apart over an approach, enough to move a
+#   success by one step; with 1e-8 the engines agree to well under a
+#   micrometre (docs/engine.md).
+IK_DAMPING = 1e-6
+IK_ITERATIONS = 5
+IK_RESIDUAL = 1e-8
+IK_MAX_ANGLE = math.radians(45.0)
 
 
 def _rpy(rpy: Sequence[float]) -> Arr:
@@ -242,7 +265,7 @@ class NumpyIK:
 
     uses_fk = True
 
-    def __init__(self, chain: Chain, iterations: int = _DLS_ITERATIONS):
+    def __init__(self, chain: Chain, iterations: int = IK_ITERATIONS):
         self.chain = chain
         self.iterations = iterations
 
@@ -258,17 +281,17 @@ class NumpyIK:
             if it:
                 tip_s[todo], rot_s[todo], jac_s[todo] = forward_jacobian(self.chain, q[todo])
             pos_err = aim[todo] - tip_s[todo]
-            todo = todo[(pos_err ** 2).sum(axis=1) >= _DLS_RESIDUAL ** 2]
+            todo = todo[(pos_err ** 2).sum(axis=1) >= IK_RESIDUAL ** 2]
             if not len(todo):
                 break
             jac = jac_s[todo]
             turn = rotvec(_mul(rot[todo], rot_s[todo].transpose(0, 2, 1)))
             err = np.concatenate([aim[todo] - tip_s[todo], turn], axis=1)
             jt = jac.transpose(0, 2, 1)
-            a = np.matmul(jt, jac) + _DLS_DAMPING * np.eye(6)[None]
+            a = np.matmul(jt, jac) + IK_DAMPING * np.eye(6)[None]
             dq = np.linalg.solve(a, np.matmul(jt, err[:, :, None]))[:, :, 0]
             biggest = np.abs(dq).max(axis=1)
-            dq = dq * np.where(biggest > _DLS_MAX_ANGLE, _DLS_MAX_ANGLE / biggest, 1.0)[:, None]
+            dq = dq * np.where(biggest > IK_MAX_ANGLE, IK_MAX_ANGLE / biggest, 1.0)[:, None]
             q[todo] = q[todo] + dq
         fresh = np.ones(len(q), dtype=bool)
         fresh[todo] = False  # updated by the last iteration, not evaluated since

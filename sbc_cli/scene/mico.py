@@ -22,6 +22,13 @@ import numpy as np
 from sbc_cli.config import SceneConfig
 from sbc_cli.errors import ConfigError
 from sbc_cli.scene.bullet import pb
+from sbc_cli.scene.kinematics import (
+    IK_DAMPING,
+    IK_ITERATIONS,
+    IK_RESIDUAL,
+    MAX_TIP_STEP,
+    TOOL_DOWN,
+)
 from sbc_cli.scene.urdf import (
     EE_LINK,
     JOINT_EFFORT,
@@ -38,36 +45,12 @@ __all__ = ["MODES", "TOOL_DOWN", "MAX_TURN_RATE", "MAX_TIP_STEP", "bolt_layout",
 MODES = ("kinematic", "dynamic")
 """Control modes of `MicoScene.move_tip_to`."""
 
-TOOL_DOWN = np.array([0.0, 0.0, -1.0])
-"""World direction of the screwdriver axis while it works on the bolts."""
 
 # Our choice: bolts are M8-like studs, 3 cm tall, sitting on one pedestal
 # block per row; the pedestals make the two heights visible in Fig. 7a.
 _BOLT_RADIUS = 0.008
 _BOLT_HEIGHT = 0.03
 _PEDESTAL_MARGIN = 0.04
-# Our choice, measured: pybullet's damped least squares with its default
-# joint damping (0.1) leaves 10-15 % of a 1.25 mm step undone after 20
-# iterations; with 0.001 it converges to under a micrometre in 5 iterations
-# (about 20 us) wherever the arm is well conditioned. The null-space variant
-# (joint limits, ranges and rest poses) is not used: it ignores the joint
-# damping and converges as slowly, and with a 6-D task on a 6-DOF arm there is
-# no null space, so its pull toward a rest pose such as home leaks into the
-# task (5-90 mm misses). The joint limits are enforced by clamping instead.
-# The iterations stop once the tip is within 1e-8 m of the aim: with 1e-6 the
-# sub-micrometre residuals of the PyBullet and numpy solvers differ and add
-# up to 50 um apart over an approach in the tool-down world (docs/world.md),
-# enough to move a success by one step; with 1e-8 they stay within 0.3 um.
-_IK_DAMPING = 0.001
-_IK_ITERATIONS = 5
-_IK_RESIDUAL = 1e-8
-# Our choice: 2.5 mm per 50 ms (0.05 m/s, twice the human's 25 mm/s) is the
-# farthest a single step aims, so a far target is solved as a sequence of
-# local problems (with a tilted home such as kinova-ros's, aiming farther let
-# the tip outrun the tool's turn and pin joint 3 at its lower limit, measured
-# at 5 mm a step); the simulator's commands (at most 1.25 mm a step) never
-# reach this bound.
-MAX_TIP_STEP = 0.0025
 # Fastest turn of the tool's orientation target toward straight down (rad/s).
 # The default home already holds the tool down (docs/world.md), so nothing
 # turns; the bound matters only for a home_q with a tilted tool, such as the
@@ -235,9 +218,9 @@ class MicoScene:
         self._add_environment()
 
         self._ik_kwargs = {
-            "jointDamping": [_IK_DAMPING] * 6,
-            "maxNumIterations": _IK_ITERATIONS,
-            "residualThreshold": _IK_RESIDUAL,
+            "jointDamping": [IK_DAMPING] * 6,
+            "maxNumIterations": IK_ITERATIONS,
+            "residualThreshold": IK_RESIDUAL,
             "physicsClientId": cid,
         }
         self._forces = list(JOINT_EFFORT)
