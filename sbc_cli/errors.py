@@ -67,6 +67,9 @@ class OutputError(SbcError):
         self.path = path
         self.problem = problem
 
+    def __reduce__(self) -> tuple[type, tuple[object, str]]:  # crosses process boundaries
+        return type(self), (self.path, self.problem)
+
 
 class PolicyError(SbcError):
     """A policy that cannot be found or loaded, or a spec that names none (exit 2)."""

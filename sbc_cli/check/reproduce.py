@@ -132,18 +132,27 @@ def parallel_metrics(folder: Path, config: Config, jobs: int = 1
     return table, skipped
 
 
-def sweep_metrics(sweep: SweepResult) -> pd.DataFrame:
+def sweep_metrics(sweep: SweepResult, config: Config | None = None) -> pd.DataFrame:
     """The metrics table of a sweep run with `metrics=True`, rows in `compute_metrics` order.
 
     The rows were reduced in the simulating processes by `session_metrics`
     from the steps each log holds; the table equals `compute_metrics` over
-    the sweep's logs folder (a test), without reading the logs back.
+    the sweep's logs folder (a test), without reading the logs back. Logs
+    kept from an interrupted run (`resume`) are read back, with the same code.
     """
     from sbc_cli.metrics.compute import approaches_frame
 
     trials = sorted(sweep.trials, key=lambda r: Path(r.path).parts[1:])
-    rows = [row for r in trials for row in r.metrics]
+    rows = [row for r in trials for row in (r.metrics or _read_back(sweep.out / r.path,
+                                                                     config))]
     return approaches_frame(rows) if rows else pd.DataFrame(columns=list(APPROACH_COLUMNS))
+
+
+def _read_back(path: Path, config: Config | None) -> list[dict[str, Any]]:
+    res = compute_metrics([path], config)
+    # pd.NA (nullable ints and booleans) does not survive approaches_frame's int(); None does.
+    return [{k: None if v is pd.NA else v for k, v in r.items()}
+            for r in res.approaches.to_dict(orient="records")]
 
 
 def _write_csv(df: pd.DataFrame, path: Path) -> None:
@@ -154,7 +163,8 @@ def reproduce(out: str | Path, config: Config | None = None, sets: int | None = 
               quick: bool = False, jobs: int | None = None, seed: int = 0,
               force: bool = False, conditions: Sequence[Condition] | None = None,
               progress: Callable[[int, int], None] | None = None,
-              log: Log | None = None, keep_steps: str = "all") -> ReproduceResult:
+              log: Log | None = None, keep_steps: str = "all",
+              resume: bool = False) -> ReproduceResult:
     """Run simulate -> metrics -> compare -> check -> report into one run folder.
 
     Args:
@@ -170,6 +180,8 @@ def reproduce(out: str | Path, config: Config | None = None, sets: int | None = 
         log: called with one line per stage (e.g. to print on stderr).
         keep_steps: which approaches keep their step records (`simulate`'s option);
             the metrics do not depend on it.
+        resume: finish the interrupted run in `out` (`simulate(resume=True)`); every
+            stage after the sweep reruns on the whole run.
 
     Returns:
         A ReproduceResult.
@@ -194,7 +206,7 @@ def reproduce(out: str | Path, config: Config | None = None, sets: int | None = 
     if out.exists() and not out.is_dir():
         raise OutputExistsError(f"{out}: exists and is not a folder")
     existing = [name for name in OUTPUT_FILES if (out / name).exists()]
-    if existing and not force:
+    if existing and not force and not resume:
         raise OutputExistsError(f"{out}: holds {', '.join(existing)}; use --force to overwrite")
     say = log or (lambda _msg: None)
     timings: dict[str, float] = {}
@@ -204,13 +216,14 @@ def reproduce(out: str | Path, config: Config | None = None, sets: int | None = 
     say(f"simulate: {sets} set(s) per condition, seed {seed}, {jobs} job(s) -> {out}")
     sweep = simulate(out, config, sets=sets, seed=seed,
                      conditions=list(conditions) if conditions else None, jobs=jobs,
-                     force=force, progress=progress, metrics=True, keep_steps=keep_steps)
+                     force=force, progress=progress, metrics=True, keep_steps=keep_steps,
+                     resume=resume)
     timings["simulate"] = time.perf_counter() - t
     files["manifest"] = sweep.manifest
 
     t = time.perf_counter()
     say(f"metrics: {len(sweep.trials)} log(s), computed while simulating")
-    table = sweep_metrics(sweep)
+    table = sweep_metrics(sweep, config)
     skipped: list[tuple[Path, str]] = []
     files["metrics"] = out / "metrics.csv"
     _write_csv(table, files["metrics"])

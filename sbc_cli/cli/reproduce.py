@@ -13,10 +13,11 @@ from pathlib import Path
 
 import click
 
-from sbc_cli.cli.common import config_option, force_option, handle_errors, warn
-from sbc_cli.cli.simulate import Progress, parse_levels
+from sbc_cli.cli.common import config_option, explicit, force_option, handle_errors, warn
+from sbc_cli.cli.simulate import Progress, naming_config, parse_levels
 from sbc_cli.config import load_config
 from sbc_cli.errors import EXIT_OK, EXIT_PARTIAL
+from sbc_cli.sim.sweep import resume_options
 
 __all__ = ["reproduce_command"]
 
@@ -32,7 +33,11 @@ __all__ = ["reproduce_command"]
                    "cores).")
 @click.option("--jobs", "-j", type=click.IntRange(min=1), default=None,
               help="Worker processes for the sweep and the metrics [default: os.cpu_count()].")
-@click.option("--seed", type=int, default=0, show_default=True, help="Sweep seed.")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+              help="Sweep seed (>= 0).")
+@click.option("--resume", is_flag=True,
+              help="Finish an interrupted reproduce run in OUT: its logs are verified by "
+                   "SHA-256, only the missing ones run, then every later stage reruns.")
 @click.option("--keep-steps", default="all", show_default=True,
               help="Which approaches keep their per-step records in the logs: all, none, "
                    "failures, sample:N or failures+sample:N (docs/log-format.md); the "
@@ -45,8 +50,9 @@ __all__ = ["reproduce_command"]
 @force_option
 @handle_errors
 def reproduce_command(out: Path, sets: int | None, quick: bool, jobs: int | None, seed: int,
-                      keep_steps: str, intent_levels: str | None, autonomy_levels: str | None,
-                      config_path: Path | None, force: bool) -> None:
+                      resume: bool, keep_steps: str, intent_levels: str | None,
+                      autonomy_levels: str | None, config_path: Path | None,
+                      force: bool) -> None:
     """Reproduce the paper's simulation results and say which findings hold.
 
     Runs the sweep (all 36 conditions, three policies), computes the metrics,
@@ -54,27 +60,38 @@ def reproduce_command(out: Path, sets: int | None, quick: bool, jobs: int | None
     findings (`sbc check`) and renders the HTML report with a findings
     section, all into OUT. See docs/findings.md.
 
-    Exit codes: 0 ok, 1 failure, 2 usage error (an existing OUT needs
-    --force), 3 finished but some logs could not be read back.
+    Exit codes: 0 ok, 1 failure or interrupted (the message gives the
+    resume command), 2 usage error (an existing OUT needs --force or
+    --resume), 3 finished but some logs could not be read back.
 
     \b
     Examples:
       sbc reproduce --quick --out runs/quick
       sbc reproduce --out runs/full --jobs 2
+      sbc reproduce --resume --out runs/full
     """
     from sbc_cli.check.reproduce import reproduce
     from sbc_cli.sim.design import Condition
 
     config = load_config(config_path)
     conditions = None
+    if resume:  # the run's own options, where none is given
+        run = resume_options(out)
+        config = config if explicit("config_path") else run["config"]
+        sets = sets if explicit("sets") or quick else run["sets"]
+        seed = seed if explicit("seed") else run["seed"]
+        keep_steps = keep_steps if explicit("keep_steps") else run["keep_steps"]
+        conditions = run["conditions"]
     if intent_levels is not None or autonomy_levels is not None:
         il = parse_levels(intent_levels, len(config.trial.intent_levels_s), "intent")
         al = parse_levels(autonomy_levels, len(config.trial.autonomy_levels_m), "autonomy")
         conditions = [Condition(i, a) for i in il for a in al]
-    result = reproduce(out, config, sets=sets, quick=quick,
-                       jobs=jobs if jobs is not None else (os.cpu_count() or 1), seed=seed,
-                       force=force, conditions=conditions, progress=Progress("simulate"),
-                       log=lambda msg: warn(msg), keep_steps=keep_steps)
+    with naming_config(config_path):
+        result = reproduce(out, config, sets=sets, quick=quick,
+                           jobs=jobs if jobs is not None else (os.cpu_count() or 1),
+                           seed=seed, force=force, conditions=conditions,
+                           progress=Progress("simulate"), log=lambda msg: warn(msg),
+                           keep_steps=keep_steps, resume=resume)
     for path, reason in result.skipped:
         warn(f"skipped {path}: {reason}")
     click.echo(f"reproduced into {out} in {result.elapsed_s:.0f} s: {len(result.table)} "

@@ -2,21 +2,25 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import os
+import re
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
-from typing import TextIO
+from typing import Any, TextIO
 
 import click
 
-from sbc_cli.cli.common import config_option, force_option, handle_errors
+from sbc_cli.cli.common import config_option, explicit, force_option, handle_errors
 from sbc_cli.config import load_config
 from sbc_cli.errors import ConfigError
 from sbc_cli.sim.design import all_conditions
-from sbc_cli.sim.sweep import INTENT_MODELS, simulate
+from sbc_cli.sim.executors import EXECUTORS, DaskExecutor, make_executor
+from sbc_cli.sim.sweep import INTENT_MODELS, Shard, resume_options, simulate
 
 __all__ = ["simulate_command", "Progress", "parse_levels"]
 
@@ -71,12 +75,61 @@ def parse_levels(text: str | None, n: int, what: str) -> list[int]:
     return sorted(set(levels))
 
 
+_CONFIG_KEY = re.compile(r"^[a-z_]+\.[A-Za-z_]+ ")
+
+
+@contextlib.contextmanager
+def naming_config(config_path: Path | None) -> Iterator[None]:
+    """A config value refused later (e.g. model.E by the calibration) names the file too."""
+    try:
+        yield
+    except ConfigError as e:
+        if config_path is not None and _CONFIG_KEY.match(str(e)):
+            raise ConfigError(f"{config_path}: {e}") from None
+        raise
+
+
+def sweep_arguments(given: dict[str, Any], out: Path, resume: bool) -> dict[str, Any]:
+    """`simulate` keyword arguments from the options; with --resume, the run's own options
+    fill in every option not given on the command line."""
+    config = load_config(given["config_path"])
+    if given["mode"] is not None:
+        config = dataclasses.replace(config, trial=dataclasses.replace(config.trial,
+                                                                       mode=given["mode"]))
+    if resume:
+        run = resume_options(out)
+        if not (explicit("config_path") or explicit("mode")):
+            config = run["config"]
+    il = parse_levels(given["intent_levels"], len(config.trial.intent_levels_s), "intent")
+    al = parse_levels(given["autonomy_levels"], len(config.trial.autonomy_levels_m), "autonomy")
+    args: dict[str, Any] = {
+        "config": config, "sets": given["sets"], "seed": given["seed"],
+        "conditions": [c for c in all_conditions(config) if c.intent_level in il
+                       and c.autonomy_level in al],
+        "policies": given["policies"] or ("positive", "negative", "bell"),
+        "intent_model": given["intent_model"], "foxglove": given["foxglove"],
+        "keep_steps": given["keep_steps"],
+        "shard": Shard.parse(given["shard"]) if given["shard"] else None,
+    }
+    if resume:
+        option = {"sets": "sets", "seed": "seed", "policies": "policies",
+                  "intent_model": "intent_model", "foxglove": "foxglove",
+                  "keep_steps": "keep_steps", "shard": "shard"}
+        for key, name in option.items():
+            if not explicit(name):
+                args[key] = run[key]
+        if not (explicit("intent_levels") or explicit("autonomy_levels")):
+            args["conditions"] = run["conditions"]
+    return args
+
+
 @click.command("simulate")
 @click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path), required=True,
               help="Run folder for the logs and manifest.json.")
 @click.option("--sets", type=click.IntRange(min=1), default=100, show_default=True,
               help="Sets per condition (the paper: 100).")
-@click.option("--seed", type=int, default=0, show_default=True, help="Sweep seed.")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+              help="Sweep seed (>= 0).")
 @click.option("--jobs", "-j", type=click.IntRange(min=1), default=None,
               help="Worker processes [default: os.cpu_count()]; results do not depend on it.")
 @click.option("--policy", "policies", multiple=True,
@@ -94,6 +147,16 @@ def parse_levels(text: str | None, n: int, what: str) -> list[int]:
               help="Which approaches keep their per-step records: all, none, failures, "
                    "sample:N (every N-th set) or failures+sample:N; the others keep their "
                    "measures in the end event (docs/log-format.md).")
+@click.option("--resume", is_flag=True,
+              help="Finish the interrupted run in OUT: its logs are verified by SHA-256 and "
+                   "only the missing ones run; the run's own options are used.")
+@click.option("--shard", default=None, metavar="I/N",
+              help="Run only part I of N of the plan (array jobs); `sbc merge` joins them.")
+@click.option("--executor", type=click.Choice(list(EXECUTORS)), default="local",
+              show_default=True,
+              help="local: this process or --jobs workers; dask: a dask.distributed cluster.")
+@click.option("--scheduler", default=None, metavar="ADDRESS",
+              help="Dask scheduler address for --executor dask, e.g. tcp://head:8786.")
 @click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
               show_default=True, help="Summary format on stdout.")
 @config_option
@@ -101,28 +164,42 @@ def parse_levels(text: str | None, n: int, what: str) -> list[int]:
 @handle_errors
 def simulate_command(out: Path, sets: int, seed: int, jobs: int | None, policies: tuple[str, ...],
                      intent_levels: str | None, autonomy_levels: str | None, mode: str | None,
-                     intent_model: str, foxglove: bool, keep_steps: str, fmt: str,
+                     intent_model: str, foxglove: bool, keep_steps: str, resume: bool,
+                     shard: str | None, executor: str, scheduler: str | None, fmt: str,
                      config_path: Path | None, force: bool) -> None:
     """Run the paper's simulation sweep in the headless PyBullet MICO scene.
 
     Each set draws its initial condition once and runs every policy from it;
     each trial approaches all six bolts and is written as one MCAP log under
     OUT/logs/, with OUT/manifest.json listing what was planned and written.
+    Ctrl-C stops within seconds and keeps the finished logs; --resume
+    finishes the run with logs identical to an uninterrupted one.
 
-    Example: sbc simulate --sets 2 --out runs/smoke
+    Exit codes: 0 ok, 1 failure or interrupted (the message gives the resume
+    command), 2 usage error (including an existing run without --force or
+    --resume).
+
+    \b
+    Examples:
+      sbc simulate --sets 2 --out runs/smoke
+      sbc simulate --resume --out runs/smoke
+      sbc simulate --sets 100 --shard 3/10 --out runs/part3
+      sbc simulate --sets 100 --executor dask --scheduler tcp://head:8786 --out runs/full
     """
-    config = load_config(config_path)
-    if mode is not None:
-        config = dataclasses.replace(config, trial=dataclasses.replace(config.trial, mode=mode))
-    il = parse_levels(intent_levels, len(config.trial.intent_levels_s), "intent")
-    al = parse_levels(autonomy_levels, len(config.trial.autonomy_levels_m), "autonomy")
-    conditions = [c for c in all_conditions(config) if c.intent_level in il
-                  and c.autonomy_level in al]
-    result = simulate(out, config, sets=sets, seed=seed, conditions=conditions,
-                      policies=policies or ("positive", "negative", "bell"),
-                      jobs=jobs or os.cpu_count() or 1,
-                      foxglove=foxglove, intent_model=intent_model, force=force,
-                      progress=Progress("simulate"), keep_steps=keep_steps)
+    given = dict(config_path=config_path, mode=mode, intent_levels=intent_levels,
+                 autonomy_levels=autonomy_levels, sets=sets, seed=seed, policies=policies,
+                 intent_model=intent_model, foxglove=foxglove, keep_steps=keep_steps,
+                 shard=shard)
+    with naming_config(config_path):
+        args = sweep_arguments(given, out, resume)
+        runner = make_executor(executor, jobs or os.cpu_count() or 1, scheduler)
+        try:
+            result = simulate(out, force=force, resume=resume, executor=runner,
+                              progress=Progress("simulate"), **args)
+        finally:
+            if isinstance(runner, DaskExecutor):
+                runner.close()
+    config = args["config"]
     summary = result.summary()
     if fmt == "json":
         click.echo(json.dumps(summary, indent=2))

@@ -61,6 +61,9 @@ class LogReadError(LogError):
         self.path = Path(path)
         self.problem = problem
 
+    def __reduce__(self) -> tuple[type, tuple[Path, str]]:  # crosses process boundaries
+        return type(self), (self.path, self.problem)
+
 
 @dataclass(frozen=True)
 class ApproachInfo:

@@ -65,6 +65,9 @@ class ManifestError(LogError):
         self.problem = problem
         self.foreign = foreign
 
+    def __reduce__(self) -> tuple[type, tuple[Path, str, bool]]:
+        return type(self), (self.path, self.problem, self.foreign)
+
 
 def sha256_file(path: Path) -> str:
     """SHA-256 of a file's bytes, read in blocks."""

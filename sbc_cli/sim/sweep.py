@@ -2,34 +2,59 @@
 
 A work unit is one (condition, set): it draws the set's initial condition
 once and runs every selected policy from it, writing one MCAP log per
-policy. Units run through an `Executor` (serial, or a process pool; the
-interface lets a distributed executor be plugged in) and depend only on
-(seed, condition, set), so the result is the same for any subset and any
-number of workers. The manifest records what was planned and what was
-written. This module owns the sweep's bookkeeping and files, not the math.
+policy (`sbc_cli.sim.unit`). Units run through an `Executor`
+(`sbc_cli.sim.executors`: this process, worker processes or a Dask
+cluster) and depend only on (seed, condition, set), so the result is the
+same for any subset, shard and number of workers. This module owns the
+orchestration around the units: the plan, the run folder (refused without
+--force when it holds a run or logs; emptied of the old run's logs and
+outputs with --force), the manifest (written atomically when the run starts
+and again as units finish), resuming (finished logs verified by SHA-256,
+only the rest run), shards of a plan (`--shard I/N`), and stopping (SIGINT
+or SIGTERM keep the finished units and name the resume command; temporary
+files are removed). It must not compute a unit itself.
 """
 
 from __future__ import annotations
 
-import concurrent.futures as cf
-import json
-import multiprocessing as mp
+import contextlib
+import dataclasses
+import hashlib
+import shutil
+import signal
+import threading
 import time
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
 from sbc_cli import __version__
 from sbc_cli.config import Config
-from sbc_cli.errors import ConfigError, OutputExistsError
+from sbc_cli.errors import ConfigError, OutputError, OutputExistsError, RunInterruptedError
 from sbc_cli.model.policies import resolve_policy
-from sbc_cli.runs.atomic import write_text
+from sbc_cli.runs.atomic import clean_temp_files
+from sbc_cli.runs.formats import MANIFEST_NAME
+from sbc_cli.runs.manifest import (
+    MANIFEST_FORMAT,
+    ManifestError,
+    read_manifest,
+    run_logs_on_disk,
+    verify_run,
+    write_manifest,
+)
 from sbc_cli.sim.approach import IntentSource
 from sbc_cli.sim.calibration import Calibration, calibrate
 from sbc_cli.sim.design import Condition, all_conditions
+from sbc_cli.sim.executors import (
+    DaskExecutor,
+    Executor,
+    ProcessExecutor,
+    SerialExecutor,
+    make_executor,
+)
 from sbc_cli.sim.tracking import TrackingStats
 from sbc_cli.sim.unit import (
     KeepSteps,
@@ -47,50 +72,55 @@ __all__ = [
     "Executor",
     "SerialExecutor",
     "ProcessExecutor",
+    "DaskExecutor",
+    "make_executor",
     "WorkUnit",
     "TrialRecord",
     "SweepResult",
+    "Shard",
     "simulate",
+    "resume_options",
     "log_relpath",
     "run_unit",
     "run_units",
     "INTENT_MODELS",
+    "RUN_OUTPUTS",
 ]
 
 INTENT_MODELS = ("injected", "inferred")
 
+RUN_OUTPUTS = ("metrics.csv", "metrics.parquet", "metrics.json", "compare.json", "compare.csv",
+               "findings.json", "findings.txt", "report.html", "reproduce.json")
+"""Files other commands write at the top of a run folder; --force removes them with the run."""
 
-class Executor(Protocol):
-    """Runs work units; results may arrive in any order."""
+SAVE_EVERY_S = 2.0
+"""The manifest is rewritten at most this often while units finish (and always at the end)."""
 
-    def map_unordered(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]: ...
-
-
-class SerialExecutor:
-    """Runs units one after another in this process."""
-
-    def map_unordered(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
-        for item in items:
-            yield fn(item)
+# What must be the same for --resume to continue a run (and for sbc merge to join shards).
+_SAME_KEYS = ("seed", "sets", "policies", "conditions", "intent_model", "config_digest",
+              "keep_steps", "foxglove", "shard", "plan_digest")
 
 
-class ProcessExecutor:
-    """Runs units in `jobs` spawned worker processes (each keeps its own scene)."""
+@dataclass(frozen=True)
+class Shard:
+    """Part `index` (0-based) of `count` of a plan: every count-th unit from index."""
 
-    def __init__(self, jobs: int):
-        self.jobs = jobs
+    index: int
+    count: int
 
-    def map_unordered(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
-        ctx = mp.get_context("spawn")
-        with cf.ProcessPoolExecutor(max_workers=self.jobs, mp_context=ctx) as pool:
-            futures = [pool.submit(fn, item) for item in items]
-            try:
-                for fut in cf.as_completed(futures):
-                    yield fut.result()
-            except BaseException:
-                for fut in futures:
-                    fut.cancel()
-                raise
+    @classmethod
+    def parse(cls, text: str) -> Shard:
+        """'I/N' with 0 <= I < N (array jobs: I = $SLURM_ARRAY_TASK_ID)."""
+        try:
+            i, n = (int(v) for v in str(text).split("/"))
+        except ValueError:
+            raise ConfigError(f"--shard {text!r}: use I/N, e.g. 0/4") from None
+        if not (n >= 1 and 0 <= i < n):
+            raise ConfigError(f"--shard {text!r}: need 0 <= I < N")
+        return cls(i, n)
+
+    def __str__(self) -> str:
+        return f"{self.index}/{self.count}"
 
 
 @dataclass
@@ -102,6 +132,15 @@ class SweepResult:
     calibration: Calibration
     trials: list[TrialRecord] = field(default_factory=list)
     elapsed_s: float = 0.0
+    resumed: int = 0
+    """Logs kept from an earlier, interrupted run of the same plan (verified by SHA-256)."""
+    planned: int = 0
+    """Logs the plan (or this shard of it) holds."""
+
+    @property
+    def complete(self) -> bool:
+        """True when every planned log is written."""
+        return len(self.trials) == self.planned
 
     @property
     def n_approaches(self) -> int:
@@ -128,12 +167,259 @@ class SweepResult:
                                      if t.tracking)
 
     def summary(self) -> dict[str, Any]:
-        return {"out": str(self.out), "trials": len(self.trials),
+        return {"out": str(self.out), "trials": len(self.trials), "planned": self.planned,
+                "resumed": self.resumed,
                 "approaches": self.n_approaches, "steps": self.n_steps,
                 "bytes_per_approach": round(self.bytes_per_approach, 1),
                 "elapsed_s": round(self.elapsed_s, 3), "success_rate": self.success_rates(),
                 "tracking": self.tracking().summary(),
                 "calibration": self.calibration.to_dict()}
+
+
+
+@dataclass
+class _Plan:
+    """A sweep's validated arguments and everything derived from them."""
+
+    config: Config
+    sets: int
+    seed: int
+    conds: list[Condition]
+    policies: tuple[str, ...]
+    intent_model: str
+    keep_steps: str
+    foxglove: bool
+    metrics: bool
+    shard: Shard | None
+
+    def fields(self) -> dict[str, Any]:
+        """The manifest keys that say what the plan is (compared on --resume and merge)."""
+        return {"seed": self.seed, "sets": self.sets, "policies": list(self.policies),
+                "conditions": [c.label for c in self.conds], "intent_model": self.intent_model,
+                "config_digest": self.config.digest(), "keep_steps": self.keep_steps,
+                "foxglove": self.foxglove,
+                "shard": ({"index": self.shard.index, "count": self.shard.count}
+                          if self.shard else None)}
+
+
+def _validate(plan: _Plan) -> None:
+    KeepSteps.parse(plan.keep_steps)
+    if isinstance(plan.seed, bool) or not isinstance(plan.seed, (int, np.integer)) \
+            or plan.seed < 0:
+        raise ConfigError(f"--seed must be an integer >= 0, got {plan.seed!r}")
+    if isinstance(plan.sets, bool) or not isinstance(plan.sets, (int, np.integer)) \
+            or plan.sets < 1:
+        raise ConfigError(f"--sets must be an integer >= 1, got {plan.sets!r}")
+    if plan.intent_model not in INTENT_MODELS:
+        raise ConfigError(f"intent model must be one of {', '.join(INTENT_MODELS)}")
+    if not plan.policies:
+        raise ConfigError("no policy to run")
+    for name in plan.policies:
+        resolve_policy(name)
+    if len(set(plan.policies)) != len(plan.policies):
+        raise ConfigError("a policy is listed twice")
+    n_i = len(plan.config.trial.intent_levels_s)
+    n_a = len(plan.config.trial.autonomy_levels_m)
+    for c in plan.conds:
+        if not (0 <= c.intent_level < n_i and 0 <= c.autonomy_level < n_a):
+            raise ConfigError(f"condition {c.label} is outside the config's levels")
+
+
+def _prepare(out_dir: Path, force: bool, resume: bool) -> Any:
+    """Check the run folder; with force, empty it of the old run. Returns the resumed manifest."""
+    manifest_path = out_dir / MANIFEST_NAME
+    if out_dir.exists() and not out_dir.is_dir():
+        raise OutputExistsError(f"{out_dir}: exists and is not a folder")
+    if resume:
+        if force:
+            raise ConfigError("--resume continues a run and --force replaces it; give one")
+        if not manifest_path.is_file():
+            raise ConfigError(f"{out_dir}: nothing to resume (no {MANIFEST_NAME})")
+        try:
+            old = read_manifest(manifest_path)
+        except ManifestError as e:
+            raise ConfigError(f"cannot resume: {e}") from None
+        if old.data.get("format") != MANIFEST_FORMAT:
+            raise ConfigError(f"{manifest_path}: not a sweep's manifest; cannot resume it")
+        return old
+    logs = run_logs_on_disk(out_dir) if out_dir.is_dir() else []
+    if not force:
+        if manifest_path.exists():
+            raise OutputExistsError(f"{manifest_path}: a sweep is already there; use --resume "
+                                    "to finish it or --force to replace it")
+        if logs:
+            raise OutputExistsError(f"{out_dir}: holds {len(logs)} log(s) but no manifest "
+                                    f"(e.g. {logs[0]}); use --force to replace them")
+        return None
+    manifest_path.unlink(missing_ok=True)  # first: a half-cleared folder is never a run
+    for f in logs:
+        f.unlink(missing_ok=True)
+    for name in RUN_OUTPUTS:
+        (out_dir / name).unlink(missing_ok=True)
+    logs_dir = out_dir / "logs"
+    if logs_dir.is_dir():
+        for d in sorted((p for p in logs_dir.rglob("*") if p.is_dir()), reverse=True):
+            with contextlib.suppress(OSError):
+                d.rmdir()
+    clean_temp_files(out_dir, include_own=True)
+    return None
+
+
+def _calibration(plan: _Plan, old: Any) -> tuple[Calibration, np.ndarray, np.ndarray]:
+    scene = scene_for(plan.config)
+    bolts = np.asarray(scene.bolts, dtype=float)
+    home_tip = np.asarray(scene.home_tip, dtype=float)
+    if old is not None and isinstance(old.data.get("calibration"), dict):
+        c = old.data["calibration"]
+        return (Calibration(reading=c["reading"], sigma_n=tuple(c["sigma_n"]),
+                            sigma_a=tuple(c["sigma_a"]), sets=c["sets"]), bolts, home_tip)
+    cal_seed = plan.seed + plan.config.estimate.calibration_seed_offset
+
+    def intent_factory(cond: Condition, s: int) -> IntentSource:
+        return intent_source(plan.intent_model, plan.config, bolts, cal_seed, cond, s)
+
+    return calibrate(plan.config, bolts, home_tip, plan.seed, intent_factory), bolts, home_tip
+
+
+def _units(plan: _Plan, out_dir: Path, cal: Calibration) -> tuple[list[WorkUnit], str]:
+    """The shard's units, and a digest of the whole plan's log paths (the same in every shard)."""
+    units = [WorkUnit(condition=c, set_index=s, policies=plan.policies,
+                      config_json=plan.config.to_json(), seed=plan.seed, out=str(out_dir),
+                      calibration=cal.to_dict(), foxglove=plan.foxglove,
+                      intent_model=plan.intent_model, metrics=plan.metrics,
+                      keep_steps=plan.keep_steps)
+             for c in plan.conds for s in range(plan.sets)]
+    paths = [log_relpath(u.condition, u.set_index, p) for u in units for p in u.policies]
+    digest = hashlib.sha256("\n".join(paths).encode()).hexdigest()[:16]
+    if plan.shard is not None:
+        units = units[plan.shard.index::plan.shard.count]
+    return units, digest
+
+
+def _planned(units: Sequence[WorkUnit]) -> list[dict[str, Any]]:
+    return [{"path": log_relpath(u.condition, u.set_index, p), "policy": p,
+             "intent_level": u.condition.intent_level,
+             "autonomy_level": u.condition.autonomy_level, "set": u.set_index}
+            for u in units for p in u.policies]
+
+
+def record_from_entry(entry: dict[str, Any]) -> TrialRecord:
+    """A manifest's `written` entry as the TrialRecord it was made from."""
+    names = {f.name for f in dataclasses.fields(TrialRecord)} - {"metrics"}
+    kw = {k: v for k, v in entry.items() if k in names}
+    kw["outcomes"] = tuple(kw.get("outcomes", ()))
+    return TrialRecord(**kw)
+
+
+def _kept(old: Any, new: dict[str, Any], units: list[WorkUnit]) -> list[TrialRecord]:
+    """The logs of the interrupted run that verify, by whole units; the rest are removed."""
+    for key in _SAME_KEYS:
+        if key in old.data and old.data[key] != new.get(key):
+            raise ConfigError(f"{old.path}: --resume: the run has {key} = "
+                              f"{old.data.get(key)!r}, not {new.get(key)!r}; resume with the "
+                              "run's options, or use --force to start again")
+    check = verify_run(old)
+    ok = {f.relative_to(old.folder).as_posix() for f in check.usable}
+    kept: list[TrialRecord] = []
+    for u in units:
+        rels = [log_relpath(u.condition, u.set_index, p) for p in u.policies]
+        if all(r in ok and r in old.written for r in rels):
+            kept.extend(record_from_entry(old.written[r]) for r in rels)
+    redo = set(old.planned) - {r.path for r in kept}
+    for f, _why in check.problems:  # changed or unrecorded planned logs are redone
+        if f.relative_to(old.folder).as_posix() in redo and (f.exists() or f.is_symlink()):
+            f.unlink()
+    return kept
+
+
+@contextlib.contextmanager
+def _sigterm_stops() -> Iterator[None]:
+    """SIGTERM (a scheduler's cancel, `kill`) stops a sweep like Ctrl-C does."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def stop(_signum: int, _frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _run_chunk(units: list[WorkUnit]) -> list[TrialRecord]:
+    """run_units, and on a policy failure the condition and set it failed in."""
+    from sbc_cli.errors import PolicyFailedError
+
+    try:
+        return run_units(units)
+    except PolicyFailedError as first:
+        for u in units:  # the batch does not say which unit; one at a time does
+            try:
+                run_units([u])
+            except PolicyFailedError as e:
+                raise PolicyFailedError(f"{e} (in condition {u.condition.label}, set "
+                                        f"{u.set_index})") from None
+        raise first
+
+
+class _Run:
+    """The manifest of a running sweep, saved as units finish."""
+
+    def __init__(self, path: Path, doc: dict[str, Any], result: SweepResult, config: Config,
+                 t_start: float):
+        self.path, self.doc, self.result, self.config = path, doc, result, config
+        self.t_start = t_start
+        self.saved = 0.0
+
+    def save(self, error: str | None = None, force: bool = True) -> None:
+        now = time.monotonic()
+        if not force and now - self.saved < SAVE_EVERY_S:
+            return
+        r = self.result
+        r.trials.sort(key=lambda t: t.path)
+        r.elapsed_s = time.perf_counter() - self.t_start
+        self.doc.update(written=[t.manifest_entry() for t in r.trials], complete=r.complete,
+                        tracking={"mode": self.config.trial.mode, **r.tracking().to_dict()},
+                        elapsed_s=round(r.elapsed_s, 3))
+        if error is None:
+            self.doc.pop("error", None)
+        else:
+            self.doc["error"] = error
+        write_manifest(self.path, self.doc)
+        self.saved = now
+
+
+def _execute(run: _Run, executor: Executor, chunks: list[list[WorkUnit]], n_policies: int,
+             progress: Callable[[int, int], None] | None, total: int) -> None:
+    out = run.result.out
+    done = len(run.result.trials) // n_policies
+    resume = f"sbc simulate --resume --out {out}"
+    try:
+        with _sigterm_stops():
+            for records in executor.map_unordered(_run_chunk, chunks):
+                run.result.trials.extend(records)
+                done += len(records) // n_policies
+                if progress is not None:
+                    progress(done, total)
+                run.save(force=False)
+    except KeyboardInterrupt:
+        run.save(error="interrupted")
+        raise RunInterruptedError(f"{out}: interrupted; {len(run.result.trials)} of "
+                                  f"{run.result.planned} logs are written and kept; "
+                                  f"`{resume}` finishes the run") from None
+    except OSError as e:
+        run.save(error=f"{type(e).__name__}: {e}")
+        raise OutputError(e.filename or out, f"{e.strerror or e}; the finished logs are kept "
+                                             f"(`{resume}` continues)") from None
+    except BaseException as e:
+        run.save(error=f"{type(e).__name__}: {e}")
+        raise
+    finally:
+        clean_temp_files(out, include_own=True)
+    run.save()
 
 
 def simulate(out: str | Path, config: Config, sets: int = 100, seed: int = 0,
@@ -142,96 +428,108 @@ def simulate(out: str | Path, config: Config, sets: int = 100, seed: int = 0,
              foxglove: bool = False, intent_model: str = "injected", force: bool = False,
              executor: Executor | None = None,
              progress: Callable[[int, int], None] | None = None,
-             metrics: bool = False, keep_steps: str = "all") -> SweepResult:
-    """Run a sweep and write its logs and manifest into `out`.
+             metrics: bool = False, keep_steps: str = "all", resume: bool = False,
+             shard: Shard | None = None) -> SweepResult:
+    """Run a sweep (or one shard of it) and write its logs and manifest into `out`.
 
     Args:
-        out: the run folder (created); refused if it holds a manifest and not force.
+        out: the run folder (created). A folder holding a manifest or logs is refused
+            unless force (which first removes the old logs, manifest and outputs) or
+            resume (which keeps the logs that verify and runs the rest).
         config: the validated config.
         sets: sets per condition (the paper: 100).
-        seed: the sweep seed; every random stream derives from it.
+        seed: the sweep seed (>= 0); every random stream derives from it.
         conditions: the conditions to run (default all 36).
         policies: policy names (built-in, entry point or module:function).
         jobs: worker processes when no executor is given (1 = in this process).
         foxglove: also write Foxglove 3D channels.
         intent_model: "injected" (the paper's) or "inferred" (docs/model.md §3 front end).
-        force: overwrite an existing sweep folder's manifest and logs.
-        executor: a custom Executor (overrides jobs).
-        progress: called with (units done, units total) after each unit.
+        force: replace an existing run in `out`.
+        executor: where units run (`sbc_cli.sim.executors`; overrides jobs).
+        progress: called with (units done, units total) after each batch of units.
         metrics: also compute each log's metrics rows in the simulating process
             (`TrialRecord.metrics`, the same `session_metrics` as `sbc metrics`).
         keep_steps: which approaches keep their step records: all, none, failures,
             sample:N or failures+sample:N (docs/log-format.md).
+        resume: continue the interrupted run in `out` with the same arguments.
+        shard: run only this part of the plan (`sbc merge` joins the parts).
+
+    Raises:
+        ConfigError: a bad argument, or resume with arguments other than the run's.
+        OutputExistsError: `out` holds a run or logs and neither force nor resume.
+        RunInterruptedError: SIGINT/SIGTERM; the finished logs are in the manifest.
+        OutputError: a log or the manifest could not be written.
     """
     t_start = time.perf_counter()
-    KeepSteps.parse(keep_steps)
-    if sets < 1:
-        raise ConfigError(f"--sets must be >= 1, got {sets}")
-    if intent_model not in INTENT_MODELS:
-        raise ConfigError(f"intent model must be one of {', '.join(INTENT_MODELS)}")
-    for name in policies:
-        resolve_policy(name)
-    if len(set(policies)) != len(policies):
-        raise ConfigError("a policy is listed twice")
-    conds = sorted(set(conditions)) if conditions else all_conditions(config)
-    n_i, n_a = len(config.trial.intent_levels_s), len(config.trial.autonomy_levels_m)
-    for c in conds:
-        if not (0 <= c.intent_level < n_i and 0 <= c.autonomy_level < n_a):
-            raise ConfigError(f"condition {c.label} is outside the config's levels")
+    plan = _Plan(config, sets, seed, sorted(set(conditions)) if conditions else
+                 all_conditions(config), tuple(policies), intent_model, keep_steps, foxglove,
+                 metrics, shard)
+    _validate(plan)
     out_dir = Path(out)
-    manifest_path = out_dir / "manifest.json"
-    if manifest_path.exists() and not force:
-        raise OutputExistsError(f"{manifest_path}: a sweep is already there; use --force")
-    out_dir.mkdir(parents=True, exist_ok=True)
-
-    scene = scene_for(config)
-    bolts = np.asarray(scene.bolts, dtype=float)
-    home_tip = np.asarray(scene.home_tip, dtype=float)
-    cal_seed = seed + config.estimate.calibration_seed_offset
-
-    def intent_factory(cond: Condition, s: int) -> IntentSource:
-        return intent_source(intent_model, config, bolts, cal_seed, cond, s)
-
-    cal = calibrate(config, bolts, home_tip, seed, intent_factory)
-
-    units = [WorkUnit(condition=c, set_index=s, policies=tuple(policies),
-                      config_json=config.to_json(), seed=seed, out=str(out_dir),
-                      calibration=cal.to_dict(), foxglove=foxglove, intent_model=intent_model,
-                      metrics=metrics, keep_steps=keep_steps)
-             for c in conds for s in range(sets)]
-    planned = [{"path": log_relpath(u.condition, u.set_index, p), "policy": p,
-                "intent_level": u.condition.intent_level,
-                "autonomy_level": u.condition.autonomy_level, "set": u.set_index}
-               for u in units for p in u.policies]
-    manifest: dict[str, Any] = {
-        "format": "sbc-sweep", "format_version": "1", "tool_version": __version__,
-        "complete": False, "seed": seed, "sets": sets, "policies": list(policies),
-        "conditions": [c.label for c in conds], "intent_model": intent_model,
-        "config": config.to_dict(), "config_digest": config.digest(),
-        "calibration": cal.to_dict(), "bolts": bolts.tolist(), "home_tip": home_tip.tolist(),
-        "planned": planned, "written": [],
+    old = _prepare(out_dir, force, resume)
+    created = not out_dir.exists()
+    if old is not None:
+        clean_temp_files(out_dir)
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise OutputError(out_dir, e.strerror or str(e)) from None
+    cal, bolts, home_tip = _calibration(plan, old)
+    units, digest = _units(plan, out_dir, cal)
+    doc: dict[str, Any] = {
+        "format": MANIFEST_FORMAT, "format_version": "1", "tool_version": __version__,
+        "complete": False, **plan.fields(), "plan_digest": digest,
+        "config": config.to_dict(), "calibration": cal.to_dict(), "bolts": bolts.tolist(),
+        "home_tip": home_tip.tolist(), "planned": _planned(units), "written": [],
     }
-    write_text(manifest_path, json.dumps(manifest, indent=1))
-
+    kept = _kept(old, doc, units) if old is not None else []
+    result = SweepResult(out=out_dir, manifest=out_dir / MANIFEST_NAME, calibration=cal,
+                         trials=kept, resumed=len(kept), planned=len(doc["planned"]))
+    run = _Run(result.manifest, doc, result, config, t_start)
+    run.save()
+    done = {t.path for t in kept}
+    todo = [u for u in units if log_relpath(u.condition, u.set_index, u.policies[0])
+            not in done]
     if executor is None:
         executor = SerialExecutor() if jobs <= 1 else ProcessExecutor(jobs)
-    result = SweepResult(out=out_dir, manifest=manifest_path, calibration=cal)
-    done = 0
     try:
-        # A unit's logs do not depend on the batch it runs in (sbc_cli.sim.unit).
         # At least four batches per worker, so that the workers share the load evenly.
         parts = 4 * int(getattr(executor, "jobs", 1))
-        for records in executor.map_unordered(run_units, chunk_units(units, parts)):
-            result.trials.extend(records)
-            done += len(records) // len(policies)
-            if progress is not None:
-                progress(done, len(units))
-    finally:
-        result.trials.sort(key=lambda r: r.path)
-        manifest["written"] = [r.manifest_entry() for r in result.trials]
-        manifest["complete"] = len(result.trials) == len(planned)
-        manifest["tracking"] = {"mode": config.trial.mode, **result.tracking().to_dict()}
-        result.elapsed_s = time.perf_counter() - t_start
-        manifest["elapsed_s"] = round(result.elapsed_s, 3)
-        write_text(manifest_path, json.dumps(manifest, indent=1))
+        _execute(run, executor, chunk_units(todo, parts), len(plan.policies), progress,
+                 len(units))
+    except (RunInterruptedError, OutputError):
+        raise
+    except BaseException:
+        if created and not result.trials:  # a call that failed before any log: no run left
+            shutil.rmtree(out_dir, ignore_errors=True)
+        raise
     return result
+
+
+def resume_options(out: str | Path) -> dict[str, Any]:
+    """The arguments of `simulate` that the run in `out` was started with (for --resume).
+
+    Raises:
+        ConfigError: no sweep manifest in `out`, or one whose config cannot be used.
+    """
+    from sbc_cli.config import config_from_dict
+
+    path = Path(out) / MANIFEST_NAME
+    if not path.is_file():
+        raise ConfigError(f"{out}: nothing to resume (no {MANIFEST_NAME})")
+    try:
+        m = read_manifest(path)
+    except ManifestError as e:
+        raise ConfigError(f"cannot resume: {e}") from None
+    d = m.data
+    if d.get("format") != MANIFEST_FORMAT or not isinstance(d.get("config"), dict):
+        raise ConfigError(f"{path}: not a sweep's manifest; cannot resume it")
+    config = config_from_dict(d["config"], where=str(path))
+    labels = set(d.get("conditions") or [])
+    conds = [c for c in all_conditions(config) if c.label in labels]
+    shard = d.get("shard")
+    return {"config": config, "sets": d.get("sets"), "seed": d.get("seed"),
+            "conditions": conds, "policies": tuple(d.get("policies") or ()),
+            "intent_model": d.get("intent_model", "injected"),
+            "keep_steps": d.get("keep_steps", "all"), "foxglove": bool(d.get("foxglove")),
+            "shard": Shard(shard["index"], shard["count"]) if isinstance(shard, dict) else None}
