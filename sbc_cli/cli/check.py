@@ -20,6 +20,7 @@ from sbc_cli.cli.common import (
     force_option,
     handle_errors,
     warn,
+    warn_incomplete,
     warn_skipped,
 )
 from sbc_cli.config import load_config
@@ -76,7 +77,7 @@ def check_command(inputs: tuple[Path, ...], fmt: str, strict: bool, out: Path | 
     config = load_config(config_path) if config_path is not None else None
     result = check(list(inputs), config=config)
     warn_skipped(result.skipped)
-    warn_skipped(result.incomplete)
+    warn_incomplete(result.incomplete)
     for note in result.warnings:
         warn(f"note: {note}")
     text = result.json_text() if fmt == "json" else result.to_text()

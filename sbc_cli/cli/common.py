@@ -27,6 +27,7 @@ __all__ = [
     "fail",
     "warn",
     "warn_skipped",
+    "warn_incomplete",
     "one_line",
     "config_option",
     "force_option",
@@ -69,6 +70,12 @@ def warn_skipped(skipped: Iterable[tuple[Path | str, str]]) -> None:
     """One stderr line per input that was not used: `sbc: skipped FILE: REASON`."""
     for path, reason in skipped:
         warn(f"skipped {path}: {reason}")
+
+
+def warn_incomplete(runs: Iterable[tuple[Path | str, str]]) -> None:
+    """One stderr line per run folder whose manifest plans logs that were never written."""
+    for path, reason in runs:
+        warn(f"{path}: {reason}")
 
 
 def handle_errors(func: F) -> F:

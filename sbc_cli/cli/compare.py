@@ -23,6 +23,7 @@ from sbc_cli.cli.common import (
     force_option,
     handle_errors,
     warn,
+    warn_incomplete,
     warn_skipped,
 )
 from sbc_cli.config import Config, load_config
@@ -230,7 +231,7 @@ def compare_command(inputs: tuple[Path, ...], by: str, measures: tuple[str, ...]
                                                  group_by, reference, levels, holm)
         skipped += lost
     warn_skipped(skipped)
-    warn_skipped(loaded.incomplete)
+    warn_incomplete(loaded.incomplete)
     if len(table) == 0:
         n = len(skipped)
         fail(f"no {'experiment ' if experiment else ''}approaches to compare"

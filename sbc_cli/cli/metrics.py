@@ -20,6 +20,7 @@ from sbc_cli.cli.common import (
     force_option,
     handle_errors,
     warn,
+    warn_incomplete,
     warn_skipped,
 )
 from sbc_cli.config import load_config
@@ -143,6 +144,7 @@ def _metrics(inputs: tuple[Path, ...], out: Path, format_out: str | None,
     try:
         result = compute_metrics(list(inputs), config, mapping, step_sink=sink)
         warn_skipped(result.skipped)
+        warn_incomplete(result.incomplete)
         for path, note in result.warnings:
             warn(f"warning: {path}: {note}")
         if result.summary["processed"] == 0:
@@ -160,7 +162,7 @@ def _metrics(inputs: tuple[Path, ...], out: Path, format_out: str | None,
         if sink is not None:
             sink.discard()
         raise
-    code = EXIT_PARTIAL if result.skipped else EXIT_OK
+    code = EXIT_PARTIAL if result.skipped or result.incomplete else EXIT_OK
     if fmt == "json":
         _json_summary(result, out, steps_out, code)
     else:

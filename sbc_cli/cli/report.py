@@ -14,7 +14,14 @@ from pathlib import Path
 
 import click
 
-from sbc_cli.cli.common import config_option, force_option, handle_errors, warn, warn_skipped
+from sbc_cli.cli.common import (
+    config_option,
+    force_option,
+    handle_errors,
+    warn,
+    warn_incomplete,
+    warn_skipped,
+)
 from sbc_cli.config import load_config
 from sbc_cli.errors import EXIT_OK, EXIT_PARTIAL
 
@@ -66,9 +73,7 @@ def report_command(inputs: tuple[Path, ...], out: Path, title: str | None,
                            sections=sections)
     warn_skipped(result.skipped)
     warn_skipped(result.dropped)
-    if result.missing_logs:
-        warn(f"{len(result.missing_logs)} planned log(s) were never written, e.g. "
-             f"{result.missing_logs[0]}")
+    warn_incomplete(result.incomplete)
     for note in result.warnings:
         warn(f"note: {note}")
     trials = f", {len(result.experiment.trials)} experiment trial(s)" \

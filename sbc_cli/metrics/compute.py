@@ -97,6 +97,7 @@ class MetricsResult:
         skipped: (file, reason) for every input that could not be used.
         summary: counts and means, as documented in docs/metrics.md.
         warnings: (file, warning) for every file read with a warning.
+        incomplete: (run folder, reason) for runs whose manifest plans unwritten logs.
     """
 
     approaches: pd.DataFrame
@@ -104,6 +105,7 @@ class MetricsResult:
     skipped: list[tuple[Path, str]] = field(default_factory=list)
     summary: dict[str, Any] = field(default_factory=dict)
     warnings: list[tuple[Path, str]] = field(default_factory=list)
+    incomplete: list[tuple[Path, str]] = field(default_factory=list)
     """(file, warning) for problems that did not stop a file: typos, implausible units."""
 
 
@@ -461,7 +463,7 @@ def compute_metrics(inputs: list[Path], config: Config | None = None,
     found.require_some()
     config = choose_config(found, config)[0]
     files = found.logs
-    skipped = list(found.skipped) + list(found.incomplete)
+    skipped = list(found.skipped)
     skipped += [(s.path, "a per-approach table, not a log") for s in found.sources
                 if s.kind == "table"]
     loader = SessionLoader(mapping)
@@ -502,4 +504,5 @@ def compute_metrics(inputs: list[Path], config: Config | None = None,
     summary = _summary(df, n_inputs, processed, n_steps, skipped, derived, config.metrics)
     summary["partial_files"] = partial
     summary["warnings"] = [{"file": str(p), "warning": w} for p, w in warnings]
-    return MetricsResult(df, steps_df, skipped, summary, warnings)
+    summary["incomplete"] = [{"run": str(p), "reason": r} for p, r in found.incomplete]
+    return MetricsResult(df, steps_df, skipped, summary, warnings, list(found.incomplete))

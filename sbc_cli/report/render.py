@@ -71,6 +71,7 @@ class ReportResult:
         seed, sets, config_digest: the data's provenance as the captions state it.
         compare: the `CompareResult` used, or None when there was nothing to compare.
         missing_logs: logs a manifest planned that are not on disk.
+        incomplete: (run folder, reason) for each run whose manifest plans unwritten logs.
         experiment: the experiment part's data, or None without experiment data.
         dropped: questionnaire rows dropped for a bad value (data lost).
     """
@@ -89,6 +90,7 @@ class ReportResult:
     config_digest: str
     compare: Any = None
     missing_logs: list[str] = field(default_factory=list)
+    incomplete: list[tuple[Path, str]] = field(default_factory=list)
     experiment: ExperimentData | None = None
     dropped: list[tuple[Path, str]] = field(default_factory=list)
 
@@ -204,7 +206,8 @@ def render_report(inputs: list[Path], out: Path, config: Config | None = None,
                         conditions=[condition_label(i, a) for i, a in data.conds],
                         policies=data.policies, seed=data.seed_text, sets=data.sets_text,
                         config_digest=data.digest, compare=data.cmp,
-                        missing_logs=list(run.missing_logs), experiment=ed,
+                        missing_logs=list(run.missing_logs),
+                        incomplete=list(run.incomplete), experiment=ed,
                         dropped=ed.dropped if ed else [])
 
 

@@ -136,6 +136,8 @@ class SweepResult:
     """Logs kept from an earlier, interrupted run of the same plan (verified by SHA-256)."""
     planned: int = 0
     """Logs the plan (or this shard of it) holds."""
+    units: list[WorkUnit] = field(default_factory=list, repr=False)
+    run: Any = field(default=None, repr=False)
 
     @property
     def complete(self) -> bool:
@@ -474,36 +476,49 @@ def simulate(out: str | Path, config: Config, sets: int = 100, seed: int = 0,
         out_dir.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise OutputError(out_dir, e.strerror or str(e)) from None
+    result: SweepResult | None = None
+    try:
+        result = _start(plan, out_dir, old, t_start)
+        if executor is None:
+            executor = SerialExecutor() if jobs <= 1 else ProcessExecutor(jobs)
+        _run_plan(result, plan, executor, progress)
+    except (RunInterruptedError, OutputError):
+        raise
+    except BaseException:
+        if created and (result is None or not result.trials):
+            shutil.rmtree(out_dir, ignore_errors=True)  # a call that failed leaves no run
+        raise
+    return result
+
+
+def _start(plan: _Plan, out_dir: Path, old: Any, t_start: float) -> SweepResult:
+    """Calibrate (or take the run's calibration), plan the units, write the first manifest."""
     cal, bolts, home_tip = _calibration(plan, old)
     units, digest = _units(plan, out_dir, cal)
     doc: dict[str, Any] = {
         "format": MANIFEST_FORMAT, "format_version": "1", "tool_version": __version__,
         "complete": False, **plan.fields(), "plan_digest": digest,
-        "config": config.to_dict(), "calibration": cal.to_dict(), "bolts": bolts.tolist(),
+        "config": plan.config.to_dict(), "calibration": cal.to_dict(), "bolts": bolts.tolist(),
         "home_tip": home_tip.tolist(), "planned": _planned(units), "written": [],
     }
     kept = _kept(old, doc, units) if old is not None else []
     result = SweepResult(out=out_dir, manifest=out_dir / MANIFEST_NAME, calibration=cal,
                          trials=kept, resumed=len(kept), planned=len(doc["planned"]))
-    run = _Run(result.manifest, doc, result, config, t_start)
-    run.save()
-    done = {t.path for t in kept}
-    todo = [u for u in units if log_relpath(u.condition, u.set_index, u.policies[0])
-            not in done]
-    if executor is None:
-        executor = SerialExecutor() if jobs <= 1 else ProcessExecutor(jobs)
-    try:
-        # At least four batches per worker, so that the workers share the load evenly.
-        parts = 4 * int(getattr(executor, "jobs", 1))
-        _execute(run, executor, chunk_units(todo, parts), len(plan.policies), progress,
-                 len(units))
-    except (RunInterruptedError, OutputError):
-        raise
-    except BaseException:
-        if created and not result.trials:  # a call that failed before any log: no run left
-            shutil.rmtree(out_dir, ignore_errors=True)
-        raise
+    result.units = units
+    result.run = _Run(result.manifest, doc, result, plan.config, t_start)
+    result.run.save()
     return result
+
+
+def _run_plan(result: SweepResult, plan: _Plan, executor: Executor,
+              progress: Callable[[int, int], None] | None) -> None:
+    done = {t.path for t in result.trials}
+    todo = [u for u in result.units
+            if log_relpath(u.condition, u.set_index, u.policies[0]) not in done]
+    # At least four batches per worker, so that the workers share the load evenly.
+    parts = 4 * int(getattr(executor, "jobs", 1))
+    _execute(result.run, executor, chunk_units(todo, parts), len(plan.policies), progress,
+             len(result.units))
 
 
 def resume_options(out: str | Path) -> dict[str, Any]:
