@@ -191,6 +191,13 @@ def test_write_steps_gives_the_bytes_of_write_step(tmp_path):
     cols = [np.arange(n) / 20.0, *(rng.normal(size=(n, 3)) for _ in range(4)),
             *(rng.uniform(size=n) for _ in range(3)), rng.integers(0, 6, n),
             rng.normal(size=(n, 3)), rng.integers(0, 6, n), rng.normal(size=(n, 3))]
+    # values whose text is easy to get wrong: zeros of both signs, tiny, huge, subnormal
+    tricky = np.array([0.0, -0.0, 1e-4, -1e-4, 9.999999999999999e-05, 1e-05, 5e-324, 1e16,
+                       -1.5e16, 1.7976931348623157e308, 0.30000000000000004, 1 / 3, 123.0])
+    for c in cols[1:5]:
+        c[:len(tricky), 1] = tricky
+    cols[5][-len(tricky):] = tricky
+    cols[9][2000:3000] = -0.0  # a run of targets that differ from 0.0 only in the sign
     ns = [50_000_000 * i for i in range(n)]
     paths = tmp_path / "a.mcap", tmp_path / "b.mcap"
     with SessionLogWriter(paths[0], {"policy": "bell"}) as w:
@@ -204,6 +211,21 @@ def test_write_steps_gives_the_bytes_of_write_step(tmp_path):
         w.write_steps(ns[1000:], 0, [c[1000:] for c in cols])
         w.approach_event(ns[-1], {"approach": 0, "event": "end"})
     assert paths[0].read_bytes() == paths[1].read_bytes()
+
+
+def test_bulk_float_text_is_repr():
+    """The step records' numbers as json.dumps writes them, for doubles of every magnitude."""
+    from sbc_cli.logs.writer import _float_texts, _orjson_agrees
+
+    rng = np.random.default_rng(5)
+    n = 100_000
+    values = np.concatenate([
+        rng.normal(size=n) * 10.0 ** rng.uniform(-30, 30, n),  # every magnitude
+        np.frombuffer(rng.bytes(8 * n), dtype=np.float64),  # every bit pattern
+        np.round(rng.normal(size=n), 3), rng.normal(size=n) * 1e-4,  # short texts, the switch
+        [np.nan, np.inf, -np.inf, 0.0, -0.0]])
+    assert _orjson_agrees()  # orjson is a dependency: the fast path is the one taken
+    assert _float_texts(values) == [repr(v).encode() for v in values.tolist()]
 
 
 def test_metrics_in_the_simulating_process_equal_sbc_metrics(tmp_path):

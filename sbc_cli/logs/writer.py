@@ -20,6 +20,8 @@ from types import TracebackType
 from typing import IO, Any
 
 import numpy as np
+from mcap.opcode import Opcode
+from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer
 
 from sbc_cli import __version__
@@ -116,28 +118,11 @@ class SessionLogWriter:
         `columns` are, in the record's field order: t (n,), tip, x, y, m (n, 3),
         alpha, conf_in, conf_au (n,), nominal_id (n,) ints, nominal (n, 3),
         true_id (n,) ints, true (n, 3). The file's bytes equal those of
-        `write_step` called row by row (a test); the messages go straight into
-        the open chunk (`_append_messages`), the engine's hot path.
+        `write_step` called row by row (a test); the records are formatted in
+        bulk (`_step_records`) and go straight into the open chunk
+        (`_append_messages`), the engine's hot path.
         """
-        t, tip, x, y, m, alpha, ci, ca, nid, nominal, tid, true = (np.asarray(c) for c in columns)
-        # The time and the targets repeat across rows: format each distinct one once.
-        heads: dict[float, str] = {}
-        tails: dict[Any, str] = {}
-        moving = np.concatenate([tip, x, y, m, alpha[:, None], ci[:, None], ca[:, None]], axis=1)
-        fixed = np.concatenate([nid[:, None], nominal, tid[:, None], true], axis=1)
-        # keys are the bits, so that 0.0 and -0.0 stay apart
-        keys = np.ascontiguousarray(fixed, dtype=np.float64).view(np.void(64)).ravel().tolist()
-        mid = _STEP_MID
-        datas = []
-        for r, (ti, row, key) in enumerate(zip(t.tolist(), moving.tolist(), keys, strict=True)):
-            head = heads.get(ti)
-            if head is None:
-                head = heads[ti] = _STEP_HEAD % (approach, ti)
-            tail = tails.get(key)
-            if tail is None:
-                f = fixed[r].tolist()
-                tail = tails[key] = _STEP_TAIL % (int(f[0]), *f[1:4], int(f[4]), *f[5:8])
-            datas.append((head + mid % tuple(row) + tail).encode())
+        datas = _step_records(approach, columns)
         stamps = list(log_ns)
         if len(stamps) != len(datas):
             raise ValueError(f"{len(stamps)} log times for {len(datas)} step rows")
@@ -197,54 +182,84 @@ _MESSAGE_OPCODE = 0x05
 _MESSAGE_FIELDS = 22  # channel id, sequence, log time, publish time
 
 
+_HEAD_DTYPE = np.dtype([("op", "u1"), ("length", "<u8"), ("channel", "<u2"), ("seq", "<u4"),
+                        ("log", "<u8"), ("publish", "<u8")])
+assert _HEAD_DTYPE.itemsize == _MESSAGE_HEAD.size
+
+
+class _BulkMessageIndex(MessageIndex):
+    """mcap's MessageIndex record, its (time, offset) pairs packed in one call (same bytes)."""
+
+    def write(self, stream: Any) -> None:
+        stream.start_record(Opcode.MESSAGE_INDEX)
+        stream.write2(self.channel_id)
+        stream.write4(len(self.records) * 16)
+        stream.write(np.array(self.records, dtype="<u8").reshape(-1).tobytes())
+        stream.finish_record()
+
+
 def _append_messages(writer: Writer, channel: int, stamps: list[int], datas: list[bytes],
                      seq: int) -> bool:
     """Append message records exactly as `Writer.add_message` would, without its per-call cost.
 
-    Writes each record's bytes into the open chunk, updates the chunk's
-    message index and times and the file statistics, and closes the chunk
-    where `add_message` would (past the chunk size). Uses the writer's
-    private state (mcap 1.x); returns False, having done nothing, when that
-    state is not there, and the caller then uses `add_message`.
+    Writes the records' bytes into the open chunk (headers packed in bulk),
+    updates the chunk's message index and times and the file statistics, and
+    closes the chunk where `add_message` would (after the message that takes
+    it past the chunk size). Uses the writer's private state (mcap 1.x);
+    returns False, having done nothing, when that state is not there, and the
+    caller then uses `add_message`.
     """
     try:
         stats = writer._Writer__statistics  # type: ignore[attr-defined]
         builder = writer._Writer__chunk_builder  # type: ignore[attr-defined]
         limit = writer._Writer__chunk_size  # type: ignore[attr-defined]
         finalize = writer._Writer__finalize_chunk  # type: ignore[attr-defined]
-        buf = builder.record_writer._buffer
+        builder.record_writer._buffer  # noqa: B018 (the state this relies on)
     except AttributeError:
         return False
     if builder is None or not datas:
         return builder is not None
-    from mcap.records import MessageIndex
-
-    pack, counts = _MESSAGE_HEAD.pack, stats.channel_message_counts
-    for ns, data in zip(stamps, datas, strict=True):
-        if stats.message_count == 0:
-            stats.message_start_time = ns
-        else:
-            stats.message_start_time = min(ns, stats.message_start_time)
-        stats.message_end_time = max(ns, stats.message_end_time)
-        counts[channel] += 1
-        stats.message_count += 1
-        if builder.num_messages == 0:
-            builder.message_start_time = ns
-        else:
-            builder.message_start_time = min(builder.message_start_time, ns)
-        builder.message_end_time = max(builder.message_end_time, ns)
+    n = len(datas)
+    sizes = np.fromiter(map(len, datas), dtype=np.int64, count=n)
+    heads = np.empty(n, dtype=_HEAD_DTYPE)
+    heads["op"], heads["channel"] = _MESSAGE_OPCODE, channel
+    heads["length"] = _MESSAGE_FIELDS + sizes
+    heads["seq"] = np.arange(seq, seq + n, dtype=np.int64)
+    heads["log"] = heads["publish"] = stamps
+    raw, width = heads.tobytes(), _HEAD_DTYPE.itemsize
+    records = np.cumsum(sizes + width)
+    first = 0
+    while first < n:
+        buf = builder.record_writer._buffer
+        start = buf.tell()
+        ends = start + records[first:] - (records[first - 1] if first else 0)
+        over = np.flatnonzero(ends > limit)
+        last = first + (int(over[0]) + 1 if len(over) else n - first)
+        part = stamps[first:last]
+        lo, hi = min(part), max(part)
+        stats.message_start_time = lo if stats.message_count == 0 else min(
+            lo, stats.message_start_time)
+        stats.message_end_time = max(hi, stats.message_end_time)
+        stats.channel_message_counts[channel] += last - first
+        stats.message_count += last - first
+        builder.message_start_time = lo if builder.num_messages == 0 else min(
+            builder.message_start_time, lo)
+        builder.message_end_time = max(builder.message_end_time, hi)
         index = builder.message_indices.get(channel)
         if not index:
-            index = builder.message_indices[channel] = MessageIndex(channel_id=channel,
-                                                                    records=[])
-        index.records.append((ns, buf.tell()))
-        builder.num_messages += 1
-        buf.write(pack(_MESSAGE_OPCODE, _MESSAGE_FIELDS + len(data), channel, seq, ns, ns))
-        buf.write(data)
-        seq += 1
-        if buf.tell() > limit:
+            index = builder.message_indices[channel] = _BulkMessageIndex(channel_id=channel,
+                                                                         records=[])
+        offsets = np.concatenate([[start], ends[:last - first - 1]]).tolist()
+        index.records.extend(zip(part, offsets, strict=True))
+        builder.num_messages += last - first
+        pieces: list[bytes] = []
+        for i in range(first, last):
+            pieces.append(raw[i * width:(i + 1) * width])
+            pieces.append(datas[i])
+        buf.write(b"".join(pieces))
+        if len(over):
             finalize()
-            buf = builder.record_writer._buffer
+        first = last
     return True
 
 
@@ -269,6 +284,85 @@ _STEP_MID = (_vec_format("tip") + "," + _vec_format("x") + "," + _vec_format("y"
 _STEP_TAIL = ('"nominal_id":%d,' + _vec_format("nominal") + ',"true_id":%d,'
               + _vec_format("true") + "}")
 assert _STEP_HEAD + _STEP_MID + _STEP_TAIL == _STEP_FORMAT
+
+
+# The moving part of a step record with bytes placeholders, for `_step_records`.
+_STEP_ROW_HEAD = b'{"approach":%d,"t":%%s,'
+_STEP_ROW_MID = _STEP_MID.replace("%r", "%s").encode()
+_ROW_END = b"\x00"  # never inside a JSON record of numbers
+
+
+def _step_records(approach: int, columns: Sequence[Any]) -> list[bytes]:
+    """The JSON step records of one approach's columns, as `write_step` formats them.
+
+    The time and the 15 moving numbers of every row are turned into text at
+    once (`_float_texts`); the targets, which change at a few steps only, are
+    formatted once per run of equal rows; one bytes `%` then lays them into
+    the records.
+    """
+    t, tip, x, y, m, alpha, ci, ca, nid, nominal, tid, true = (np.asarray(c) for c in columns)
+    n = len(t)
+    if n == 0:
+        return []
+    moving = np.concatenate([t[:, None], tip, x, y, m, alpha[:, None], ci[:, None], ca[:, None]],
+                            axis=1).astype(np.float64, copy=False)
+    texts = _float_texts(moving.ravel())
+    fixed = np.concatenate([nid[:, None], nominal, tid[:, None], true], axis=1).astype(np.float64)
+    # a new run where any target value or its sign bit changes (0.0 and -0.0 print apart)
+    bits = fixed.view(np.uint64)
+    change = (np.flatnonzero(np.any(bits[1:] != bits[:-1], axis=1)) + 1).tolist()
+    row = _STEP_ROW_HEAD % approach + _STEP_ROW_MID
+    parts = []
+    for first, last in zip([0, *change], [*change, n], strict=True):
+        f = fixed[first].tolist()
+        tail = (_STEP_TAIL % (int(f[0]), *f[1:4], int(f[4]), *f[5:8])).encode()
+        parts.append((row + tail + _ROW_END) * (last - first))
+    out = (b"".join(parts) % tuple(texts)).split(_ROW_END)
+    out.pop()
+    return out
+
+
+def _float_texts(values: np.ndarray) -> list[bytes]:
+    """`repr(float(v))` of every value, as bytes: what json.dumps writes for a float.
+
+    orjson formats doubles in C with the same shortest round-trip digits; it
+    writes the same text as repr wherever 1e-4 <= |v| < inf (a test checks it
+    on values of every magnitude) and for 0.0 and -0.0, so only smaller
+    magnitudes (repr writes 1e-05, orjson 0.00001) and non-finite values go
+    through repr. Without orjson, or if a check at first use finds it writing
+    other text, every value goes through repr.
+    """
+    if not _orjson_agrees():
+        return [repr(v).encode() for v in values.tolist()]
+    import orjson
+
+    texts = orjson.dumps(values, option=orjson.OPT_SERIALIZE_NUMPY)[1:-1].split(b",")
+    size = np.abs(values)
+    for i in np.flatnonzero(~(((size >= 1e-4) & (size < np.inf)) | (size == 0))).tolist():
+        texts[i] = repr(float(values[i])).encode()
+    return texts
+
+
+_ORJSON: list[bool] = []
+# values whose repr is easy to get wrong: round-trip ties, 16- and 17-digit cases, the
+# fixed-to-scientific switch at 1e16, integers, the largest double
+_CHECK_VALUES = (0.0, 0.1, 0.2 + 0.1, 1.0, 123.0, 1e-4, 0.00012345678901234567, 1 / 3, 2 / 3,
+                 9007199254740993.0, 1e15, 999999999999999.9, 1e16, 1.2345678901234567e16,
+                 5e22, 1.7976931348623157e308, 2.0 ** -13, 0.30000000000000004, 100.0 / 7)
+
+
+def _orjson_agrees() -> bool:
+    """Whether the installed orjson writes repr's text for doubles (checked once)."""
+    if not _ORJSON:
+        try:
+            import orjson
+        except ImportError:
+            _ORJSON.append(False)
+        else:
+            values = np.array([v * s for v in _CHECK_VALUES for s in (1.0, -1.0)])
+            got = orjson.dumps(values, option=orjson.OPT_SERIALIZE_NUMPY)[1:-1].split(b",")
+            _ORJSON.append(got == [repr(v).encode() for v in values.tolist()])
+    return _ORJSON[0]
 
 
 def _f3(v: Any) -> tuple[float, float, float]:
