@@ -1,27 +1,28 @@
-"""Batched kinematics of the MICO chain in numpy: FK, Jacobian, DLS IK, the tip-step rule.
+"""Batched kinematics of the MICO chain: FK, Jacobian, DLS IK, the tip-step rule.
 
-Every function works on many arms at once (the batch is the first axis) and
-uses only elementwise arithmetic, stacked matrix-by-matrix products and
-per-matrix LAPACK solves, so an arm's numbers do not depend on which other
-arms share its batch (a test checks this bit for bit). The chain is
+Every function works on many arms at once (the batch is the first axis); the
+per-arm arithmetic runs in the compiled loops of `sbc_cli.scene.kernels`
+(numba), one scalar loop per arm, so an arm's numbers do not depend on which
+other arms share its batch (a test checks this bit for bit). The chain is
 `sbc_cli.scene.urdf.chain_origins`, the very values of the URDF that
 PyBullet loads; FK agrees with PyBullet's double-precision frame
 (`getLinkState(...)[0:2]`; the tip's inertial frame is its link frame) to
 about 1e-15 m (a test). PyBullet's `worldLinkFrame` fields, [4:6], are
-rounded to float32. `ArmBatch` applies the control-step rule of
-`MicoScene.move_tip_to` (aim at most `MAX_TIP_STEP`, turn the tool target
-toward straight down at most `max_turn_rate * dt`, scale the joint step to
-the joint speed limits, clamp to the joint limits) to a batch of arms with a
-pluggable IK solver: `NumpyIK` (batched damped least squares) or
-`PyBulletIK` (one `calculateInverseKinematics` call per arm, everything else
-batched). This module knows nothing of policies, trials or logs, and must
-not import pybullet at module level.
+rounded to float32. `ArmBatch` is the one home of the control-step rule
+(aim at most `MAX_TIP_STEP`, turn the tool target toward straight down at
+most `max_turn_rate * dt`, IK, scale the joint step to the joint speed
+limits, clamp to the joint limits); `MicoScene.move_tip_to` runs it as a
+batch of one. The IK is pluggable: `NumpyIK` (damped least squares, compiled)
+or `PyBulletIK` (one `calculateInverseKinematics` call per arm, everything
+else batched). This module knows nothing of policies, trials or logs, and
+must not import pybullet (nor numba) at module level.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from functools import lru_cache
 from typing import Any, Protocol
 
 import numpy as np
@@ -31,7 +32,7 @@ from sbc_cli.scene.urdf import JOINT_LOWER, JOINT_SPEED, JOINT_UPPER, chain_orig
 
 __all__ = ["Chain", "IKSolver", "NumpyIK", "PyBulletIK", "ArmBatch", "TOOL_DOWN",
            "MAX_TIP_STEP", "IK_DAMPING", "IK_ITERATIONS", "IK_RESIDUAL", "IK_MAX_ANGLE",
-           "rot_to_quat", "quat_to_rot", "rotvec"]
+           "rot_to_quat", "quat_to_rot", "rotvec", "chain_for"]
 
 Arr = NDArray[np.float64]
 
@@ -87,38 +88,6 @@ def _rpy(rpy: Sequence[float]) -> Arr:
                      [-sp, cp * sr, cp * cr]])
 
 
-def _mul(a: Arr, b: Arr) -> Arr:
-    """Batched 3x3 products a @ b, both (B, 3, 3).
-
-    Stacked matmul multiplies matrix by matrix, so each product's bits do not
-    depend on the batch; a (B, 3, 3) @ (3, 3) product is not (numpy may fold
-    it into one large product), so constants are tiled first (`_tile`).
-    """
-    return np.matmul(a, b)
-
-
-def _apply(r: Arr, v: Arr) -> Arr:
-    """Batched r @ v for r (B, 3, 3) and v (B, 3)."""
-    return np.matmul(r, v[:, :, None])[:, :, 0]
-
-
-_TILES: dict[tuple[bytes, tuple[int, ...]], Arr] = {}
-
-
-def _tile(m: Arr, n: int) -> Arr:
-    """n contiguous copies of a constant array (cached, grown as needed)."""
-    key = (m.tobytes(), m.shape)
-    big = _TILES.get(key)
-    if big is None or len(big) < n:
-        big = _TILES[key] = np.ascontiguousarray(np.broadcast_to(m, (max(n, 256), *m.shape)))
-    return big[:n]
-
-
-def _cross(a: Arr, b: Arr) -> Arr:
-    return np.stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
-                     a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]], axis=1)
-
-
 def rotvec(r: Arr) -> Arr:
     """Rotation vectors (B, 3) (axis times angle) of rotation matrices (B, 3, 3)."""
     cos = np.clip((r[:, 0, 0] + r[:, 1, 1] + r[:, 2, 2] - 1.0) / 2.0, -1.0, 1.0)
@@ -140,7 +109,7 @@ def _exp(w: Arr) -> Arr:
     kx[:, 0, 1], kx[:, 0, 2], kx[:, 1, 2] = -k[:, 2], k[:, 1], -k[:, 0]
     kx[:, 1, 0], kx[:, 2, 0], kx[:, 2, 1] = k[:, 2], -k[:, 1], k[:, 0]
     s, c = np.sin(angle)[:, None, None], (1.0 - np.cos(angle))[:, None, None]
-    return np.eye(3)[None] + s * kx + c * _mul(kx, kx)
+    return np.eye(3)[None] + s * kx + c * np.matmul(kx, kx)
 
 
 def quat_to_rot(q: Arr) -> Arr:
@@ -185,6 +154,13 @@ def rot_to_quat(r: Arr) -> Arr:
     return out
 
 
+def _kernels() -> Any:
+    """The compiled loops (imported on first use: numba costs a few tenths of a second)."""
+    from sbc_cli.scene import kernels
+
+    return kernels
+
+
 class Chain:
     """The MICO chain with its screwdriver: six revolute z joints, then fixed offsets."""
 
@@ -194,114 +170,69 @@ class Chain:
         self._ro = np.array([np.asarray(r, dtype=float) for _, r in origins[:6]])
         # The fixed end-effector and tool-tip offsets fold into one transform.
         (p_ee, r_ee), (p_tip, r_tip) = ((np.asarray(p), np.asarray(r)) for p, r in origins[6:])
-        self._tip_p = p_ee + r_ee @ p_tip
-        self._tip_r = r_ee @ r_tip
+        self._tip_p = np.ascontiguousarray(p_ee + r_ee @ p_tip, dtype=float)
+        self._tip_r = np.ascontiguousarray(r_ee @ r_tip, dtype=float)
 
     @classmethod
     def from_urdf(cls, tool_length: float) -> Chain:
         """The chain from the URDF text's values (`chain_origins`)."""
         return cls([(np.array(xyz), _rpy(rpy)) for xyz, rpy in chain_origins(tool_length)])
 
+    @property
+    def constants(self) -> tuple[Arr, Arr, Arr, Arr]:
+        """The kernels' view of the chain: joint origins (6, 3), (6, 3, 3), tip offset."""
+        return self._po, self._ro, self._tip_p, self._tip_r
+
     def forward(self, q: Arr, jacobian: bool = False) -> tuple[Arr, Arr, Arr | None]:
         """Tool-tip position (B, 3), orientation (B, 3, 3) and optionally the Jacobian (B, 6, 6).
 
         The Jacobian's rows are the tip's linear then angular velocity per joint rate.
         """
+        q = np.ascontiguousarray(q, dtype=float).reshape(-1, 6)
         n = len(q)
-        c, s = np.cos(q), np.sin(q)
-        rz = np.zeros((n, 6, 3, 3))
-        rz[:, :, 0, 0], rz[:, :, 0, 1], rz[:, :, 1, 0], rz[:, :, 1, 1] = c, -s, s, c
-        rz[:, :, 2, 2] = 1.0
-        # each joint's origin rotation and joint rotation in one matrix per joint
-        m = np.matmul(_tile(self._ro, n), rz)
-        po = _tile(self._po, n)
-        points, axes = np.empty((n, 6, 3)), np.empty((n, 6, 3))
-        p, r = po[:, 0], m[:, 0]
-        points[:, 0], axes[:, 0] = p, r[:, :, 2]
-        for j in range(1, 6):
-            p = p + _apply(r, po[:, j])
-            r = _mul(r, m[:, j])
-            points[:, j], axes[:, j] = p, r[:, :, 2]
-        tip = p + _apply(r, _tile(self._tip_p, n))
-        rot = _mul(r, _tile(self._tip_r, n))
-        if not jacobian:
-            return tip, rot, None
-        v = tip[:, None, :] - points
-        jac = np.empty((n, 6, 6))
-        jac[:, 0] = axes[:, :, 1] * v[:, :, 2] - axes[:, :, 2] * v[:, :, 1]
-        jac[:, 1] = axes[:, :, 2] * v[:, :, 0] - axes[:, :, 0] * v[:, :, 2]
-        jac[:, 2] = axes[:, :, 0] * v[:, :, 1] - axes[:, :, 1] * v[:, :, 0]
-        jac[:, 3:] = axes.transpose(0, 2, 1)
-        return tip, rot, jac
+        tip, rot = np.empty((n, 3)), np.empty((n, 3, 3))
+        jac = np.empty((n if jacobian else 1, 6, 6))
+        _kernels().fk_batch(q, *self.constants, tip, rot, jac, jacobian)
+        return tip, rot, (jac if jacobian else None)
 
 
-FK = tuple[Arr, Arr, Arr]
-"""Tip positions (B, 3), orientations (B, 3, 3) and Jacobians (B, 6, 6) at some q."""
-
-
-def forward_jacobian(chain: Chain, q: Arr) -> FK:
-    """`chain.forward(q, jacobian=True)` with the Jacobian's type made definite."""
-    tip, rot, jac = chain.forward(q, jacobian=True)
-    assert jac is not None
-    return tip, rot, jac
+@lru_cache(maxsize=8)
+def chain_for(tool_length: float) -> Chain:
+    """The chain of a tool length, built once per process (read-only by its users)."""
+    return Chain.from_urdf(tool_length)
 
 
 class IKSolver(Protocol):
-    """Joint angles that put the tip at `aim` with orientation `rot`, from `q`.
+    """Joint angles (A, 6) that put the tips at `aim` (A, 3) with orientations `rot` (A, 3, 3),
+    from `q` (A, 6)."""
 
-    `solve` returns the solution and, when the solver evaluated it, the FK at
-    the solution with a mask of the rows where it is current (else None).
-    `start`, when given, is the FK at `q` (saves the first evaluation).
-    """
-
-    uses_fk: bool
-
-    def solve(self, q: Arr, aim: Arr, rot: Arr, start: FK | None = None
-              ) -> tuple[Arr, tuple[FK, NDArray[np.bool_]] | None]: ...
+    def solve(self, q: Arr, aim: Arr, rot: Arr) -> Arr: ...
 
 
 class NumpyIK:
-    """Batched damped-least-squares IK on the numpy chain."""
+    """Damped least squares on the chain (the kernels' `_ik`), the settings above.
 
-    uses_fk = True
+    `ArmBatch` runs it fused with the rest of the step rule (`kernels.move_batch`);
+    `solve` runs it alone.
+    """
 
     def __init__(self, chain: Chain, iterations: int = IK_ITERATIONS):
         self.chain = chain
         self.iterations = iterations
 
-    def solve(self, q: Arr, aim: Arr, rot: Arr, start: FK | None = None
-              ) -> tuple[Arr, tuple[FK, NDArray[np.bool_]] | None]:
-        q = q.copy()
-        if start is None:
-            tip_s, rot_s, jac_s = forward_jacobian(self.chain, q)
-        else:
-            tip_s, rot_s, jac_s = (a.copy() for a in start)
-        todo = np.arange(len(q))
-        for it in range(self.iterations):
-            if it:
-                tip_s[todo], rot_s[todo], jac_s[todo] = forward_jacobian(self.chain, q[todo])
-            pos_err = aim[todo] - tip_s[todo]
-            todo = todo[(pos_err ** 2).sum(axis=1) >= IK_RESIDUAL ** 2]
-            if not len(todo):
-                break
-            jac = jac_s[todo]
-            turn = rotvec(_mul(rot[todo], rot_s[todo].transpose(0, 2, 1)))
-            err = np.concatenate([aim[todo] - tip_s[todo], turn], axis=1)
-            jt = jac.transpose(0, 2, 1)
-            a = np.matmul(jt, jac) + IK_DAMPING * np.eye(6)[None]
-            dq = np.linalg.solve(a, np.matmul(jt, err[:, :, None]))[:, :, 0]
-            biggest = np.abs(dq).max(axis=1)
-            dq = dq * np.where(biggest > IK_MAX_ANGLE, IK_MAX_ANGLE / biggest, 1.0)[:, None]
-            q[todo] = q[todo] + dq
-        fresh = np.ones(len(q), dtype=bool)
-        fresh[todo] = False  # updated by the last iteration, not evaluated since
-        return q, ((tip_s, rot_s, jac_s), fresh)
+    def solve(self, q: Arr, aim: Arr, rot: Arr) -> Arr:
+        q = np.ascontiguousarray(q, dtype=float)
+        tip, cur, jac = self.chain.forward(q, jacobian=True)
+        assert jac is not None
+        sol = np.empty_like(q)
+        _kernels().ik_batch(q, tip, cur, jac, np.ascontiguousarray(aim, dtype=float),
+                            np.ascontiguousarray(rot, dtype=float), *self.chain.constants,
+                            IK_DAMPING, self.iterations, IK_RESIDUAL, IK_MAX_ANGLE, sol)
+        return sol
 
 
 class PyBulletIK:
     """One `calculateInverseKinematics` call per arm on a `MicoScene`'s robot."""
-
-    uses_fk = False
 
     def __init__(self, scene: Any):
         from sbc_cli.scene.bullet import pb
@@ -309,18 +240,22 @@ class PyBulletIK:
         self._pb = pb
         self._scene = scene
 
-    def solve(self, q: Arr, aim: Arr, rot: Arr, start: FK | None = None
-              ) -> tuple[Arr, tuple[FK, NDArray[np.bool_]] | None]:
+    def solve(self, q: Arr, aim: Arr, rot: Arr) -> Arr:
         pb, scene = self._pb, self._scene
         quats = rot_to_quat(rot).tolist()
         robot, link, kwargs = scene.robot, scene.tip_link, scene._ik_kwargs
         ik = pb.calculateInverseKinematics
         return np.array([ik(robot, link, a, o, currentPositions=c, **kwargs)
-                         for a, o, c in zip(aim.tolist(), quats, q.tolist(), strict=True)]), None
+                         for a, o, c in zip(aim.tolist(), quats, q.tolist(), strict=True)],
+                        dtype=float).reshape(len(q), 6)
 
 
 class ArmBatch:
-    """Many MICO arms stepped by `MicoScene.move_tip_to`'s rule, in numpy.
+    """Many MICO arms stepped by the control-step rule (the one home of that rule).
+
+    State per arm: joint angles `q` (n, 6) and the FK there, `tip` (n, 3),
+    `rot` (n, 3, 3), `jac` (n, 6, 6). `MicoScene.move_tip_to` is a batch of one
+    (in dynamic mode it sets the state to the measured pose before each step).
 
     Args:
         chain: the kinematics.
@@ -335,61 +270,54 @@ class ArmBatch:
                  max_turn_rate: float):
         self.chain, self.ik = chain, ik
         self.home_q = np.asarray(home_q, dtype=float)
-        self._step_limit = np.array(JOINT_SPEED) * dt
-        self._lower, self._upper = np.array(JOINT_LOWER), np.array(JOINT_UPPER)
+        self._step_limit = np.array(JOINT_SPEED, dtype=float) * dt
+        self._lower = np.array(JOINT_LOWER, dtype=float)
+        self._upper = np.array(JOINT_UPPER, dtype=float)
         self._max_turn = float(max_turn_rate) * dt
         home_tip, home_rot, home_jac = chain.forward(self.home_q[None], jacobian=True)
         assert home_jac is not None
         self.home_tip = home_tip[0]
-        self._home_rot = home_rot[0]
-        self._home_jac = home_jac[0]
-        self.tool_rot = _tool_down(home_rot[0])
+        self._home = (home_tip[0], home_rot[0], home_jac[0])
+        self.tool_rot = np.ascontiguousarray(_tool_down(home_rot[0]))
         self.home(n)
 
     def home(self, n: int) -> Arr:
         """All arms at the home pose; their tips (n, 3)."""
+        tip, rot, jac = self._home
         self.q = np.repeat(self.home_q[None], n, axis=0)
-        self.tip = np.repeat(self.home_tip[None], n, axis=0)
-        self.rot = np.repeat(self._home_rot[None], n, axis=0)
-        self.jac = (np.repeat(self._home_jac[None], n, axis=0) if self.ik.uses_fk else None)
+        self.tip = np.repeat(tip[None], n, axis=0)
+        self.rot = np.repeat(rot[None], n, axis=0)
+        self.jac = np.repeat(jac[None], n, axis=0)
         return self.tip.copy()
 
     def joints(self, idx: NDArray[np.int64]) -> Arr:
         """Joint angles (A, 6) of arms `idx`."""
         return self.q[idx].copy()
 
+    def targets(self, idx: NDArray[np.int64], target: Arr) -> tuple[Arr, Arr]:
+        """The rule's aims (A, 3) and orientation targets (A, 3, 3) of arms `idx`."""
+        idx = np.ascontiguousarray(idx, dtype=np.int64)
+        aim, orient = np.empty((len(idx), 3)), np.empty((len(idx), 3, 3))
+        _kernels().targets_batch(idx, self.tip, self.rot, np.ascontiguousarray(target, dtype=float),
+                                 self.tool_rot, MAX_TIP_STEP, self._max_turn, aim, orient)
+        return aim, orient
+
     def move(self, idx: NDArray[np.int64], target: Arr) -> Arr:
         """One control step of arms `idx` toward tip positions `target` (A, 3); new tips."""
-        q, tip, cur = self.q[idx], self.tip[idx], self.rot[idx]
-        delta = target - tip
-        dist = np.sqrt((delta * delta).sum(axis=1))
-        scale = np.where(dist > MAX_TIP_STEP, MAX_TIP_STEP / np.where(dist > 0, dist, 1.0), 1.0)
-        aim = tip + scale[:, None] * delta
-        w = rotvec(_mul(_tile(self.tool_rot, len(cur)), cur.transpose(0, 2, 1)))
-        angle = np.sqrt((w * w).sum(axis=1))
-        frac = np.where(angle > self._max_turn, self._max_turn / np.where(angle > 0, angle, 1.0),
-                        1.0)
-        orient = np.where((angle > self._max_turn)[:, None, None],
-                          _mul(_exp(w * frac[:, None]), cur), self.tool_rot)
-        start = (tip, cur, self.jac[idx]) if self.jac is not None else None
-        sol, fk = self.ik.solve(q, aim, orient, start)
-        step = sol - q
-        ratio = np.max(np.abs(step) / self._step_limit, axis=1)
-        inside = (ratio <= 1.0) & np.all((sol >= self._lower) & (sol <= self._upper), axis=1)
-        q_new = np.where(inside[:, None], sol, np.clip(q + step / np.maximum(ratio, 1.0)[:, None],
-                                                        self._lower, self._upper))
-        if fk is None:
-            new_tip, new_rot, _ = self.chain.forward(q_new)
+        k = _kernels()
+        idx = np.ascontiguousarray(idx, dtype=np.int64)
+        target = np.ascontiguousarray(target, dtype=float).reshape(len(idx), 3)
+        state = (self.q, self.tip, self.rot, self.jac)
+        limits = (self._step_limit, self._lower, self._upper)
+        if isinstance(self.ik, NumpyIK):
+            k.move_batch(idx, target, *state, self.tool_rot, MAX_TIP_STEP, self._max_turn,
+                         *self.chain.constants, IK_DAMPING, self.ik.iterations, IK_RESIDUAL,
+                         IK_MAX_ANGLE, *limits)
         else:
-            (new_tip, new_rot, new_jac), fresh = fk
-            redo = np.flatnonzero(~(inside & fresh))
-            if len(redo):
-                t, r, j = forward_jacobian(self.chain, q_new[redo])
-                new_tip[redo], new_rot[redo], new_jac[redo] = t, r, j
-            assert self.jac is not None
-            self.jac[idx] = new_jac
-        self.q[idx], self.tip[idx], self.rot[idx] = q_new, new_tip, new_rot
-        return new_tip.copy()
+            aim, orient = self.targets(idx, target)
+            sol = np.ascontiguousarray(self.ik.solve(self.q[idx], aim, orient), dtype=float)
+            k.limit_batch(idx, sol, *state, *self.chain.constants, *limits)
+        return self.tip[idx]
 
 
 def _tool_down(rot: Arr) -> Arr:

@@ -28,12 +28,16 @@ from sbc_cli.scene.kinematics import (
     IK_RESIDUAL,
     MAX_TIP_STEP,
     TOOL_DOWN,
+    ArmBatch,
+    PyBulletIK,
+    chain_for,
+    quat_to_rot,
+    rot_to_quat,
 )
 from sbc_cli.scene.urdf import (
     EE_LINK,
     JOINT_EFFORT,
     JOINT_LOWER,
-    JOINT_SPEED,
     JOINT_UPPER,
     LINK_NAMES,
     TIP_LINK,
@@ -57,6 +61,7 @@ _PEDESTAL_MARGIN = 0.04
 # kinova-ros home (87 deg from down), where 0.2 rad/s kept the tip within
 # 0.6 mm of its commands while the tool turned and faster turns made it stray.
 MAX_TURN_RATE = 0.2
+_ONE = np.zeros(1, dtype=np.int64)  # the one arm of `_arm`
 # Our choice: the camera of Fig. 7a, looking at the arm and both rows.
 _CAMERA_DISTANCE = 1.2
 _CAMERA_YAW = 10.0
@@ -88,49 +93,6 @@ def bolt_layout(scene: SceneConfig) -> np.ndarray:
             pos[2] = center[2] + scene.row_heights[row]
             bolts[3 * row + k] = pos
     return bolts
-
-
-def _quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product a*b of xyzw quaternions (rotation b, then a)."""
-    ax, ay, az, aw = a
-    bx, by, bz, bw = b
-    return np.array(
-        [
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-            aw * bw - ax * bx - ay * by - az * bz,
-        ]
-    )
-
-
-def _tool_down_quaternion(quat: np.ndarray, axis: np.ndarray) -> np.ndarray:
-    """`quat` turned by the smallest rotation taking the tool `axis` onto -z world."""
-    cross = np.cross(axis, TOOL_DOWN)
-    s, c = float(np.linalg.norm(cross)), float(np.dot(axis, TOOL_DOWN))
-    if s >= 1e-12:
-        k = cross / s
-    elif c < 0:
-        k = np.array([1.0, 0.0, 0.0])  # straight up: any horizontal axis serves
-    else:
-        return np.asarray(quat, dtype=float) / np.linalg.norm(quat)
-    half = math.atan2(s, c) / 2
-    turn = np.array([*(k * math.sin(half)), math.cos(half)])
-    out = _quat_multiply(turn, np.asarray(quat, dtype=float))
-    return out / np.linalg.norm(out)
-
-
-def _toward(q0: np.ndarray, q1: np.ndarray, max_angle: float) -> list[float]:
-    """Quaternion at most `max_angle` (rad) of rotation from q0 toward q1 (slerp)."""
-    d = float(np.dot(q0, q1))
-    if d < 0:
-        q1, d = -q1, -d
-    angle = 2 * math.acos(min(1.0, d))
-    if angle <= max_angle:
-        return q1.tolist()
-    half, t = angle / 2, max_angle / angle
-    out = (math.sin((1 - t) * half) * q0 + math.sin(t * half) * q1) / math.sin(half)
-    return out.tolist()
 
 
 class MicoScene:
@@ -175,8 +137,7 @@ class MicoScene:
         self._upper = np.array(JOINT_UPPER)
         if not (np.all(self.home_q >= self._lower) and np.all(self.home_q <= self._upper)):
             raise ConfigError(f"scene.home_q {scene.home_q} is outside the MICO joint limits")
-        self._step_limit = np.array(JOINT_SPEED) * self.dt
-        self._max_turn = float(max_turn_rate) * self.dt
+        self._max_turn_rate = float(max_turn_rate)
         self._cid = pb.connect(pb.DIRECT)
         # Disconnects on close(), on garbage collection or at interpreter exit.
         self._finalizer = weakref.finalize(self, pb.disconnect, physicsClientId=self._cid)
@@ -226,11 +187,16 @@ class MicoScene:
         self._forces = list(JOINT_EFFORT)
         self._kp = [_POSITION_GAIN] * 6
         self._kd = [_VELOCITY_GAIN] * 6
+        # The control-step rule's one home is `ArmBatch`; this scene is a batch of one
+        # with PyBullet's IK on its own robot.
+        self._arm = ArmBatch(chain_for(self.config.tool_length), self.config.home_q, 1,
+                             PyBulletIK(self),
+                             self.dt, self._max_turn_rate)
         self.home_tip = self.reset_home()
         # Our choice: the screwdriver's roll about its own axis does not matter
         # to the task (and is joint 6 alone), so the target keeps the home
         # pose's roll: the smallest turn from the home direction to straight down.
-        self.tool_quaternion = _tool_down_quaternion(self._tip_quat, self.tip_axis())
+        self.tool_quaternion = rot_to_quat(self._arm.tool_rot[None])[0]
 
     def _add_environment(self) -> None:
         cid = self._cid
@@ -325,7 +291,9 @@ class MicoScene:
                 physicsClientId=self._cid,
             )
         self._q = home.copy()
-        return self._read_tip()
+        self._arm.home(1)
+        tip = self._read_tip()
+        return self._arm.tip[0].copy() if self.mode == "kinematic" else tip
 
     def joint_positions(self) -> np.ndarray:
         """The six joint angles (rad)."""
@@ -349,10 +317,14 @@ class MicoScene:
     def move_tip_to(self, target: np.ndarray) -> np.ndarray:
         """One control step toward a tool-tip position, tool pointing down.
 
-        The step aims at most `MAX_TIP_STEP` toward `target`, the orientation
-        target turns toward straight down by at most `max_turn_rate * dt`, and
-        the IK solution is scaled to the joint speed limits and clamped to the
-        joint limits, so a far target is approached over several steps.
+        The rule of `sbc_cli.scene.kinematics.ArmBatch` for one arm, with
+        PyBullet's IK: the step aims at most `MAX_TIP_STEP` toward `target`,
+        the orientation target turns toward straight down by at most
+        `max_turn_rate * dt`, and the IK solution is scaled to the joint speed
+        limits and clamped to the joint limits, so a far target is approached
+        over several steps. In kinematic mode the returned tip is the chain's
+        double-precision FK; in dynamic mode the rule starts from the measured
+        pose and the tip is read back after the physics substeps.
 
         Args:
             target: Desired tool-tip position (3,) in the base frame.
@@ -361,46 +333,32 @@ class MicoScene:
             The tool-tip position (3,) after the step.
         """
         cid = self._cid
-        q = self._q if self.mode == "kinematic" else self.joint_positions()
-        tip = self._tip
-        dx, dy, dz = float(target[0]) - tip[0], float(target[1]) - tip[1], float(target[2]) - tip[2]
-        dist = math.sqrt(dx * dx + dy * dy + dz * dz)
-        scale = MAX_TIP_STEP / dist if dist > MAX_TIP_STEP else 1.0
-        aim = [tip[0] + scale * dx, tip[1] + scale * dy, tip[2] + scale * dz]
-        orientation = _toward(self._tip_quat, self.tool_quaternion, self._max_turn)
-        sol = pb.calculateInverseKinematics(
-            self.robot,
-            self.tip_link,
-            aim,
-            orientation,
-            currentPositions=q.tolist(),
-            **self._ik_kwargs,
-        )
-        step = np.asarray(sol) - q
-        ratio = float(np.max(np.abs(step) / self._step_limit))
-        # Scale the whole step rather than clip joint by joint, so a saturated
-        # step still heads for the IK solution.
-        if ratio > 1.0:
-            step /= ratio
-        q_new = np.clip(q + step, self._lower, self._upper)
+        arm = self._arm
+        if self.mode == "dynamic":  # the rule starts from the measured pose
+            state = pb.getLinkState(self.robot, self.tip_link, computeForwardKinematics=True,
+                                    physicsClientId=cid)
+            arm.q[0], arm.tip[0] = self.joint_positions(), state[0]
+            arm.rot[0] = quat_to_rot(np.array([state[1]]))[0]
+        tip = arm.move(_ONE, np.asarray(target, dtype=float).reshape(1, 3))[0]
+        q_new = arm.q[0].copy()
         if self.mode == "kinematic":
             pb.resetJointStatesMultiDof(
                 self.robot, self._joints, [[v] for v in q_new.tolist()], physicsClientId=cid
             )
             self._q = q_new
-        else:
-            pb.setJointMotorControlArray(
-                self.robot,
-                self._joints,
-                pb.POSITION_CONTROL,
-                targetPositions=q_new.tolist(),
-                forces=self._forces,
-                positionGains=self._kp,
-                velocityGains=self._kd,
-                physicsClientId=cid,
-            )
-            for _ in range(self.substeps):
-                pb.stepSimulation(physicsClientId=cid)
+            return tip
+        pb.setJointMotorControlArray(
+            self.robot,
+            self._joints,
+            pb.POSITION_CONTROL,
+            targetPositions=q_new.tolist(),
+            forces=self._forces,
+            positionGains=self._kp,
+            velocityGains=self._kd,
+            physicsClientId=cid,
+        )
+        for _ in range(self.substeps):
+            pb.stepSimulation(physicsClientId=cid)
         return self._read_tip()
 
     def reach(

@@ -162,6 +162,9 @@ class Engine:
         self.true = np.array([p.true for p in plans], dtype=float).reshape(n, 3)
         self.true_id = np.array([p.bolt for p in plans], dtype=np.int64)
         self.perceived = [np.asarray(p.perceived, dtype=float) for p in plans]
+        # one (n, bolts, 3) array when every plan has the same bolts' count (the sweep's)
+        shapes = {p.shape for p in self.perceived}
+        self._perceived = (np.stack(self.perceived) if len(shapes) == 1 and n else None)
         self.wrong = np.array([-1 if p.wrong_id is None else p.wrong_id for p in plans],
                               dtype=np.int64)
         self.tau = np.array([p.tau for p in plans], dtype=float)
@@ -177,6 +180,8 @@ class Engine:
         self._group_spec = {g: self.specs[int(np.flatnonzero(self.group == g)[0])]
                             for g in range(len(keys))}
         self.intents = [s.intent for s in self.specs]
+        self._any_intent = any(i is not None for i in self.intents)
+        self._groups: tuple[IntArr, list[tuple[Any, IntArr, Estimates]]] | None = None
         for s, p in zip(self.specs, plans, strict=True):
             if s.intent is not None:
                 s.intent.start(p)
@@ -197,16 +202,19 @@ class Engine:
     def _nominal(self, t: float, idx: IntArr) -> IntArr:
         injected = np.where((self.wrong[idx] >= 0) & (t < self.tau[idx]), self.wrong[idx],
                             self.true_id[idx])
-        for r, k in enumerate(idx):
-            source = self.intents[k]
-            if source is not None:
-                injected[r] = source.nominal(t, self.tip[k])
+        if self._any_intent:
+            for r, k in enumerate(idx):
+                source = self.intents[k]
+                if source is not None:
+                    injected[r] = source.nominal(t, self.tip[k])
         return injected
 
-    def _alpha(self, d: Arr, idx: IntArr) -> Arr:
-        alpha = np.empty(len(idx))
+    def _policy_groups(self, idx: IntArr) -> list[tuple[Any, IntArr, Estimates]]:
+        """(spec, rows of idx, estimates) per policy call; kept while the running set stays."""
+        if self._groups is not None and self._groups[0] is idx:
+            return self._groups[1]
         groups = self.group[idx]
-        model = self.config.model
+        out = []
         for g in np.unique(groups):
             rows = np.flatnonzero(groups == g)
             spec = self._group_spec[int(g)]
@@ -214,6 +222,14 @@ class Engine:
             if takes_array_estimates(spec.policy):
                 est = Estimates(sigma_n=self.sigma_n[idx[rows]],  # type: ignore[arg-type]
                                 sigma_a=self.sigma_a[idx[rows]])  # type: ignore[arg-type]
+            out.append((spec, rows, est))
+        self._groups = (idx, out)
+        return out
+
+    def _alpha(self, d: Arr, idx: IntArr) -> Arr:
+        alpha = np.empty(len(idx))
+        model = self.config.model
+        for spec, rows, est in self._policy_groups(idx):
             alpha[rows] = evaluate_policy(spec.policy, d[rows], est, model, spec.policy_name)
         return alpha
 
@@ -235,8 +251,11 @@ class Engine:
         t = self.i * dt
         tip = self.tip[idx]
         nid = self._nominal(t, idx)
-        npos = np.array([self.perceived[k][j] for k, j in zip(idx, nid, strict=True)],
-                        dtype=float).reshape(len(idx), 3)
+        if self._perceived is not None:
+            npos = self._perceived[idx, nid]
+        else:
+            npos = np.array([self.perceived[k][j] for k, j in zip(idx, nid, strict=True)],
+                            dtype=float).reshape(len(idx), 3)
         true = self.true[idx]
         model, speed = cfg.model, cfg.human.speed
         if human is None:
@@ -265,7 +284,8 @@ class Engine:
             self.tip[moving] = self.kin.move(moving, aim)
             self._track_idx.append(moving)
             self._track_err.append(np.sqrt(((self.tip[moving] - aim) ** 2).sum(axis=1)))
-        self.running = idx[go]
+        if not go.all():  # the same array while no approach ends (keeps `_policy_groups`)
+            self.running = idx[go]
         self.i += 1
         return rec
 

@@ -27,7 +27,7 @@ from sbc_cli.errors import ConfigError
 from sbc_cli.logs.writer import SessionLogWriter, session_metadata
 from sbc_cli.metrics.compute import approach_summary
 from sbc_cli.model.policies import resolve_policy
-from sbc_cli.scene.kinematics import Chain
+from sbc_cli.scene.kinematics import chain_for
 from sbc_cli.sim.approach import InjectedIntent, IntentSource
 from sbc_cli.sim.calibration import Calibration
 from sbc_cli.sim.design import STREAM_SET, Condition, draw_set, stream
@@ -372,16 +372,6 @@ def _write_foxglove_steps(log: SessionLogWriter, k: int, ns: list[int], cols: li
         log.transforms(stamp, joints[j])
 
 
-_CHAINS: dict[float, Chain] = {}
-
-
-def _chain(tool_length: float) -> Chain:
-    chain = _CHAINS.get(tool_length)
-    if chain is None:
-        chain = _CHAINS[tool_length] = Chain.from_urdf(tool_length)
-    return chain
-
-
 # Arms per worker process, reused across batches (building a scene costs ~ms).
 _DYNAMIC: dict[tuple[str, str], list[Any]] = {}
 
@@ -400,7 +390,7 @@ def kinematics_for(config: Config, n: int) -> Kinematics:
                                   substeps=config.trial.dynamic_substeps,
                                   max_turn_rate=scene.max_turn_rate))
         return MoverKinematics(pool[:n])
-    chain = _chain(scene.tool_length)
+    chain = chain_for(scene.tool_length)
     ik: Any = (NumpyIK(chain) if config.engine.kinematics == "numpy"
                else PyBulletIK(scene_for(config)))
     return ArmBatch(chain, scene.home_q, n, ik, config.dt, scene.max_turn_rate)
