@@ -35,6 +35,8 @@ def _register() -> None:
     from sbc_cli.cli.simulate import simulate_command
 
     main.add_command(simulate_command)
+    from sbc_cli.cli.merge import merge_command
+    main.add_command(merge_command)
     from sbc_cli.cli.metrics import metrics_command
     main.add_command(metrics_command)
     from sbc_cli.cli.compare import compare_command

@@ -134,6 +134,8 @@ class DaskExecutor:
         except (OSError, ValueError, TypeError) as e:
             raise ConfigError(f"--scheduler {scheduler}: cannot connect to a Dask scheduler "
                               f"({e})") from None
+        workers = self.client.scheduler_info().get("workers", {})
+        self.jobs = max(1, sum(int(w.get("nthreads", 1)) for w in workers.values()))
 
     def map_unordered(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
         from distributed import as_completed
