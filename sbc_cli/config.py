@@ -290,13 +290,17 @@ class InputsConfig:
     max_file_bytes: int = 1 << 34
     # Largest metadata record (bytes; sbc's, with the config, is ~10 kB).
     max_metadata_bytes: int = 1 << 24
+    # Most control steps in one log (our choice: 2 million, 280 times a trial
+    # of six approaches that all run into the 60 s time limit at 20 Hz; about
+    # 0.5 GB while it is read).
+    max_steps: int = 2_000_000
 
     def validate(self) -> None:
         """Every bound must be positive; raises ConfigError."""
         if not 0 <= self.alpha_tol < 1:
             raise ConfigError(f"inputs.alpha_tol must be in [0, 1), got {self.alpha_tol}")
         for name in ("max_record_bytes", "max_chunk_bytes", "max_file_bytes",
-                     "max_metadata_bytes"):
+                     "max_metadata_bytes", "max_steps"):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"inputs.{name} must be > 0")
 

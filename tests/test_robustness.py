@@ -138,6 +138,8 @@ SCHEMA_CASES: dict[str, tuple[dict, str]] = {
                          "true_id"),
     "session_twice": ({"meta": lambda r: r + [r[0]]}, "two 'sbc.session'"),
     "start_twice": ({"msg": _start_twice}, "starts"),
+    "empty_approach": ({"msg": lambda t, d: None if t == STEP_TOPIC and b'"approach":1' in d
+                        else d}, "neither steps nor a summary"),
     "no_end": ({"msg": lambda t, d: None if t == APPROACH_TOPIC and b'"end"' in d
                 and b'"approach":1' in d else d}, "never ends"),
 }
@@ -222,3 +224,15 @@ def test_hostile_strings_stay_on_one_line(good: Path, tmp_path: Path):
     html = (tmp_path / "r.html").read_text(encoding="utf-8")
     assert "<b>x</b>" not in html
     json.dumps(html)  # valid text
+
+
+def test_a_log_with_more_steps_than_the_bound_is_refused(good: Path):
+    import dataclasses
+
+    from sbc_cli.metrics.compute import compute_metrics
+
+    cfg = Config()
+    small = dataclasses.replace(cfg, inputs=dataclasses.replace(cfg.inputs, max_steps=5))
+    res = compute_metrics([good], small)
+    assert len(res.approaches) == 0 and "inputs.max_steps" in res.skipped[0][1]
+    assert len(compute_metrics([good], cfg).approaches) == 2

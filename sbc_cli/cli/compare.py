@@ -22,6 +22,7 @@ from sbc_cli.cli.common import (
     fail,
     force_option,
     handle_errors,
+    one_line,
     warn,
     warn_incomplete,
     warn_skipped,
@@ -79,7 +80,7 @@ def _cell(v: Any, spec: str) -> str:
         return "-"
     if isinstance(v, float):
         return "-" if v != v else format(v, spec)
-    return str(v) if str(v) != "" else "''"
+    return one_line(str(v)) if str(v) != "" else "''"
 
 
 def _text_table(df: pd.DataFrame, specs: dict[str, str]) -> str:

@@ -19,6 +19,7 @@ from sbc_cli.cli.common import (
     fail,
     force_option,
     handle_errors,
+    one_line,
     warn,
     warn_incomplete,
     warn_skipped,
@@ -69,7 +70,7 @@ def summary_text(result: MetricsResult, out: Path, steps_out: Path | None, rows:
         lines.append(f"  {'policy':<14}{'approaches':>11}{'success':>9}{'time_s':>8}"
                      f"{'helpful':>9}{'friendly':>9}")
         for p, b in s["by_policy"].items():
-            lines.append(f"  {p or '(none)':<14}{b['approaches']:>11}"
+            lines.append(f"  {one_line(p) or '(none)':<14}{b['approaches']:>11}"
                          f"{_fmt(b['success_rate'], '.2f'):>9}"
                          f"{_fmt(b['mean_completion_time'], '.2f'):>8}"
                          f"{_fmt(b['mean_helpfulness']):>9}{_fmt(b['mean_friendliness']):>9}")

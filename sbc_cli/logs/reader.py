@@ -252,10 +252,12 @@ def _check_session_record(src: McapSource) -> dict[str, str]:
     return meta
 
 
-def read_sbc_session(src: McapSource, alpha_tol: float = 1e-6) -> Session:
+def read_sbc_session(src: McapSource, alpha_tol: float = 1e-6,
+                     max_steps: int = 2_000_000) -> Session:
     """Read an opened sbc log (`sbc.session` metadata, `/sbc/step`, `/sbc/approach`).
 
     Every value is checked (`sbc_cli.logs.validate`); the first problem is raised.
+    A log of more than `max_steps` steps is refused while it is read.
     """
     meta = _check_session_record(src)
     rows: list[tuple[Any, ...]] = []
@@ -279,6 +281,8 @@ def read_sbc_session(src: McapSource, alpha_tol: float = 1e-6) -> Session:
                 why = bad_step_bytes(message.data)
                 if why is not None:
                     raise src.fail(f"{STEP_TOPIC} record {len(rows)}: {why}")
+                if len(rows) >= max_steps:
+                    raise src.fail(f"more than {max_steps} steps (inputs.max_steps)")
                 d = loads(message.data)
                 tip, x, y, m, tr, nom = d["tip"], d["x"], d["y"], d["m"], d["true"], d["nominal"]
                 if current >= 0 and d.get("approach", approaches[current].index) \
@@ -301,6 +305,12 @@ def read_sbc_session(src: McapSource, alpha_tol: float = 1e-6) -> Session:
     if current >= 0:
         raise src.fail(f"approach {approaches[current].index} starts but never ends (a "
                        "truncated or damaged log)")
+    counts = np.bincount(np.asarray([k for k in segment if k >= 0], dtype=np.int64),
+                         minlength=len(approaches))
+    for k, a in enumerate(approaches):
+        if counts[k] == 0 and a.summary is None:
+            raise src.fail(f"{APPROACH_TOPIC}: approach {a.index} has neither steps nor a "
+                           "summary of its measures")
     if not rows and not (approaches and all(a.summary for a in approaches)):
         raise src.fail(f"no messages on {STEP_TOPIC}")
     arr = _step_array(src, rows, np.asarray(segment, dtype=np.int64), alpha_tol)
@@ -379,14 +389,14 @@ def _diagnose(topic: str, d: Any, e: Exception) -> str:
 
 
 def read_session(path: str | Path, alpha_tol: float = 1e-6,
-                 limits: Limits | None = None) -> Session:
+                 limits: Limits | None = None, max_steps: int = 2_000_000) -> Session:
     """Read one sbc log file, every value checked.
 
     Raises:
         LogReadError: (a LogError) naming the file and the problem.
     """
     with open_mcap(path, limits=limits) as src:
-        return read_sbc_session(src, alpha_tol)
+        return read_sbc_session(src, alpha_tol, max_steps)
 
 
 def segment_steps(segment: NDArray[np.int64], true: Array, has_events: bool,

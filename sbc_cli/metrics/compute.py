@@ -121,7 +121,7 @@ def load_session(path: str | Path, mapping: Mapping | None = None,
                     cfg.max_metadata_bytes)
     with open_mcap(path, limits=limits) as src:
         if SESSION_METADATA in src.metadata or mapping is None:
-            return read_sbc_session(src, cfg.alpha_tol)
+            return read_sbc_session(src, cfg.alpha_tol, cfg.max_steps)
         session = mapping.read(src)
     seg = segment_steps(session.segment, session.true, session.has_events,
                         session.target_change_tol)

@@ -240,24 +240,38 @@ def duplicate_sources(table: pd.DataFrame) -> list[tuple[str, str]]:
     Two sources are the same trial when their rows match on every column but
     `source`: text, integer and boolean columns exactly, numbers to a relative
     1e-8 (so a CSV or JSON round trip, which rounds, still matches): the same
-    session metadata and the same content.
+    session metadata and the same content. Sources are first grouped by a hash
+    of their exact columns (vectorised); only sources that share one are
+    compared value by value.
     """
     if "source" not in table.columns or table.empty:
         return []
     cols = [c for c in table.columns if c != "source"]
     floats = [c for c in cols if pd.api.types.is_float_dtype(table[c])]
-    first: dict[tuple[Any, ...], list[tuple[str, np.ndarray]]] = {}
+    exact = [c for c in cols if c not in floats]
+    src = table["source"].astype(str)
+    h = (pd.util.hash_pandas_object(table[exact].astype(str), index=False).to_numpy()
+         if exact else np.zeros(len(table), dtype=np.uint64))
+    keys = pd.DataFrame({"source": src, "lo": (h & 0xFFFFFFFF).astype(np.int64),
+                         "hi": (h >> np.uint64(32)).astype(np.int64)})
+    sig = keys.groupby("source", sort=False).agg(n=("lo", "size"), lo=("lo", "sum"),
+                                                 hi=("hi", "sum"))
+    order = {s: i for i, s in enumerate(pd.unique(src))}
     dups: list[tuple[str, str]] = []
-    for src, rows in table.groupby("source", sort=False):
-        key, values = _source_rows(rows, cols, floats)
-        candidates = first.setdefault(key, [])
-        same = next((name for name, v in candidates
-                     if np.allclose(v, values, rtol=1e-8, atol=1e-10, equal_nan=True)), None)
-        if same is not None:
-            dups.append((str(src), same))
-        else:
-            candidates.append((str(src), values))
-    return dups
+    for _key, group in sig.groupby(["n", "lo", "hi"], sort=False):
+        if len(group) < 2:
+            continue
+        names = sorted(group.index, key=order.__getitem__)
+        kept: list[tuple[str, tuple[Any, ...], np.ndarray]] = []
+        for name in names:
+            key, values = _source_rows(table.loc[src == name], cols, floats)
+            same = next((first for first, k, v in kept if k == key and
+                         np.allclose(v, values, rtol=1e-8, atol=1e-10, equal_nan=True)), None)
+            if same is not None:
+                dups.append((name, same))
+            else:
+                kept.append((name, key, values))
+    return sorted(dups, key=lambda d: order[d[0]])
 
 
 def write_table(df: pd.DataFrame, path: Path, fmt: str) -> Path:
