@@ -314,9 +314,14 @@ class Engine:
         stats = TrackingStats()
         if not self._track_err:
             return stats
-        idx, err = np.concatenate(self._track_idx), np.concatenate(self._track_err)
+        if len(self._track_err) > 1:  # join the steps once, not once per call
+            self._track_idx = [np.concatenate(self._track_idx)]
+            self._track_err = [np.concatenate(self._track_err)]
+        idx, err = self._track_idx[0], self._track_err[0]
         if approaches is not None:
-            err = err[np.isin(idx, np.asarray(approaches, dtype=np.int64))]
+            pick = np.zeros(len(self.specs), dtype=bool)
+            pick[np.asarray(approaches, dtype=np.int64)] = True
+            err = err[pick[idx]]
         stats.add(err)
         return stats
 

@@ -233,6 +233,7 @@ def run_units(units: Sequence[WorkUnit]) -> list[TrialRecord]:
     bolts = np.asarray(scene.bolts, dtype=float)
     specs: list[ApproachSpec] = []
     trials: list[_Trial] = []
+    config_text = (config.to_json(), config.digest())  # the same for every trial
     for unit in units:
         cond = unit.condition
         tau, offset = cond.tau(config), cond.offset(config)
@@ -253,8 +254,8 @@ def run_units(units: Sequence[WorkUnit]) -> list[TrialRecord]:
                 rows.append(len(specs))
                 specs.append(ApproachSpec(plan, policy, est, name, intent))
             trials.append(_Trial(unit, name, rows, _metadata(unit, name, config, draw.Theta,
-                                                              est, tau, offset, bolts),
-                                 draw.plans))
+                                                              est, tau, offset, bolts,
+                                                              config_text), draw.plans))
     foxglove = any(u.foxglove for u in units)
     kin = kinematics_for(config, len(specs))
     recorder = StepRecorder(kin if foxglove else None)
@@ -266,7 +267,7 @@ def run_units(units: Sequence[WorkUnit]) -> list[TrialRecord]:
 
 
 def _metadata(unit: WorkUnit, name: str, config: Config, Theta: float, est: Any, tau: float,
-              offset: float, bolts: np.ndarray) -> dict[str, Any]:
+              offset: float, bolts: np.ndarray, config_text: tuple[str, str]) -> dict[str, Any]:
     cond = unit.condition
     return {
         "source": "sbc simulate", "policy": name, "intent_level": cond.intent_level,
@@ -276,7 +277,7 @@ def _metadata(unit: WorkUnit, name: str, config: Config, Theta: float, est: Any,
         "sigma_a": est.sigma_a, "intent_model": unit.intent_model, "mode": config.trial.mode,
         "engine": config.engine.kinematics if config.trial.mode == "kinematic" else "pybullet",
         "rate_hz": config.trial.rate_hz, "success_radius": config.trial.success_radius,
-        "bolts": bolts.tolist(), "config": config.to_json(), "config_digest": config.digest(),
+        "bolts": bolts.tolist(), "config": config_text[0], "config_digest": config_text[1],
     }
 
 
