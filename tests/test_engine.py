@@ -211,6 +211,34 @@ def test_write_steps_gives_the_bytes_of_write_step(tmp_path):
         w.write_steps(ns[1000:], 0, [c[1000:] for c in cols])
         w.approach_event(ns[-1], {"approach": 0, "event": "end"})
     assert paths[0].read_bytes() == paths[1].read_bytes()
+    # the chunks are finished by sbc's writer (zstd level 1): the same messages, statistics
+    # and indexes as mcap's own chunk code (its default level) writes, every CRC valid
+    from mcap.reader import make_reader
+
+    own = tmp_path / "c.mcap"
+    with SessionLogWriter(own, {"policy": "bell"}) as w:
+        assert w._writer._own_chunks
+        w._writer._own_chunks = False  # mcap's own __finalize_chunk
+        w.approach_event(0, {"approach": 0, "event": "start"})
+        w.write_steps(ns, 0, cols)
+        w.approach_event(ns[-1], {"approach": 0, "event": "end"})
+
+    def content(path):
+        with open(path, "rb") as f:
+            reader = make_reader(f, validate_crcs=True)
+            summary = reader.get_summary()
+            msgs = [(c.topic, m.log_time, m.sequence, m.data) for _, c, m in
+                    reader.iter_messages(log_time_order=False)]
+            stats = summary.statistics
+            chunks = [(c.message_start_time, c.message_end_time, c.uncompressed_size,
+                       c.compression, sorted(c.message_index_offsets)) for c in
+                      summary.chunk_indexes]
+        return msgs, (stats.message_count, stats.chunk_count, dict(stats.channel_message_counts)), \
+            chunks
+
+    ours, theirs = content(paths[1]), content(own)
+    assert ours == theirs and len(ours[2]) >= 2  # several chunks
+    assert paths[1].stat().st_size < own.stat().st_size
 
 
 def test_bulk_float_text_is_repr():

@@ -14,15 +14,17 @@ from __future__ import annotations
 
 import json
 import struct
+import zlib
 from collections.abc import Sequence
 from pathlib import Path
 from types import TracebackType
 from typing import IO, Any
 
 import numpy as np
+import zstandard
 from mcap.opcode import Opcode
-from mcap.records import MessageIndex
-from mcap.writer import CompressionType, Writer
+from mcap.records import Chunk, ChunkIndex, MessageIndex
+from mcap.writer import CompressionType, IndexType, Writer
 
 from sbc_cli import __version__
 from sbc_cli.logs.foxglove import ARM_TOPIC, SCENE_TOPIC, TF_TOPIC, FoxgloveScene, McapChannels
@@ -68,7 +70,8 @@ class SessionLogWriter:
         self.path = Path(path)
         self._file = AtomicFile(self.path, "wb")
         self._stream: IO[bytes] = self._file.stream
-        self._writer = Writer(self._stream, compression=CompressionType.ZSTD, enable_data_crcs=True)
+        self._writer = _Writer(self._stream, compression=CompressionType.ZSTD,
+                               enable_data_crcs=True)
         self._writer.start(profile="", library=f"sbc {__version__}")
         self._writer.add_metadata(SESSION_METADATA, session_metadata(metadata))
         self._step = self._channel(STEP_TOPIC, STEP_SCHEMA)
@@ -180,6 +183,69 @@ class SessionLogWriter:
 _MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, times
 _MESSAGE_OPCODE = 0x05
 _MESSAGE_FIELDS = 22  # channel id, sequence, log time, publish time
+
+
+# Our choice, measured (docs/engine.md): zstd level 1 compresses the step records'
+# 1 MiB chunks to 4.6x in 1.3 us per record; mcap's default (level 3) to 4.0x in 2.7 us.
+_ZSTD_LEVEL = 1
+_CHUNK_STATE = ("_Writer__chunk_builder", "_Writer__statistics", "_Writer__compression",
+                "_Writer__enable_crcs", "_Writer__stream", "_Writer__record_builder",
+                "_Writer__index_types", "_Writer__chunk_indices")
+
+
+class _Writer(Writer):
+    """mcap's Writer with zstd chunks at `_ZSTD_LEVEL` (mcap 1.x has no level option).
+
+    The chunk is finished as `Writer`'s own private `__finalize_chunk` does,
+    record for record, with one compressor of the chosen level; with a mcap
+    whose private state differs, or another compression, mcap's own method
+    runs (its default level), so the file is valid either way.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any):
+        super().__init__(*args, **kwargs)
+        state = vars(self)
+        self._own_chunks = (all(a in state for a in _CHUNK_STATE)
+                            and "_Writer__flush" in vars(Writer)
+                            and state["_Writer__compression"] == CompressionType.ZSTD)
+        self._zstd = zstandard.ZstdCompressor(level=_ZSTD_LEVEL)
+
+    def _Writer__finalize_chunk(self) -> None:  # noqa: N802 (mcap's private name)
+        mcap_own = vars(Writer)["_Writer__finalize_chunk"]
+        if not self._own_chunks:
+            mcap_own(self)
+            return
+        state, flush = vars(self), vars(Writer)["_Writer__flush"]
+        builder = state["_Writer__chunk_builder"]
+        if not builder or builder.num_messages == 0:
+            return
+        state["_Writer__statistics"].chunk_count += 1
+        data = builder.end()
+        packed = self._zstd.compress(data)
+        chunk = Chunk(compression="zstd", data=packed,
+                      message_start_time=builder.message_start_time,
+                      message_end_time=builder.message_end_time,
+                      uncompressed_crc=zlib.crc32(data) if state["_Writer__enable_crcs"] else 0,
+                      uncompressed_size=len(data))
+        records, stream = state["_Writer__record_builder"], state["_Writer__stream"]
+        flush(self)
+        start = stream.tell()
+        chunk.write(records)
+        index = ChunkIndex(message_start_time=chunk.message_start_time,
+                           message_end_time=chunk.message_end_time, chunk_start_offset=start,
+                           chunk_length=records.count, message_index_offsets={},
+                           message_index_length=0, compression="zstd",
+                           compressed_size=len(packed), uncompressed_size=len(data))
+        flush(self)
+        index_start = stream.tell()
+        if state["_Writer__index_types"] & IndexType.MESSAGE:
+            for channel, message_index in builder.message_indices.items():
+                index.message_index_offsets[channel] = index_start + records.count
+                message_index.write(records)
+        index.message_index_length = records.count
+        flush(self)
+        state["_Writer__chunk_indices"].append(index)
+        builder.reset()
 
 
 _HEAD_DTYPE = np.dtype([("op", "u1"), ("length", "<u8"), ("channel", "<u2"), ("seq", "<u4"),
