@@ -197,3 +197,23 @@ def test_a_raising_policy_is_named_and_leaves_no_run(tmp_path):
     assert "'test_resume:boom_policy' raised ValueError: boom" in line
     assert "condition i0_a0, set 0" in line and "internal error" not in line
     assert not out.exists()
+
+
+def test_reproduce_metrics_after_resume_read_back_the_kept_logs(tmp_path):
+    from sbc_cli.check.reproduce import sweep_metrics
+    from sbc_cli.config import Config
+    from sbc_cli.metrics.compute import compute_metrics
+    from sbc_cli.sim.design import Condition
+    from sbc_cli.sim.sweep import simulate
+
+    out, cfg = tmp_path / "run", Config()
+    conds = [Condition(0, 0), Condition(5, 5)]
+    simulate(out, cfg, sets=2, conditions=conds, metrics=True)
+    doc = json.loads((out / "manifest.json").read_text())
+    doc["written"] = doc["written"][:6]  # as if stopped after two units
+    (out / "manifest.json").write_text(json.dumps(doc))
+    resumed = simulate(out, cfg, sets=2, conditions=conds, metrics=True, resume=True)
+    assert resumed.resumed == 6 and len(resumed.trials) == 12
+    table = sweep_metrics(resumed, cfg)
+    expected = compute_metrics([out / "logs"], cfg).approaches
+    assert table.drop(columns=["source"]).equals(expected.drop(columns=["source"]))

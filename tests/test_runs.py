@@ -193,3 +193,14 @@ def test_atomic_writer_leaves_nothing_half_written(tmp_path: Path):
     mine = temp_path(tmp_path / "y.mcap")
     mine.write_text("")
     assert clean_temp_files(tmp_path) == [dead] and mine.exists()
+
+
+def test_an_output_never_replaces_a_table_that_was_read(run_one: Path, tmp_path: Path):
+    run = _copy(run_one, tmp_path)
+    compute_metrics([run]).approaches.to_json(run / "metrics.json", orient="records")
+    before = (run / "metrics.json").read_bytes()
+    for cmd in (["check", run, "--out", run / "metrics.json", "--force"],
+                ["compare", run, "--out", run / "metrics.json", "--force"]):
+        r = invoke(*cmd)
+        assert r.exit_code == 2 and "names one of the inputs" in r.stderr, (cmd, r.output)
+    assert (run / "metrics.json").read_bytes() == before

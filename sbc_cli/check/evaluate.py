@@ -60,6 +60,7 @@ class CheckResult:
         inputs: the inputs as given.
         skipped: (input, reason) for every input that could not be used.
         incomplete: (run folder, reason) for runs whose manifest plans logs not written.
+        files: every file read (logs and tables), so an output never replaces one.
         warnings: notes on the inputs (mixed configs, ignored files, ...).
         n_approaches: rows of the per-approach table with condition levels.
         conditions: condition labels with data ("i0_a2", ...).
@@ -82,6 +83,7 @@ class CheckResult:
     skipped: list[tuple[Path, str]] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     incomplete: list[tuple[Path, str]] = field(default_factory=list)
+    files: list[Path] = field(default_factory=list)
     n_approaches: int = 0
     conditions: list[str] = field(default_factory=list)
     sets: str = "unknown"
@@ -327,7 +329,7 @@ def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = Non
         config.stats.sim_thresholds
     return CheckResult(
         findings=results, inputs=[str(p) for p in inputs], skipped=skipped,
-        incomplete=g.incomplete,
+        incomplete=g.incomplete, files=g.files,
         warnings=_unique(warnings), n_approaches=len(placed),
         conditions=conds, sets=sets, seed=", ".join(seeds) if seeds else "unknown",
         config_digest=config.digest(), config_source=g.source,
@@ -348,6 +350,7 @@ class _Inputs:
     warnings: list[str] = field(default_factory=list)
     incomplete: list[tuple[Path, str]] = field(default_factory=list)
     manifests: list[tuple[Path, dict[str, Any]]] = field(default_factory=list)
+    files: list[Path] = field(default_factory=list)
 
 
 def _gather(paths: list[Path], table: pd.DataFrame | None, config: Config | None) -> _Inputs:
@@ -363,6 +366,7 @@ def _gather(paths: list[Path], table: pd.DataFrame | None, config: Config | None
         out.warnings.extend(run.warnings)
         out.incomplete = list(run.incomplete)
         out.manifests = run.manifests
+        out.files = list(run.files)
         if len(run.table):
             frames.append(run.table)
     out.config.validate()

@@ -24,7 +24,7 @@ from sbc_cli.cli.common import (
     warn_skipped,
 )
 from sbc_cli.config import load_config
-from sbc_cli.runs.atomic import check_outputs, write_text
+from sbc_cli.runs.atomic import check_outputs, refuse_inputs, write_text
 from sbc_cli.runs.formats import output_format
 
 __all__ = ["check_command"]
@@ -76,6 +76,7 @@ def check_command(inputs: tuple[Path, ...], fmt: str, strict: bool, out: Path | 
     check_outputs([out], force, inputs)
     config = load_config(config_path) if config_path is not None else None
     result = check(list(inputs), config=config)
+    refuse_inputs([out], result.files)
     warn_skipped(result.skipped)
     warn_incomplete(result.incomplete)
     for note in result.warnings:
