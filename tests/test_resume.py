@@ -23,7 +23,21 @@ from sbc_cli.cli import main
 from sbc_cli.runs.manifest import read_manifest, sha256_file, verify_run
 
 SBC = str(Path(sys.executable).parent / "sbc")
-PLAN = ["--sets", "12", "--intent-levels", "0,5", "--autonomy-levels", "0,5"]
+# bell, with a pause per call: every batch takes seconds on any machine, so a
+# kill after the first recorded batch always finds work left (the engine alone
+# runs this plan in about a second).
+PLAN = ["--sets", "12", "--intent-levels", "0,5", "--autonomy-levels", "0,5",
+        "--policy", "positive", "--policy", "negative", "--policy", "test_resume:slow_bell"]
+ENV = {**os.environ, "PYTHONPATH": os.pathsep.join(
+    [str(Path(__file__).parent), *filter(None, [os.environ.get("PYTHONPATH")])])}
+
+
+def slow_bell(d, est, model):
+    """The bell-shaped policy, 4 ms slower per call (the interrupted sweeps' policy)."""
+    from sbc_cli.model.policies import bell
+
+    time.sleep(0.004)
+    return bell(d, est, model)
 
 
 def _descendants(pid: int) -> set[int]:
@@ -65,7 +79,7 @@ def _hashes(run: Path) -> dict[str, str]:
 def _start(out: Path) -> subprocess.Popen:
     return subprocess.Popen([SBC, "simulate", "--out", str(out), "--jobs", "2", *PLAN],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True, env=ENV)
 
 
 def _recorded(out: Path) -> int:
@@ -92,7 +106,7 @@ def _wait_for_logs(out: Path, proc: subprocess.Popen, recorded: bool = False,
 def reference(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
     out = tmp_path_factory.mktemp("ref") / "run"
     r = subprocess.run([SBC, "simulate", "--out", str(out), "--jobs", "1", *PLAN],
-                       capture_output=True, text=True, timeout=600)
+                       capture_output=True, text=True, timeout=600, env=ENV)
     assert r.returncode == 0, r.stderr
     assert r.stderr.strip().splitlines()[-1].startswith("simulate:")  # nothing but progress
     return _hashes(out)

@@ -507,6 +507,7 @@ def _start(plan: _Plan, out_dir: Path, old: Any, t_start: float) -> SweepResult:
     result.units = units
     result.run = _Run(result.manifest, doc, result, plan.config, t_start)
     result.run.save()
+    result.run.saved = float("-inf")  # the first finished batch is recorded at once
     return result
 
 
