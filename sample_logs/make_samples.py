@@ -28,13 +28,21 @@ PARTICIPANTS = 4
 SEED = 0
 
 
-def write_sbc_samples() -> None:
+def write_sbc_trials(folder: Path = HERE) -> list[Path]:
+    """The two sbc trial logs (bell and positive, condition i2_a2, set 0, seed 0)."""
+    written = []
     with tempfile.TemporaryDirectory() as tmp:
         cfg = config_from_dict({"estimate": {"calibration_sets": 10}})
         res = simulate(Path(tmp) / "run", cfg, sets=1, seed=0, conditions=[Condition(2, 2)],
                        policies=("positive", "bell"))
         for trial in res.trials:
-            shutil.copy(res.out / trial.path, HERE / f"sbc_i2_a2_set0_{trial.policy}.mcap")
+            written.append(Path(shutil.copy(res.out / trial.path,
+                                            folder / f"sbc_i2_a2_set0_{trial.policy}.mcap")))
+    return written
+
+
+def write_sbc_samples() -> None:
+    write_sbc_trials()
     spec = importlib.util.spec_from_file_location("bag", HERE.parent / "tests" /
                                                   "test_ros2_mapping.py")
     assert spec is not None and spec.loader is not None
