@@ -204,3 +204,18 @@ def test_an_output_never_replaces_a_table_that_was_read(run_one: Path, tmp_path:
         r = invoke(*cmd)
         assert r.exit_code == 2 and "names one of the inputs" in r.stderr, (cmd, r.output)
     assert (run / "metrics.json").read_bytes() == before
+
+
+def test_a_folder_of_run_folders_is_read_without_a_skip_of_its_own(run_one: Path,
+                                                                    tmp_path: Path):
+    """An experiment's folder of participant sessions, or a folder of runs: no exit 3."""
+    parent = tmp_path / "all"
+    shutil.copytree(run_one, parent / "A")
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    r = invoke("check", parent)
+    assert r.exit_code == 0 and "no metrics table" not in r.stderr, r.output
+    found = discover([parent, empty])
+    assert [s.path for s in found.sources] == [parent / "A", empty]
+    r = invoke("check", empty)  # a folder with nothing in it is still named
+    assert r.exit_code != 0 and "no metrics table or .mcap log" in r.stderr

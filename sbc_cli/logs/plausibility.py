@@ -10,10 +10,12 @@ finding, with the ranges of the config's `[plausibility]` section:
 - an input speed above `max_speed_m_s`, or a 95th-percentile speed below
   `min_speed_m_s` (an input that never really moves);
 - a tip that never comes within `near_target_m` of any target;
-- where the human dominates (alpha <= 0.5, or every step without alpha), a
-  mean cosine between the human input and the tip's own motion below
-  `min_direction_cos`, or tip and input speeds more than `max_speed_ratio`
-  apart.
+- where the human dominates, a mean cosine between the command the human
+  input predicts and the tip's own motion below `min_direction_cos`, or
+  their speeds more than `max_speed_ratio` apart. With alpha and the robot
+  input logged, the predicted command is the blend (1 - alpha) x + alpha y
+  and the human dominates where |(1 - alpha) x| >= 2 |alpha y|; with alpha
+  only, it is x where alpha <= 0.5; with neither, x at every step.
 
 Pure numpy on the session's arrays; this module must not read files or print.
 """
@@ -112,15 +114,28 @@ def _direction(session: Session, cfg: PlausibilityConfig, tol: float) -> list[st
     if not np.isfinite(session.x).all():
         return []
     vel, ok = tip_motion(session)
-    v_n, x_n = _norm(vel), _norm(session.x)
+    cmd = session.x
+    alpha = session.alpha
+    if np.isfinite(alpha).all() and np.isfinite(session.y).all():
+        # The human input's frame and units predict the blended command
+        # (1 - alpha) x + alpha y (FSA2); where the human's share dominates it,
+        # the tip follows it. (Against x alone, a robot input that opposes the
+        # human at alpha near 0.5 looked like a wrong frame.)
+        a = alpha[:, None]
+        human, robot = (1.0 - a) * session.x, a * session.y
+        cmd = human + robot
+        dominant = _norm(human) >= 2.0 * _norm(robot)
+    elif np.isfinite(alpha).all():
+        dominant = alpha <= 0.5
+    else:
+        dominant = np.ones(session.n_steps, dtype=bool)
+    v_n, x_n = _norm(vel), _norm(cmd)
     use = ok & (v_n > tol) & (x_n > tol)
-    if np.isfinite(session.alpha).all():
-        human = use & (session.alpha <= 0.5)
-        if int(human.sum()) >= MIN_STEPS:
-            use = human
+    if int((use & dominant).sum()) >= MIN_STEPS:
+        use = use & dominant
     if int(use.sum()) < MIN_STEPS:
         return []
-    cos = np.einsum("ij,ij->i", vel[use], session.x[use]) / (v_n[use] * x_n[use])
+    cos = np.einsum("ij,ij->i", vel[use], cmd[use]) / (v_n[use] * x_n[use])
     mean = float(np.mean(cos))
     out = []
     if mean < cfg.min_direction_cos:

@@ -144,6 +144,18 @@ def _walk(folder: Path, out: InputSet, seen: set[Path]) -> list[Path]:
     return sorted(logs, key=lambda f: f.relative_to(folder).parts)
 
 
+def _folder(folder: Path, out: InputSet, seen: set[Path]) -> None:
+    """A folder that is not a run folder: its own logs and tables, and the runs inside.
+
+    A folder whose only content is run (or session) folders, such as an
+    experiment's folder of participant sessions, is not a source of its own.
+    """
+    before = len(out.sources) + len(out.skipped)
+    logs, tables = _walk(folder, out, seen), folder_tables(folder)
+    if logs or tables or len(out.sources) + len(out.skipped) == before:
+        out.sources.append(Source(folder, "folder", logs=logs, tables=tables))
+
+
 def _new(f: Path, seen: set[Path]) -> bool:
     key = f.resolve()
     if key in seen:
@@ -157,8 +169,7 @@ def _run_folder(folder: Path, out: InputSet, seen: set[Path]) -> None:
         manifest = read_manifest(folder / MANIFEST_NAME)
     except ManifestError as e:
         if e.foreign:  # another program's manifest.json: an ordinary folder
-            out.sources.append(Source(folder, "folder", logs=_walk(folder, out, seen),
-                                      tables=folder_tables(folder)))
+            _folder(folder, out, seen)
             return
         out.skipped.append((folder, f"{e.problem}; its logs cannot be verified (give its "
                                     "logs/ folder to read them unverified)"))
@@ -194,8 +205,7 @@ def discover(inputs: Iterable[str | Path]) -> InputSet:
             if (p / MANIFEST_NAME).is_file():
                 _run_folder(p, out, seen)
             else:
-                logs = _walk(p, out, seen)
-                out.sources.append(Source(p, "folder", logs=logs, tables=folder_tables(p)))
+                _folder(p, out, seen)
         else:
             kind = input_kind(p)
             if kind is None and _starts_with_magic(p):
