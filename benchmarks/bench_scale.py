@@ -8,7 +8,7 @@
         number of sets; prints each against the smallest (goal: flat).
     .venv/bin/python benchmarks/bench_scale.py reproduce [--jobs 2]
         wall time of the whole 100-set `sbc reproduce` (goal <= 4 min on 2 cores;
-        about 20 min today: the lead runs it).
+        1 min 59 s measured on 2026-12-16, docs/engine.md).
 
 The machine is shared, so figures are noisy: repeat and read ratios.
 """
