@@ -76,10 +76,17 @@ def _hashes(run: Path) -> dict[str, str]:
     return {f.relative_to(run).as_posix(): sha256_file(f) for f in sorted(run.rglob("*.mcap"))}
 
 
+def _default_sigint() -> None:
+    # A shell's background job (`cmd &`, nohup) starts with SIGINT ignored, and a
+    # Python started so keeps ignoring it, rightly; the sweep under test must be a
+    # foreground one whoever runs the suite.
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(out: Path) -> subprocess.Popen:
     return subprocess.Popen([SBC, "simulate", "--out", str(out), "--jobs", "2", *PLAN],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True, env=ENV)
+                            start_new_session=True, env=ENV, preexec_fn=_default_sigint)
 
 
 def _recorded(out: Path) -> int:
