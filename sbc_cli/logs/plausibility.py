@@ -114,9 +114,9 @@ def _direction(session: Session, cfg: PlausibilityConfig, tol: float) -> list[st
     if not np.isfinite(session.x).all():
         return []
     vel, ok = tip_motion(session)
-    cmd = session.x
-    alpha = session.alpha
-    if np.isfinite(alpha).all() and np.isfinite(session.y).all():
+    cmd, alpha = session.x, session.alpha
+    has_alpha = bool(np.isfinite(alpha).all())
+    if has_alpha and np.isfinite(session.y).all():
         # The human input's frame and units predict the blended command
         # (1 - alpha) x + alpha y (FSA2); where the human's share dominates it,
         # the tip follows it. (Against x alone, a robot input that opposes the
@@ -125,7 +125,7 @@ def _direction(session: Session, cfg: PlausibilityConfig, tol: float) -> list[st
         human, robot = (1.0 - a) * session.x, a * session.y
         cmd = human + robot
         dominant = _norm(human) >= 2.0 * _norm(robot)
-    elif np.isfinite(alpha).all():
+    elif has_alpha:
         dominant = alpha <= 0.5
     else:
         dominant = np.ones(session.n_steps, dtype=bool)

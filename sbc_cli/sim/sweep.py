@@ -374,12 +374,14 @@ class _Run:
                  t_start: float):
         self.path, self.doc, self.result, self.config = path, doc, result, config
         self.t_start = t_start
-        self.saved = 0.0
+        self.saved = float("-inf")  # when a finished batch was last saved
 
     def save(self, error: str | None = None, force: bool = True) -> None:
-        now = time.monotonic()
-        if not force and now - self.saved < SAVE_EVERY_S:
-            return
+        if not force:  # the throttle spaces the saves of finished batches only
+            now = time.monotonic()
+            if now - self.saved < SAVE_EVERY_S:
+                return
+            self.saved = now
         r = self.result
         r.trials.sort(key=lambda t: t.path)
         r.elapsed_s = time.perf_counter() - self.t_start
@@ -391,7 +393,6 @@ class _Run:
         else:
             self.doc["error"] = error
         write_manifest(self.path, self.doc)
-        self.saved = now
 
 
 def _execute(run: _Run, executor: Executor, chunks: list[list[WorkUnit]], n_policies: int,
@@ -507,7 +508,6 @@ def _start(plan: _Plan, out_dir: Path, old: Any, t_start: float) -> SweepResult:
     result.units = units
     result.run = _Run(result.manifest, doc, result, plan.config, t_start)
     result.run.save()
-    result.run.saved = float("-inf")  # the first finished batch is recorded at once
     return result
 
 
