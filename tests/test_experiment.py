@@ -172,14 +172,8 @@ def test_check_gives_the_experiment_findings_on_the_sample(tmp_path):
 
 
 @pytest.mark.slow
-def test_generator_is_deterministic(tmp_path):
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("make_samples",
-                                                  ROOT / "sample_logs" / "make_samples.py")
-    assert spec is not None and spec.loader is not None
-    gen = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(gen)
+def test_generator_is_deterministic(tmp_path, make_samples):
+    gen = make_samples
     a = gen.write_experiment(tmp_path / "a", participants=1, only="S01")
     b = gen.write_experiment(tmp_path / "b", participants=1, only="S01")
     assert len(a) == 12

@@ -25,15 +25,9 @@ def test_sbc_samples(tmp_path):
     assert table[table.policy == "bell"]["success"].all()
 
 
-def test_committed_sbc_samples_are_what_the_code_makes(tmp_path):
+def test_committed_sbc_samples_are_what_the_code_makes(tmp_path, make_samples):
     """A change of the world, the engine or the log format regenerates them (README here)."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("make_samples", SAMPLES / "make_samples.py")
-    assert spec is not None and spec.loader is not None
-    make = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(make)
-    made = make.write_sbc_trials(tmp_path)
+    made = make_samples.write_sbc_trials(tmp_path)
     assert len(made) == 2
     for path in made:
         assert path.read_bytes() == (SAMPLES / path.name).read_bytes(), (
