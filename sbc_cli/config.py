@@ -45,6 +45,12 @@ __all__ = [
 ]
 
 
+STUCK_RULES = ("stall", "progress")
+"""`trial.stuck_rule` values: the tip stands still (default), or no progress (comparison)."""
+WRONG_BOLTS = ("any", "nearest")
+"""`trial.wrong_bolt` values: which other bolt the wrong-target period believes in."""
+
+
 @dataclass(frozen=True)
 class ModelConfig:
     """Arbitration model constants (docs/model.md §1)."""
@@ -85,13 +91,28 @@ class TrialConfig:
     rate_hz: float = 20.0
     # Our choice: 1 cm, the screwdriver tip must be on the bolt head.
     success_radius: float = 0.01
-    # Our choice: no progress (distance to the true target improved by less
-    # than stuck_progress) for stuck_window seconds ends the approach as stuck.
-    # W = 2 s: the paper's intent-L5 stalls at the wrong bolt need arrival by
-    # tau - W, and the earliest arrival is 7.2 s after the start (nearest wrong
-    # bolt 0.180 m at A'), so W must be under 2.8 s; 2 s is still 25 times the
-    # 0.08 s the human needs for stuck_progress ("longer than necessary").
+    # How an approach fails (docs/world.md, "The outcome rule", 2026-12-17).
+    # "stall" (our reading of the paper's "stuck at the nominal target"): the
+    # tip has stayed within stuck_radius of one point for stuck_window seconds
+    # while the human pushes (|x_t| above metrics.zero_speed), and it stands
+    # within stuck_nominal_radius of the robot's current nominal target.
+    # "progress" is the earlier rule, kept only for comparison: the distance to
+    # the true bolt has not improved by stuck_progress for stuck_window seconds.
+    stuck_rule: str = "stall"
+    # A few mm (the SPEC's "small distance"): 2 mm over the 2 s window is a
+    # mean speed of 1 mm/s, the measures' zero speed; the human alone crosses
+    # it in 0.08 s.
+    stuck_radius: float = 0.002
+    # "At the nominal target" read as the success rule's closeness: within the
+    # success radius (1 cm) of the robot's target. inf: a stall anywhere.
+    stuck_nominal_radius: float = 0.01
+    # W = 2 s, fixed before the first sweep of the world (docs/world.md): the
+    # paper's intent-L5 stalls at the wrong bolt need arrival by tau - W, and
+    # the earliest arrival is 7.2 s (nearest wrong bolt 0.180 m at A'); 2 s is
+    # still 25 times the 0.08 s the human needs to leave a stall ball
+    # ("longer than necessary").
     stuck_window: float = 2.0
+    # The "progress" rule's step (unused by "stall").
     stuck_progress: float = 0.002
     # Our choice: 60 s, five times the unassisted approach time.
     time_limit: float = 60.0
@@ -99,6 +120,11 @@ class TrialConfig:
     intent_levels_s: tuple[float, ...] = (0.0, 2.0, 4.0, 6.0, 8.0, 10.0)
     # The paper: autonomy offset 0..10 cm, six levels.
     autonomy_levels_m: tuple[float, ...] = (0.0, 0.02, 0.04, 0.06, 0.08, 0.10)
+    # The bolt believed during the wrong-target period: "any" other bolt,
+    # uniformly (the paper: "the robot considered another bolt"), or one of the
+    # "nearest" others (within 1 cm of the nearest distance; the paper's
+    # Uncertainty Modeling: "mistake a close-by object"). A sensitivity choice.
+    wrong_bolt: str = "any"
     # Our choice: kinematic (IK then set joints) is the default, dynamic uses
     # joint position control and stepSimulation.
     mode: str = "kinematic"
@@ -212,6 +238,13 @@ class ExperimentConfig:
     # that, as in the paper's Fig. 14, a higher portion score is better.
     likert_min: int = 1
     likert_max: int = 5
+    # The experimenter's trial rules, an override of [trial] for experiment
+    # sessions (synthetic or live). The paper: "the experimenter terminated the
+    # approaching trial shortly after the end effector stuck", against the
+    # simulation's window "set longer than necessary": our choice 1 s, half the
+    # simulation's W. The time limit: our choice, 40 s (the paper gives none).
+    stuck_window: float = 1.0
+    time_limit: float = 40.0
 
     def validate(self) -> None:
         """Reject an inconsistent condition table or questionnaire scale; raises ConfigError."""
@@ -222,6 +255,9 @@ class ExperimentConfig:
         if len(self.condition_intent_s) != n or len(self.condition_autonomy_m) != n:
             raise ConfigError("experiment.condition_intent_s and condition_autonomy_m need one "
                               f"value per condition ({n})")
+        for name in ("stuck_window", "time_limit"):
+            if not getattr(self, name) > 0:
+                raise ConfigError(f"experiment.{name} must be > 0, got {getattr(self, name)}")
         pos = self.positive_statements
         if not all(isinstance(k, int) and not isinstance(k, bool) for k in pos):
             raise ConfigError("experiment.positive_statements must be integers")
@@ -446,9 +482,16 @@ class Config:
             )
         if not self.human.speed > 0:
             raise ConfigError(f"human.speed must be > 0, got {self.human.speed}")
-        for name in ("success_radius", "stuck_window", "time_limit"):
+        for name in ("success_radius", "stuck_window", "time_limit", "stuck_radius",
+                     "stuck_nominal_radius", "stuck_progress"):
             if not getattr(t, name) > 0:
                 raise ConfigError(f"trial.{name} must be > 0")
+        if t.stuck_rule not in STUCK_RULES:
+            raise ConfigError(f"trial.stuck_rule must be one of {', '.join(STUCK_RULES)}, "
+                              f"got {t.stuck_rule!r}")
+        if t.wrong_bolt not in WRONG_BOLTS:
+            raise ConfigError(f"trial.wrong_bolt must be one of {', '.join(WRONG_BOLTS)}, "
+                              f"got {t.wrong_bolt!r}")
         for name in ("zero_speed", "zero_distance"):
             if not getattr(self.metrics, name) >= 0:
                 raise ConfigError(f"metrics.{name} must be >= 0, got {getattr(self.metrics, name)}")
@@ -474,6 +517,12 @@ class Config:
                 f"model.E = {self.model.E} must exceed (sigma_n - D)^2 = {bound:.6g} "
                 f"for sigma_n = {sigma_n:.6g} m (CIIU7 would give a <= 0)"
             )
+
+    def for_experiment(self) -> Config:
+        """The same config with the experimenter's trial rules (`[experiment]`) in `trial`."""
+        ex = self.experiment
+        return dataclasses.replace(self, trial=dataclasses.replace(
+            self.trial, stuck_window=ex.stuck_window, time_limit=ex.time_limit))
 
     @property
     def dt(self) -> float:

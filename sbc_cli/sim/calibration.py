@@ -74,7 +74,10 @@ def calibrate(config: Config, bolts: NDArray[np.float64], home_tip: NDArray[np.f
     for il, tau in enumerate(config.trial.intent_levels_s):
         specs = []
         for s in range(n_sets):
-            draw = draw_set(stream(cseed, STREAM_CALIBRATION, il, 0, s), config, bolts, tau, 0.0)
+            # common random numbers: every intent level draws the same sets, so
+            # only tau differs between levels (an own stream per level made
+            # sigma_n follow which wrong bolts were drawn: L5 fell below L4)
+            draw = draw_set(stream(cseed, STREAM_CALIBRATION, 0, 0, s), config, bolts, tau, 0.0)
             for plan in draw.plans:
                 intent = None if intent_factory is None else intent_factory(Condition(il, 0), s)
                 if isinstance(intent, InjectedIntent):

@@ -19,7 +19,8 @@ from sbc_cli.config import Config
 from sbc_cli.sim.approach import ApproachPlan
 
 __all__ = ["Condition", "SetDraw", "stream", "draw_set", "all_conditions", "STREAM_SET",
-           "STREAM_CALIBRATION", "STREAM_GAZE", "STREAM_EXPERIMENT", "STREAM_ORDER"]
+           "STREAM_CALIBRATION", "STREAM_GAZE", "nearest_bolts", "STREAM_EXPERIMENT",
+           "STREAM_ORDER"]
 
 STREAM_SET = 1
 STREAM_CALIBRATION = 2
@@ -71,6 +72,17 @@ def _unit_vectors(rng: np.random.Generator, n: int) -> NDArray[np.float64]:
     return v / np.linalg.norm(v, axis=1, keepdims=True)
 
 
+NEAREST_TOLERANCE = 0.01
+"""m: the "nearest" wrong bolts are those within this of the nearest other bolt's distance."""
+
+
+def nearest_bolts(bolts: NDArray[np.float64], b: int) -> list[int]:
+    """The other bolts nearest to bolt b (within NEAREST_TOLERANCE of the nearest), by index."""
+    dist = np.sqrt(((bolts - bolts[b]) ** 2).sum(axis=1))
+    dist[b] = np.inf
+    return [int(j) for j in np.flatnonzero(dist <= dist.min() + NEAREST_TOLERANCE)]
+
+
 def draw_set(rng: np.random.Generator, config: Config, bolts: NDArray[np.float64], tau: float,
              offset: float) -> SetDraw:
     """Draw Theta, the autonomy offsets, wrong targets and path planes of one set.
@@ -85,10 +97,18 @@ def draw_set(rng: np.random.Generator, config: Config, bolts: NDArray[np.float64
     perceived = bolts + offset * directions
     wrong_pick = rng.integers(0, k - 1, size=k)
     axis_hints = _unit_vectors(rng, k)
+    near = config.trial.wrong_bolt == "nearest"
+    # drawn last, and only for "nearest", so "any" keeps every earlier stream
+    near_pick = rng.random(k) if near else None
     plans = []
     for b in range(k):
-        others = [j for j in range(k) if j != b]
-        wrong = others[int(wrong_pick[b])] if tau > 0 else None
+        if near_pick is not None:
+            cands = nearest_bolts(bolts, b)
+            wrong: int | None = cands[min(int(near_pick[b] * len(cands)), len(cands) - 1)]
+        else:
+            wrong = [j for j in range(k) if j != b][int(wrong_pick[b])]
+        if tau <= 0:
+            wrong = None
         plans.append(ApproachPlan(bolt=b, bolts=bolts, perceived=perceived, wrong_id=wrong,
                                   tau=tau, Theta=Theta, axis_hint=axis_hints[b]))
     return SetDraw(Theta=Theta, plans=tuple(plans))

@@ -126,8 +126,10 @@ class Outcome:
     `to_nominal` and `to_true` are the tip's distances (m) at the last step
     to the robot's target (the perceived position of `nominal_id`, the bolt
     it believed in) and to the true bolt: where a stuck approach stalled.
-    `last_progress_t` is the t (s) of the last step that made progress toward
-    the true bolt.
+    `last_progress_t` is, under the default "stall" rule, the t (s) at which the
+    tip last left its stall ball (the final stall's start); under the
+    "progress" rule, the t of the last step that made progress toward the
+    true bolt.
     """
 
     outcome: str  # success | stuck | timeout
@@ -187,7 +189,10 @@ class Engine:
                 s.intent.start(p)
         self.tip = kinematics.home(n) if n else np.zeros((0, 3))
         self.best = np.sqrt(((self.tip - self.true) ** 2).sum(axis=1))
+        # "progress" rule: the t of the last progress; "stall" rule: the t at which
+        # the tip last left the stuck_radius ball around `anchor` (the stall's start)
         self.last_progress = np.zeros(n)
+        self.anchor = self.tip.copy()
         self.prev_nid = np.full(n, -1, dtype=np.int64)
         self.running = np.arange(n, dtype=np.int64)
         self.outcomes: list[Outcome | None] = [None] * n
@@ -273,7 +278,7 @@ class Engine:
         rec = StepBatch(self.i, t, idx, tip, x, y, m, alpha, ci, ca, nid, npos,
                         self.true_id[idx], true, nid != self.prev_nid[idx])
         self.prev_nid[idx] = nid
-        ended = self._outcomes(t, idx, tip, true, d, nid)
+        ended = self._outcomes(t, idx, tip, true, d, nid, x)
         rec.ended = idx[ended]
         if sink is not None:
             sink(rec)
@@ -289,15 +294,15 @@ class Engine:
         self.i += 1
         return rec
 
-    def _outcomes(self, t: float, idx: IntArr, tip: Arr, true: Arr, d: Arr, nid: IntArr
-                  ) -> NDArray[np.bool_]:
+    def _outcomes(self, t: float, idx: IntArr, tip: Arr, true: Arr, d: Arr, nid: IntArr,
+                  x: Arr) -> NDArray[np.bool_]:
         trial = self.config.trial
         b = np.sqrt(((tip - true) ** 2).sum(axis=1))
         success = b <= trial.success_radius
-        progress = ~success & (b < self.best[idx] - trial.stuck_progress)
-        self.best[idx[progress]] = b[progress]
-        self.last_progress[idx[progress]] = t
-        stuck = ~success & ~progress & (t - self.last_progress[idx] >= trial.stuck_window)
+        if trial.stuck_rule == "progress":
+            stuck = ~success & self._no_progress(t, idx, b)
+        else:
+            stuck = ~success & self._stalled(t, idx, tip, x) & (d <= trial.stuck_nominal_radius)
         timeout = ~success & ~stuck & (t >= trial.time_limit)
         for name, hit in (("success", success), ("stuck", stuck), ("timeout", timeout)):
             for r in np.flatnonzero(hit):
@@ -305,6 +310,28 @@ class Engine:
                 self.outcomes[k] = Outcome(name, t, self.i + 1, int(nid[r]), float(d[r]),
                                            float(b[r]), float(self.last_progress[k]))
         return success | stuck | timeout
+
+    def _no_progress(self, t: float, idx: IntArr, b: Arr) -> NDArray[np.bool_]:
+        """The comparison rule: no 2 mm of progress toward the true bolt for the window."""
+        trial = self.config.trial
+        progress = b < self.best[idx] - trial.stuck_progress
+        self.best[idx[progress]] = b[progress]
+        self.last_progress[idx[progress]] = t
+        return ~progress & (t - self.last_progress[idx] >= trial.stuck_window)
+
+    def _stalled(self, t: float, idx: IntArr, tip: Arr, x: Arr) -> NDArray[np.bool_]:
+        """The tip has stayed within stuck_radius of one point for the window while pushed.
+
+        A step whose human input is at most the measures' zero speed (the
+        person is not pushing: a standstill, not a stall) starts the window anew.
+        """
+        trial = self.config.trial
+        left = ((tip - self.anchor[idx]) ** 2).sum(axis=1) > trial.stuck_radius ** 2
+        left |= (x ** 2).sum(axis=1) <= self.config.metrics.zero_speed ** 2
+        moved = idx[left]
+        self.anchor[moved] = tip[left]
+        self.last_progress[moved] = t
+        return ~left & (t - self.last_progress[idx] >= trial.stuck_window)
 
     def tracking(self, approaches: Sequence[int] | None = None) -> TrackingStats:
         """How closely the tips followed their commands: |tip_{i+1} - (tip_i + m_i dt)|.
