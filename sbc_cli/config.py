@@ -104,7 +104,8 @@ class TrialConfig:
     # it in 0.08 s.
     stuck_radius: float = 0.002
     # "At the nominal target" read as the success rule's closeness: within the
-    # success radius (1 cm) of the robot's target. inf: a stall anywhere.
+    # success radius (1 cm) of the robot's target. 1 m (beyond
+    # any distance in the workspace; the value must be finite): a stall anywhere.
     stuck_nominal_radius: float = 0.01
     # W = 2 s, fixed before the first sweep of the world (docs/world.md): the
     # paper's intent-L5 stalls at the wrong bolt need arrival by tau - W, and
