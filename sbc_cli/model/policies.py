@@ -11,7 +11,9 @@ know about the scene, the logs or the sweep.
 
 from __future__ import annotations
 
+import functools
 import importlib
+import inspect
 from collections.abc import Callable
 from dataclasses import dataclass
 from importlib.metadata import entry_points
@@ -34,6 +36,10 @@ __all__ = [
     "negative",
     "bell",
     "resolve_policy",
+    "split_policy_spec",
+    "policy_spec",
+    "canonical_policy_name",
+    "BoundPolicy",
     "evaluate_policy",
     "takes_array_estimates",
     "ARRAY_ESTIMATES",
@@ -92,7 +98,124 @@ POLICY_LABELS = {"positive": "positive", "negative": "negative", "bell": "bell-s
 
 
 def resolve_policy(name: str) -> Policy:
-    """Find a policy by built-in name, entry-point name, or ``module:function``."""
+    """Find a policy by built-in name, entry-point name, or ``module:function``.
+
+    A name may carry keyword arguments for the function as a query,
+    ``module:function?k=4&d0=0.1`` (docs/policies.md): they are checked
+    against the function's signature and bound, and the same name always
+    gives the same (cached) callable, so every worker resolves it alike.
+    """
+    base, params = split_policy_spec(name)
+    if not params:
+        return _resolve_base(name)
+    return _bound(name, base, tuple(sorted(params.items())))
+
+
+def split_policy_spec(name: str) -> tuple[str, dict[str, str]]:
+    """``"mod:f?k=4&d0=0.1"`` -> ``("mod:f", {"k": "4", "d0": "0.1"})``; raises PolicyError."""
+    base, sep, query = name.partition("?")
+    if not sep:
+        return name, {}
+    if not base or not query:
+        raise PolicyError(f"policy {name!r}: expected NAME?key=value&key=value")
+    params: dict[str, str] = {}
+    for item in query.split("&"):
+        key, eq, value = item.partition("=")
+        if not eq or not key.isidentifier() or not value:
+            raise PolicyError(f"policy {name!r}: parameter {item!r} is not key=value "
+                              "(key a Python identifier, value not empty)")
+        if key in params:
+            raise PolicyError(f"policy {name!r}: parameter {key!r} given twice")
+        params[key] = value
+    return base, params
+
+
+def policy_spec(base: str, params: dict[str, object]) -> str:
+    """The canonical name of a policy with parameters (sorted keys, Python literals)."""
+    if not params:
+        return base
+    return base + "?" + "&".join(f"{k}={_literal(v)}" for k, v in sorted(params.items()))
+
+
+def _literal(v: object) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    return repr(v) if isinstance(v, float) else str(v)
+
+
+def canonical_policy_name(name: str) -> str:
+    """The name with its parameters converted and sorted, so two spellings compare equal."""
+    policy = resolve_policy(name)
+    if isinstance(policy, BoundPolicy):
+        return policy_spec(split_policy_spec(name)[0], policy.params)
+    return name
+
+
+class BoundPolicy:
+    """A policy function with keyword arguments bound by its name's query."""
+
+    def __init__(self, name: str, func: Policy, params: dict[str, object]):
+        self.name, self.func, self.params = name, func, params
+        if takes_array_estimates(func):
+            setattr(self, ARRAY_ESTIMATES, True)
+
+    def __call__(self, d: NDArray[np.float64], est: Estimates, model: ModelConfig) -> ArrayLike:
+        return self.func(d, est, model, **self.params)  # type: ignore[call-arg]
+
+
+@functools.lru_cache(maxsize=256)
+def _bound(name: str, base: str, items: tuple[tuple[str, str], ...]) -> Policy:
+    func = _resolve_base(base)
+    try:
+        sig = inspect.signature(func)
+    except (TypeError, ValueError):
+        raise PolicyError(f"policy {name!r}: its signature cannot be read, so it takes no "
+                          "parameters") from None
+    params = {k: _convert(name, k, v, sig) for k, v in items}
+    try:
+        sig.bind(None, None, None, **params)
+    except TypeError as e:
+        accepted = [p for p in list(sig.parameters)[3:]]
+        raise PolicyError(f"policy {name!r}: {e} (it accepts "
+                          f"{', '.join(accepted) or 'no parameters'})") from None
+    return BoundPolicy(name, func, params)
+
+
+def _convert(name: str, key: str, text: str, sig: inspect.Signature) -> object:
+    """The value of one parameter: of its default's type, else int, float, bool or text."""
+    p = sig.parameters.get(key)
+    default = None if p is None or p.default is inspect.Parameter.empty else p.default
+    words = {"true": True, "false": False}
+    try:
+        if isinstance(default, bool):
+            if text.lower() not in words:
+                raise ValueError("expected true or false")
+            return words[text.lower()]
+        if isinstance(default, int):
+            return int(text)
+        if isinstance(default, float):
+            value = float(text)
+            if not np.isfinite(value):
+                raise ValueError("not finite")
+            return value
+        if isinstance(default, str):
+            return text
+    except ValueError as e:
+        raise PolicyError(f"policy {name!r}: parameter {key}={text!r}: {e}") from None
+    if text.lower() in words:
+        return words[text.lower()]
+    for kind in (int, float):
+        try:
+            value = kind(text)
+        except ValueError:
+            continue
+        if kind is float and not np.isfinite(value):
+            raise PolicyError(f"policy {name!r}: parameter {key}={text!r} is not finite")
+        return value
+    return text
+
+
+def _resolve_base(name: str) -> Policy:
     if name in BUILTIN_POLICIES:
         return BUILTIN_POLICIES[name]
     for ep in entry_points(group="sbc.policies"):

@@ -34,7 +34,7 @@ import numpy as np
 from sbc_cli import __version__
 from sbc_cli.config import Config
 from sbc_cli.errors import ConfigError, OutputError, OutputExistsError, RunInterruptedError
-from sbc_cli.model.policies import resolve_policy
+from sbc_cli.model.policies import canonical_policy_name
 from sbc_cli.runs.atomic import clean_temp_files
 from sbc_cli.runs.formats import MANIFEST_NAME
 from sbc_cli.runs.manifest import (
@@ -216,9 +216,8 @@ def _validate(plan: _Plan) -> None:
         raise ConfigError(f"intent model must be one of {', '.join(INTENT_MODELS)}")
     if not plan.policies:
         raise ConfigError("no policy to run")
-    for name in plan.policies:
-        resolve_policy(name)
-    if len(set(plan.policies)) != len(plan.policies):
+    canonical = [canonical_policy_name(name) for name in plan.policies]
+    if len(set(canonical)) != len(canonical):
         raise ConfigError("a policy is listed twice")
     n_i = len(plan.config.trial.intent_levels_s)
     n_a = len(plan.config.trial.autonomy_levels_m)
