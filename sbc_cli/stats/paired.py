@@ -1,0 +1,168 @@
+"""Paired comparisons of a policy against a reference over the sets they share.
+
+The sweep runs every policy of a set from the same initial condition (the
+set's Theta, offsets, wrong bolts and path planes), so a set is a matched
+pair across policies: the Wilcoxon signed-rank test on the per-set
+differences uses that pairing, where the paper's Mann-Whitney U test
+(`sbc_cli.stats.compare`) treats the samples as independent. The set is the
+unit, not the approach: the six approaches of a set share its Theta, so they
+are not independent of each other. Per set a measure is summarised as the
+mean over its approaches (success rate, helpfulness, friendliness) or the
+median completion time of its successful approaches (a set with none has no
+time and drops out of that measure's pairs). This module owns those
+summaries, the paired test and the wins/ties/losses tally over conditions
+with Holm's correction; it reads tables only, never logs or files.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from numpy.typing import NDArray
+
+from sbc_cli.stats.compare import holm
+
+__all__ = ["BETTER", "PAIR_KEYS", "PairedTest", "per_set", "paired_tests", "tally",
+           "wilcoxon_paired", "min_attainable_p"]
+
+BETTER: dict[str, int] = {"success": +1, "completion_time": -1, "friendliness": +1,
+                          "helpfulness": 0}
+"""Which direction of each measure is better: +1 higher, -1 lower, 0 neither.
+
+Helpfulness has no better direction: the paper's Discussion shows more help
+is not always better ("many researchers believed that it was better for the
+robot to provide more help ... proved not always valid"), so its tally
+counts "above" and "below" instead of wins and losses.
+"""
+
+PAIR_KEYS: tuple[str, ...] = ("intent_level", "autonomy_level", "set")
+"""The columns that identify a set of a condition (its paired initial condition)."""
+
+
+@dataclass(frozen=True)
+class PairedTest:
+    """One policy against the reference in one condition, for one measure."""
+
+    condition: str
+    policy: str
+    reference: str
+    measure: str
+    n_pairs: int
+    median_policy: float
+    median_reference: float
+    median_difference: float  # policy minus reference, per set
+    statistic: float
+    p: float
+    p_holm: float = math.nan
+    direction: int = 0  # sign of the median difference (of the mean where the median is 0)
+
+    def to_json(self) -> dict[str, Any]:
+        return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                for k, v in self.__dict__.items()}
+
+
+def per_set(table: pd.DataFrame, measure: str) -> pd.DataFrame:
+    """One value per (condition, set, policy): the set's summary of `measure`."""
+    keys = [*PAIR_KEYS, "policy"]
+    df = table[[*keys, measure] + (["success"] if measure == "completion_time" else [])].copy()
+    if measure == "completion_time":
+        df = df[df["success"].fillna(False).astype(bool)]
+        values = df.groupby(keys, sort=True)[measure].median()
+    else:
+        df[measure] = df[measure].astype(float)
+        values = df.groupby(keys, sort=True)[measure].mean()
+    return values.rename(measure).reset_index()
+
+
+def wilcoxon_paired(x: NDArray[np.float64], y: NDArray[np.float64]) -> tuple[float, float]:
+    """Two-sided Wilcoxon signed-rank test of the pairs x - y: (statistic, p).
+
+    scipy's defaults (exact distribution for small samples without ties,
+    normal approximation otherwise, zero differences dropped as "wilcox").
+    All differences zero gives p = 1 (no evidence of any difference);
+    no pairs gives NaN.
+    """
+    from scipy.stats import wilcoxon
+
+    d = np.asarray(x, dtype=float) - np.asarray(y, dtype=float)
+    if d.size == 0:
+        return math.nan, math.nan
+    if not np.any(d != 0):
+        return 0.0, 1.0
+    res = wilcoxon(x, y, alternative="two-sided")
+    return float(res.statistic), float(res.pvalue)
+
+
+def min_attainable_p(n_pairs: int) -> float:
+    """The smallest two-sided p an exact signed-rank test of n pairs can give: 2 / 2^n."""
+    return 2.0 / 2.0 ** n_pairs if n_pairs > 0 else math.nan
+
+
+def paired_tests(table: pd.DataFrame, reference: str, policies: Sequence[str],
+                 measures: Sequence[str], label: Any = None) -> list[PairedTest]:
+    """Paired tests of every policy against the reference, per condition and measure.
+
+    Holm's correction is applied per (policy, measure) over the conditions
+    (the family a wins/ties/losses tally is read from).
+
+    Args:
+        table: per-approach rows with PAIR_KEYS, `policy` and the measures.
+        label: callable (intent_level, autonomy_level) -> condition label;
+            default "i{intent}_a{autonomy}".
+    """
+    name = label or (lambda i, a: f"i{i}_a{a}")
+    out: list[PairedTest] = []
+    for measure in measures:
+        sets = per_set(table, measure)
+        wide = sets.pivot_table(index=list(PAIR_KEYS), columns="policy", values=measure,
+                                aggfunc="first")
+        for policy in policies:
+            family: list[PairedTest] = []
+            for (i, a), rows in wide.groupby(level=[0, 1], sort=True):
+                if policy not in rows or reference not in rows:
+                    continue
+                both = rows[[policy, reference]].dropna()
+                x, y = both[policy].to_numpy(float), both[reference].to_numpy(float)
+                stat, p = wilcoxon_paired(x, y)
+                diff = x - y
+                med = _median(diff)
+                sign = np.sign(med) if med else (np.sign(diff.mean()) if diff.size else 0.0)
+                family.append(PairedTest(
+                    name(int(i), int(a)), policy, reference, measure, int(len(both)),
+                    _median(x), _median(y), med, stat, p, direction=int(sign)))
+            adjusted = holm(np.array([t.p for t in family], dtype=float))
+            out.extend(PairedTest(**{**t.__dict__, "p_holm": float(q)})
+                       for t, q in zip(family, adjusted, strict=True))
+    return out
+
+
+def _median(v: NDArray[np.float64]) -> float:
+    return float(np.median(v)) if v.size else math.nan
+
+
+def tally(tests: Sequence[PairedTest], alpha: float = 0.05
+          ) -> dict[tuple[str, str], dict[str, Any]]:
+    """Wins, ties and losses of each (policy, measure) over its conditions.
+
+    A win is a condition where the policy is better than the reference with
+    Holm-adjusted p < alpha (the direction of BETTER, read from the sign of
+    the per-set differences); a loss the same the other way; a tie otherwise
+    (including no pairs). For helpfulness the keys are "above"/"below".
+    """
+    out: dict[tuple[str, str], dict[str, Any]] = {}
+    for t in tests:
+        row = out.setdefault((t.policy, t.measure), {"wins": [], "ties": [], "losses": []})
+        sign = BETTER.get(t.measure, 0) or 1
+        significant = math.isfinite(t.p_holm) and t.p_holm < alpha and t.direction != 0
+        if not significant:
+            row["ties"].append(t.condition)
+        elif t.direction * sign > 0:
+            row["wins"].append(t.condition)
+        else:
+            row["losses"].append(t.condition)
+    return out
