@@ -8,7 +8,13 @@ import pytest
 from scipy.stats import wilcoxon
 
 from sbc_cli.stats.compare import holm
-from sbc_cli.stats.paired import min_attainable_p, paired_tests, per_set, tally
+from sbc_cli.stats.paired import (
+    min_attainable_p,
+    paired_tests,
+    per_set,
+    tally,
+    wilcoxon_method,
+)
 
 
 def _table(rng: np.random.Generator, shift: dict[str, float], sets: int = 12) -> pd.DataFrame:
@@ -52,7 +58,8 @@ def test_paired_tests_match_scipy_on_the_same_pairs():
         i, a = int(x.condition[1]), int(x.condition[4])
         c = s[(s.intent_level == i) & (s.autonomy_level == a)].pivot(
             index="set", columns="policy", values="friendliness")
-        ref = wilcoxon(c["mine"], c["bell"], alternative="two-sided")
+        method = wilcoxon_method((c["mine"] - c["bell"]).to_numpy())
+        ref = wilcoxon(c["mine"], c["bell"], alternative="two-sided", method=method)
         assert x.p == pytest.approx(ref.pvalue) and x.statistic == pytest.approx(ref.statistic)
         assert x.n_pairs == 12
         ps.append(ref.pvalue)
@@ -87,3 +94,9 @@ def test_helpfulness_has_no_better_direction_and_zero_differences_tie():
     for x in paired_tests(same, "bell", ["mine"], ["friendliness"]):
         assert x.p == 1.0 and x.direction == 0
     assert min_attainable_p(8) == pytest.approx(2 / 256)
+
+
+def test_method_is_exact_without_ties_and_approx_with_them():
+    assert wilcoxon_method(np.array([0.1, -0.2, 0.3, 0.0])) == "exact"
+    assert wilcoxon_method(np.array([1 / 6, -1 / 6, 2 / 6])) == "approx"  # tied magnitudes
+    assert wilcoxon_method(np.arange(1, 60, dtype=float)) == "approx"  # more than 50

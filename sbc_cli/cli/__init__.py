@@ -47,6 +47,8 @@ def _register() -> None:
     main.add_command(check_command)
     from sbc_cli.cli.reproduce import reproduce_command
     main.add_command(reproduce_command)
+    from sbc_cli.cli.evaluate import evaluate_command
+    main.add_command(evaluate_command)
     from sbc_cli.cli.sensitivity import sensitivity_command
     main.add_command(sensitivity_command)
     from sbc_cli.cli.teleop import teleop_command

@@ -65,6 +65,10 @@ __all__ = [
     "fig10_friendliness",
     "fig15_illustration",
     "figure_png",
+    "alpha_profiles",
+    "fig15a_trajectories",
+    "outcome_grid",
+    "OUTCOME_COLORS",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -688,6 +692,42 @@ def _outcome_text(run: IllustrationRun) -> str:
     return f"{run.outcome} (ended at {run.duration:.2f} s)"
 
 
+def _trajectories(ax: Axes, illustration: Illustration, names: Sequence[str]) -> None:
+    """Fig. 15a's panel: each policy's trajectory, the start and both targets."""
+    mm = 1000.0
+    runs = illustration.runs
+    T, Tn = illustration.target[:2] * mm, illustration.nominal[:2] * mm
+    for p in names:
+        tip = runs[p].steps["tip"][:, :2] * mm
+        ax.plot(tip[:, 0], tip[:, 1], color=policy_color(p, names), lw=2,
+                label=f"{policy_label(p)}: {_outcome_text(runs[p])}")
+    ax.plot(0, 0, marker="^", color="black", ms=8, ls="none", label="start")
+    ax.plot(*T, marker="*", ms=16, color="black", ls="none", label="true target")
+    ax.plot(*Tn, marker="X", ms=11, color="#555555", ls="none",
+            label=f"nominal target ({illustration.offset * mm:.0f} mm off)")
+    ax.set_title("(a) end-effector trajectories")
+
+
+def fig15a_trajectories(illustration: Illustration) -> Figure:
+    """The illustration's trajectories alone (paper Fig. 15a), for any policies."""
+    mm = 1000.0
+    names = policy_order(list(illustration.runs))
+    fig = Figure(figsize=(6.0, 5.2), layout="constrained")
+    ax = fig.subplots()
+    _trajectories(ax, illustration, names)
+    pts = np.vstack([illustration.runs[p].steps["tip"][:, :2] * mm for p in names]
+                    + [illustration.target[:2] * mm, illustration.nominal[:2] * mm, [0, 0]])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    ax.set_xlim(min(lo[0], -60) - 25, max(hi[0], 60) + 110)
+    ax.set_ylim(lo[1] - 25, hi[1] + 25)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="lower right", framealpha=0.9)
+    return fig
+
+
 def fig15_illustration(illustration: Illustration) -> Figure:
     """The mini 2D policy illustration (paper Fig. 15a-d) from `run_illustration`.
 
@@ -703,16 +743,7 @@ def fig15_illustration(illustration: Illustration) -> Figure:
     axs = fig.subplots(2, 2)
     T, Tn = illustration.target[:2] * mm, illustration.nominal[:2] * mm
 
-    ax = axs[0, 0]
-    for p in names:
-        tip = runs[p].steps["tip"][:, :2] * mm
-        ax.plot(tip[:, 0], tip[:, 1], color=policy_color(p, names), lw=2,
-                label=f"{policy_label(p)}: {_outcome_text(runs[p])}")
-    ax.plot(0, 0, marker="^", color="black", ms=8, ls="none", label="start")
-    ax.plot(*T, marker="*", ms=16, color="black", ls="none", label="true target")
-    ax.plot(*Tn, marker="X", ms=11, color="#555555", ls="none",
-            label=f"nominal target ({illustration.offset * mm:.0f} mm off)")
-    ax.set_title("(a) end-effector trajectories")
+    _trajectories(axs[0, 0], illustration, names)
 
     ax = axs[0, 1]
     length = 26.0
@@ -771,4 +802,81 @@ def fig15_illustration(illustration: Illustration) -> Figure:
         a.set_ylim(-1.05, 1.05)
         a.grid(alpha=0.3)
         a.legend(fontsize=8, loc="lower left", framealpha=0.9)
+    return fig
+
+
+# --------------------------------------------------------------------------- scorecard
+
+
+def alpha_profiles(config: Config, policies: Sequence[str]) -> Figure:
+    """alpha over distance of any policies at low and high confidences (Fig. 4a-b).
+
+    The same estimates as `fig4_alpha`'s panels (a) and (b); each policy in
+    its colour (the paper's for the three, a stable other colour for the rest).
+    """
+    from sbc_cli.model.policies import evaluate_policy, resolve_policy
+
+    D = config.model.D
+    d = _distances(D)
+    est = fig4_estimates(config)
+    names = policy_order(policies)
+    fig = Figure(figsize=(10.0, 3.8), layout="constrained")
+    axs = fig.subplots(1, 2, sharey=True)
+    for ax, key, title in ((axs[0], ("low", "low"), "(a) low int. and low auto. confidence"),
+                           (axs[1], ("high", "high"), "(b) high int. and high auto. confidence")):
+        e = est[key]
+        for k, name in enumerate(names):
+            alpha = evaluate_policy(resolve_policy(name), d, e, config.model, name)
+            ax.plot(d * 100, alpha, color=policy_color(name, names), lw=2,
+                    ls=("-", "--", "-.", ":")[k // len(_EXTRA_COLORS) % 4] if
+                    name not in POLICY_COLORS else "-", label=policy_label(name))
+        ax.set_title(title, fontsize=10)
+        ax.legend(fontsize=8, loc="upper right", title_fontsize=8,
+                  title=f"$\\sigma_n$ = {_cm(e.sigma_n)}, $\\sigma_a$ = {_cm(e.sigma_a)}")
+        ax.axvline(D * 100, color="#555555", lw=0.8, ls=":")
+        ax.axhline(0.5, color="#bbbbbb", lw=0.8)
+        ax.set_xlabel("distance d to the nominal target (cm)")
+        ax.set_xlim(0, 1.2 * D * 100)
+        ax.grid(alpha=0.3)
+    axs[0].set_ylabel(r"robot's weight $\alpha$")
+    axs[0].set_ylim(-0.03, 1.08)
+    return fig
+
+
+OUTCOME_COLORS = {1: "#2ca02c", 0: "#d9d9d9", -1: "#d62728"}
+"""Win (better than the reference), tie, loss in the scorecard's condition grid."""
+
+
+def outcome_grid(grids: dict[tuple[str, str], FloatArray], policies: Sequence[str],
+                 measures: Sequence[str], reference: str) -> Figure:
+    """Per policy (rows) and measure (columns) a grid of conditions coloured win/tie/loss.
+
+    `grids[(policy, measure)]` is an (intent levels x autonomy levels) array of
+    +1 (better than the reference with significance), 0 (no significant
+    difference) or -1 (worse), NaN where there is no test. For a measure
+    without a better direction +1 means above the reference and -1 below.
+    """
+    from matplotlib.colors import ListedColormap
+
+    n_p, n_m = len(policies), len(measures)
+    fig = Figure(figsize=(2.6 * n_m + 0.6, 2.5 * n_p + 0.7), layout="constrained")
+    axs = np.atleast_2d(np.asarray(fig.subplots(n_p, n_m, squeeze=False)))
+    cmap = ListedColormap([OUTCOME_COLORS[-1], OUTCOME_COLORS[0], OUTCOME_COLORS[1]]
+                          ).with_extremes(bad="white")
+    for r, p in enumerate(policies):
+        for c, m in enumerate(measures):
+            ax = axs[r, c]
+            g = np.asarray(grids[(p, m)], dtype=float)
+            ax.imshow(np.ma.masked_invalid(g), cmap=cmap, vmin=-1, vmax=1, origin="lower",
+                      aspect="equal")
+            ax.set_xticks(range(g.shape[1]), [f"a{k}" for k in range(g.shape[1])], fontsize=7)
+            ax.set_yticks(range(g.shape[0]), [f"i{k}" for k in range(g.shape[0])], fontsize=7)
+            ax.set_title(_MEASURE_LABELS.get(m, m).replace(" (s)", ""), fontsize=9)
+            if c == 0:
+                ax.set_ylabel(policy_label(p), fontsize=9, color=policy_color(p, policies))
+    handles = [Patch(color=OUTCOME_COLORS[1], label=f"better than {policy_label(reference)} "
+                     "(above, for helpfulness)"),
+               Patch(color=OUTCOME_COLORS[0], label="no significant difference"),
+               Patch(color=OUTCOME_COLORS[-1], label="worse (below, for helpfulness)")]
+    fig.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=8, frameon=False)
     return fig

@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 from sbc_cli.stats.compare import holm
 
 __all__ = ["BETTER", "PAIR_KEYS", "PairedTest", "per_set", "paired_tests", "tally",
-           "wilcoxon_paired", "min_attainable_p"]
+           "wilcoxon_paired", "wilcoxon_method", "min_attainable_p"]
 
 BETTER: dict[str, int] = {"success": +1, "completion_time": -1, "friendliness": +1,
                           "helpfulness": 0}
@@ -82,10 +82,13 @@ def per_set(table: pd.DataFrame, measure: str) -> pd.DataFrame:
 def wilcoxon_paired(x: NDArray[np.float64], y: NDArray[np.float64]) -> tuple[float, float]:
     """Two-sided Wilcoxon signed-rank test of the pairs x - y: (statistic, p).
 
-    scipy's defaults (exact distribution for small samples without ties,
-    normal approximation otherwise, zero differences dropped as "wilcox").
-    All differences zero gives p = 1 (no evidence of any difference);
-    no pairs gives NaN.
+    scipy.stats.wilcoxon with zero differences dropped ("wilcox") and the
+    method `wilcoxon_method` picks: the exact null distribution for up to 50
+    non-zero differences without ties, otherwise the normal approximation
+    with the tie correction (scipy's own fallback there is a permutation
+    test, correct but about a hundred times slower, and per-set success
+    rates tie often). All differences zero gives p = 1 (no evidence of any
+    difference); no pairs gives NaN.
     """
     from scipy.stats import wilcoxon
 
@@ -94,8 +97,14 @@ def wilcoxon_paired(x: NDArray[np.float64], y: NDArray[np.float64]) -> tuple[flo
         return math.nan, math.nan
     if not np.any(d != 0):
         return 0.0, 1.0
-    res = wilcoxon(x, y, alternative="two-sided")
+    res = wilcoxon(x, y, alternative="two-sided", method=wilcoxon_method(d))
     return float(res.statistic), float(res.pvalue)
+
+
+def wilcoxon_method(d: NDArray[np.float64]) -> str:
+    """"exact" for at most 50 non-zero differences with distinct magnitudes, else "approx"."""
+    nz = np.abs(d[d != 0])
+    return "exact" if nz.size <= 50 and np.unique(nz).size == nz.size else "approx"
 
 
 def min_attainable_p(n_pairs: int) -> float:
@@ -131,7 +140,7 @@ def paired_tests(table: pd.DataFrame, reference: str, policies: Sequence[str],
                 stat, p = wilcoxon_paired(x, y)
                 diff = x - y
                 med = _median(diff)
-                sign = np.sign(med) if med else (np.sign(diff.mean()) if diff.size else 0.0)
+                sign = 0.0 if not diff.size else (np.sign(med) if med else np.sign(diff.mean()))
                 family.append(PairedTest(
                     name(int(i), int(a)), policy, reference, measure, int(len(both)),
                     _median(x), _median(y), med, stat, p, direction=int(sign)))

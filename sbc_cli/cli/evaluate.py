@@ -1,0 +1,119 @@
+"""`sbc evaluate`: your policies against the paper's three, one scorecard, a CI gate.
+
+The command parses the options, calls `sbc_cli.evaluate.evaluate` and
+prints the wins/ties/losses and the files. Exit codes: 0 ok, 1 the gate
+failed (each failing policy and measure named on stderr) or a failure,
+2 usage error (bad option, policy or config; an existing OUT without
+--force or --resume).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import click
+
+from sbc_cli.cli.common import config_option, explicit, force_option, handle_errors, warn
+from sbc_cli.cli.simulate import Progress, naming_config
+from sbc_cli.config import load_config
+from sbc_cli.errors import EXIT_FAILURE
+
+__all__ = ["evaluate_command"]
+
+
+@click.command("evaluate")
+@click.argument("policies", nargs=-1, required=True)
+@click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path), required=True,
+              help="The run folder (logs/, manifest.json, metrics.csv, scorecard.json, "
+                   "scorecard.html).")
+@click.option("--sets", type=click.IntRange(min=1), default=None,
+              help="Sets per condition [default: 100, the paper's; 8 with --quick].")
+@click.option("--quick", is_flag=True,
+              help="The edit-run loop: all 36 conditions with 8 sets each.")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+              help="Sweep seed (>= 0).")
+@click.option("--jobs", "-j", type=click.IntRange(min=1), default=None,
+              help="Worker processes [default: os.cpu_count()].")
+@click.option("--reference", default="bell", show_default=True,
+              help="The policy every other one is scored against.")
+@click.option("--fail-if-worse", "fail_if_worse", default=None, metavar="MEASURE[,MEASURE]",
+              help="Exit 1 when a policy is worse than the reference on one of these "
+                   "measures (success, completion_time, friendliness): with a Holm-adjusted "
+                   "paired p below the significance level in any condition, or overall by "
+                   "more than --margin.")
+@click.option("--margin", "margin", default=None, metavar="MEASURE=VALUE[,...]",
+              help="Overall margins of the gate [default: success=0.05 (5 points), "
+                   "completion_time=0.5 (s), friendliness=0.05].")
+@click.option("--keep-steps", default="none", show_default=True,
+              help="Which approaches keep their per-step records in the logs (all, none, "
+                   "failures, sample:N); the scorecard is the same either way.")
+@click.option("--resume", is_flag=True, help="Finish an interrupted evaluation in OUT.")
+@click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
+              show_default=True, help="What to print on stdout.")
+@config_option
+@force_option
+@handle_errors
+def evaluate_command(policies: tuple[str, ...], out: Path, sets: int | None, quick: bool,
+                     seed: int, jobs: int | None, reference: str, fail_if_worse: str | None,
+                     margin: str | None, keep_steps: str, resume: bool, fmt: str,
+                     config_path: Path | None, force: bool) -> None:
+    """Score POLICY... against the paper's three on the paper's protocol.
+
+    Runs every condition with the given policies beside the positive,
+    negative and bell-shaped ones, from the same paired sets, and writes
+    OUT/scorecard.html (one page) and OUT/scorecard.json: the headline per
+    policy and uncertainty block, wins/ties/losses over the conditions
+    (paired Wilcoxon tests, Holm), the paper's claims re-asked, the
+    policies' alpha and illustration. A policy is a built-in name or
+    module:function, with parameters as 'module:function?k=4&d0=0.1'. See
+    docs/evaluate.md.
+
+    Exit codes: 0 ok, 1 the gate failed or a failure, 2 usage error.
+
+    \b
+    Examples:
+      sbc evaluate mylab.policies:sigmoid --quick --out runs/eval
+      sbc evaluate 'mylab.policies:sigmoid?k=4' 'mylab.policies:sigmoid?k=8' --out runs/k
+      sbc evaluate mylab.policies:sigmoid --quick --fail-if-worse success,friendliness \\
+          --out runs/ci
+    """
+    from sbc_cli.evaluate import evaluate, parse_gate, parse_margins
+    from sbc_cli.sim.sweep import resume_options
+
+    gate = parse_gate(fail_if_worse)
+    margins = parse_margins(margin)
+    config = load_config(config_path)
+    if resume:
+        run = resume_options(out)
+        config = config if explicit("config_path") else run["config"]
+        sets = sets if explicit("sets") or quick else run["sets"]
+        seed = seed if explicit("seed") else run["seed"]
+        keep_steps = keep_steps if explicit("keep_steps") else run["keep_steps"]
+    with naming_config(config_path):
+        res = evaluate(list(policies), out, config, sets=sets, quick=quick, seed=seed,
+                       jobs=jobs if jobs is not None else (os.cpu_count() or 1),
+                       reference=reference, force=force, resume=resume, gate=gate,
+                       margins=margins, keep_steps=keep_steps, progress=Progress("simulate"),
+                       log=lambda msg: warn(msg))
+    card = res.scorecard
+    if fmt == "json":
+        click.echo(json.dumps(res.to_json(), indent=2, allow_nan=False))
+    else:
+        click.echo(f"evaluated {', '.join(card.policies)} against {card.reference}: "
+                   f"{len(card.conditions)} conditions, {card.sets} set(s), "
+                   f"{len(res.table)} approaches")
+        for (p, m), t in card.tallies.items():
+            click.echo(f"  {p}  {m}: {len(t['wins'])} win(s), {len(t['ties'])} tie(s), "
+                       f"{len(t['losses'])} loss(es)")
+        click.echo(f"  scorecard: {res.files['html']}  {res.files['json']}")
+    for note in card.notes:
+        warn(note)
+    if card.gate_measures:
+        for g in card.gate:
+            warn(f"gate failed: {g.text}")
+        if not card.gate:
+            warn(f"gate passed ({', '.join(card.gate_measures)})")
+    if res.gate_failed:
+        click.get_current_context().exit(EXIT_FAILURE)
