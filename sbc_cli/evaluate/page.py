@@ -43,13 +43,9 @@ def _fmt(v: float, spec: str = ".3f", signed: bool = False) -> str:
 
 
 def _policy_list(policies: list[str]) -> str:
-    from sbc_cli.report.figures import policy_color
+    from sbc_cli.report.figures import policy_legend_text
 
-    colors = {"#2ca02c": "green", "#1f77b4": "blue", "#d62728": "red", "#ff7f0e": "orange",
-              "#9467bd": "purple", "#8c564b": "brown", "#e377c2": "pink", "#17becf": "cyan",
-              "#bcbd22": "olive", "#7f7f7f": "grey"}
-    return ", ".join(f"{_label(p)} ({colors.get(policy_color(p, policies), 'coloured')})"
-                     for p in policies)
+    return policy_legend_text(policies)
 
 
 def _png(fig: Any, fid: str, number: str, title: str, caption: str, alt: str) -> ReportFigure:

@@ -52,6 +52,7 @@ __all__ = [
     "significance_handles",
     "policy_box",
     "policy_label",
+    "policy_legend_text",
     "policy_order",
     "fig1_fusion",
     "fig2_conf_in",
@@ -113,6 +114,19 @@ def policy_color(policy: str, others: Sequence[str] = ()) -> str:
     # crc32, not hash(): the colour must not change with PYTHONHASHSEED between runs.
     k = extra.index(policy) if policy in extra else zlib.crc32(policy.encode())
     return _EXTRA_COLORS[k % len(_EXTRA_COLORS)]
+
+
+COLOR_NAMES = {"#2ca02c": "green", "#1f77b4": "blue", "#d62728": "red", "#ff7f0e": "orange",
+               "#9467bd": "purple", "#8c564b": "brown", "#e377c2": "pink", "#17becf": "cyan",
+               "#bcbd22": "olive", "#7f7f7f": "grey"}
+"""The name of each policy colour, for captions that say which line is which."""
+
+
+def policy_legend_text(policies: Sequence[str]) -> str:
+    """"positive (green), negative (blue), ..." for the policies of a figure, in its order."""
+    names = policy_order(policies)
+    return ", ".join(f"{policy_label(p)} ({COLOR_NAMES.get(policy_color(p, names), 'colour')})"
+                     for p in names)
 
 
 def policy_label(policy: str) -> str:

@@ -179,8 +179,8 @@ def _fig7a(d: ReportData) -> ReportFigure | None:
 # --------------------------------------------------------------------------- simulation results
 
 
-def _marker_text(t0: float, t1: float, what: str = "") -> str:
-    return (f"Markers compare each policy with the bell-shaped one (two-sided Mann-Whitney "
+def _marker_text(t0: float, t1: float, what: str = "", reference: str = "bell-shaped") -> str:
+    return (f"Markers compare each policy with the {reference} one (two-sided Mann-Whitney "
             f"U{what}): solid dot p < {t0:g}, open circle p < {t1:g}, black cross not "
             "significant; no marker where no test is possible.")
 
@@ -198,10 +198,11 @@ def _simulation_figures(d: ReportData) -> list[ReportFigure | None]:
         if rate < min_box:
             hidden.append(f"{policy_label(str(p))} in {condition_label(int(i), int(a))} "
                           f"({100 * rate:.0f} %)")
-    marker_txt = _marker_text(t0, t1)
+    ref = d.cmp.reference if d.cmp is not None else REFERENCE_POLICY
+    marker_txt = _marker_text(t0, t1, reference=policy_label(ref))
     grid_txt = ("Rows: intent levels (wrong-target period), columns: autonomy levels "
-                "(perceived-bolt offset); one box per policy: positive (green), negative "
-                "(blue), bell-shaped (red); cells without data say so.")
+                "(perceived-bolt offset); one box per policy: "
+                f"{figs.policy_legend_text(d.policies)}; cells without data say so.")
     grid = (f"Grid of {d.n_i} by {d.n_a} conditions with {{}} boxplots of {len(d.policies)} "
             f"policies{{}}; {len(d.conds)} conditions have data.")
     out = [figure(
@@ -297,7 +298,8 @@ def _illustration_figure(d: ReportData) -> ReportFigure | None:
     return figure(
         "fig15", "Fig. 15", "Policy illustration (mini 2D simulation)",
         "(a) End-effector trajectories of the three policies from the origin to a target "
-        f"200 mm away on +Y, with the nominal target {1000 * illus.offset:.0f} mm off "
+        f"{1000 * float(np.linalg.norm(illus.target)):.0f} mm away on +Y, with the nominal "
+        f"target {1000 * illus.offset:.0f} mm off "
         f"(autonomy uncertainty only, sigma_a = {100 * illus.estimates.sigma_a:.3g} cm, "
         f"Theta = {illus.Theta_deg:g} deg). {outcome} (the paper: positive stuck at the "
         "nominal target, negative 8.1 s, bell-shaped 8.8 s). (b) Directions of x_t, y_t, "
@@ -336,8 +338,8 @@ def _experiment_figures(d: ReportData) -> list[ReportFigure | None]:
     levels = "; ".join(f"{lab}: {t:g} s wrong target, {100 * o:g} cm offset" for lab, t, o in
                        zip(ex.conditions, ex.condition_intent_s, ex.condition_autonomy_m,
                            strict=True) if lab in conds)
-    panels = (f"One panel per condition ({levels}); one box per policy: positive (green), "
-              "negative (blue), bell-shaped (red).")
+    panels = (f"One panel per condition ({levels}); one box per policy: "
+              f"{figs.policy_legend_text(ed.policies)}.")
     marker_txt = _marker_text(t0, t1, ", per condition")
     prov = (f"Experiment data: {len(ed.rows)} approaches in {len(ed.trials)} trials of "
             f"{len(ed.participants)} participant(s); metrics recomputed from the logs."
