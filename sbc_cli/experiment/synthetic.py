@@ -6,30 +6,32 @@ went through the same path as a lab's bags (ROS 2 bags, a mapping, a session
 table's labels, a questionnaire CSV). docs/experiments.md describes the
 model in full; in short:
 
-- **Protocol** (the paper's Experiment Setup): conditions LL, LH, HL, HH
-  (`[experiment]` of the config: wrong-target period 5 s / 10 s, autonomy
-  offset 1 cm / 3 cm); each participant runs one trial per policy per
-  condition (12 trials) in a randomized order; a trial approaches three of
-  the six bolts in random order, each from the same start; motion only in
-  the camera's X-Y plane (taken as the base frame's horizontal plane, the
-  bolt heads projected onto it). The three policies of one participant and
-  condition share the same draws (bolts, wrong bolts, offsets).
-- **Robot**: as in the simulations (SS3 with the experiment's magnitude
-  rule `min(|x_t|, d_t)` per step, so it stops when the human stops), the
-  injected wrong bolt for the first tau seconds, the perceived bolts offset
-  by the condition's distance in a random planar direction, the policies of
-  `sbc_cli.model.policies` with sigma_n and sigma_a from the sweep's own
-  calibration (`sbc_cli.sim.calibration.calibrate`) at the experiment levels.
-- **Human**: the simulations' SS1-SS2 input (`sbc_cli.sim.inputs.human_input`)
-  with a per-participant pace, slow random wander of heading and speed,
+- **Protocol**: the live protocol's (`sbc_cli.teleop.protocol`, as `sbc
+  experiment` runs it): the conditions of `[experiment]` (LL, LH, HL, HH:
+  wrong-target period 5 s / 10 s, autonomy offset 1 cm / 3 cm) times
+  `protocol.policies`, one trial each, in the participant's random order
+  (`participant_plan`); each trial approaches the condition's three bolts
+  (`condition_plans`: the sweep's `draw_set` on the experiment stream of
+  (seed, condition)), so every participant and policy of a condition meets
+  the same draws, as in the paper. Motion only in the camera's X-Y plane,
+  taken as the base frame's horizontal plane: the bolt heads are projected
+  onto it (`layout`) and each plan is laid on it (`planar_plan`).
+- **Robot and trial rules**: the engine's, through `SharedControl` (the
+  same batch-of-one engine step as a live session) on ideal kinematics
+  (`PointKinematics`): the injected wrong bolt for the first tau seconds,
+  SS3 with the experiment's magnitude rule min(|x_t|, d_t), the policies,
+  the blend, and the outcome rule with the experimenter's overrides
+  (`Config.for_experiment()`: `[experiment] stuck_window`, `time_limit`).
+  sigma_n and sigma_a come from the sweep's calibration at the conditions'
+  levels (`sbc_cli.sim.calibration.experiment_estimates`).
+- **Human**: a human-input source for that engine. Each step it gives x_t
+  from the engine's last step (the tip, the true bolt, the last m_t): the
+  simulations' SS1-SS2 input (`sbc_cli.sim.inputs.human_input`) at a
+  per-participant pace, with slow random wander of heading and speed,
   standstills (more likely while the command goes against the human's
   intention, as the paper observed more standstills with the positive
-  policy), and effort that grows while the tip makes no progress (pushing
-  against the robot).
-- **Experimenter**: success within the success radius of the true bolt; an
-  approach with no progress for `stuck_window_s` is ended as stuck ("the
-  experimenter terminated the approaching trial shortly after the end
-  effector stuck"), or ends at `time_limit_s`.
+  policy), and effort that grows while the engine sees the tip stand
+  although pushed.
 - **Questionnaire**: after each trial the participant rates eight statements
   (statements 1-4 positive, 5-8 negative, as the config's default) from one
   latent satisfaction: success rate, completion time against the
@@ -37,10 +39,13 @@ model in full; in short:
   per-answer noise. The weights are modelling choices, stated below; they
   are not fitted to any result.
 
-All randomness comes from `numpy.random.Generator`s seeded from (seed,
-participant, ...) with SeedSequence, so a given seed gives the same sample on
-any machine. This module produces data; it must not write files (see
-`sbc_cli.experiment.bags`) or read logs.
+The participant's own randomness (pace, wander, standstills, answers) comes
+from `numpy.random.Generator`s seeded from (seed, participant, ...) with
+SeedSequence (`STREAM_PARTICIPANT`), so a given seed gives the same sample on
+any machine. This module owns the participant model and the planar layout;
+it owns no trial rule, blend or design draw (the engine's and the
+protocol's), writes no files (see `sbc_cli.experiment.bags`) and reads no
+logs.
 """
 
 from __future__ import annotations
@@ -56,17 +61,23 @@ from numpy.typing import NDArray
 from sbc_cli.config import Config
 from sbc_cli.experiment.bags import TrialRecord
 from sbc_cli.metrics.measures import friendliness
-from sbc_cli.model.policies import Estimates, evaluate_policy, resolve_policy
-from sbc_cli.sim.calibration import Calibration, calibrate
-from sbc_cli.sim.inputs import human_input, robot_input
+from sbc_cli.model.policies import Estimates, resolve_policy
+from sbc_cli.sim.approach import ApproachPlan
+from sbc_cli.sim.calibration import Calibration, experiment_estimates
+from sbc_cli.sim.design import stream
+from sbc_cli.sim.engine import Outcome, PointKinematics, StepBatch
+from sbc_cli.sim.inputs import human_input
+from sbc_cli.teleop.control import SharedControl
+from sbc_cli.teleop.protocol import condition_plans, experiment_conditions, participant_plan
 
-__all__ = ["ParticipantModel", "SyntheticTrial", "Experiment", "plan_experiment",
-           "run_trial", "answer_questionnaire", "experiment_estimates", "layout"]
+__all__ = ["ParticipantModel", "SyntheticTrial", "Experiment", "STREAM_PARTICIPANT",
+           "plan_experiment", "planar_plan", "run_approach", "run_trial",
+           "answer_questionnaire", "layout"]
 
 Vec = NDArray[np.float64]
 
-STREAM_EXPERIMENT = 11
-"""SeedSequence spawn key of the synthetic experiment's streams."""
+STREAM_PARTICIPANT = 11
+"""SeedSequence spawn kind of the participant's own streams (`sbc_cli.sim.design`'s are 1-5)."""
 
 
 @dataclass(frozen=True)
@@ -89,18 +100,19 @@ class ParticipantModel:
     standstill_rate: float = 0.05
     conflict_rate: float = 0.8
     standstill_s: tuple[float, float] = (0.3, 1.2)
-    # Effort: after progress_window_s without 2 mm of progress the participant
-    # pushes harder, +effort_gain per second up to effort_max times the pace,
-    # and relaxes at effort_relax per second once the tip moves on.
-    progress_window_s: float = 1.0
+    # Effort: once the tip has stood for effort_delay_s although the participant
+    # pushes (the engine's stall window, docs/world.md: within 2 mm of one
+    # point), the participant pushes harder, +effort_gain per second up to
+    # effort_max times the pace, and relaxes at effort_relax per second once the
+    # tip moves on. 0.5 s: a tip that should move 12 mm in that time at the
+    # pace and has not is plain to see, and it is half the experimenter's 1 s,
+    # so the push starts before the experimenter ends a stall.
+    effort_delay_s: float = 0.5
     effort_gain: float = 0.6
     effort_max: float = 2.0
     effort_relax: float = 1.0
-    # The experimenter: ends an approach after stuck_window_s without 2 mm of
-    # progress, or at time_limit_s; each approach restarts from the start
-    # point after reset_s.
-    stuck_window_s: float = 3.0
-    time_limit_s: float = 40.0
+    # Between approaches the arm goes back to the start point; the recording
+    # leaves reset_s between one approach's last step and the next one's first.
     reset_s: float = 2.0
     # Questionnaire: satisfaction = w_success (rate - 0.5) + w_time (1 - time
     # relative to the participant's unassisted time) + w_friend (mean F - 0.5)
@@ -127,17 +139,21 @@ class SyntheticTrial:
     trial_order: int
     record: TrialRecord
     outcomes: list[str]
+    ends: list[Outcome] = field(default_factory=list)  # the engine's, per approach
+    m: Vec = field(default_factory=lambda: np.zeros((0, 3)))  # the engine's m_t, per step
     answers: dict[int, int] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
 class Experiment:
-    """The design: bolts, start, estimates, and each participant's trials in order."""
+    """The design: bolts, start, estimates, each condition's plans, the trials in order."""
 
     bolts: Vec
     start: Vec
     estimates: dict[str, Estimates]
     calibration: Calibration
+    plans: dict[str, tuple[ApproachPlan, ...]]
+    """Each condition's approaches (the protocol's draws, laid on the plane), by label."""
     trials: list[tuple[str, str, str, int, int]]
     """(participant, condition, policy, trial, trial_order), in run order."""
 
@@ -160,170 +176,159 @@ def layout(config: Config) -> tuple[Vec, Vec]:
     return bolts, start
 
 
-def experiment_estimates(config: Config, bolts: Vec, start: Vec, seed: int
-                         ) -> tuple[dict[str, Estimates], Calibration]:
-    """sigma_n and sigma_a of each condition from the sweep's calibration run."""
-    ex = config.experiment
-    taus = sorted(set(ex.condition_intent_s))
-    offsets = sorted(set(ex.condition_autonomy_m))
-    cal_cfg = dataclasses.replace(config, trial=dataclasses.replace(
-        config.trial, intent_levels_s=tuple(taus), autonomy_levels_m=tuple(offsets)))
-    cal = calibrate(cal_cfg, bolts, start, seed)
-    est = {c: Estimates(sigma_n=cal.sigma_n[taus.index(t)], sigma_a=cal.sigma_a[offsets.index(o)])
-           for c, t, o in zip(ex.conditions, ex.condition_intent_s, ex.condition_autonomy_m,
-                              strict=True)}
-    return est, cal
+def planar_plan(plan: ApproachPlan) -> ApproachPlan:
+    """The design's plan laid on the plane of its (planar) bolts.
+
+    Each drawn autonomy offset keeps its length (the condition's offset) and
+    its direction's azimuth, turned into the plane (a uniform direction in
+    space has a uniform azimuth); the path plane's axis becomes the plane's
+    normal, on the side of the drawn axis, so SS2 curves the path within the
+    plane. No new draw: the same numbers, read for planar motion.
+    """
+    bolts = np.asarray(plan.bolts, dtype=float)
+    off = np.asarray(plan.perceived, dtype=float) - bolts
+    flat = off[:, :2]
+    n = np.sqrt((flat ** 2).sum(axis=1))
+    unit = np.where(n[:, None] > 1e-12, flat / np.where(n > 1e-12, n, 1.0)[:, None], [1.0, 0.0])
+    size = np.sqrt((off ** 2).sum(axis=1))
+    perceived = bolts + np.column_stack([unit * size[:, None], np.zeros(len(bolts))])
+    side = -1.0 if float(plan.axis_hint[2]) < 0 else 1.0
+    return dataclasses.replace(plan, perceived=perceived, axis_hint=np.array([0.0, 0.0, side]))
 
 
-def _rng(seed: int, *key: int) -> np.random.Generator:
-    return np.random.Generator(np.random.PCG64(np.random.SeedSequence(
-        seed, spawn_key=(STREAM_EXPERIMENT, *key))))
-
-
-def plan_experiment(config: Config, participants: int, seed: int,
-                    policies: tuple[str, ...] = ("positive", "negative", "bell")) -> Experiment:
-    """The protocol: every participant runs each (condition, policy) once, shuffled."""
+def plan_experiment(config: Config, participants: int, seed: int) -> Experiment:
+    """The protocol of `sbc experiment` for participants S01, S02, ... on the planar layout."""
     bolts, start = layout(config)
     est, cal = experiment_estimates(config, bolts, start, seed)
-    trials = []
+    plans = {c.label: tuple(planar_plan(p) for p in condition_plans(config, bolts, seed, c))
+             for c in experiment_conditions(config)}
+    trials: list[tuple[str, str, str, int, int]] = []
     for p in range(participants):
-        design = [(c, pol) for c in config.experiment.conditions for pol in policies]
-        order = _rng(seed, p, 0).permutation(len(design))
-        for k, j in enumerate(order):
-            c, pol = design[int(j)]
-            trials.append((f"S{p + 1:02d}", c, pol, int(j), k))
-    return Experiment(bolts, start, est, cal, trials)
+        pid = f"S{p + 1:02d}"
+        trials.extend((pid, cell["condition"], cell["policy"], int(cell["trial"]),
+                       int(cell["trial_order"])) for cell in participant_plan(config, pid, seed))
+    return Experiment(bolts, start, est, cal, plans, trials)
 
 
 @dataclass
 class _Human:
-    """The participant's state during one approach."""
+    """The participant's hand during one approach: a human-input source for the engine."""
 
     rng: np.random.Generator
     model: ParticipantModel
     pace: float
     dt: float
+    D: float
     heading: float = 0.0
     speed: float = 0.0
     effort: float = 1.0
     still: float = 0.0
 
-    def step_noise(self, conflict: float) -> None:
-        m, dt = self.model, self.dt
-        a = math.exp(-dt / m.heading_tau_s)
-        s = math.sqrt(1 - a * a)
-        self.heading = a * self.heading + s * math.radians(m.heading_sd_deg) * \
-            float(self.rng.standard_normal())
-        self.speed = a * self.speed + s * m.speed_sd * float(self.rng.standard_normal())
-        if self.still > 0:
-            self.still -= dt
-        elif self.rng.random() < (m.standstill_rate + m.conflict_rate * conflict) * dt:
-            self.still = float(self.rng.uniform(*m.standstill_s))
-
-    def step_effort(self, stalled: bool) -> None:
-        m = self.model
-        self.effort += (m.effort_gain if stalled else -m.effort_relax) * self.dt
-        self.effort = min(max(self.effort, 1.0), m.effort_max)
-
-    def command(self, tip: Vec, true: Vec, Theta: float, axis: Vec, D: float) -> Vec:
+    def command(self, tip: Vec, plan: ApproachPlan) -> Vec:
+        """x_t with the tip at `tip`: SS1-SS2 at the pace, turned by the wander, scaled."""
         if self.still > 0:
             return np.zeros(3)
-        x = human_input(tip, true, Theta, D, self.pace, axis)
+        x = human_input(tip, plan.true, plan.Theta, self.D, self.pace, plan.axis_hint)
         c, s = math.cos(self.heading), math.sin(self.heading)
         x = np.array([c * x[0] - s * x[1], s * x[0] + c * x[1], x[2]])
         return x * max(0.1, 1.0 + self.speed) * self.effort
 
+    def react(self, rec: StepBatch, stood_s: float) -> None:
+        """After the engine's step `rec`: wander, maybe a standstill, effort.
 
-def _approach(config: Config, model: ParticipantModel, policy: str, est: Estimates,
-              start: Vec, true: Vec, perceived: Vec, tau: float, human: _Human,
-              Theta: float, axis: Vec) -> tuple[dict[str, list[Any]], str]:
-    """One approach at the control rate; returns its steps and outcome."""
-    dt, rate, D = config.dt, config.trial.rate_hz, config.model.D
-    pol = resolve_policy(policy)
-    steps: dict[str, list[Any]] = {k: [] for k in ("t", "tip", "x", "y", "alpha", "nominal")}
-    tip = start.copy()
-    best, last_progress = float(np.linalg.norm(true - tip)), 0.0
-    i = 0
-    while True:
-        t = i * dt
-        npos = perceived[0] if t < tau else perceived[1]
-        x = human.command(tip, true, Theta, axis, D)
-        y = robot_input(tip, npos, float(np.linalg.norm(x)), rate)
-        d = float(np.linalg.norm(npos - tip))
-        alpha = float(evaluate_policy(pol, d, est, config.model, policy))
-        m = (1 - alpha) * x + alpha * y
-        for k, v in (("t", t), ("tip", tip.copy()), ("x", x), ("y", y), ("alpha", alpha),
-                     ("nominal", npos)):
-            steps[k].append(v)
-        b = float(np.linalg.norm(true - tip))
-        if b <= config.trial.success_radius:
-            return steps, "success"
-        if b < best - config.trial.stuck_progress:
-            best, last_progress = b, t
-        if t - last_progress >= model.stuck_window_s:
-            return steps, "stuck"
-        if t >= model.time_limit_s:
-            return steps, "timeout"
+        `stood_s` is how long the engine's stuck window has run (the tip
+        standing although pushed).
+        """
+        x, m = rec.x[0], rec.m[0]
         nx, nm = float(np.linalg.norm(x)), float(np.linalg.norm(m))
         conflict = (1 - float(x @ m) / (nx * nm)) / 2 if nx > 0 and nm > 0 else 0.0
-        human.step_noise(conflict)
-        human.step_effort(t - last_progress >= model.progress_window_s)
-        tip = tip + m * dt
-        i += 1
+        p, dt = self.model, self.dt
+        a = math.exp(-dt / p.heading_tau_s)
+        s = math.sqrt(1 - a * a)
+        self.heading = a * self.heading + s * math.radians(p.heading_sd_deg) * \
+            float(self.rng.standard_normal())
+        self.speed = a * self.speed + s * p.speed_sd * float(self.rng.standard_normal())
+        if self.still > 0:
+            self.still -= dt
+        elif self.rng.random() < (p.standstill_rate + p.conflict_rate * conflict) * dt:
+            self.still = float(self.rng.uniform(*p.standstill_s))
+        self.effort += (p.effort_gain if stood_s >= p.effort_delay_s else -p.effort_relax) * dt
+        self.effort = min(max(self.effort, 1.0), p.effort_max)
+
+
+def run_approach(config: Config, policy: str, est: Estimates, start: Vec, plan: ApproachPlan,
+                 human: _Human) -> tuple[list[StepBatch], Outcome]:
+    """One approach from `start` through the engine, with `human` giving x_t each step.
+
+    `config`'s trial rules end it (`run_trial` passes `config.for_experiment()`);
+    returns the engine's steps and its outcome.
+    """
+    control = SharedControl(config, resolve_policy(policy), policy, est, PointKinematics(start))
+    tip = control.start(plan)
+    steps = []
+    while True:
+        rec, ended = control.step(human.command(tip, plan))
+        steps.append(rec)
+        out = control.outcome
+        if ended is not None and out is not None:
+            return steps, out
+        human.react(rec, rec.t - control.still_since)
+        tip = control.tip
+
+
+def _pace(config: Config, model: ParticipantModel, seed: int, p: int) -> float:
+    rng = stream(seed, STREAM_PARTICIPANT, p, 1)
+    return config.human.speed * float(np.clip(1 + model.pace_sd * rng.standard_normal(),
+                                              0.6, 1.5))
 
 
 def run_trial(config: Config, exp: Experiment, model: ParticipantModel, seed: int,
               index: int) -> SyntheticTrial:
-    """Run trial `index` of the plan (its three approaches) deterministically."""
+    """Run trial `index` of the plan (its approaches) deterministically, by the experimenter's
+    rules (`config.for_experiment()`)."""
     participant, condition, policy, trial, order = exp.trials[index]
-    ex = config.experiment
+    rules = config.for_experiment()
+    cond = {c.label: c for c in experiment_conditions(config)}[condition]
     p = int(participant[1:]) - 1
-    k = ex.conditions.index(condition)
-    tau, offset = ex.condition_intent_s[k], ex.condition_autonomy_m[k]
-    pace_rng = _rng(seed, p, 1)
-    pace = config.human.speed * float(np.clip(1 + model.pace_sd * pace_rng.standard_normal(),
-                                              0.6, 1.5))
-    # The draws of one participant and condition: shared by its three policies.
-    design = _rng(seed, p, 2, k)
-    nb = len(exp.bolts)
-    bolts = design.choice(nb, size=3, replace=False)
-    angles = design.uniform(0, 2 * math.pi, size=nb)
-    perceived = exp.bolts + offset * np.stack([np.cos(angles), np.sin(angles),
-                                               np.zeros(nb)], axis=1)
-    wrong = [int(design.choice([j for j in range(nb) if j != b])) for b in bolts]
-    h = config.human
-    Thetas = np.radians(design.normal(h.mu_theta_deg, h.sigma_theta_deg, size=3))
-    sides = design.choice([-1.0, 1.0], size=3)
-    human_rng = _rng(seed, p, 3, index)
-    cols: dict[str, list[Any]] = {k2: [] for k2 in ("t", "tip", "x", "y", "alpha", "nominal",
-                                                    "true")}
-    approaches, outcomes, t0 = [], [], 0.0
-    for a, b in enumerate(bolts):
-        human = _Human(human_rng, model, pace, config.dt)
-        steps, outcome = _approach(
-            config, model, policy, exp.estimates[condition], exp.start, exp.bolts[b],
-            np.stack([perceived[wrong[a]], perceived[b]]), tau, human, float(Thetas[a]),
-            np.array([0.0, 0.0, sides[a]]))
-        first = len(cols["t"])
-        for key in ("tip", "x", "y", "alpha", "nominal"):
-            cols[key].extend(steps[key])
-        cols["t"].extend(t0 + np.asarray(steps["t"]))
-        cols["true"].extend([exp.bolts[b]] * len(steps["t"]))
-        approaches.append((first, len(cols["t"]) - 1, int(b), outcome))
-        outcomes.append(outcome)
-        t0 = float(cols["t"][-1]) + model.reset_s
-    rec = TrialRecord(
-        t=np.asarray(cols["t"]), tip=np.asarray(cols["tip"]), x=np.asarray(cols["x"]),
-        y=np.asarray(cols["y"]), alpha=np.asarray(cols["alpha"]),
-        true=np.asarray(cols["true"]), nominal=np.asarray(cols["nominal"]),
-        approaches=approaches, tool_length=config.scene.tool_length,
-        labels={"participant": participant, "condition": condition, "policy": policy,
-                "trial": trial, "trial_order": order, "session_kind": "experiment",
-                "intent_tau_s": tau, "autonomy_offset_m": offset, "synthetic": True})
-    st = SyntheticTrial(participant, condition, policy, trial, order, rec, outcomes)
-    st.answers = answer_questionnaire(config, model, st, pace, _rng(seed, p, 4, index),
-                                      _rng(seed, p, 5).normal(0.0, model.bias_sd))
+    pace = _pace(config, model, seed, p)
+    human_rng = stream(seed, STREAM_PARTICIPANT, p, 3, index)
+    approaches = []
+    for plan in exp.plans[condition]:
+        human = _Human(human_rng, model, pace, config.dt, config.model.D)
+        approaches.append(run_approach(rules, policy, exp.estimates[condition], exp.start, plan,
+                                       human))
+    rec, m = _record(approaches, model.reset_s, config.scene.tool_length)
+    rec.labels = {"participant": participant, "condition": condition, "policy": policy,
+                  "trial": trial, "trial_order": order, "session_kind": "experiment",
+                  "intent_tau_s": cond.tau, "autonomy_offset_m": cond.offset, "synthetic": True}
+    ends = [end for _, end in approaches]
+    st = SyntheticTrial(participant, condition, policy, trial, order, rec,
+                        [e.outcome for e in ends], ends, m)
+    st.answers = answer_questionnaire(config, model, st, pace,
+                                      stream(seed, STREAM_PARTICIPANT, p, 4, index),
+                                      stream(seed, STREAM_PARTICIPANT, p, 5).normal(
+                                          0.0, model.bias_sd))
     return st
+
+
+def _record(approaches: list[tuple[list[StepBatch], Outcome]], reset_s: float,
+            tool_length: float) -> tuple[TrialRecord, Vec]:
+    """The approaches' engine steps one after the other on one clock, and the steps' m_t."""
+    cols: dict[str, list[Any]] = {k: [] for k in ("t", "tip", "x", "y", "m", "alpha",
+                                                  "nominal", "true")}
+    spans, t0 = [], 0.0
+    for steps, end in approaches:
+        first = len(cols["t"])
+        for rec in steps:
+            cols["t"].append(t0 + rec.t)
+            for key in ("tip", "x", "y", "m", "alpha", "nominal", "true"):
+                cols[key].append(getattr(rec, key)[0])
+        spans.append((first, len(cols["t"]) - 1, int(steps[0].true_id[0]), end.outcome))
+        t0 = float(cols["t"][-1]) + reset_s
+    a = {k: np.asarray(v, dtype=float) for k, v in cols.items()}
+    return TrialRecord(t=a["t"], tip=a["tip"], x=a["x"], y=a["y"], alpha=a["alpha"],
+                       true=a["true"], nominal=a["nominal"], approaches=spans,
+                       tool_length=tool_length), a["m"]
 
 
 def answer_questionnaire(config: Config, model: ParticipantModel, trial: SyntheticTrial,
@@ -337,8 +342,7 @@ def answer_questionnaire(config: Config, model: ParticipantModel, trial: Synthet
     own = float(np.mean([np.linalg.norm(rec.true[first] - rec.tip[first])
                          for first, _, _, _ in rec.approaches])) / pace
     rel = float(np.mean(times)) / own if times else 2.0
-    F = float(np.mean(friendliness(rec.x, (1 - rec.alpha)[:, None] * rec.x
-                                   + rec.alpha[:, None] * rec.y, config.metrics.zero_speed)))
+    F = float(np.mean(friendliness(rec.x, trial.m, config.metrics.zero_speed)))
     sat = model.w_success * (rate - 0.5) + model.w_time * (1 - rel) + \
         model.w_friend * (F - 0.5) + bias
     lo, hi = ex.likert_min, ex.likert_max

@@ -9,11 +9,14 @@ distance between the bolt the robot infers and the true bolt; sigma_n^2 is
 the mean of its square over all steps and approaches. For each autonomy
 level sigma_a^2 is the mean squared distance between the perceived and the
 true bolt positions over the calibration draws. With the "per-axis" reading
-both are divided by 3. Nothing here looks at a policy's results.
+both are divided by 3. `experiment_estimates` runs the same calibration at the
+levels of the experiment conditions (`[experiment]`), for the live protocol
+and the synthetic participant alike. Nothing here looks at a policy's results.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -27,7 +30,7 @@ from sbc_cli.sim.approach import InjectedIntent
 from sbc_cli.sim.design import STREAM_CALIBRATION, Condition, draw_set, stream
 from sbc_cli.sim.engine import ApproachSpec, PointKinematics, StepBatch, run_batch
 
-__all__ = ["Calibration", "calibrate", "unassisted"]
+__all__ = ["Calibration", "calibrate", "experiment_estimates", "unassisted"]
 
 
 def unassisted(d: NDArray[np.float64], est: Estimates, model: Any) -> NDArray[np.float64]:
@@ -104,3 +107,22 @@ def calibrate(config: Config, bolts: NDArray[np.float64], home_tip: NDArray[np.f
         config.check_sigma_n(value)
     return Calibration(reading=est.reading, sigma_n=tuple(sigma_n), sigma_a=tuple(sigma_a),
                        sets=n_sets)
+
+
+def experiment_estimates(config: Config, bolts: NDArray[np.float64], home_tip: NDArray[np.float64],
+                         seed: int) -> tuple[dict[str, Estimates], Calibration]:
+    """sigma_n and sigma_a of each `[experiment]` condition, by condition label.
+
+    The calibration run above at the conditions' own levels (their distinct
+    wrong-target periods and autonomy offsets), from `home_tip` to `bolts`.
+    """
+    ex = config.experiment
+    taus = sorted(set(ex.condition_intent_s))
+    offsets = sorted(set(ex.condition_autonomy_m))
+    cal_cfg = dataclasses.replace(config, trial=dataclasses.replace(
+        config.trial, intent_levels_s=tuple(taus), autonomy_levels_m=tuple(offsets)))
+    cal = calibrate(cal_cfg, bolts, home_tip, seed)
+    est = {c: Estimates(sigma_n=cal.sigma_n[taus.index(t)], sigma_a=cal.sigma_a[offsets.index(o)])
+           for c, t, o in zip(ex.conditions, ex.condition_intent_s, ex.condition_autonomy_m,
+                              strict=True)}
+    return est, cal

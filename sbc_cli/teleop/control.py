@@ -7,7 +7,9 @@ a batch of one with that human input: the injected wrong-target period, the
 robot input of SS3 capped by the human input's magnitude (the paper's
 experiment: "the smaller value of the human input or the distance to the
 nominal target"), the policy, the blend and the outcome rules are the
-engine's. It holds no device, window or file.
+engine's. The synthetic participant of the sample experiment
+(`sbc_cli.experiment.synthetic`) steps the same `SharedControl` with its
+modelled input on ideal kinematics. It holds no device, window or file.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from numpy.typing import NDArray
 from sbc_cli.config import Config
 from sbc_cli.model.policies import Estimates, Policy
 from sbc_cli.sim.approach import ApproachPlan
-from sbc_cli.sim.engine import ApproachSpec, Engine, MoverKinematics, StepBatch
+from sbc_cli.sim.engine import ApproachSpec, Engine, Kinematics, MoverKinematics, Outcome, StepBatch
 
 __all__ = ["CameraFrame", "SharedControl", "human_command"]
 
@@ -66,14 +68,16 @@ class SharedControl:
     Args:
         config: the validated config.
         policy, policy_name, estimates: as for a sweep's approach.
-        mover: the arm (`reset_home()`, `move_tip_to()`), e.g. a `MicoScene`.
+        robot: the arm, a scalar mover (`reset_home()`, `move_tip_to()`, e.g. a
+            `MicoScene`) or the engine's `Kinematics` of one arm (e.g. `PointKinematics`).
     """
 
     def __init__(self, config: Config, policy: Policy, policy_name: str, estimates: Estimates,
-                 mover: object):
+                 robot: object):
         config.check_sigma_n(estimates.sigma_n)
         self.config, self.policy, self.name, self.est = config, policy, policy_name, estimates
-        self.kinematics = MoverKinematics([mover])
+        self.kinematics: Kinematics = robot if hasattr(robot, "move") else \
+            MoverKinematics([robot])  # type: ignore[assignment]
         self._engine: Engine | None = None
 
     def start(self, plan: ApproachPlan) -> Vec:
@@ -86,6 +90,22 @@ class SharedControl:
     def tip(self) -> Vec:
         assert self._engine is not None, "start() first"
         return np.asarray(self._engine.tip[0], dtype=float)
+
+    @property
+    def outcome(self) -> Outcome | None:
+        """How the approach ended (the engine's record), None while it runs."""
+        assert self._engine is not None, "start() first"
+        return self._engine.outcomes[0]
+
+    @property
+    def still_since(self) -> float:
+        """t (s) at which the engine's current stuck window began (docs/world.md).
+
+        Under the "stall" rule: when the tip last left its stall ball or the
+        human last stopped pushing; under "progress": the last progress.
+        """
+        assert self._engine is not None, "start() first"
+        return float(self._engine.last_progress[0])
 
     def step(self, x: Vec) -> tuple[StepBatch, str | None]:
         """One control step with the human input x (m/s); the step and the outcome if it ended."""

@@ -8,7 +8,13 @@ offset directions, wrong bolts, the three bolts of its trials) come from
 (seed, condition) alone, so every participant and every policy meets the
 same environment, as the paper made it "identical ... across all
 participants and three arbitration policies". The robot's sigma estimates
-come from the sweep's calibration run at the conditions' levels.
+come from the sweep's calibration run at the conditions' levels
+(`sbc_cli.sim.calibration.experiment_estimates`). Every live trial's
+approaches end by the sweep's outcome rule with the experimenter's
+overrides (`Config.for_experiment()`: `[experiment] stuck_window` and
+`time_limit` in place of `[trial]`'s), in `sbc experiment` and `sbc teleop`
+alike. The synthetic participant (`sbc_cli.experiment.synthetic`) runs the
+same plan, draws and rules.
 
 The session folder holds `manifest.json` (the plan and what is done, with
 each log's SHA-256), `logs/` and `questionnaire.csv`. It is rewritten
@@ -35,6 +41,7 @@ from sbc_cli.errors import ConfigError, OutputExistsError, SbcError
 from sbc_cli.model.policies import Estimates, resolve_policy
 from sbc_cli.runs.atomic import write_text
 from sbc_cli.sim.approach import ApproachPlan
+from sbc_cli.sim.calibration import experiment_estimates
 from sbc_cli.sim.design import STREAM_EXPERIMENT, STREAM_ORDER, draw_set, stream
 from sbc_cli.teleop.questionnaire import QUESTIONNAIRE_FILE, Questioner, read_rows, write_rows
 from sbc_cli.teleop.session import LiveSession, TrialSpec
@@ -47,6 +54,7 @@ __all__ = [
     "condition_estimates",
     "condition_plans",
     "trial_order",
+    "participant_plan",
     "trial_metadata",
     "run_experiment",
     "TeleopResult",
@@ -77,8 +85,6 @@ def experiment_conditions(config: Config) -> list[ExperimentCondition]:
 def condition_estimates(config: Config, bolts: np.ndarray, home_tip: np.ndarray, seed: int
                         ) -> dict[str, Estimates]:
     """sigma_n and sigma_a of each condition from the sweep's calibration run at its levels."""
-    from sbc_cli.experiment.synthetic import experiment_estimates
-
     return experiment_estimates(config, bolts, home_tip, seed)[0]
 
 
@@ -131,7 +137,9 @@ def _log_relpath(order: int, condition: str, policy: str) -> str:
     return f"logs/trial{order:02d}_{condition}_{safe}.mcap"
 
 
-def _plan(config: Config, participant: str, seed: int) -> list[dict[str, Any]]:
+def participant_plan(config: Config, participant: str, seed: int) -> list[dict[str, Any]]:
+    """The participant's trials in run order: trial_order, trial (design cell), condition,
+    policy and the log's path in the session folder."""
     conds = experiment_conditions(config)
     cells = [(c, p) for c in conds for p in config.protocol.policies]
     order = trial_order(seed, participant, len(cells))
@@ -238,8 +246,8 @@ def run_experiment(out: str | Path, participant: str, config: Config,
                                 "sigma_a": est[c.label].sigma_a,
                                 "bolts_in_trial": [p.bolt for p in condition_plans(
                                     config, bolts, seed, c)]} for c in conds.values()],
-                "policies": list(config.protocol.policies), "order": _plan(config, participant,
-                                                                           seed),
+                "policies": list(config.protocol.policies), "order": participant_plan(
+                                                                    config, participant, seed),
                 "done": [], "complete": False,
             }
             out_dir.mkdir(parents=True, exist_ok=True)
@@ -275,7 +283,8 @@ def _run_cells(session: LiveSession, manifest: dict[str, Any], mpath: Path,
                     "trial": cell["trial"], "trial_order": cell["trial_order"]}
             spec = TrialSpec(cell["policy"], cond.tau, cond.offset, est[cond.label],
                              condition_plans(config, bolts, seed, cond), meta,
-                             label=f"trial {cell['trial_order'] + 1} of {n}")
+                             label=f"trial {cell['trial_order'] + 1} of {n}",
+                             rules=config.for_experiment())
             res = session.run_trial(spec, mpath.parent / cell["path"])
             rec = {**cell, "size": res.size, "sha256": res.sha256,
                    "outcomes": list(res.outcomes), "durations": list(res.durations),
@@ -347,7 +356,7 @@ def run_teleop(out: str | Path, config: Config, session_factory: Callable[[], Li
         meta = {**trial_metadata(config, policy, cond, est[label], b, seed),
                 "session_kind": "teleop"}
         spec = TrialSpec(policy, cond.tau, cond.offset, est[label], plans, meta,
-                         label="teleop trial")
+                         label="teleop trial", rules=config.for_experiment())
         res = session.run_trial(spec, path)
     return TeleopResult(path, label, policy, tuple(p.bolt for p in plans), res.outcomes,
                         res.durations, res.n_steps, res.size)

@@ -50,6 +50,9 @@ class TrialSpec:
     plans: tuple[ApproachPlan, ...]  # one per bolt of the trial, in order
     metadata: dict[str, Any] = field(default_factory=dict)
     label: str = ""  # shown to the participant (never the policy)
+    # the config whose trial rules end the approaches (the protocol gives the
+    # experimenter's, `Config.for_experiment()`); None: the session's own
+    rules: Config | None = None
 
 
 @dataclass(frozen=True)
@@ -138,7 +141,8 @@ class LiveSession:
     def run_trial(self, spec: TrialSpec, path: Path) -> TrialOutcome:
         """Run every approach of one trial and write its log atomically to `path`."""
         policy = resolve_policy(spec.policy)
-        control = SharedControl(self.config, policy, spec.policy, spec.estimates, self.scene)
+        control = SharedControl(spec.rules or self.config, policy, spec.policy, spec.estimates,
+                                self.scene)
         meta = {**spec.metadata, "device": self.device.name,
                 "bolts_in_trial": [p.bolt for p in spec.plans]}
         fox = self.fox if self.foxglove_log else None
