@@ -61,7 +61,7 @@ def write_experiment(folder: Path = EXPERIMENT, participants: int = PARTICIPANTS
     """The synthetic experiment's bags and questionnaire CSV (SYNTHETIC data).
 
     `only` limits it to one participant (for the test that the committed bags are
-    what this code makes); then no questionnaire is written.
+    what this code makes); then the questionnaire holds that participant's rows.
     """
     config, model = Config(), ParticipantModel()
     exp = plan_experiment(config, participants, seed)
@@ -78,12 +78,11 @@ def write_experiment(folder: Path = EXPERIMENT, participants: int = PARTICIPANTS
                           "seed": str(seed), "note": "SYNTHETIC participant, not a recording"}}))
         rows.extend([participant, condition, policy, trial, s, a]
                     for s, a in sorted(st.answers.items()))
-    if only is None:
-        with open(folder / "questionnaire.csv", "w", encoding="utf-8", newline="") as fh:
-            w = csv.writer(fh, lineterminator="\n")
-            w.writerow(["participant", "condition", "policy", "trial", "statement",
-                        "agreement"])
-            w.writerows(rows)
+    folder.mkdir(parents=True, exist_ok=True)
+    with open(folder / "questionnaire.csv", "w", encoding="utf-8", newline="") as fh:
+        w = csv.writer(fh, lineterminator="\n")
+        w.writerow(["participant", "condition", "policy", "trial", "statement", "agreement"])
+        w.writerows(rows)
     return written
 
 

@@ -171,13 +171,124 @@ def test_check_gives_the_experiment_findings_on_the_sample(tmp_path):
     assert len(EXPERIMENT_FINDINGS) == len(set(ids))
 
 
-@pytest.mark.slow
-def test_generator_is_deterministic(tmp_path, make_samples):
-    gen = make_samples
-    a = gen.write_experiment(tmp_path / "a", participants=1, only="S01")
-    b = gen.write_experiment(tmp_path / "b", participants=1, only="S01")
-    assert len(a) == 12
-    assert [p.read_bytes() for p in a] == [p.read_bytes() for p in b]
+@pytest.fixture(scope="module")
+def plan():
+    from sbc_cli.experiment.synthetic import plan_experiment
+
+    return plan_experiment(Config(), 1, 0)
+
+
+QUIET = {"heading_sd_deg": 0.0, "speed_sd": 0.0, "standstill_rate": 0.0, "conflict_rate": 0.0}
+"""A participant without wander or standstills: the SS1-SS2 input at the pace."""
+
+
+def _human(cfg, seed=0, **model):
+    from sbc_cli.experiment.synthetic import ParticipantModel, _Human
+
+    return _Human(np.random.default_rng(seed), ParticipantModel(**model), cfg.human.speed,
+                  cfg.dt, cfg.model.D)
+
+
+def test_plans_are_the_protocols_draws_laid_on_the_plane(plan):
+    from sbc_cli.sim.calibration import experiment_estimates
+    from sbc_cli.teleop.protocol import condition_plans, experiment_conditions, participant_plan
+
+    cfg = Config()
+    for cond in experiment_conditions(cfg):
+        drawn = condition_plans(cfg, plan.bolts, 0, cond)
+        for a, b in zip(drawn, plan.plans[cond.label], strict=True):
+            assert (a.bolt, a.wrong_id, a.tau, a.Theta) == (b.bolt, b.wrong_id, b.tau, b.Theta)
+            off = b.perceived - b.bolts
+            assert np.allclose(off[:, 2], 0) and np.allclose(np.linalg.norm(off, axis=1),
+                                                              cond.offset)
+            # the drawn direction's azimuth is kept
+            d = a.perceived - a.bolts
+            assert np.allclose(np.arctan2(off[:, 1], off[:, 0]), np.arctan2(d[:, 1], d[:, 0]))
+            assert abs(b.axis_hint[2]) == 1 and np.sign(b.axis_hint[2]) == np.sign(a.axis_hint[2])
+    order = [(c["condition"], c["policy"], c["trial"], c["trial_order"])
+             for c in participant_plan(cfg, "S01", 0)]
+    assert [t[1:] for t in plan.trials] == order
+    assert plan.estimates == experiment_estimates(cfg, plan.bolts, plan.start, 0)[0]
+
+
+def test_synthetic_approaches_end_by_the_engines_rule(plan, monkeypatch):
+    """Whatever the engine's outcome rule says ends the synthetic approach, nothing else."""
+    from sbc_cli.experiment.synthetic import ParticipantModel, run_trial
+    from sbc_cli.sim.engine import Engine, Outcome
+
+    def ends_at_step_3(self, t, idx, tip, true, d, nid, x):
+        end = np.full(len(idx), self.i == 3)
+        for r in np.flatnonzero(end):
+            self.outcomes[idx[r]] = Outcome("timeout", t, self.i + 1)
+        return end
+
+    monkeypatch.setattr(Engine, "_outcomes", ends_at_step_3)
+    st = run_trial(Config(), plan, ParticipantModel(), 0, 0)
+    assert st.outcomes == ["timeout"] * 3
+    assert [last - first for first, last, _, _ in st.record.approaches] == [3, 3, 3]
+
+
+def test_synthetic_outcome_is_the_engines_for_the_same_inputs(plan):
+    """Replaying an approach's human inputs through a bare engine gives the same ending."""
+    from sbc_cli.experiment.synthetic import run_approach
+    from sbc_cli.model.policies import resolve_policy
+    from sbc_cli.sim.engine import ApproachSpec, Engine, PointKinematics
+
+    cfg = Config().for_experiment()
+    p, est = plan.plans["HL"][0], plan.estimates["HL"]
+    steps, end = run_approach(cfg, "positive", est, plan.start, p, _human(cfg))
+    eng = Engine(cfg, [ApproachSpec(p, resolve_policy("positive"), est, "positive")],
+                 PointKinematics(plan.start))
+    for rec in steps:
+        x = rec.x
+        mine = eng.step(human=x, robot_speed=np.linalg.norm(x, axis=1))
+        assert np.array_equal(mine.tip, rec.tip) and np.array_equal(mine.m, rec.m)
+    assert eng.done and eng.outcomes[0] == end
+    # planar: the tip never leaves the bolts' plane
+    assert np.allclose([r.tip[0, 2] for r in steps], plan.bolts[0, 2])
+
+
+def test_experimenters_window_ends_a_stall_at_the_nominal_target_sooner(plan):
+    """Stalled at the perceived bolt: stuck after 1 s by the experimenter's rules, 2 s by the
+    sweep's (docs/world.md, the outcome rule)."""
+    from sbc_cli.experiment.synthetic import run_approach
+
+    p, est = plan.plans["LH"][0], plan.estimates["LH"]
+    ends = {}
+    for name, cfg in (("experiment", Config().for_experiment()), ("sweep", Config())):
+        _, ends[name] = run_approach(cfg, "positive", est, plan.start, p, _human(cfg, **QUIET))
+    exp, sweep = ends["experiment"], ends["sweep"]
+    assert exp.outcome == sweep.outcome == "stuck"
+    assert exp.to_nominal <= 0.01 and sweep.to_nominal <= 0.01
+    assert exp.duration - exp.last_progress_t == pytest.approx(1.0)
+    assert sweep.duration - sweep.last_progress_t == pytest.approx(2.0)
+    assert exp.last_progress_t == sweep.last_progress_t  # the same stall, ended sooner
+
+
+def test_sample_trials_use_the_experimenters_rules(plan):
+    from sbc_cli.experiment.synthetic import ParticipantModel, run_trial
+
+    cfg = Config()
+    k = next(i for i, t in enumerate(plan.trials) if t[1:3] == ("LH", "positive"))
+    st = run_trial(cfg, plan, ParticipantModel(), 0, k)
+    assert st.outcomes == [e.outcome for e in st.ends] and "stuck" in st.outcomes
+    for e in st.ends:
+        assert e.duration < cfg.experiment.time_limit
+        if e.outcome == "stuck":
+            assert e.duration - e.last_progress_t == pytest.approx(cfg.experiment.stuck_window)
+
+
+def test_synthetic_trials_are_deterministic(tmp_path, plan):
+    from sbc_cli.experiment.bags import rounded, write_trial_bag
+    from sbc_cli.experiment.synthetic import ParticipantModel, run_trial
+
+    def bag(name, seed):
+        st = run_trial(Config(), plan, ParticipantModel(), seed, 1)
+        return write_trial_bag(tmp_path / name, rounded(st.record)).read_bytes(), st.answers
+
+    a, b, c = bag("a.mcap", 0), bag("b.mcap", 0), bag("c.mcap", 1)
+    assert a == b
+    assert a[0] != c[0]  # the participant's own streams follow the seed
 
 
 def test_docs_list_every_experiment_finding():

@@ -34,6 +34,23 @@ def test_committed_sbc_samples_are_what_the_code_makes(tmp_path, make_samples):
             f"{path.name} is stale: run .venv/bin/python sample_logs/make_samples.py sbc")
 
 
+@pytest.mark.slow
+def test_committed_experiment_sample_is_what_the_code_makes(tmp_path, make_samples):
+    """Participant S01's bags and questionnaire rows, byte for byte (regenerate:
+    .venv/bin/python sample_logs/make_samples.py experiment)."""
+    made = make_samples.write_experiment(tmp_path, participants=1, only="S01")
+    committed = SAMPLES / "experiment"
+    assert sorted(p.relative_to(tmp_path) for p in made) == sorted(
+        p.relative_to(committed) for p in committed.glob("S01/*.mcap"))
+    for path in made:
+        assert path.read_bytes() == (committed / path.relative_to(tmp_path)).read_bytes(), (
+            f"{path.name} is stale")
+    rows = (tmp_path / "questionnaire.csv").read_text().splitlines()
+    mine = [r for r in (committed / "questionnaire.csv").read_text().splitlines()
+            if r.startswith("S01,")]
+    assert rows[1:] == mine and len(mine) == 12 * 8
+
+
 def test_phantom_sample(tmp_path):
     out = tmp_path / "p.csv"
     result = CliRunner().invoke(main, ["metrics", str(SAMPLES / "phantom_session.mcap"),

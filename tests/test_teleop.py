@@ -85,7 +85,7 @@ def _post(*keys):
 
 
 def test_keyboard_trial_logs_the_key_as_camera_x(tmp_path):
-    cfg = _toml(tmp_path, "[trial]\ntime_limit = 1.0\nstuck_window = 0.5\n")
+    cfg = _toml(tmp_path, "[experiment]\ntime_limit = 1.0\nstuck_window = 0.5\n")
     _post(pygame.K_RIGHT)
     out = tmp_path / "kb.mcap"
     result = CliRunner().invoke(main, ["teleop", "--out", str(out), "--device", "keyboard",
@@ -142,6 +142,28 @@ def test_orders_and_draws_are_seeded_and_shared():
     assert len({p.bolt for p in a}) == 3
     assert all(p.wrong_id is not None and p.tau == 10.0 for p in a)
     assert np.allclose(np.linalg.norm(a[0].perceived - bolts, axis=1), 0.03)
+
+
+def test_live_trials_end_by_the_experimenters_rules(tmp_path):
+    """`sbc teleop` and `sbc experiment` run their approaches under `Config.for_experiment()`."""
+    from sbc_cli.teleop.protocol import run_experiment, run_teleop
+    from sbc_cli.teleop.session import LiveSession
+
+    # [trial]'s own limit would let the scripted stand-in run for 60 s; the
+    # experimenter's 0.5 s ends every approach first (no bolt is 0.5 s away)
+    config = config_from_dict({**FAST, "teleop": {"device": "scripted"},
+                               "experiment": {"time_limit": 0.5},
+                               "protocol": {"policies": ["bell"], "bolts_per_trial": 2}})
+    assert config.trial.time_limit == 60.0
+
+    def factory():
+        return LiveSession(config, view=False, realtime=False)
+
+    res = run_teleop(tmp_path / "t.mcap", config, factory)
+    assert res.outcomes == ("timeout", "timeout") and res.durations == (0.5, 0.5)
+    done = run_experiment(tmp_path / "P01", "P01", config, factory).done
+    assert len(done) == 4 and all(r["outcomes"] == ["timeout"] * 2 and
+                                  r["durations"] == [0.5, 0.5] for r in done)
 
 
 def _small_config():
@@ -266,7 +288,7 @@ def test_live_stream_reaches_a_foxglove_client(tmp_path):
     from sbc_cli.teleop.session import LiveSession
 
     config = config_from_dict({**FAST, "teleop": {"device": "scripted"},
-                               "trial": {"time_limit": 1.0}})
+                               "experiment": {"time_limit": 1.0}})
     session = LiveSession(config, view=False, live_port=0, realtime=False)
     with ws.connect(f"ws://127.0.0.1:{session.live.port}",
                     subprotocols=["foxglove.sdk.v1"]) as client:
