@@ -24,7 +24,7 @@ from sbc_cli.sim.sweep import simulate
 HERE = Path(__file__).resolve().parent
 EXPERIMENT = HERE / "experiment"
 PARTICIPANTS = 4
-"""Several participants, few enough to keep the sample small (~2.3 MB of bags)."""
+"""Several participants, few enough to keep the sample small (~2.4 MB of bags)."""
 SEED = 0
 
 

@@ -36,9 +36,11 @@ def experiment_command(participant: str, out: Path, seed: int, questionnaire: st
     One trial per policy per condition (experiment.conditions: LL, LH, HL,
     HH), three bolts each, in a random order drawn from the seed and the
     participant id and recorded in OUT/manifest.json; after each trial the
-    questionnaire goes to OUT/questionnaire.csv. Interrupted, the same
-    command resumes at the first trial not done. The folder feeds sbc
-    metrics, compare, report and check.
+    questionnaire goes to OUT/questionnaire.csv. Approaches end by the
+    sweep's outcome rule with the experimenter's window and time limit
+    (experiment.stuck_window, experiment.time_limit; 1 s and 40 s by
+    default). Interrupted, the same command resumes at the first trial not
+    done. The folder feeds sbc metrics, compare, report and check.
 
     Examples:
 
