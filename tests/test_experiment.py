@@ -183,9 +183,9 @@ QUIET = {"heading_sd_deg": 0.0, "speed_sd": 0.0, "standstill_rate": 0.0, "confli
 
 
 def _human(cfg, seed=0, **model):
-    from sbc_cli.experiment.synthetic import ParticipantModel, _Human
+    from sbc_cli.experiment.synthetic import ParticipantModel, SyntheticHuman
 
-    return _Human(np.random.default_rng(seed), ParticipantModel(**model), cfg.human.speed,
+    return SyntheticHuman(np.random.default_rng(seed), ParticipantModel(**model), cfg.human.speed,
                   cfg.dt, cfg.model.D)
 
 

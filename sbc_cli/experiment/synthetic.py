@@ -70,7 +70,8 @@ from sbc_cli.sim.inputs import human_input
 from sbc_cli.teleop.control import SharedControl
 from sbc_cli.teleop.protocol import condition_plans, experiment_conditions, participant_plan
 
-__all__ = ["ParticipantModel", "SyntheticTrial", "Experiment", "STREAM_PARTICIPANT",
+__all__ = ["ParticipantModel", "SyntheticHuman", "SyntheticTrial", "Experiment",
+           "STREAM_PARTICIPANT",
            "plan_experiment", "planar_plan", "run_approach", "run_trial",
            "answer_questionnaire", "layout"]
 
@@ -211,7 +212,7 @@ def plan_experiment(config: Config, participants: int, seed: int) -> Experiment:
 
 
 @dataclass
-class _Human:
+class SyntheticHuman:
     """The participant's hand during one approach: a human-input source for the engine."""
 
     rng: np.random.Generator
@@ -257,7 +258,7 @@ class _Human:
 
 
 def run_approach(config: Config, policy: str, est: Estimates, start: Vec, plan: ApproachPlan,
-                 human: _Human) -> tuple[list[StepBatch], Outcome]:
+                 human: SyntheticHuman) -> tuple[list[StepBatch], Outcome]:
     """One approach from `start` through the engine, with `human` giving x_t each step.
 
     `config`'s trial rules end it (`run_trial` passes `config.for_experiment()`);
@@ -294,7 +295,7 @@ def run_trial(config: Config, exp: Experiment, model: ParticipantModel, seed: in
     human_rng = stream(seed, STREAM_PARTICIPANT, p, 3, index)
     approaches = []
     for plan in exp.plans[condition]:
-        human = _Human(human_rng, model, pace, config.dt, config.model.D)
+        human = SyntheticHuman(human_rng, model, pace, config.dt, config.model.D)
         approaches.append(run_approach(rules, policy, exp.estimates[condition], exp.start, plan,
                                        human))
     rec, m = _record(approaches, model.reset_s, config.scene.tool_length)
