@@ -1,13 +1,14 @@
-"""Reading foreign MCAP (ROS 2 bags, JSON channels) through a TOML mapping file.
+"""Reading foreign recordings (MCAP, ROS 2 and ROS 1 bags) through a TOML mapping file.
 
 A mapping (docs/mapping.md) names, for each quantity the metrics need, the
 topic, the field path, the units and the frame, plus the control clock on
 which all quantities are resampled by zero-order hold, the approach
-boundaries and the session metadata. `Mapping.read` turns one opened file
-into the same `Session` the sbc reader returns, so the metrics code is one.
-CDR messages with `ros2msg` schemas are decoded by
-`mcap_ros2.decoder.DecoderFactory` (no ROS installation needed), JSON
-messages with `json.loads`. This module owns the mapping format and the
+boundaries and the session metadata. `Mapping.read` turns one opened
+recording (`sbc_cli.logs.foreign.Recording`: an MCAP file or a ROS bag of
+any kind, opened by `sbc_cli.logs.bags.open_recording`, which also decodes
+the messages) into the same `Session` the sbc reader returns, so the
+metrics code is one. It reads the messages in the recording's own order and
+sorts each quantity by time. This module owns the mapping format and the
 resampling; it computes no metrics and must not import pandas or the CLI.
 """
 
@@ -24,8 +25,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from mcap.records import Channel, Schema
-from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 from numpy.typing import NDArray
 
 if sys.version_info >= (3, 11):
@@ -33,15 +32,16 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-from sbc_cli.errors import ConfigError, LogError
+from sbc_cli.errors import ConfigError
+from sbc_cli.logs.bags import open_recording
+from sbc_cli.logs.container import Limits
+from sbc_cli.logs.foreign import McapRecording, Recording
 from sbc_cli.logs.reader import (
     ApproachInfo,
     McapSource,
     Session,
-    open_mcap,
     segment_steps,
 )
-from sbc_cli.logs.ros2 import missing_dependencies
 
 __all__ = [
     "Mapping",
@@ -238,10 +238,13 @@ class Mapping:
     derive_command: str = "blend"
     target_change_tol: float = 0.001
     path: Path | None = None
+    types: dict[str, str] = field(default_factory=dict)
+    """Message type name -> .msg definition, for custom types a bag does not define."""
 
-    def read(self, src: McapSource) -> Session:
-        """Resample one opened foreign MCAP onto the control clock; see docs/mapping.md."""
-        return _MappedReader(self, src).run()
+    def read(self, src: McapSource | Recording) -> Session:
+        """Resample one opened foreign recording onto the control clock; see docs/mapping.md."""
+        rec = McapRecording(src.path, [src]) if isinstance(src, McapSource) else src
+        return _MappedReader(self, rec).run()
 
 
 # ---------------------------------------------------------------- parsing
@@ -431,8 +434,8 @@ def _approach(at: dict[str, Any], where: str) -> ApproachSpec:
 
 def mapping_from_dict(data: dict[str, Any], where: str = "mapping") -> Mapping:
     """Build and validate a Mapping from the parsed TOML tables."""
-    _keys(data, {"mapping", "clock", "frames", "quantities", "approach", "metadata", "derive"},
-          where)
+    _keys(data, {"mapping", "clock", "frames", "quantities", "approach", "metadata", "derive",
+                 "types"}, where)
     head = _table(data.get("mapping", {}), f"{where}: [mapping]")
     _keys(head, {"name", "version", "target_change_tol"}, f"{where}: [mapping]")
     if head.get("version", 1) != 1:
@@ -483,7 +486,15 @@ def mapping_from_dict(data: dict[str, Any], where: str = "mapping") -> Mapping:
     derive = dt.get("command", "blend")
     if derive not in ("blend", "tip"):
         raise ConfigError(f"{where}: [derive].command must be 'blend' or 'tip', got {derive!r}")
-    return Mapping(name, clock, quantities, approach, metadata, derive, tol)
+    tt = _table(data.get("types", {}), f"{where}: [types]")
+    types = {}
+    for type_name, text in tt.items():
+        if not re.fullmatch(r"[A-Za-z_]\w*/(?:msg/)?[A-Za-z_]\w*", type_name):
+            raise ConfigError(f"{where}: [types]: {type_name!r} is not a message type name "
+                              "such as omni_msgs/msg/OmniState")
+        types[type_name if "/msg/" in type_name else type_name.replace("/", "/msg/")] = \
+            _string(text, f"{where}: [types].{type_name}")
+    return Mapping(name, clock, quantities, approach, metadata, derive, tol, types=types)
 
 
 def load_mapping(path: str | Path) -> Mapping:
@@ -497,16 +508,16 @@ def load_mapping(path: str | Path) -> Mapping:
         raise ConfigError(f"{p}: not valid TOML: {e}") from None
     m = mapping_from_dict(data, where=str(p))
     return Mapping(m.name, m.clock, m.quantities, m.approach, m.metadata, m.derive_command,
-                   m.target_change_tol, p)
+                   m.target_change_tol, p, m.types)
 
 
-def read_mapped(path: str | Path, mapping: Mapping) -> Session:
-    """Read one foreign MCAP file through a mapping.
+def read_mapped(path: str | Path, mapping: Mapping, limits: Limits | None = None) -> Session:
+    """Read one foreign recording (MCAP, ROS 2 bag folder, .db3, ROS 1 .bag) through a mapping.
 
     Raises:
         LogReadError: (a LogError) naming the file and the problem.
     """
-    with open_mcap(path) as src:
+    with open_recording(path, limits, mapping.types) as src:
         return mapping.read(src)
 
 
@@ -514,15 +525,21 @@ def read_mapped(path: str | Path, mapping: Mapping) -> Session:
 
 
 def _stamp_ns(v: Any) -> int:
-    """A ROS Time ({sec, nanosec} or {sec, nsec}) or float seconds, as nanoseconds."""
+    """A ROS Time ({sec, nanosec} or {sec, nsec}), a protobuf Timestamp ({seconds, nanos},
+    as Foxglove's schemas have it) or float seconds, as nanoseconds."""
     if isinstance(v, (int, float)) and not isinstance(v, bool):
         return int(round(float(v) * 1e9))
-    sec = get_path(v, ("sec",))
-    try:
-        nsec = get_path(v, ("nanosec",))
-    except (KeyError, AttributeError):
-        nsec = get_path(v, ("nsec",))
-    return int(sec) * 1_000_000_000 + int(nsec)
+    for sec_name, nsec_names in (("sec", ("nanosec", "nsec")), ("seconds", ("nanos",))):
+        try:
+            sec = get_path(v, (sec_name,))
+        except (KeyError, AttributeError):
+            continue
+        for name in nsec_names:
+            try:
+                return int(sec) * 1_000_000_000 + int(get_path(v, (name,)))
+            except (KeyError, AttributeError):
+                pass
+    raise KeyError("a time needs sec and nanosec (or nsec), or seconds and nanos")
 
 
 def _components(v: Any) -> tuple[float, float, float]:
@@ -560,7 +577,7 @@ class _Samples:
 
 
 class _MappedReader:
-    def __init__(self, mapping: Mapping, src: McapSource):
+    def __init__(self, mapping: Mapping, src: Recording):
         self.mp = mapping
         self.src = src
         self.samples = {n: _Samples() for n in mapping.quantities}
@@ -569,42 +586,11 @@ class _MappedReader:
         self.n_event_messages = 0
         self.unmatched: list[str] = []
         self.meta_topic: dict[str, str] = {}
+        self.meta_time: dict[str, int] = {}
         self.meta_problem: dict[str, str] = {}
         self.warnings: list[str] = []
 
     # -- streaming
-    def _decoder(self, channel: Channel, schema: Schema | None,
-                 ros2: Ros2DecoderFactory) -> Callable[[bytes], Any]:
-        enc = channel.message_encoding
-        if enc == "json":
-            return json.loads
-        if schema is not None and schema.encoding == "ros2msg" and not schema.data.strip():
-            raise self.src.fail(f"cannot decode topic {channel.topic}: its schema "
-                                f"{schema.name!r} (id {schema.id}) is empty; the file holds no "
-                                "message definition for it")
-        dec = ros2.decoder_for(enc, schema)
-        if dec is None:
-            sch = f"{schema.encoding!r}" if schema is not None else "none"
-            raise self.src.fail(
-                f"cannot decode topic {channel.topic}: message encoding {enc!r} with schema "
-                f"encoding {sch} (supported: cdr with ros2msg schemas, json)")
-        return dec
-
-    def _schema_problem(self, topic: str, schema: Schema | None, e: Exception) -> str:
-        """Why a topic's messages cannot be decoded, naming the schema and what it lacks."""
-        if schema is not None and schema.encoding == "ros2msg":
-            try:
-                lack = missing_dependencies(schema.name, schema.data.decode("utf-8"))
-            except UnicodeDecodeError:
-                return f"cannot decode topic {topic}: schema {schema.name!r} is not UTF-8 text"
-            if lack:
-                return (f"cannot decode topic {topic}: the message definition of schema "
-                        f"{schema.name!r} lacks the type(s) {', '.join(lack)} it uses (the "
-                        "recorder stored an incomplete definition)")
-        name = repr(schema.name) if schema is not None else "(none)"
-        return f"cannot decode a message on topic {topic} with schema {name} " \
-               f"({type(e).__name__}: {e})"
-
     def _handlers(self) -> dict[str, list[Callable[[Any, int], None]]]:
         h: dict[str, list[Callable[[Any, int], None]]] = {}
         for spec in self.mp.quantities.values():
@@ -678,7 +664,8 @@ class _MappedReader:
         where = f"topic {ms.topic} (metadata {key})"
 
         def on_meta(obj: Any, log_ns: int) -> None:
-            if key in self.meta_topic:
+            # the earliest message that has the value, whatever order the recording yields
+            if key in self.meta_topic and self.meta_time[key] <= log_ns:
                 return
             try:
                 raw = get_path(obj, ms.field)  # type: ignore[arg-type]
@@ -686,7 +673,7 @@ class _MappedReader:
                 raise self.src.fail(f"{where}: field {_path_text(ms.field or ())} not "
                                     "found") from None
             if ms.json is None:
-                self.meta_topic[key] = str(raw)
+                self.meta_topic[key], self.meta_time[key] = str(raw), log_ns
                 return
             try:
                 doc = json.loads(str(raw))
@@ -703,49 +690,18 @@ class _MappedReader:
                                           f"{', '.join(keys) or 'none'})")
                 return
             if val is not None:
-                self.meta_topic[key] = str(val)
+                self.meta_topic[key], self.meta_time[key] = str(val), log_ns
                 self.meta_problem.pop(key, None)
         return on_meta
 
     def _type(self, topic: str) -> str:
         return self.src.topics.get(topic) or "its messages"
 
-    def _check_schemas(self, wanted: list[str]) -> None:
-        """A channel whose schema id the file does not define fails with the topic named."""
-        if not any(self.src.topics.get(t) == "" for t in wanted):
-            return
-        summary = self.src.reader.get_summary()
-        if summary is None:
-            return
-        for ch in summary.channels.values():
-            if ch.topic in wanted and ch.schema_id != 0 and ch.schema_id not in summary.schemas:
-                raise self.src.fail(f"topic {ch.topic}: its channel refers to schema id "
-                                    f"{ch.schema_id}, which the file does not define (corrupt "
-                                    "or hand-edited file)")
-
     def _stream(self) -> None:
         handlers = self._handlers()
-        decoders: dict[int, Callable[[bytes], Any]] = {}
-        ros2 = Ros2DecoderFactory()
-        wanted = [t for t in handlers if not self.src.topics or t in self.src.topics]
-        if not wanted:
-            return
-        self._check_schemas(wanted)
-        for schema, channel, message in self.src.reader.iter_messages(topics=wanted):
-            dec = decoders.get(channel.id)
-            if dec is None:
-                try:
-                    dec = decoders[channel.id] = self._decoder(channel, schema, ros2)
-                except LogError:
-                    raise
-                except Exception as e:
-                    raise self.src.fail(self._schema_problem(channel.topic, schema, e)) from None
-            try:
-                obj = dec(message.data)
-            except Exception as e:
-                raise self.src.fail(self._schema_problem(channel.topic, schema, e)) from None
-            for handle in handlers[channel.topic]:
-                handle(obj, message.log_time)
+        for topic, log_ns, obj in self.src.messages(list(handlers)):
+            for handle in handlers[topic]:
+                handle(obj, log_ns)
 
     # -- assembling
     def _array(self, name: str) -> tuple[NDArray[np.int64], Array] | None:

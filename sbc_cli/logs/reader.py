@@ -23,8 +23,9 @@ from typing import IO, Any
 import numpy as np
 from mcap.decoder import DecoderFactory
 from mcap.exceptions import McapError
-from mcap.reader import McapReader, NonSeekingReader, make_reader
-from mcap.stream_reader import CRCValidationError
+from mcap.reader import McapReader, SeekingReader
+from mcap.records import Channel, Message, Schema
+from mcap.stream_reader import CRCValidationError, StreamReader
 from numpy.typing import NDArray
 
 from sbc_cli.errors import LogError
@@ -43,6 +44,7 @@ __all__ = [
     "LogReadError",
     "McapSource",
     "Session",
+    "StreamedReader",
     "open_mcap",
     "read_session",
     "read_sbc_session",
@@ -133,12 +135,13 @@ class McapSource:
     """An MCAP file opened for reading, with its metadata records and topics."""
 
     path: Path
-    reader: McapReader
+    reader: McapReader | StreamedReader
     metadata: dict[str, dict[str, str]]
     topics: dict[str, str]
-    """topic -> schema name, from the summary (empty when the file has none)."""
+    """topic -> schema name. Complete before reading when `container.indexed`; a streamed
+    read adds the channels it meets inside chunks as it goes."""
     container: ContainerInfo = field(default_factory=ContainerInfo)
-    """What the bounded walk over the records found (metadata records, CRCs)."""
+    """What the bounded walk over the records found (metadata records, CRCs, the read)."""
 
     def fail(self, problem: str) -> LogReadError:
         """A LogReadError for this file."""
@@ -151,26 +154,26 @@ def open_mcap(path: str | Path, decoder_factories: Iterable[DecoderFactory] = ()
     """Open an MCAP file after a bounded walk over its records; any failure is a LogReadError.
 
     The walk (`sbc_cli.logs.container.scan`) checks record lengths, chunk
-    sizes, the data-section and summary CRCs and collects the metadata
-    records; mcap's reader then reads the messages with chunk CRCs on.
-    Errors raised inside the `with` block (reading messages, decoding) are
-    translated as well, so callers iterate without their own try/except.
+    sizes, the record order, the indexes, the data-section and summary CRCs
+    and collects the metadata records. The messages are then read by mcap's
+    indexed reader where the walk found the summary complete, else by mcap's
+    stream reader front to back (`StreamedReader`), with chunk CRCs on in
+    both. Errors raised inside the `with` block (reading messages, decoding)
+    are translated as well, so callers iterate without their own try/except.
     """
     p = Path(path)
+    lim = limits or Limits()
     try:
         with open(p, "rb") as f:
-            info = scan(p, f, limits or Limits())
-            reader: McapReader = make_reader(f, validate_crcs=True,
-                                             decoder_factories=decoder_factories)
-            summary = reader.get_summary()
-            topics: dict[str, str] = {}
-            if summary is not None:
-                for ch in summary.channels.values():
-                    schema = summary.schemas.get(ch.schema_id)
-                    topics[ch.topic] = schema.name if schema is not None else ""
-            if summary is None or not summary.chunk_indexes:
-                # mcap's own fallback for unindexed files drops validate_crcs
-                reader = _LinearReader(f)
+            info = scan(p, f, lim)
+            topics = dict(info.topics)
+            reader: McapReader | StreamedReader
+            if info.indexed:
+                # every chunk index points at a chunk the walk bounded (container.py)
+                reader = SeekingReader(f, validate_crcs=True, decoder_factories=decoder_factories,
+                                       record_size_limit=lim.max_record_bytes)
+            else:
+                reader = StreamedReader(f, topics, lim.max_record_bytes)
             if len(info.metadata.get(SESSION_METADATA, ())) > 1:
                 raise LogReadError(p, f"two '{SESSION_METADATA}' metadata records (a file "
                                       "holds one session)")
@@ -204,25 +207,48 @@ def open_mcap(path: str | Path, decoder_factories: Iterable[DecoderFactory] = ()
         raise
 
 
-class _LinearReader(NonSeekingReader):
-    """Reads an unindexed file front to back with CRC checks, once per query."""
+class StreamedReader:
+    """mcap's stream reader over the whole file, front to back, once per query.
 
-    def __init__(self, stream: IO[bytes]):
-        self._file = stream
-        super().__init__(stream, validate_crcs=True)
+    Used where the summary cannot serve an indexed read (no summary, no chunk
+    indexes, channels or schemas not repeated in it, messages outside chunks):
+    schemas and channels are taken where they occur, in the data section or
+    inside chunks. A channel naming a schema that no earlier record defines,
+    or a message on a channel no earlier record defines, is refused with the
+    topic or channel named. Messages come in file order.
+    """
 
-    def _fresh(self) -> NonSeekingReader:
+    def __init__(self, stream: IO[bytes], topics: dict[str, str], record_limit: int):
+        self._file, self._topics, self._limit = stream, topics, record_limit
+
+    def iter_messages(self, topics: Iterable[str] | None = None,
+                      log_time_order: bool = False) -> Iterator[tuple[Any, Channel, Message]]:
+        """(schema or None, channel, message) of every message on `topics` (None: all)."""
+        del log_time_order  # file order; callers that need time order sort their samples
+        wanted = set(topics) if topics is not None else None
+        schemas: dict[int, Schema] = {}
+        channels: dict[int, Channel] = {}
         self._file.seek(0)
-        return NonSeekingReader(self._file, validate_crcs=True)
-
-    def iter_messages(self, *args: Any, **kwargs: Any) -> Iterator[Any]:  # type: ignore[override]
-        return self._fresh().iter_messages(*args, **kwargs)
-
-    def iter_metadata(self) -> Iterator[Any]:
-        return self._fresh().iter_metadata()
-
-    def get_summary(self) -> Any:
-        return self._fresh().get_summary()
+        for record in StreamReader(self._file, validate_crcs=True,
+                                   record_size_limit=self._limit).records:
+            if isinstance(record, Message):
+                ch = channels.get(record.channel_id)
+                if ch is None:
+                    raise ContainerError(f"a message on channel id {record.channel_id}, which "
+                                         "no earlier channel record defines (corrupt file)")
+                if wanted is None or ch.topic in wanted:
+                    yield (schemas[ch.schema_id] if ch.schema_id else None), ch, record
+            elif isinstance(record, Channel):
+                if record.schema_id and record.schema_id not in schemas:
+                    raise ContainerError(
+                        f"topic {record.topic}: its channel refers to schema id "
+                        f"{record.schema_id}, which the file does not define (corrupt or "
+                        "hand-edited file)")
+                channels[record.id] = record
+                self._topics.setdefault(
+                    record.topic, schemas[record.schema_id].name if record.schema_id else "")
+            elif isinstance(record, Schema):
+                schemas[record.id] = record
 
 
 # Field order of the flat per-step row; vectors are (x, y, z).
@@ -247,7 +273,7 @@ def _check_session_record(src: McapSource) -> dict[str, str]:
     if src.container.library.startswith("sbc ") and not src.container.data_crc:
         raise src.fail("written by sbc but without its data-section CRC (the file was "
                        "changed after it was written)")
-    if src.topics and STEP_TOPIC not in src.topics:
+    if src.container.indexed and STEP_TOPIC not in src.topics:
         raise src.fail(f"missing topic {STEP_TOPIC}")
     return meta
 

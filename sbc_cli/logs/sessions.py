@@ -81,7 +81,7 @@ class SessionTable:
 
     def missing_files(self) -> list[Path]:
         """Listed files that do not exist."""
-        return [p for p in self.rows if not p.is_file()]
+        return [p for p in self.rows if not p.exists()]
 
 
 def _value(v: Any, where: str) -> str:

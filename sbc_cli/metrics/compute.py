@@ -26,8 +26,9 @@ import pandas as pd
 
 from sbc_cli.config import Config, InputsConfig
 from sbc_cli.errors import ConfigError, LogError
+from sbc_cli.logs.bags import recording_kind
 from sbc_cli.logs.container import Limits
-from sbc_cli.logs.mapping import Mapping, load_mapping
+from sbc_cli.logs.mapping import Mapping, load_mapping, read_mapped
 from sbc_cli.logs.plausibility import plausibility_warnings
 from sbc_cli.logs.reader import (
     ApproachInfo,
@@ -113,16 +114,25 @@ def load_session(path: str | Path, mapping: Mapping | None = None,
                  config: Config | None = None) -> Session:
     """Read one log: sbc's format when it has `sbc.session` metadata, else through mapping.
 
+    A ROS bag (a bag folder, `.db3`, ROS 1 `.bag`) is always read through the mapping.
+
     Raises:
         LogError: naming the file and the problem.
     """
     cfg = config.inputs if config is not None else InputsConfig()
     limits = Limits(cfg.max_record_bytes, cfg.max_chunk_bytes, cfg.max_file_bytes,
                     cfg.max_metadata_bytes)
-    with open_mcap(path, limits=limits) as src:
-        if SESSION_METADATA in src.metadata or mapping is None:
-            return read_sbc_session(src, cfg.alpha_tol, cfg.max_steps)
-        session = mapping.read(src)
+    kind = recording_kind(Path(path))
+    if kind in ("mcap", None):
+        with open_mcap(path, limits=limits) as src:
+            if SESSION_METADATA in src.metadata or mapping is None:
+                return read_sbc_session(src, cfg.alpha_tol, cfg.max_steps)
+            session = mapping.read(src)
+    elif mapping is None:
+        raise LogReadError(path, "a ROS bag, not an sbc log; read it through a mapping file "
+                                 "(--mapping, or a session table that names one)")
+    else:
+        session = read_mapped(path, mapping, limits)
     seg = segment_steps(session.segment, session.true, session.has_events,
                         session.target_change_tol)
     why = step_array_problem(session.t, session.alpha, seg, cfg.alpha_tol)

@@ -1,10 +1,12 @@
 """What the inputs of a command are, and which log files they hold.
 
 An input is a run folder (it holds `manifest.json`: its logs are verified
-against the manifest, see `sbc_cli.runs.manifest`), any other folder (its
-`*.mcap` files, recursively, and perhaps a per-approach table at its top;
-run folders inside it are run folders), a log file (`.mcap`, or any file
-that starts with the MCAP magic bytes), a per-approach table (`.csv`,
+against the manifest, see `sbc_cli.runs.manifest`), a ROS 2 bag folder (it
+holds a rosbag2 `metadata.yaml`: one log, however many files it is split
+into), any other folder (its logs, recursively, and perhaps a per-approach
+table at its top; run folders and bag folders inside it are taken as
+such), a log file (`.mcap`, `.db3`, `.bag`, or any file that starts with
+the MCAP, SQLite3 or ROS 1 bag magic bytes), a per-approach table (`.csv`,
 `.parquet`, `.json`) or a manifest named directly (its config and plan,
 no data). Hidden files and folders (a writer's temporary files) are never
 inputs. A name that does not exist, or a dangling link, is skipped with its
@@ -22,8 +24,15 @@ from pathlib import Path
 
 from sbc_cli.config import Config, config_from_dict
 from sbc_cli.errors import ConfigError, NoInputError
-from sbc_cli.logs.container import MCAP_MAGIC
-from sbc_cli.runs.formats import EXTENSIONS, MANIFEST_NAME, TABLE_FORMATS, input_kind
+from sbc_cli.logs.bags import is_bag_folder, recording_kind
+from sbc_cli.runs.formats import (
+    EXTENSIONS,
+    LOG_FORMATS,
+    MANIFEST_NAME,
+    TABLE_FORMATS,
+    format_of,
+    input_kind,
+)
 from sbc_cli.runs.manifest import (
     MANIFEST_FORMAT,
     Manifest,
@@ -98,14 +107,6 @@ class InputSet:
             raise NoInputError(f"no input exists ({names})")
 
 
-def _starts_with_magic(p: Path) -> bool:
-    try:
-        with open(p, "rb") as f:
-            return f.read(len(MCAP_MAGIC)) == MCAP_MAGIC
-    except OSError:
-        return False
-
-
 def folder_tables(folder: Path) -> list[Path]:
     """Candidate per-approach tables at a folder's top level, `metrics.*` first."""
     try:
@@ -130,11 +131,14 @@ def _walk(folder: Path, out: InputSet, seen: set[Path]) -> list[Path]:
             sub = base / d
             if (sub / MANIFEST_NAME).is_file() and not sub.is_symlink():
                 _run_folder(sub, out, seen)
+            elif is_bag_folder(sub):  # one recording, however many files it is split into
+                if not sub.is_symlink() and _new(sub, seen):
+                    logs.append(sub)
             else:
                 keep.append(d)
         dirs[:] = keep
         for n in files:
-            if n.startswith(".") or not n.lower().endswith(".mcap"):
+            if n.startswith(".") or format_of(n) not in LOG_FORMATS:
                 continue
             f = base / n
             if not f.exists():
@@ -202,17 +206,21 @@ def discover(inputs: Iterable[str | Path]) -> InputSet:
             out.skipped.append((p, "dangling symbolic link" if p.is_symlink()
                                 else "no such file or directory"))
         elif p.is_dir():
-            if (p / MANIFEST_NAME).is_file():
+            if is_bag_folder(p):
+                if _new(p, seen):
+                    out.sources.append(Source(p, "log", logs=[p]))
+            elif (p / MANIFEST_NAME).is_file():
                 _run_folder(p, out, seen)
             else:
                 _folder(p, out, seen)
         else:
             kind = input_kind(p)
-            if kind is None and _starts_with_magic(p):
-                kind = "log"
+            if kind is None and recording_kind(p) is not None:
+                kind = "log"  # an MCAP, SQLite3 or ROS 1 bag by its first bytes
             if kind is None:
                 out.skipped.append((p, f"unknown extension {p.suffix or '(none)'}; use "
-                                       ".mcap (a log), .csv, .parquet or .json (a table)"))
+                                       ".mcap, .db3, .bag or a ROS 2 bag folder (a log), "
+                                       ".csv, .parquet or .json (a table)"))
             elif kind == "manifest":
                 try:
                     out.sources.append(Source(p, kind, manifest=read_manifest(p)))

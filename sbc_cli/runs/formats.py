@@ -1,6 +1,7 @@
 """The one map from file extension to format, for inputs and outputs.
 
-Every command decides what a file is from here: a log (`.mcap`), a
+Every command decides what a file is from here: a log (`.mcap`, a ROS 2
+SQLite3 bag `.db3`, a ROS 1 bag `.bag`), a
 per-approach table (`.csv`, `.parquet`/`.pq`, `.json`), a text document
 (`.txt`, `.md`) or a web page (`.html`). This module does no I/O.
 """
@@ -13,6 +14,7 @@ from sbc_cli.errors import ConfigError
 
 __all__ = [
     "EXTENSIONS",
+    "LOG_FORMATS",
     "LOG_SUFFIX",
     "MANIFEST_NAME",
     "TABLE_FORMATS",
@@ -23,6 +25,8 @@ __all__ = [
 
 EXTENSIONS: dict[str, str] = {
     ".mcap": "mcap",
+    ".db3": "db3",
+    ".bag": "rosbag1",
     ".csv": "csv",
     ".parquet": "parquet",
     ".pq": "parquet",
@@ -35,6 +39,9 @@ EXTENSIONS: dict[str, str] = {
 """Extension (lower case) -> format name."""
 
 LOG_SUFFIX = ".mcap"
+LOG_FORMATS: tuple[str, ...] = ("mcap", "db3", "rosbag1")
+"""The formats read as logs: MCAP, ROS 2 SQLite3 bags (.db3) and ROS 1 bags (.bag); a ROS 2
+bag folder (with metadata.yaml) is a log too, found by `sbc_cli.runs.discover`."""
 MANIFEST_NAME = "manifest.json"
 TABLE_FORMATS: tuple[str, ...] = ("csv", "parquet", "json")
 """The formats a per-approach or per-step table is read from and written to."""
@@ -51,7 +58,7 @@ def input_kind(path: str | Path) -> str | None:
     if p.name == MANIFEST_NAME:
         return "manifest"
     fmt = format_of(p)
-    if fmt == "mcap":
+    if fmt in LOG_FORMATS:
         return "log"
     if fmt in TABLE_FORMATS:
         return "table"
