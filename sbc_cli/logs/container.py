@@ -349,7 +349,9 @@ def _summary_record(opcode: int, pos: int, length: int, body: bytes, info: Conta
 
 def _points_at(w: _Walk, opcode: int, offset: int, length: int, what: str) -> None:
     if w.records.get(opcode, {}).get(offset) != length:
-        raise ContainerError(f"{what} points at byte {offset}, which is not a {_NAMES[opcode]} "
+        kind = _NAMES[opcode]
+        article = "an" if kind[0] in "aeiou" else "a"
+        raise ContainerError(f"{what} points at byte {offset}, which is not {article} {kind} "
                              f"record of {length} bytes in the data section")
 
 
