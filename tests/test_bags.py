@@ -1,0 +1,147 @@
+"""ROS bags of every kind through one mapping: the same session gives the same measures.
+
+The session of tests/_rosbags_session.py is written by the `rosbags`
+library (another project's writer) as a ROS 2 MCAP bag folder, a ROS 2
+SQLite3 bag folder, a Humble-style SQLite3 bag folder without message
+definitions, split bags of both storages, single `.mcap` and `.db3` files
+and a ROS 1 bag; every one must give exactly the metrics of the MCAP bag
+folder. Damaged bags are refused one line each while the batch goes on.
+"""
+
+from __future__ import annotations
+
+import shutil
+import sqlite3
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from click.testing import CliRunner
+
+sys.path.insert(0, str(Path(__file__).parent))
+import _rosbags_session as bags  # noqa: E402
+
+from sbc_cli.cli import main  # noqa: E402
+from sbc_cli.config import Config  # noqa: E402
+from sbc_cli.logs.mapping import load_mapping  # noqa: E402
+from sbc_cli.metrics.compute import compute_metrics  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def written(tmp_path_factory) -> dict[str, Path]:
+    root = tmp_path_factory.mktemp("bags")
+    (root / "mapping.toml").write_text(bags.MAPPING)
+    out = {
+        "mcap_folder": bags.write_ros2(root / "mcap_bag", "mcap"),
+        "sqlite_folder": bags.write_ros2(root / "sqlite_bag", "sqlite3"),
+        "humble_folder": bags.write_humble(root / "humble_bag"),
+        "split_mcap": bags.write_split(root / "split_mcap", "mcap"),
+        "split_sqlite": bags.write_split(root / "split_sqlite", "sqlite3"),
+        "ros1": bags.write_ros1(root / "session.bag"),
+    }
+    out["mcap_file"] = shutil.copy(next((root / "mcap_bag").glob("*.mcap")),
+                                   root / "single.mcap")
+    out["db3_file"] = shutil.copy(next((root / "humble_bag").glob("*.db3")),
+                                  root / "single.db3")
+    out["mapping"] = root / "mapping.toml"
+    return {k: Path(v) for k, v in out.items()}
+
+
+def _metrics(path: Path, mapping: Path) -> pd.DataFrame:
+    res = compute_metrics([path], Config(), load_mapping(mapping))
+    assert res.skipped == [], res.skipped
+    return res.approaches.drop(columns=["source"])
+
+
+def test_the_reference_bag_gives_sensible_measures(written):
+    df = _metrics(written["mcap_folder"], written["mapping"])
+    assert len(df) == 2 and list(df["bolt"]) == [0, 1]
+    assert df["success"].all() and list(df["participant"]) == ["P03", "P03"]
+    assert df["helpfulness"].notna().all() and df["friendliness"].notna().all()
+    assert set(df["derived"]) == {"command:blend"}
+    assert (df["n_steps"] > 100).all()
+
+
+@pytest.mark.parametrize("kind", ["sqlite_folder", "humble_folder", "split_mcap",
+                                  "split_sqlite", "ros1", "mcap_file", "db3_file"])
+def test_every_bag_kind_gives_the_same_measures(written, kind):
+    ref = _metrics(written["mcap_folder"], written["mapping"])
+    got = _metrics(written[kind], written["mapping"])
+    pd.testing.assert_frame_equal(got, ref)
+
+
+def test_a_folder_of_bags_is_read_bag_by_bag(written):
+    res = compute_metrics([written["mcap_folder"].parent], Config(),
+                          load_mapping(written["mapping"]))
+    assert res.skipped == []
+    sources = sorted(set(res.approaches["source"]))
+    # each bag folder is one log, its split files are not logs of their own
+    assert sources == sorted(str(written[k]) for k in (
+        "mcap_folder", "sqlite_folder", "humble_folder", "split_mcap", "split_sqlite", "ros1",
+        "mcap_file", "db3_file"))
+
+
+def test_a_bag_without_a_mapping_is_refused_as_not_an_sbc_log(written):
+    res = compute_metrics([written["ros1"], written["humble_folder"]], Config())
+    assert [p for p, _ in res.skipped] == [written["ros1"], written["humble_folder"]]
+    assert all("not an sbc log" in why and "--mapping" in why for _, why in res.skipped)
+
+
+def _damaged(root: Path, written: dict[str, Path]) -> dict[str, tuple[Path, str]]:
+    """name -> (bag, words its one-line refusal must hold)."""
+    out: dict[str, tuple[Path, str]] = {}
+    db = root / "damaged.db3"
+    data = bytearray(written["db3_file"].read_bytes())
+    data[100:4096] = b"\xff" * (4096 - 100)  # the database header and first page overwritten
+    db.write_bytes(bytes(data))
+    out["sqlite"] = (db, "not a readable ROS 2 SQLite3 bag")
+
+    notdb = root / "notadatabase.db3"
+    notdb.write_bytes(b"this is not sqlite" * 100)
+    out["notdb"] = (notdb, "not a readable ROS 2 SQLite3 bag")
+
+    missing = shutil.copytree(written["split_mcap"], root / "missing_part")
+    next(missing.glob("*_1.mcap")).unlink()
+    out["missing"] = (missing, "lists split_mcap_1.mcap, which is not in the bag folder")
+
+    unknown = shutil.copytree(written["humble_folder"], root / "unknown_type")
+    # a Humble bag stores no definitions: without [types] its custom type is unknown
+    out["unknown"] = (unknown, "message type omni_msgs/msg/OmniState is neither defined in "
+                               "the bag nor one of rosbags' standard ROS 2 types")
+
+    ros1 = root / "broken_index.bag"
+    raw = bytearray(written["ros1"].read_bytes())
+    raw[-200:] = b"\x00" * 200  # the index at the end of the bag (connections, chunk infos)
+    ros1.write_bytes(bytes(raw))
+    out["ros1"] = (ros1, "not a readable ROS 1 bag")
+    return out
+
+
+def test_damaged_bags_are_one_line_each_and_the_batch_goes_on(written, tmp_path):
+    bad = _damaged(tmp_path, written)
+    mapping = tmp_path / "mapping.toml"
+    # the mapping without [types]: only the copy of the Humble bag needs them
+    mapping.write_text(bags.MAPPING.split("[types]")[0])
+    good = written["sqlite_folder"]
+    args = ["metrics", str(good), *(str(p) for p, _ in bad.values()), "--mapping",
+            str(mapping), "--out", str(tmp_path / "m.csv")]
+    r = CliRunner().invoke(main, args)
+    assert r.exit_code == 3, r.output
+    assert "Traceback" not in r.output + r.stderr
+    lines = r.stderr.splitlines()
+    for name, (path, words) in bad.items():
+        mine = [ln for ln in lines if str(path) in ln]
+        assert len(mine) == 1 and words in mine[0], (name, mine)
+    assert set(pd.read_csv(tmp_path / "m.csv")["source"]) == {str(good)}
+
+
+def test_a_bag_with_a_missing_table_names_the_problem(written, tmp_path):
+    db = shutil.copy(written["db3_file"], tmp_path / "no_messages.db3")
+    con = sqlite3.connect(db)
+    con.execute("DROP TABLE messages")
+    con.commit()
+    con.close()
+    res = compute_metrics([Path(db)], Config(), load_mapping(written["mapping"]))
+    (p, why), = res.skipped
+    assert p == Path(db) and "missing tables" in why
