@@ -145,3 +145,45 @@ def test_a_bag_with_a_missing_table_names_the_problem(written, tmp_path):
     res = compute_metrics([Path(db)], Config(), load_mapping(written["mapping"]))
     (p, why), = res.skipped
     assert p == Path(db) and "missing tables" in why
+
+
+def _foxglove_recording(path: Path) -> Path:
+    """The same session as a non-ROS MCAP written by the Foxglove SDK: the tool pose as the
+    SDK's protobuf PoseInFrame, everything else as JSON channels."""
+    foxglove = pytest.importorskip("foxglove")
+    from foxglove import messages as fm
+    from foxglove.channels import PoseInFrameChannel
+
+    ctx = foxglove.Context()
+    writer = foxglove.open_mcap(path, context=ctx)
+    pose = PoseInFrameChannel("/arm/tool_pose", context=ctx)
+    json_channels: dict[str, object] = {}
+    for topic, t, fields in bags.messages():
+        if topic == "/arm/tool_pose":
+            x, y, z = fields["position"]
+            stamp = fm.Timestamp(sec=fields["stamp"] // 10**9, nsec=fields["stamp"] % 10**9)
+            pose.log(fm.PoseInFrame(timestamp=stamp, frame_id="base", pose=fm.Pose(
+                position=fm.Vector3(x=x, y=y, z=z),
+                orientation=fm.Quaternion(x=0, y=0, z=0, w=1))), log_time=t)
+            continue
+        if topic == "/camera/info":
+            continue
+        ch = json_channels.get(topic)
+        if ch is None:
+            ch = json_channels[topic] = foxglove.Channel(
+                topic, message_encoding="json", schema={"type": "object"}, context=ctx)
+        body = {k: ({"x": v[0], "y": v[1], "z": v[2]} if isinstance(v, tuple) else v)
+                for k, v in fields.items()}
+        ch.log(body, log_time=t)  # type: ignore[attr-defined]
+    writer.close()
+    return path
+
+
+def test_a_foxglove_sdk_recording_maps_the_same_way(written, tmp_path):
+    rec = _foxglove_recording(tmp_path / "foxglove.mcap")
+    mapping = tmp_path / "fox.toml"
+    mapping.write_text(bags.MAPPING.split("[types]")[0].replace(
+        'field = "pose.position"\nstamp = "header.stamp"',
+        'field = "pose.position"\nstamp = "timestamp"'))
+    ref = _metrics(written["mcap_folder"], written["mapping"])
+    pd.testing.assert_frame_equal(_metrics(rec, mapping), ref)

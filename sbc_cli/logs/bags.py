@@ -209,15 +209,21 @@ class RosbagsRecording:
         return LogReadError(self.path, problem)
 
     def _typestore(self, connections: list[Any]) -> Any:
-        """Types from the bag's own definitions, over the standard ones, plus the mapping's."""
+        """rosbags' standard types of the bag's distribution, plus the mapping's `[types]`,
+        plus the definitions the bag stores, which win where they differ."""
         from rosbags.interfaces import MessageDefinitionFormat
-        from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
+        from rosbags.typesys import (
+            Stores,
+            TypesysError,
+            get_types_from_idl,
+            get_types_from_msg,
+            get_typestore,
+        )
 
-        base = get_typestore(self._standard())
-        typs: dict[str, Any] = dict(base.fielddefs)
+        own: dict[str, Any] = {}
         for name, text in self.extra_types.items():
             try:
-                typs.update(get_types_from_msg(text, name))
+                own.update(get_types_from_msg(text, name))
             except Exception as e:
                 raise self.fail(f"the mapping's [types] definition of {name} cannot be parsed "
                                 f"({_why(e)})") from None
@@ -227,18 +233,28 @@ class RosbagsRecording:
                 continue
             try:
                 if fmt == MessageDefinitionFormat.MSG:
-                    typs.update(get_types_from_msg(text, c.msgtype))
+                    own.update(get_types_from_msg(text, c.msgtype))
                 else:
-                    typs.update(get_types_from_idl(text))
+                    own.update(get_types_from_idl(text))
             except Exception as e:
                 raise self.fail(f"topic {c.topic}: the bag's definition of {c.msgtype} cannot "
                                 f"be parsed ({_why(e)})") from None
-        store = get_typestore(Stores.EMPTY)
+        store = get_typestore(self._standard())
         try:
-            store.register(typs)
+            # adds only what is missing: registering all ~400 standard types anew costs more
+            # than reading a small bag
+            store.register(own)
+            return store
+        except TypesysError:
+            pass  # the bag defines a standard type otherwise: its own definitions are the truth
         except Exception as e:
             raise self.fail(f"the message definitions do not fit together ({_why(e)})") from None
-        return store
+        merged = get_typestore(Stores.EMPTY)
+        try:
+            merged.register({**get_typestore(self._standard()).fielddefs, **own})
+        except Exception as e:
+            raise self.fail(f"the message definitions do not fit together ({_why(e)})") from None
+        return merged
 
     def _standard(self) -> Any:
         from rosbags.typesys import Stores
