@@ -174,7 +174,8 @@ def build(store: Any, topic: str, fields: dict[str, Any], ros1: bool) -> Any:
 
 
 def write_ros2(folder: Path, storage: str = "mcap", n_ticks: int = 300,
-               until: int | None = None, after: int | None = None) -> Path:
+               until: int | None = None, after: int | None = None,
+               custom: dict[str, str] | None = None) -> Path:
     """A rosbag2 bag folder written by rosbags (storage "mcap" or "sqlite3"); `until` /
     `after` keep only the messages before / from that log time (the parts of a split bag)."""
     from rosbags.rosbag2 import StoragePlugin, Writer
@@ -182,6 +183,8 @@ def write_ros2(folder: Path, storage: str = "mcap", n_ticks: int = 300,
     store = typestore()
     plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
     with Writer(folder, version=9, storage_plugin=plugin) as w:
+        for key, value in (custom or {}).items():
+            w.set_custom_data(key, value)
         conns = {topic: w.add_connection(topic, typ, typestore=store)
                  for topic, typ in TYPES.items()}
         for topic, t, fields in messages(n_ticks):

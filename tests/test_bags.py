@@ -187,3 +187,15 @@ def test_a_foxglove_sdk_recording_maps_the_same_way(written, tmp_path):
         'field = "pose.position"\nstamp = "timestamp"'))
     ref = _metrics(written["mcap_folder"], written["mapping"])
     pd.testing.assert_frame_equal(_metrics(rec, mapping), ref)
+
+
+@pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
+def test_a_bags_custom_data_is_a_metadata_record(tmp_path, storage):
+    bag = bags.write_ros2(tmp_path / "bag", storage, n_ticks=100,
+                          custom={"participant": "P09", "condition": "LH"})
+    mapping = tmp_path / "m.toml"
+    mapping.write_text(bags.MAPPING.replace(
+        'participant = "P03"', 'participant = { record = "custom_data", key = "participant" }\n'
+        'condition = { record = "custom_data", key = "condition" }'))
+    df = _metrics(bag, mapping)
+    assert set(df["participant"]) == {"P09"} and set(df["condition"]) == {"LH"}

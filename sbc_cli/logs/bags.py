@@ -104,7 +104,7 @@ def open_recording(path: str | Path, limits: Limits | None = None,
                         parts.append(stack.enter_context(open_mcap(f, limits=limits)))
                     except LogReadError as e:
                         raise LogReadError(p, f"{f.name}: {e.problem}") from None
-                yield McapRecording(p, parts)
+                yield McapRecording(p, parts, _custom_data(meta.get("custom_data")))
             return
     with _rosbags_reader(p, kind) as reader:
         yield RosbagsRecording(p, reader, kind == "ros1", dict(types or {}))
@@ -127,6 +127,13 @@ def _bag_metadata(folder: Path) -> dict[str, Any]:
     if not isinstance(info, dict):
         raise LogReadError(folder, f"its {where} has no '{_KEY}' table")
     return info
+
+
+def _custom_data(custom: Any) -> dict[str, dict[str, str]]:
+    """rosbag2's `custom_data` (ROS 2 Iron and later) as a metadata record of that name."""
+    if isinstance(custom, dict) and custom:
+        return {"custom_data": {str(k): str(v) for k, v in custom.items()}}
+    return {}
 
 
 def _compressed(meta: dict[str, Any]) -> bool:
@@ -191,15 +198,9 @@ class RosbagsRecording:
 
     @property
     def metadata(self) -> dict[str, dict[str, str]]:
-        """rosbag2's `custom_data` (metadata.yaml, ROS 2 Iron and later) as a record of that
-        name; ROS 1 bags and older rosbag2 bags have none."""
-        custom = getattr(getattr(self.reader, "metadata", None), "custom", None) \
-            if not self.ros1 else None
-        if not custom and hasattr(self.reader, "storage"):
-            custom = getattr(self.reader.storage.metadata, "custom", None)
-        if isinstance(custom, dict) and custom:
-            return {"custom_data": {str(k): str(v) for k, v in custom.items()}}
-        return {}
+        """rosbag2's `custom_data` as a record of that name; ROS 1 bags have none."""
+        storage = getattr(self.reader, "storage", None)
+        return _custom_data(getattr(getattr(storage, "metadata", None), "custom", None))
 
     @property
     def topics(self) -> dict[str, str]:

@@ -58,15 +58,18 @@ class Recording(Protocol):
 class McapRecording:
     """One or more opened MCAP files (the parts of a split bag, in order) as one recording."""
 
-    def __init__(self, path: Path, parts: list[McapSource]):
+    def __init__(self, path: Path, parts: list[McapSource],
+                 extra: dict[str, dict[str, str]] | None = None):
         self.path = path
         self.parts = parts
+        self.extra = extra or {}
+        """Records from outside the files (a bag folder's metadata.yaml `custom_data`)."""
         self._ros2 = Ros2DecoderFactory()
         self._protobuf = ProtobufDecoderFactory()
 
     @property
     def metadata(self) -> dict[str, dict[str, str]]:
-        out: dict[str, dict[str, str]] = {}
+        out: dict[str, dict[str, str]] = dict(self.extra)
         for part in self.parts:  # a record repeated in a later part keeps the first's keys
             for name, rec in part.metadata.items():
                 out[name] = {**rec, **out.get(name, {})}
