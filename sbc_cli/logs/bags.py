@@ -115,7 +115,7 @@ def _bag_metadata(folder: Path) -> dict[str, Any]:
     from ruamel.yaml import YAML
     from ruamel.yaml.error import YAMLError
 
-    where = f"{BAG_METADATA} of the bag"
+    where = BAG_METADATA
     try:
         data = YAML(typ="safe").load((folder / BAG_METADATA).read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError) as e:
