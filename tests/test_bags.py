@@ -199,3 +199,53 @@ def test_a_bags_custom_data_is_a_metadata_record(tmp_path, storage):
         'condition = { record = "custom_data", key = "condition" }'))
     df = _metrics(bag, mapping)
     assert set(df["participant"]) == {"P09"} and set(df["condition"]) == {"LH"}
+
+
+def test_a_session_table_labels_a_bag_folder_and_names_its_mapping(written, tmp_path):
+    lab = tmp_path / "lab"
+    lab.mkdir()
+    shutil.copytree(written["humble_folder"], lab / "P11_trial2")
+    shutil.copy(written["ros1"], lab / "P12_trial1.bag")
+    shutil.copy(written["mapping"], lab / "lab_mapping.toml")
+    (lab / "sessions.toml").write_text(
+        '[sessions]\nmapping = "lab_mapping.toml"\n'
+        '[[session]]\nfile = "P11_trial2"\nparticipant = "P11"\ncondition = "HL"\n'
+        '[[session]]\nfile = "P12_trial1.bag"\nparticipant = "P12"\ncondition = "LL"\n')
+    res = compute_metrics([lab], Config())  # no --mapping: the table names it
+    assert res.skipped == []
+    by = res.approaches.groupby("source")["participant"].first().to_dict()
+    assert by == {str(lab / "P11_trial2"): "P11", str(lab / "P12_trial1.bag"): "P12"}
+
+
+@pytest.mark.parametrize("text, words", [
+    ("rosbag2_bagfile_information: [unclosed\n", "its metadata.yaml is not valid YAML"),
+    ("rosbag2_bagfile_information: 3\n", "has no 'rosbag2_bagfile_information' table"),
+    ("rosbag2_bagfile_information:\n  storage_identifier: mcap\n",
+     "lists no storage files (relative_file_paths)"),
+])
+def test_a_broken_metadata_yaml_is_one_line(tmp_path, written, text, words):
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    (bag / "metadata.yaml").write_text(text)
+    res = compute_metrics([bag], Config(), load_mapping(written["mapping"]))
+    (p, why), = res.skipped
+    assert p == bag and words in why and "\n" not in why
+
+
+def test_an_sqlite_file_without_the_db3_suffix_is_refused_with_the_remedy(written, tmp_path):
+    odd = shutil.copy(written["db3_file"], tmp_path / "session.sqlite")
+    res = compute_metrics([Path(odd)], Config(), load_mapping(written["mapping"]))
+    (p, why), = res.skipped
+    assert "without the .db3 suffix; rename it" in why
+
+
+def test_a_ros1_bag_without_its_index_is_refused(written, tmp_path):
+    raw = bytearray(written["ros1"].read_bytes())
+    # the bag header's index_pos = 0: what a recorder that was killed leaves
+    at = raw.index(b"index_pos=") + len(b"index_pos=")
+    raw[at:at + 8] = b"\x00" * 8
+    bag = tmp_path / "unindexed.bag"
+    bag.write_bytes(bytes(raw))
+    res = compute_metrics([bag], Config(), load_mapping(written["mapping"]))
+    (p, why), = res.skipped
+    assert "not a readable ROS 1 bag" in why and "reindex" in why

@@ -289,7 +289,7 @@ def test_nothing_processed_exit_1(tmp_path):
     empty = tmp_path / "empty"
     empty.mkdir()
     r = CliRunner().invoke(metrics_command, [str(empty), "--out", str(out)])
-    assert r.exit_code == 1 and "no .mcap files found" in r.stderr
+    assert r.exit_code == 1 and "no log found" in r.stderr
 
 
 def test_usage_errors_exit_2(tmp_path):

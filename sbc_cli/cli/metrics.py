@@ -90,7 +90,8 @@ def summary_text(result: MetricsResult, out: Path, steps_out: Path | None, rows:
               default=None, help="Also write the per-step table here (streamed).")
 @click.option("--mapping", "mapping_path",
               type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
-              help="TOML mapping for MCAP files that are not sbc logs (docs/mapping.md).")
+              help="TOML mapping for recordings that are not sbc logs: MCAP, ROS 2 and ROS 1 "
+                   "bags (docs/mapping.md).")
 @config_option
 @click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
               show_default=True, help="Summary format on stdout.")
@@ -101,9 +102,10 @@ def metrics_command(inputs: tuple[Path, ...], out: Path, format_out: str | None,
                     config_path: Path | None, fmt: str, force: bool) -> None:
     """Success, completion time, helpfulness and friendliness of every approach.
 
-    INPUTS are MCAP files and folders (searched recursively for *.mcap). sbc's
-    own logs are read as they are; other MCAP files (e.g. ROS 2 bags) need
-    --mapping, or a session table beside them that names one. A run folder
+    INPUTS are logs and folders (searched recursively): MCAP files, ROS 2 bag
+    folders (metadata.yaml; MCAP or SQLite3 storage, split or not), .db3 and
+    ROS 1 .bag files. sbc's own logs are read as they are; every other
+    recording needs --mapping, or a session table beside it that names one. A run folder
     gives only the logs its manifest verifies; without --config the run's
     manifest config is used. Each skipped file, and each warning (a typo in
     the mapping, implausible units), is one line on stderr; --format json
@@ -154,8 +156,9 @@ def _metrics(inputs: tuple[Path, ...], out: Path, format_out: str | None,
             n = result.summary["skipped"]
             if fmt == "json":
                 _json_summary(result, None, None, EXIT_FAILURE)
-            fail("no input could be processed" + (f" ({n} skipped)" if n else
-                                                  " (no .mcap files found)"), EXIT_FAILURE)
+            none = " (no log found: .mcap, .db3, .bag or a bag folder)"
+            fail("no input could be processed" + (f" ({n} skipped)" if n else none),
+                 EXIT_FAILURE)
         write_table(result.approaches, out, out_fmt)
         if sink is not None:
             sink.commit()
