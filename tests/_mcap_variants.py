@@ -395,17 +395,17 @@ def forbidden() -> Iterator[tuple[str, bytes, str]]:
     recs.insert(_at(recs, "dataend") + 1, Rec(DATA_END, struct.pack("<I", 0)))
     yield "two-data-ends", build(recs), "a second data-end record"
 
-    recs = _full()
-    recs.insert(_at(recs, "s_chx") + 1, Rec(SCHEMA, recs[_at(recs, "s_schema")].body))
-    yield "summary-not-grouped", build(recs), "in two places of the summary section"
-
-    recs = _full()
-    recs.insert(_at(recs, "s_stats") + 1, Rec(STATISTICS, recs[_at(recs, "s_stats")].body))
-    yield "two-statistics", build(recs), "two statistics records"
-
-    recs = _full()
-    recs.insert(_at(recs, "chunk"), Rec(STATISTICS, recs[_at(recs, "s_stats")].body))
-    yield "statistics-in-data-section", build(recs), "before the data-end record"
+    for name, copied, where, shift, words in (
+            ("summary-not-grouped", "s_schema", "s_chx", 1,
+             "in two places of the summary section"),
+            ("two-statistics", "s_stats", "s_stats", 1, "two statistics records"),
+            ("statistics-in-data-section", "s_stats", "chunk", 0, "before the data-end record"),
+            ("record-after-summary-offsets", "s_schema", "footer", 0,
+             "after the summary offsets")):
+        recs = _full()
+        copy = recs[_at(recs, copied)]
+        recs.insert(_at(recs, where) + shift, Rec(copy.opcode, copy.body))
+        yield name, build(recs), words
 
     recs = _full()
     i = _at(recs, "so_s_schema")
@@ -413,9 +413,6 @@ def forbidden() -> Iterator[tuple[str, bytes, str]]:
         "<BQQ", SCHEMA, lay.start("s_channel"), lay.lengths["s_channel"]), "so_s_schema")
     yield "summary-offset-to-wrong-group", build(recs), "does not begin a group"
 
-    recs = _full()
-    recs.insert(_at(recs, "footer"), Rec(SCHEMA, recs[_at(recs, "s_schema")].body))
-    yield "record-after-summary-offsets", build(recs), "after the summary offsets"
 
     recs = _full()
     i = _at(recs, "footer")
