@@ -249,3 +249,26 @@ def test_a_ros1_bag_without_its_index_is_refused(written, tmp_path):
     res = compute_metrics([bag], Config(), load_mapping(written["mapping"]))
     (p, why), = res.skipped
     assert "not a readable ROS 1 bag" in why and "reindex" in why
+
+
+def test_a_table_beside_bags_is_stale_once_a_bag_file_changes(written, tmp_path):
+    import os
+    import time
+
+    lab = tmp_path / "lab"
+    lab.mkdir()
+    bag = shutil.copytree(written["mcap_folder"], lab / "trial")
+    shutil.copy(written["mapping"], lab / "m.toml")
+    (lab / "sessions.toml").write_text('[sessions]\nmapping = "m.toml"\n'
+                                       '[[session]]\nfile = "trial"\nparticipant = "P01"\n')
+    r = CliRunner().invoke(main, ["metrics", str(lab), "--out", str(lab / "metrics.csv")])
+    assert r.exit_code == 0, r.output
+    later = time.time() + 10
+    part = next(bag.glob("*.mcap"))
+    os.utime(part, (later, later))  # a file of the bag rewritten in place after the table
+    from sbc_cli.runs.discover import discover
+    from sbc_cli.runs.tables import read_table, table_is_current
+
+    (source,) = discover([lab]).sources
+    why = table_is_current(read_table(lab / "metrics.csv"), lab / "metrics.csv", source)
+    assert why == "a log in the folder is newer than it"

@@ -1,11 +1,13 @@
 """Reading sbc's own MCAP logs (docs/log-format.md) into per-step numpy arrays.
 
-`read_session(path)` streams one file with `mcap.reader.make_reader(...,
-validate_crcs=True)`, decodes each JSON message once and fills flat buffers;
-the arrays are built once at the end. `open_mcap` is the shared entry point
-that turns every way a file can be broken (not MCAP, truncated, CRC failure,
-corrupt chunk, bad JSON) into a `LogReadError` naming the file, and is also
-used by `sbc_cli.logs.mapping` for foreign MCAP. This module owns the
+`read_session(path)` streams one file, decodes each JSON message once and
+fills flat buffers; the arrays are built once at the end. `open_mcap` is the
+shared entry point for every MCAP file, sbc's or foreign: after the bounded
+walk of `sbc_cli.logs.container` it reads through mcap's indexed reader
+where the summary is complete and through mcap's stream reader otherwise
+(`StreamedReader`), chunk CRCs checked in both, and turns every way a file
+can be broken (not MCAP, truncated, out of order, CRC failure, corrupt
+chunk, bad JSON) into a `LogReadError` naming the file. This module owns the
 `Session` type and the reading of the sbc format; it computes no metrics and
 must not import pandas, the simulator or the CLI.
 """

@@ -169,6 +169,14 @@ def _tails(sources: Sequence[str]) -> dict[str, set[str]]:
     return index
 
 
+def _modified(log: Path) -> float:
+    """When a log last changed; a ROS 2 bag folder changes when any of its files does."""
+    if log.is_dir():
+        return max((f.stat().st_mtime for f in log.iterdir() if f.is_file()),
+                   default=log.stat().st_mtime)
+    return log.stat().st_mtime
+
+
 def table_is_current(table: pd.DataFrame, table_path: Path, source: Source) -> str | None:
     """Why a folder's table cannot stand in for the folder's logs, or None when it can.
 
@@ -190,7 +198,7 @@ def table_is_current(table: pd.DataFrame, table_path: Path, source: Source) -> s
     extra = [s for s in srcs if s not in matched]
     if extra:
         return f"it has rows of {len(extra)} log(s) that are not in the run, e.g. {extra[0]}"
-    newest = max((f.stat().st_mtime for f in logs), default=0.0)
+    newest = max((_modified(f) for f in logs), default=0.0)
     if table_path.stat().st_mtime < newest:
         return "a log in the folder is newer than it"
     check = source.check
