@@ -282,3 +282,44 @@ def write_ros1(path: Path, n_ticks: int = 300) -> Path:
             w.write(conns[topic], t, store.serialize_ros1(build(store, topic, fields, True),
                                                           TYPES[topic]))
     return path
+
+
+FLOAT64_IDL = """\
+================================================================================
+IDL: std_msgs/msg/Float64
+module std_msgs {
+  module msg {
+    struct Float64 {
+      double data;
+    };
+  };
+};
+"""
+
+
+def write_mcap(path: Path, ros1: bool, n_ticks: int = 300) -> Path:
+    """The session as one MCAP file written with the mcap writer: ROS 1 messages with
+    `ros1msg` schemas (what `mcap convert` makes of a ROS 1 bag), or CDR with `ros2msg`
+    schemas and alpha's schema as `ros2idl` (as rosbag2 stores IDL-defined types)."""
+    from mcap.writer import Writer
+
+    store = typestore(ros1)
+    with open(path, "wb") as f:
+        w = Writer(f)
+        w.start("ros1" if ros1 else "ros2", "test")
+        channels = {}
+        for topic, typ in TYPES.items():
+            if not ros1 and typ == "std_msgs/msg/Float64":
+                sid = w.register_schema(typ, "ros2idl", FLOAT64_IDL.encode())
+            else:
+                text = store.generate_msgdef(typ, ros_version=1 if ros1 else 2)[0]
+                sid = w.register_schema(typ.replace("/msg/", "/") if ros1 else typ,
+                                        "ros1msg" if ros1 else "ros2msg", text.encode())
+            channels[topic] = w.register_channel(topic, "ros1" if ros1 else "cdr", sid)
+        for topic, t, fields in messages(n_ticks):
+            msg = build(store, topic, fields, ros1)
+            data = store.serialize_ros1(msg, TYPES[topic]) if ros1 else \
+                store.serialize_cdr(msg, TYPES[topic])
+            w.add_message(channels[topic], t, bytes(data), t)
+        w.finish()
+    return path

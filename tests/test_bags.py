@@ -39,6 +39,8 @@ def written(tmp_path_factory) -> dict[str, Path]:
         "split_mcap": bags.write_split(root / "split_mcap", "mcap"),
         "split_sqlite": bags.write_split(root / "split_sqlite", "sqlite3"),
         "ros1": bags.write_ros1(root / "session.bag"),
+        "ros1_mcap": bags.write_mcap(root / "ros1.mcap", ros1=True),
+        "idl_mcap": bags.write_mcap(root / "idl.mcap", ros1=False),
     }
     out["mcap_file"] = shutil.copy(next((root / "mcap_bag").glob("*.mcap")),
                                    root / "single.mcap")
@@ -64,7 +66,8 @@ def test_the_reference_bag_gives_sensible_measures(written):
 
 
 @pytest.mark.parametrize("kind", ["sqlite_folder", "humble_folder", "split_mcap",
-                                  "split_sqlite", "ros1", "mcap_file", "db3_file"])
+                                  "split_sqlite", "ros1", "mcap_file", "db3_file",
+                                  "ros1_mcap", "idl_mcap"])
 def test_every_bag_kind_gives_the_same_measures(written, kind):
     ref = _metrics(written["mcap_folder"], written["mapping"])
     got = _metrics(written[kind], written["mapping"])
@@ -79,7 +82,7 @@ def test_a_folder_of_bags_is_read_bag_by_bag(written):
     # each bag folder is one log, its split files are not logs of their own
     assert sources == sorted(str(written[k]) for k in (
         "mcap_folder", "sqlite_folder", "humble_folder", "split_mcap", "split_sqlite", "ros1",
-        "mcap_file", "db3_file"))
+        "mcap_file", "db3_file", "ros1_mcap", "idl_mcap"))
 
 
 def test_a_bag_without_a_mapping_is_refused_as_not_an_sbc_log(written):

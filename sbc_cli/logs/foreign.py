@@ -6,8 +6,10 @@ which yields `(topic, log time in ns, decoded message)` in the recording's
 own order. `McapRecording` is one MCAP file, or the files of a split bag in
 order, read with mcap's readers (`sbc_cli.logs.reader.open_mcap`) and
 decoded by encoding: CDR with `ros2msg` schemas (`mcap_ros2`, from the
-definitions stored in the file), JSON, and protobuf (`mcap_protobuf`, from
-the file descriptor set stored in the file, as the Foxglove SDK writes it).
+definitions stored in the file), JSON, protobuf (`mcap_protobuf`, from the
+file descriptor set stored in the file, as the Foxglove SDK writes it), and
+ROS 1 messages or CDR with `ros2idl` schemas (`rosbags`, from the
+definition stored in the schema).
 ROS bags that are not MCAP (SQLite3, ROS 1) are read by `sbc_cli.logs.bags`.
 This module owns the decoding of MCAP messages; it knows nothing of
 mappings, metrics or the CLI.
@@ -16,6 +18,7 @@ mappings, metrics or the CLI.
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Callable, Collection, Iterator
 from pathlib import Path
 from typing import Any, Protocol
@@ -122,7 +125,8 @@ class McapRecording:
                                    f"{schema.name!r} (id {schema.id}) is empty; the file holds "
                                    "no message definition for it")
         try:
-            dec = self._ros2.decoder_for(enc, schema) or self._protobuf.decoder_for(enc, schema)
+            dec = (self._ros2.decoder_for(enc, schema) or self._protobuf.decoder_for(enc, schema)
+                   or _rosbags_decoder(enc, schema))
         except LogError:
             raise
         except Exception as e:
@@ -131,8 +135,38 @@ class McapRecording:
             sch = f"{schema.encoding!r}" if schema is not None else "none"
             raise self._fail(part, (
                 f"cannot decode topic {channel.topic}: message encoding {enc!r} with schema "
-                f"encoding {sch} (supported: cdr with ros2msg schemas, json, protobuf)"))
+                f"encoding {sch} (supported: cdr with ros2msg or ros2idl schemas, ros1 with "
+                "ros1msg schemas, json, protobuf)"))
         return dec
+
+
+def _rosbags_decoder(enc: str, schema: Schema | None) -> Callable[[bytes], Any] | None:
+    """ROS 1 messages (`ros1` with `ros1msg` schemas, as `mcap convert` of a ROS 1 bag writes
+    them) and CDR with `ros2idl` schemas, which mcap_ros2 does not read, deserialized by
+    rosbags from the definition stored in the schema; None for any other encoding."""
+    if schema is None or (enc, schema.encoding) not in (("ros1", "ros1msg"),
+                                                         ("cdr", "ros2idl")):
+        return None
+    from rosbags.typesys import Stores, get_types_from_idl, get_types_from_msg, get_typestore
+
+    parts = schema.name.split("/")
+    name = f"{parts[0]}/msg/{parts[-1]}" if len(parts) == 2 else schema.name
+    text = schema.data.decode("utf-8")
+    if enc == "ros1":
+        types = get_types_from_msg(text, name)
+    else:  # rosbag2 joins a type's IDL and its dependencies' with "IDL: name" separators
+        types = {}
+        for section in re.split(r"^=+\s*$", text, flags=re.M):
+            body = re.sub(r"^\s*IDL: \S+\s*$", "", section, count=1, flags=re.M)
+            if body.strip():
+                types.update(get_types_from_idl(body))
+    store = get_typestore(Stores.EMPTY)
+    store.register(types)
+    if name not in store.fielddefs:
+        raise ValueError(f"the schema does not define {name}")
+    if enc == "ros1":
+        return lambda data: store.deserialize_ros1(data, name)
+    return lambda data: store.deserialize_cdr(data, name)
 
 
 def _schema_problem(topic: str, schema: Schema | None, e: Exception) -> str:
