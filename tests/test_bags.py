@@ -275,3 +275,13 @@ def test_a_table_beside_bags_is_stale_once_a_bag_file_changes(written, tmp_path)
     (source,) = discover([lab]).sources
     why = table_is_current(read_table(lab / "metrics.csv"), lab / "metrics.csv", source)
     assert why == "a log in the folder is newer than it"
+
+
+def test_an_oversized_metadata_yaml_is_not_parsed(tmp_path, written, monkeypatch):
+    import sbc_cli.logs.bags as bag_module
+
+    monkeypatch.setattr(bag_module, "_MAX_METADATA_YAML", 1000)
+    bag = shutil.copytree(written["humble_folder"], tmp_path / "bag")
+    res = compute_metrics([bag], Config(), load_mapping(written["mapping"]))
+    (p, why), = res.skipped
+    assert "its metadata.yaml is larger than the 1000 bytes sbc reads" in why

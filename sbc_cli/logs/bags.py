@@ -42,6 +42,8 @@ BAG_METADATA = "metadata.yaml"
 ROS1_MAGIC = b"#ROSBAG V2.0\n"
 SQLITE_MAGIC = b"SQLite format 3\x00"
 _KEY = "rosbag2_bagfile_information"
+_MAX_METADATA_YAML = 1 << 24
+"""A metadata.yaml lists topics and files: megabytes at the most."""
 
 
 def is_bag_folder(folder: Path) -> bool:
@@ -117,6 +119,9 @@ def _bag_metadata(folder: Path) -> dict[str, Any]:
 
     where = BAG_METADATA
     try:
+        if (folder / BAG_METADATA).stat().st_size > _MAX_METADATA_YAML:
+            raise LogReadError(folder, f"its {where} is larger than the "
+                                       f"{_MAX_METADATA_YAML} bytes sbc reads")
         data = YAML(typ="safe").load((folder / BAG_METADATA).read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError) as e:
         raise LogReadError(folder, f"cannot read its {where} ({e})") from None
@@ -131,9 +136,12 @@ def _bag_metadata(folder: Path) -> dict[str, Any]:
 
 def _custom_data(custom: Any) -> dict[str, dict[str, str]]:
     """rosbag2's `custom_data` (ROS 2 Iron and later) as a metadata record of that name."""
-    if isinstance(custom, dict) and custom:
-        return {"custom_data": {str(k): str(v) for k, v in custom.items()}}
-    return {}
+    if not isinstance(custom, dict):
+        return {}
+    # rosbag2 writes strings; anything nested (YAML aliases can nest without bound) is skipped
+    plain = {str(k): str(v) for k, v in custom.items()
+             if isinstance(k, (str, int, float)) and isinstance(v, (str, int, float))}
+    return {"custom_data": plain} if plain else {}
 
 
 def _compressed(meta: dict[str, Any]) -> bool:
