@@ -40,7 +40,7 @@ from sbc_cli.logs.reader import (
 from sbc_cli.logs.schema import SESSION_METADATA
 from sbc_cli.logs.sessions import SessionTables, apply_labels
 from sbc_cli.logs.validate import meta_float, meta_int, step_array_problem
-from sbc_cli.metrics.measures import step_measures
+from sbc_cli.metrics.measures import cosine, step_measures
 from sbc_cli.runs.discover import choose_config, discover
 
 __all__ = [
@@ -62,6 +62,7 @@ APPROACH_COLUMNS: tuple[str, ...] = (
     "approach", "n_steps", "success", "completion_time", "helpfulness", "friendliness",
     "sim_outcome", "outcome_agrees", "derived", "measures", "measures_note", "seed",
     "config_digest", "wrong_target_s", "wrong_closest_m", "wrong_reached_s",
+    "end_to_nominal_m", "standstill_s", "sigma_n", "sigma_a",
 )
 """The per-approach column set (docs/metrics.md), in this order."""
 
@@ -77,7 +78,8 @@ STEP_COLUMNS: tuple[str, ...] = (
 _INT_COLUMNS = ("intent_level", "autonomy_level", "set", "trial", "trial_order", "bolt",
                 "approach", "n_steps", "seed")
 _FLOAT_COLUMNS = ("intent_tau_s", "autonomy_offset_m", "completion_time", "helpfulness",
-                  "friendliness", "wrong_target_s", "wrong_closest_m", "wrong_reached_s")
+                  "friendliness", "wrong_target_s", "wrong_closest_m", "wrong_reached_s",
+                  "end_to_nominal_m", "standstill_s", "sigma_n", "sigma_a")
 _STR_COLUMNS = ("source", "policy", "participant", "condition", "session_kind", "synthetic",
                 "sim_outcome",
                 "derived", "measures", "measures_note", "config_digest")
@@ -204,8 +206,22 @@ def _metadata_columns(session: Session, config: Config) -> tuple[dict[str, Any],
         "derived": ",".join(session.derived),
         "measures": ",".join(m for m in MEASURES if m not in session.unsupported),
         "measures_note": "; ".join(f"{m}: {why}" for m, why in session.unsupported.items()),
+        **{k: _estimate(meta, k) for k in ("sigma_n", "sigma_a")},
     }
     return base, radius
+
+
+def _estimate(meta: dict[str, str], key: str) -> float:
+    """A recorded uncertainty estimate (m), NaN when absent or unusable.
+
+    Informative only (`sbc check` reads the policies' estimates from them), so a
+    bad value must not make a log unreadable that is otherwise fine.
+    """
+    try:
+        value = meta_float(meta, key, 0.0)
+    except ValueError:
+        return math.nan
+    return math.nan if value is None else value
 
 
 def session_metrics(session: Session, config: Config, per_step: bool = False
@@ -261,6 +277,7 @@ def session_metrics(session: Session, config: Config, per_step: bool = False
             "sim_outcome": outcome,
             "outcome_agrees": (tip_success == (outcome == "success")) if outcome else None,
             **_wrong_target(session, idx, t0, radius),
+            **_end_and_standstill(session, idx, mc.zero_speed),
         })
         if n == 0 and info is not None and info.summary:
             rows[-1].update(_from_summary(info.summary, base["derived"]))
@@ -285,7 +302,8 @@ def session_metrics(session: Session, config: Config, per_step: bool = False
 
 
 SUMMARY_KEYS = ("n_steps", "success", "completion_time", "helpfulness", "friendliness",
-                "outcome_agrees", "wrong_target_s", "wrong_closest_m", "wrong_reached_s")
+                "outcome_agrees", "wrong_target_s", "wrong_closest_m", "wrong_reached_s",
+                "end_to_nominal_m", "standstill_s")
 """The measures an end event's `summary` carries for an approach logged without its steps."""
 
 
@@ -356,6 +374,30 @@ def _wrong_target(session: Session, idx: np.ndarray, t0: float, radius: float
     near = wrong[d <= radius]
     return {"wrong_target_s": wrong.size * dt, "wrong_closest_m": float(d.min()),
             "wrong_reached_s": float(session.t[near[0]]) - t0 if near.size else math.nan}
+
+
+def _end_and_standstill(session: Session, idx: np.ndarray, zero_speed: float
+                        ) -> dict[str, float]:
+    """Where the approach ended relative to the robot's target, and how long nobody moved.
+
+    `end_to_nominal_m` is the tip's distance to the nominal target at the last
+    step (NaN when the log has no nominal target); `standstill_s` counts the
+    steps with both |x_t| and |m_t| at most the zero speed (the friendliness's
+    "both zero" case, F_t = 1) times the median step, NaN when the log cannot
+    give friendliness (no human input or command).
+    """
+    out = {"end_to_nominal_m": math.nan, "standstill_s": math.nan}
+    if idx.size == 0:
+        return out
+    gap = session.nominal[idx[-1]] - session.tip[idx[-1]]
+    out["end_to_nominal_m"] = float(np.sqrt(gap @ gap))
+    if "friendliness" not in session.unsupported:
+        # the measures' own zero test, so a standstill is exactly where F_t = 1 by it
+        _, x_zero, m_zero = cosine(session.x[idx], session.m[idx], zero_speed)
+        still = x_zero & m_zero
+        dt = float(np.median(np.diff(session.t[idx]))) if idx.size > 1 else 0.0
+        out["standstill_s"] = float(still.sum()) * dt
+    return out
 
 
 def _empty_steps() -> pd.DataFrame:
