@@ -183,8 +183,9 @@ def _with_wrong_bolt(table: pd.DataFrame, reached: float, closest: float) -> pd.
     return t
 
 
-L5_FAILURE_IDS = ("success-intent-l5-lowers", "success-l5-bell-more-successful",
-                  "success-l5-rises-with-autonomy")
+L5_FAILURE_IDS = ("success-intent-l5-lowers", "success-l5-rises-with-autonomy")
+"""The findings whose cases need intent-L5 failures (success-l5-bell-more-successful compares
+with them, but a policy that could not fail is at 100 %: a tie by construction or evidence)."""
 
 
 def all_succeed(i: int, a: int, p: str) -> dict[str, float]:
@@ -202,10 +203,14 @@ def test_untestable_when_no_l5_approach_could_be_held_at_the_wrong_bolt():
         assert "40.0 mm" in r.explanation and "never arrived" in r.explanation
         assert "W = 2 s" in r.explanation
         assert r.reproduced is False
+    # every L5 comparison is a tie at 100 %: allowed, labelled, no evidence
+    tie = res["success-l5-bell-more-successful"]
+    assert tie.verdict == "yes" and tie.by_construction, tie.evidence
+    assert any("tie at 100 %" in part for part in tie.construction)
     cr = CheckResult(list(res.values()))
     assert {f.id for f in cr.not_reproduced} >= set(L5_FAILURE_IDS)
     assert cr.exit_code(strict=True) == 1
-    assert cr.counts["untestable"] == 3
+    assert cr.counts["untestable"] == 2
 
 
 def test_testable_when_the_wrong_bolt_was_reached_early_enough():
@@ -284,35 +289,61 @@ def test_no_reference_policy_gives_na_not_no():
     assert {res[k].verdict for k in SWEEP_IDS} <= {"n/a", "yes"}
 
 
-def _run(policy: str, outcome: str, duration: float, tips: np.ndarray, alpha0: float,
-         H0: float, F0: float, F_mean: float) -> IllustrationRun:
+DT = Config().dt
+
+
+def _run(policy: str, outcome: str, tips: np.ndarray, target: np.ndarray,
+         profile: dict[str, tuple[float, float, float]], stall: int = 0) -> IllustrationRun:
+    """A run whose alpha, H and F follow `profile`: (value at 50 mm, at 110 mm, at the start
+    200 mm) from the target, linear in between; `stall` steps at the end stand still with
+    F = -1 (a stall window)."""
+    tips = np.vstack([tips, np.repeat(tips[-1:], stall, axis=0)])
+    b = np.linalg.norm(tips - target, axis=1)
+    at = [0.05, 0.11, 0.2]
+    series = {k: np.interp(b, at, v) for k, v in profile.items()}
+    if stall:
+        series["F"][-stall:] = -1.0
     n = len(tips)
-    alpha = np.full(n, 0.5)
-    alpha[0] = alpha0
-    H = np.full(n, 0.3)
-    H[0] = H0
-    F = np.full(n, F_mean)
-    F[0] = F0
-    return IllustrationRun(policy=policy, outcome=outcome, duration=duration,
-                           steps={"tip": tips, "alpha": alpha}, H=H, F=F,
-                           target=np.array([0.0, 0.2, 0.0]))
+    return IllustrationRun(policy=policy, outcome=outcome, duration=(n - 1) * DT,
+                           steps={"tip": tips, "alpha": series["alpha"],
+                                  "t": np.arange(n) * DT},
+                           H=series["H"], F=series["F"], target=target)
 
 
 def make_illustration(paper: bool) -> Illustration:
+    """The paper's Fig. 15 in numbers (or every statement turned around)."""
     target, nominal = np.array([0.0, 0.2, 0.0]), np.array([0.04, 0.2, 0.0])
-    path = np.linspace([0.0, 0.0, 0.0], target, 50)
-    stuck = np.linspace([0.0, 0.0, 0.0], nominal if paper else target, 50)
+    n_neg, n_bell = round(8.1 / DT) + 1, round(8.8 / DT) + 1
+    if paper:
+        prof = {"positive": {"alpha": (0.9, 0.6, 0.0), "H": (0.5, 0.6, 0.0),
+                             "F": (0.5, 0.7, 1.0)},
+                "negative": {"alpha": (0.2, 0.6, 0.997), "H": (0.2, 0.5, 0.97),
+                             "F": (0.85, 0.7, 0.5)},
+                "bell": {"alpha": (0.3, 0.5, 0.0), "H": (0.2, 0.4, 0.0),
+                         "F": (0.9, 0.8, 0.95)}}
+        outcomes = {"positive": "stuck", "negative": "success", "bell": "success"}
+    else:
+        prof = {"positive": {"alpha": (0.2, 0.3, 0.3), "H": (0.1, 0.2, 0.3),
+                             "F": (1.0, 0.9, 0.8)},
+                "negative": {"alpha": (0.8, 0.5, 0.0), "H": (0.9, 0.5, 0.0),
+                             "F": (0.4, 0.6, 1.0)},
+                "bell": {"alpha": (0.8, 0.2, 0.3), "H": (0.3, 0.1, 0.2),
+                         "F": (0.6, 0.9, 0.8)}}
+        outcomes = {"positive": "success", "negative": "stuck", "bell": "success"}
+        n_neg = round(9.5 / DT) + 1
+    stuck_end = nominal if paper else target
     runs = {
-        "positive": _run("positive", "stuck" if paper else "success", 12.0, stuck,
-                         0.0 if paper else 0.3, 0.0, 1.0, 0.2),
-        "negative": _run("negative", "success" if paper else "stuck", 8.1 if paper else 9.5,
-                         path,
-                         1.0 if paper else 0.0, 0.97 if paper else 0.0,
-                         0.5 if paper else 1.0, 0.78),
-        "bell": _run("bell", "success", 8.8 if paper else 9.0, path, 0.0 if paper else 0.3,
-                     0.0, 1.0,
-                     0.88 if paper else 0.80),
+        "positive": _run("positive", outcomes["positive"],
+                         np.linspace([0.0, 0.0, 0.0], stuck_end, 150), target,
+                         prof["positive"], stall=round(2.0 / DT) + 1 if paper else 0),
+        "negative": _run("negative", outcomes["negative"],
+                         np.linspace([0.0, 0.0, 0.0], target, n_neg), target, prof["negative"]),
+        "bell": _run("bell", outcomes["bell"], np.linspace([0.0, 0.0, 0.0], target, n_bell),
+                     target, prof["bell"]),
     }
+    # the paper's 0.1 gap of the mean friendliness (a shift keeps every trend)
+    gap = float(np.mean(runs["bell"].F) - np.mean(runs["negative"].F))
+    runs["bell"].F = runs["bell"].F + ((0.1 if paper else 0.3) - gap)
     return Illustration(target=target, nominal=nominal, offset=0.04, Theta_deg=20.0,
                         estimates=Estimates(sigma_n=0.0, sigma_a=0.04), runs=runs)
 
@@ -324,6 +355,9 @@ def test_illustration_findings_both_ways():
     bad = results(t, make_illustration(False))
     assert {k: bad[k].verdict for k in ILLUS_IDS} == {k: "no" for k in ILLUS_IDS}
     assert "9.50 s" in bad["illus-negative-faster-than-bell"].evidence
+    assert "8/8 trends" in good["illus-110mm-trends"].evidence
+    assert "0/8 trends" in bad["illus-110mm-trends"].evidence
+    assert "41/41 steps" in good["illus-stuck-trail-minus-one"].evidence
 
 
 # ---- check(), its JSON and the CLI --------------------------------------------------------
@@ -340,13 +374,18 @@ def test_check_library_json_schema(tmp_path: Path):
     doc = res.to_json()
     assert doc["schema"] == JSON_SCHEMA
     json.dumps(doc, allow_nan=False)
-    assert set(doc["counts"]) == set(VERDICTS)
-    assert sum(doc["counts"].values()) == len(FINDINGS) == len(doc["findings"])
+    assert set(doc["counts"]) == {*VERDICTS, "by_construction"}
+    assert sum(doc["counts"][v] for v in VERDICTS) == len(FINDINGS) == len(doc["findings"])
+    # the by-construction verdicts are counted apart, among the verdicts they keep
+    built = [f for f in doc["findings"] if f["by_construction"]]
+    assert doc["counts"]["by_construction"] == len(built) >= 2
     assert doc["data"]["approaches"] == 36 * 3 * 20
     for item in doc["findings"]:
         assert set(item) == {"id", "section", "statement", "rule", "verdict", "evidence",
-                             "explanation", "details"}
+                             "explanation", "details", "by_construction",
+                             "by_construction_parts"}
         assert item["verdict"] in VERDICTS
+        assert item["by_construction"] is False or item["by_construction_parts"]
     # every key of the JSON is documented in docs/findings.md
     text = (ROOT / "docs" / "findings.md").read_text()
     for key in [*doc, *doc["findings"][0], *doc["data"], *doc["significance"]]:

@@ -74,7 +74,8 @@ def test_analysis_compares_per_condition_at_the_experiment_thresholds():
     assert res["exp-bell-greatly-above-positive"].verdict == "yes"
     assert res["exp-negative-slower-significant"].verdict == "yes"
     assert res["exp-help-positive-same-as-bell"].verdict == "yes"
-    assert res["exp-help-negative-highest"].verdict == "yes"
+    # highest in all four conditions: the paper says exactly three of four
+    assert res["exp-help-negative-highest"].verdict == "partly"
     assert res["exp-friend-bell-most-friendly"].verdict == "yes"
     assert res["exp-friend-negative-least"].verdict == "yes"
     # no questionnaire and no sweep: those findings say what is missing

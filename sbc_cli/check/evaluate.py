@@ -5,11 +5,15 @@ folder's current metrics table, else its verified logs; or tables and logs
 named directly) and the config (the one given, else the run's manifest,
 else the defaults), runs
 `sbc_cli.stats.compare.compare` at the config's simulation thresholds and the
-2D policy illustration with that config, and evaluates every `Finding` of
-`sbc_cli.check.findings`. The `CheckResult` renders itself as a text table,
-as the JSON of docs/findings.md and as a section of the HTML report. This
-module owns the gathering and the rendering of findings; it must not print,
-run the 3D simulator or change what a finding's rule says.
+2D policy illustration with that config, builds the run's `World` (its
+calibration, from the manifest or the table; `sbc_cli.check.construction`),
+and evaluates every `Finding` of `sbc_cli.check.findings`; with experiment
+data and no simulation at the experiment's own levels in the inputs, it
+runs that small simulation (`sbc_cli.check.levels`). The `CheckResult`
+renders itself as a text table, as the JSON of docs/findings.md and as a
+section of the HTML report, with the by-construction labels. This module
+owns the gathering and the rendering of findings; it must not print or
+change what a finding's rule says.
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ from typing import Any
 import pandas as pd
 
 from sbc_cli import __version__
+from sbc_cli.check.construction import world_for
 from sbc_cli.check.experiment import evaluate_experiment_findings
 from sbc_cli.check.findings import (
     FINDINGS,
@@ -33,6 +38,7 @@ from sbc_cli.check.findings import (
     FindingResult,
     evaluate_findings,
 )
+from sbc_cli.check.levels import levels_rows, levels_simulation
 from sbc_cli.config import Config
 from sbc_cli.errors import EXIT_FAILURE, EXIT_OK, EXIT_PARTIAL, SbcError
 from sbc_cli.experiment.analysis import ExperimentData, experiment_analysis
@@ -99,8 +105,16 @@ class CheckResult:
 
     @property
     def counts(self) -> dict[str, int]:
-        """Number of findings per verdict, every verdict listed."""
-        return {v: sum(1 for f in self.findings if f.verdict == v) for v in VERDICTS}
+        """Number of findings per verdict, every verdict listed, and `by_construction`: how
+        many of those verdicts hold by construction (counted apart: they carry no evidence)."""
+        out = {v: sum(1 for f in self.findings if f.verdict == v) for v in VERDICTS}
+        out["by_construction"] = len(self.by_construction)
+        return out
+
+    @property
+    def by_construction(self) -> list[FindingResult]:
+        """The findings whose verdict holds by construction of the model under the config."""
+        return [f for f in self.findings if f.by_construction]
 
     @property
     def not_reproduced(self) -> list[FindingResult]:
@@ -177,8 +191,20 @@ class CheckResult:
         return json.dumps(self.to_json(), indent=2, allow_nan=False) + "\n"
 
     def counts_text(self) -> str:
-        """"14 yes, 11 partly, ..." for every verdict, in report order."""
-        return ", ".join(f"{n} {v}" for v, n in self.counts.items())
+        """"14 yes, 11 partly, ..." for every verdict, in report order, then how many of
+        them hold by construction."""
+        counts = self.counts
+        text = ", ".join(f"{counts[v]} {v}" for v in VERDICTS)
+        return text + f" ({counts['by_construction']} of them by construction)"
+
+    def construction_line(self) -> str:
+        """What the by-construction label means here, and which findings carry it."""
+        whole = [f.id for f in self.by_construction]
+        parts = [f.id for f in self.findings if f.construction and not f.by_construction]
+        return (f"by construction: {len(whole)} verdict(s) hold by construction of the model "
+                f"under this config and carry no evidence ({', '.join(whole) or 'none'}); "
+                f"{len(parts)} more finding(s) have parts that do, left out of their verdicts "
+                f"({', '.join(parts) or 'none'})")
 
     def header_lines(self) -> list[str]:
         return [
@@ -189,6 +215,7 @@ class CheckResult:
             f"significant: p < {self.thresholds[1]:g} (two-sided Mann-Whitney U, correction "
             f"{self.correction or 'none'}); --strict fails on: "
             + ", ".join(v for v in VERDICTS if v in NOT_REPRODUCED),
+            self.construction_line(),
         ]
 
     def to_text(self, width: int = 100) -> str:
@@ -205,12 +232,15 @@ class CheckResult:
         vw = max(len(v) for v in VERDICTS)
         lines.append(f"{'verdict':<{vw}} {'finding':<{idw}}  section")
         for f in self.findings:
-            lines.append(f"{f.verdict:<{vw}} {f.id:<{idw}}  {f.section.split('/')[-1]}")
+            mark = f"  [{f.construction_label}]" if f.construction_label else ""
+            lines.append(f"{f.verdict:<{vw}} {f.id:<{idw}}  {f.section.split('/')[-1]}{mark}")
         for f in self.findings:
             lines.append("")
-            lines.append(f"[{f.verdict}] {f.id} ({f.section})")
+            head = f"{f.verdict}, by construction" if f.by_construction else f.verdict
+            lines.append(f"[{head}] {f.id} ({f.section})")
             for label, text in (("paper", f.statement), ("rule", f.rule),
-                                ("ours", f.evidence), ("why", f.explanation)):
+                                ("ours", f.evidence), ("why", f.explanation),
+                                *(("construction", c) for c in f.construction)):
                 if text:
                     lines.extend(textwrap.wrap(text, width=width, initial_indent=f"  {label}: ",
                                                subsequent_indent=" " * (len(label) + 4)))
@@ -220,8 +250,11 @@ class CheckResult:
         """The findings as a `ReportSection` for `render_report(..., sections=[...])`."""
         from sbc_cli.report.render import ReportSection, ReportTable
 
-        rows = [[f.id, f"{f.statement} ({f.section})", f.rule, f.verdict, f.evidence,
-                 f.explanation] for f in self.findings]
+        rows = [[f.id, f"{f.statement} ({f.section})", f.rule, f.verdict,
+                 _construction_cell(f), f.evidence, f.explanation] for f in self.findings]
+        counts = {v: n for v, n in self.counts.items() if n and v != "by_construction"}
+        if self.by_construction:
+            counts["by construction"] = len(self.by_construction)
         return ReportSection(
             id="findings", title="Findings of the paper: reproduced?",
             paragraphs=[
@@ -236,21 +269,33 @@ class CheckResult:
                 "data needed is absent. \"Significant\" is p < "
                 f"{self.thresholds[1]:g} (two-sided Mann-Whitney U), \"the same\" is not "
                 "significant. Each row states its rule; docs/findings.md lists them all.",
+                "By construction: a finding, or a part of one, that the model makes certain "
+                "under this run's config (docs/world.md derives which) carries no evidence. "
+                "Such a part is shown in its own column and left out of the verdict; a "
+                "finding with nothing else left keeps its verdict, labelled \"by "
+                "construction\", and is counted apart. " + self.construction_line() + ".",
                 f"Data: {self.n_approaches} approaches, {len(self.conditions)} conditions, "
                 f"{self.sets} set(s) per condition, seed {self.seed}, config "
                 f"{self.config_digest}.",
                 *([self.experiment_line() or ""] if self.experiment is not None else []),
             ],
-            counts={v: n for v, n in self.counts.items() if n},
+            counts=counts,
             tables=[ReportTable(
                 id="table-findings", title="Findings and verdicts",
-                caption="Each finding: the paper's statement, our verdict, the measured "
-                        "evidence and, where it does not reproduce, what did not hold or "
-                        "why it could not be tested.",
+                caption="Each finding: the paper's statement, our verdict, what holds by "
+                        "construction (no evidence), the measured evidence and, where it "
+                        "does not reproduce, what did not hold or why it could not be tested.",
                 columns=["finding", "the paper (section)", "rule", "verdict",
-                         "our evidence", "what did not hold"],
+                         "by construction", "our evidence", "what did not hold"],
                 rows=rows, full=True, verdict_column=3)],
             kind="findings")
+
+
+def _construction_cell(f: FindingResult) -> str:
+    """The report's by-construction cell: the label, then each part with its reason."""
+    if not f.construction_label:
+        return ""
+    return f"{f.construction_label}: " + " | ".join(f.construction)
 
 
 # --------------------------------------------------------------------------- gathering
@@ -271,7 +316,7 @@ def placed_rows(table: pd.DataFrame) -> pd.DataFrame:
 def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = None,
           config: Config | None = None, compare_result: CompareResult | None = None,
           illustration: Illustration | None = None, run_illus: bool = True,
-          findings: Sequence[Finding] = FINDINGS) -> CheckResult:
+          findings: Sequence[Finding] = FINDINGS, run_levels: bool = True) -> CheckResult:
     """Evaluate the paper's findings on run folders, metrics tables or logs.
 
     Args:
@@ -285,6 +330,9 @@ def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = Non
         illustration: an Illustration to use instead of running it.
         run_illus: run the policy illustration with the config when none is given.
         findings: the findings to evaluate (default: all).
+        run_levels: with experiment approaches and no simulated rows at the experiment's
+            levels in the inputs, run the small simulation at those levels
+            (`sbc_cli.check.levels`, a few seconds) for the comparison with simulations.
 
     Returns:
         A CheckResult.
@@ -311,6 +359,7 @@ def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = Non
                         "condition ignored")
 
     results: list[FindingResult] = []
+    manifest = g.manifests[0][1] if g.manifests else {}
     if not placed.empty:
         if compare_result is None:
             measures = tuple(m for m in DEFAULT_MEASURES if m in placed.columns)
@@ -320,11 +369,16 @@ def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = Non
         if illustration is None and run_illus:
             illustration = run_illustration(config)
         results = evaluate_findings(placed, compare_result, illustration, findings,
-                                    config)
+                                    config, world_for(config, manifest, placed))
     if not exp.empty:
-        results += evaluate_experiment_findings(exp, config, placed)
-    sets, seeds, conds = _provenance(placed, g.manifests[0][1] if g.manifests else {}, config,
-                                     warnings)
+        levels = None
+        if run_levels and not exp.rows.empty and not levels_rows(placed, config):
+            levels = levels_simulation(config)
+            if levels.error:
+                warnings.append(f"the simulation at the experiment's levels failed: "
+                                f"{levels.error}")
+        results += evaluate_experiment_findings(exp, config, placed, levels=levels)
+    sets, seeds, conds = _provenance(placed, manifest, config, warnings)
     thresholds = compare_result.thresholds if compare_result is not None else \
         config.stats.sim_thresholds
     return CheckResult(

@@ -19,7 +19,10 @@ policies. "Low" and "high" uncertainty are the smaller and larger wrong-
 target period and autonomy offset among the configured conditions. A
 claim whose test cannot reach its threshold with the sample sizes present
 (the smallest possible Mann-Whitney p is not below it) is "untestable".
-This module evaluates; it must not read files, run anything or print.
+The comparison with simulations uses rows at the experiment's own levels:
+the inputs' when they hold them, else the small simulation `sbc check` runs
+(`sbc_cli.check.levels`) and hands in. This module evaluates; it must not
+read files, run anything or print.
 """
 
 from __future__ import annotations
@@ -32,7 +35,6 @@ from typing import Any
 import numpy as np
 import pandas as pd
 from scipy.special import comb
-from scipy.stats import mannwhitneyu
 
 from sbc_cli.check.findings import (
     PAPER_POLICIES,
@@ -42,8 +44,10 @@ from sbc_cli.check.findings import (
     verdict_all,
     verdict_most,
 )
+from sbc_cli.check.levels import LEVELS_SEED, LEVELS_SETS, LevelsRun, levels_rows, rate
 from sbc_cli.config import Config
 from sbc_cli.experiment.analysis import SCORE_MEASURES, ExperimentData
+from sbc_cli.stats.groups import kruskal_wallis
 
 __all__ = [
     "EXPERIMENT_FINDINGS",
@@ -74,6 +78,9 @@ LOW_MARGIN = 0.10
 """A rate counts as "as low as 37 %" up to 10 points above it."""
 SMALL = SLIGHT
 """A "small" friendliness change: below the simulation findings' `SLIGHT` (0.1)."""
+PAPER_NEGATIVE_HIGHEST = (3, 4)
+"""The paper: the negative policy had the highest helpfulness "in three uncertainty
+conditions" of four."""
 POLICIES = PAPER_POLICIES
 
 
@@ -104,11 +111,13 @@ def _bool(s: pd.Series) -> np.ndarray:
 class _View:
     """Per-condition, per-policy summaries and test lookups shared by the findings."""
 
-    def __init__(self, ed: ExperimentData, config: Config, sim: pd.DataFrame | None):
+    def __init__(self, ed: ExperimentData, config: Config, sim: pd.DataFrame | None,
+                 levels: LevelsRun | None = None):
         self.ed = ed
         self.config = config
         self.t_strong, self.t_sig = (float(t) for t in config.stats.exp_thresholds)
         self.sim = sim
+        self.levels = levels
         self.cells: dict[tuple[str, str], _Cell] = {}
         self.samples: dict[tuple[str, str, str], np.ndarray] = {}
         rows = ed.rows
@@ -121,7 +130,10 @@ class _View:
                 key = (str(c), str(p))
                 self.cells[key] = _Cell(len(g), float(ok.mean()), _med(t), len(t), _med(h),
                                         _med(f))
-                for m, v in (("completion_time", t), ("helpfulness", h), ("friendliness", f)):
+                still = pd.to_numeric(g["standstill_s"], errors="coerce").dropna() \
+                    if "standstill_s" in g.columns else pd.Series(dtype=float)
+                for m, v in (("completion_time", t), ("helpfulness", h), ("friendliness", f),
+                             ("standstill_s", still)):
                     self.samples[(*key, m)] = v.to_numpy(dtype=float)
         for (c, p), g in (ed.scores.groupby(["condition", "policy"], sort=False)
                           if len(ed.scores) else []):
@@ -155,12 +167,13 @@ class _View:
         parts = [v for (c, p, m), v in self.samples.items() if p == policy and m == measure]
         return np.concatenate(parts) if parts else np.empty(0)
 
-    def steps(self, axis: str) -> list[tuple[str, str]]:
-        """(low, high) condition pairs that differ only in `axis` ("intent" or "autonomy")."""
+    def steps(self, axis: str, among: Sequence[str] | None = None) -> list[tuple[str, str]]:
+        """(low, high) condition pairs that differ only in `axis` ("intent" or "autonomy"),
+        among the given conditions (default those with all three policies' approaches)."""
         ex = self.config.experiment
         level = {c: (t, o) for c, t, o in zip(ex.conditions, ex.condition_intent_s,
                                               ex.condition_autonomy_m, strict=True)}
-        conds = [c for c in self.conditions if c in level]
+        conds = [c for c in (self.conditions if among is None else among) if c in level]
         out = []
         for lo in conds:
             for hi in conds:
@@ -169,6 +182,24 @@ class _View:
                         axis == "autonomy" and t0 == t1 and o0 < o1:
                     out.append((lo, hi))
         return out
+
+
+    def scored(self, policy: str) -> list[str]:
+        """Conditions with questionnaire scores of the policy, in condition order."""
+        return [c for c in self.ed.conditions
+                if len(self.samples.get((c, policy, SCORE_MEASURES[0]), []))]
+
+    def highest(self) -> str | None:
+        """The condition with both the longer wrong-target period and the larger offset."""
+        ex = self.config.experiment
+        if not ex.conditions:
+            return None
+        top = (max(ex.condition_intent_s), max(ex.condition_autonomy_m))
+        for c, t, o in zip(ex.conditions, ex.condition_intent_s, ex.condition_autonomy_m,
+                           strict=True):
+            if (t, o) == top:
+                return c
+        return None
 
 
 def _med(v: pd.Series) -> float:
@@ -378,10 +409,12 @@ def _check_help_negative_highest_three(v: _View) -> _Outcome:
         return _na("conditions with all three policies")
     cases = _highest(v, "negative", lambda c: c.help)
     k, n = sum(h for _, h in cases), len(cases)
-    need = max(1, n - 1)
-    verdict = "yes" if k >= need else "partly" if 2 * k >= need else "no"
-    return _cases(verdict, f"negative's median helpfulness the highest (paper: in three of "
-                  f"four conditions, so here in at least {need} of {n})", cases)
+    want, of = PAPER_NEGATIVE_HIGHEST
+    expected = want * n / of
+    off = abs(k - expected)  # exactly three of four: yes; one off (two or four): partly
+    verdict = "yes" if off <= 0.5 else "partly" if off <= 1.0 else "no"
+    return _cases(verdict, f"negative's median helpfulness the highest (ties count) in {k} of "
+                  f"{n} conditions (paper: {want} of {of}, {expected:g} here)", cases)
 
 
 def _not_significant(v: _View, measure: str, policy: str) -> list[tuple[str, bool]]:
@@ -527,35 +560,91 @@ def _check_quest_bell_highest(v: _View) -> _Outcome:
     return _all("bell's median score the highest (all conditions pooled)", cases)
 
 
-def _pooled_test(v: _View, policy: str, threshold: float, what: str) -> _Outcome:
-    if not len(v.ed.scores):
-        return _na("questionnaires")
+def _per_condition_p(v: _View, policy: str, lo: float, hi: float, what: str) -> _Outcome:
+    """A majority claim over (condition, portion): lo <= p < hi, bell vs `policy`.
+
+    A case whose sample sizes cannot give p < hi is untestable; with none testable the
+    finding is.
+    """
+    conds = [c for c in v.scored("bell") if c in v.scored(policy)]
+    if not conds:
+        return _na(f"questionnaires of the bell-shaped and the {policy} policy in one condition")
     cases, untestable = [], []
-    for m in SCORE_MEASURES:
-        a, b = v.pooled(policy, m), v.pooled("bell", m)
-        if not len(a) or not len(b):
-            continue
-        if min_mannwhitney_p(len(a), len(b)) >= threshold:
-            untestable.append(f"{_portion(m)} {len(a)} vs {len(b)}")
-            continue
-        p = float(mannwhitneyu(a, b, alternative="two-sided").pvalue)
-        cases.append((f"{_portion(m)}: {policy} median {np.median(a):g} vs bell "
-                      f"{np.median(b):g}, {_pv(p)} (n {len(a)} vs {len(b)})", p < threshold))
+    for c in conds:
+        for m in SCORE_MEASURES:
+            a, b = v.samples[(c, policy, m)], v.samples[(c, "bell", m)]
+            if min_mannwhitney_p(len(a), len(b)) >= hi:
+                untestable.append(f"{c} {_portion(m)} {len(a)} vs {len(b)}")
+                continue
+            p = v.p(c, m, policy)
+            cases.append((f"{c} {_portion(m)}: {_pv(p)}", math.isfinite(p) and lo <= p < hi))
     if not cases:
-        return _Outcome(UNTESTABLE, "too few questionnaires for p < "
-                        f"{threshold:g}: {', '.join(untestable) or 'none'}",
+        return _Outcome(UNTESTABLE, f"too few questionnaires for p < {hi:g}: "
+                        f"{', '.join(untestable)}",
                         "the smallest possible Mann-Whitney p is not below the threshold")
-    return _all(what, cases)
+    out = _cases(verdict_most(sum(h for _, h in cases), len(cases)), what, cases)
+    if untestable:
+        out = _Outcome(out.verdict, out.evidence + "; untestable (sample sizes): "
+                       + ", ".join(untestable), out.explanation,
+                       {**out.details, "untestable": untestable})
+    return out
 
 
 def _check_quest_negative_moderate(v: _View) -> _Outcome:
-    return _pooled_test(v, "negative", v.t_sig, f"bell vs negative scores differ at p < "
-                        f"{v.t_sig:g} (all conditions pooled)")
+    return _per_condition_p(v, "negative", v.t_strong, v.t_sig,
+                            f"bell vs negative scores moderately different ({v.t_strong:g} <= "
+                            f"p < {v.t_sig:g}) per condition and portion")
 
 
 def _check_quest_positive_significant(v: _View) -> _Outcome:
-    return _pooled_test(v, "positive", v.t_strong, f"bell vs positive scores differ at p < "
-                        f"{v.t_strong:g} (all conditions pooled)")
+    return _per_condition_p(v, "positive", 0.0, v.t_strong,
+                            f"bell vs positive scores different with p < {v.t_strong:g} per "
+                            "condition and portion")
+
+
+def _check_quest_bell_similar(v: _View) -> _Outcome:
+    conds = v.scored("bell")
+    if len(conds) < 2:
+        return _na("questionnaires of the bell-shaped policy in two conditions")
+    cases = []
+    for m in SCORE_MEASURES:
+        r = kruskal_wallis([v.samples[(c, "bell", m)] for c in conds])
+        cases.append((f"{_portion(m)}: Kruskal-Wallis H {_f(r.statistic, '.2f')}, {_pv(r.p)} "
+                      f"over {len(conds)} conditions (n {'/'.join(map(str, r.sizes))})",
+                      r.tested and r.p >= v.t_sig))
+    return _all(f"bell's scores not significantly different across conditions (p >= "
+                f"{v.t_sig:g})", cases)
+
+
+def _check_quest_positive_hh_lowest(v: _View) -> _Outcome:
+    conds, hh = v.scored("positive"), v.highest()
+    if hh is None or hh not in conds or len(conds) < 2:
+        return _na("questionnaires of the positive policy in the high-high condition and "
+                   "another")
+    cases = []
+    for m in SCORE_MEASURES:
+        med = {c: float(np.median(v.samples[(c, "positive", m)])) for c in conds}
+        others = {c: x for c, x in med.items() if c != hh}
+        cases.append((f"{_portion(m)}: {hh} {med[hh]:g}, "
+                      + ", ".join(f"{c} {x:g}" for c, x in others.items()),
+                      med[hh] <= min(others.values())))
+    return _all(f"positive's median score in {hh} the lowest of its conditions (ties count)",
+                cases)
+
+
+def _check_quest_negative_low_autonomy(v: _View) -> _Outcome:
+    pairs = v.steps("autonomy", v.scored("negative"))
+    if not pairs:
+        return _na("questionnaires of the negative policy in two conditions that differ only "
+                   "in autonomy uncertainty")
+    cases = []
+    for lo, hi in pairs:
+        for m in SCORE_MEASURES:
+            a = float(np.median(v.samples[(lo, "negative", m)]))
+            b = float(np.median(v.samples[(hi, "negative", m)]))
+            cases.append((f"{_portion(m)}: {lo} {a:g} vs {hi} {b:g}", a > b))
+    return _all("negative's median score higher at the low autonomy offset than at the high "
+                "one", cases)
 
 
 def _check_quest_positive_lowest(v: _View) -> _Outcome:
@@ -589,30 +678,57 @@ def _check_quest_order(v: _View) -> _Outcome:
 # --------------------------------------------------------------------------- with simulations
 
 
+def _levels_sim(v: _View) -> tuple[dict[str, pd.DataFrame], str]:
+    """Simulated rows at the experiment's levels by condition, and where they came from
+    (or, with no rows, why there are none)."""
+    if v.sim is not None and (rows := levels_rows(v.sim, v.config)):
+        return rows, "the inputs' simulation at the experiment's levels"
+    run = v.levels
+    if run is None:
+        return {}, ("a simulation at the experiment's levels (sbc check runs one when the "
+                    "inputs hold none)")
+    if run.error:
+        return {}, f"a simulation at the experiment's levels (it failed: {run.error})"
+    got = levels_rows(run.rows, v.config)
+    return got, (f"a simulation sbc check ran at the experiment's levels ({run.sets} sets, "
+                 f"seed {run.seed}, {len(run.rows)} approaches, {run.elapsed_s:.1f} s)")
+
+
 def _check_positive_not_as_low(v: _View) -> _Outcome:
     if not v.conditions:
         return _na("conditions with all three policies")
-    sim = v.sim
-    if sim is None or sim.empty:
-        return _na("simulation data (a sweep) beside the experiment data")
-    pol = sim["policy"].astype(str) == "positive"
-    al = pd.to_numeric(sim["autonomy_level"], errors="coerce")
-    il = pd.to_numeric(sim["intent_level"], errors="coerce")
-    top = len(v.config.trial.intent_levels_s) - 1
-    keep = pol & (al >= 1) & (il < top)
-    if not keep.any():
-        return _na("simulated positive-policy approaches with autonomy uncertainty")
-    sim_rate = float(_bool(sim.loc[keep, "success"]).mean())
-    rows = v.ed.rows
-    exp_pos = rows["policy"].astype(str) == "positive"
-    exp_rate = float(_bool(rows.loc[exp_pos, "success"]).mean())
-    others = [float(_bool(rows.loc[rows["policy"].astype(str) == p, "success"]).mean())
-              for p in ("negative", "bell")]
-    return _all(f"positive's experiment success rate {_pct(exp_rate)} (others "
-                f"{'/'.join(_pct(o) for o in others)}), simulated {_pct(sim_rate)} at "
-                "autonomy L1 and above, intent below the highest level", [
-                    ("the lowest of the three in the experiments", exp_rate <= min(others)),
-                    ("above the simulations'", exp_rate > sim_rate)])
+    sim, source = _levels_sim(v)
+    conds = [c for c in v.conditions if c in sim]
+    if not conds:
+        return _na(source)
+    cases = []
+    for c in conds:
+        mine = v.cell(c, "positive").rate
+        others = {p: v.cell(c, p).rate for p in ("negative", "bell")}
+        simulated = rate(sim[c], "positive")
+        cases.append((f"{c}: positive {_pct(mine)} the lowest (negative "
+                      f"{_pct(others['negative'])}, bell {_pct(others['bell'])})",
+                      mine <= min(others.values())))
+        cases.append((f"{c}: positive {_pct(mine)} above the simulated {_pct(simulated)}",
+                      math.isfinite(simulated) and mine > simulated))
+    return _all(f"positive's success rate per condition in the experiments, against {source}",
+                cases)
+
+
+def _check_positive_more_standstill(v: _View) -> _Outcome:
+    conds = [c for c in v.conditions
+             if all(len(v.samples.get((c, p, "standstill_s"), [])) for p in POLICIES)]
+    if not conds:
+        return _na("the standstill time (standstill_s) of every policy's approaches")
+    cases = []
+    for c in conds:
+        med = {p: float(np.median(v.samples[(c, p, "standstill_s")])) for p in POLICIES}
+        cases.append((f"{c}: positive {med['positive']:.2f} s, negative {med['negative']:.2f} "
+                      f"s, bell {med['bell']:.2f} s",
+                      med["positive"] > max(med["negative"], med["bell"])))
+    k = sum(h for _, h in cases)
+    return _cases(verdict_most(k, len(cases)), "positive's median standstill time per "
+                  "approach above both others'", cases)
 
 
 # --------------------------------------------------------------------------- the findings
@@ -651,6 +767,7 @@ class ExperimentFinding:
 
 
 _ALL = "cases: {}; yes if it holds in every case, partly if in at least half, else no"
+_MOST = "cases: {}; yes in more than half, partly in at least a quarter, else no"
 
 
 def _sig(c: Config) -> str:
@@ -740,8 +857,9 @@ EXPERIMENT_FINDINGS: tuple[ExperimentFinding, ...] = (
         "\"The negative policy had the highest helpfulness in three uncertainty "
         "conditions.\"",
         lambda c: "Count the conditions where the negative policy's median helpfulness is >= "
-                  "both others'; yes when all but at most one, partly from half of that, else "
-                  "no.",
+                  f"both others' (ties count): yes for exactly {PAPER_NEGATIVE_HIGHEST[0]} of "
+                  f"{PAPER_NEGATIVE_HIGHEST[1]} (scaled to the conditions present), partly one "
+                  "off, else no.",
         _check_help_negative_highest_three),
     _f_("exp-help-negative-mostly-not-significant", SECTION_HELPFULNESS,
         "\"However, their differences were not statistically significant in most uncertainty "
@@ -825,15 +943,19 @@ EXPERIMENT_FINDINGS: tuple[ExperimentFinding, ...] = (
         _check_quest_bell_highest),
     _f_("exp-quest-moderately-different-from-negative", SECTION_QUESTIONNAIRE,
         "\"Its score distribution was moderately different from the negative policy.\"",
-        lambda c: f"Over all conditions, bell-shaped vs negative scores differ with {_sig(c)} "
-                  "(two-sided Mann-Whitney U) for each portion; untestable when the sample "
-                  "sizes cannot reach it; " + _ALL.format("the two portions"),
+        lambda c: "\"Moderately\" is the paper's circle marker: per condition and portion, "
+                  f"bell-shaped vs negative scores with {c.stats.exp_thresholds[0]:g} <= p < "
+                  f"{c.stats.exp_thresholds[1]:g} (two-sided Mann-Whitney U, as Fig. 14 marks "
+                  "each condition); a majority claim (" + _MOST.format(
+                      "(condition, portion)") + "); a case whose sample sizes cannot reach "
+                  f"{_sig(c)} is untestable",
         _check_quest_negative_moderate),
     _f_("exp-quest-significantly-different-from-positive", SECTION_QUESTIONNAIRE,
         "\"[Its score distribution was] significantly different from the positive policy.\"",
-        lambda c: f"Over all conditions, bell-shaped vs positive scores differ with "
-                  f"{_strong(c)} (two-sided Mann-Whitney U) for each portion; untestable when "
-                  "the sample sizes cannot reach it; " + _ALL.format("the two portions"),
+        lambda c: "Per condition and portion, bell-shaped vs positive scores with "
+                  f"{_strong(c)} (two-sided Mann-Whitney U, the paper's solid dot); a majority "
+                  "claim (" + _MOST.format("(condition, portion)") + "); a case whose sample "
+                  f"sizes cannot reach {_strong(c)} is untestable",
         _check_quest_positive_significant),
     _f_("exp-quest-positive-lowest", SECTION_QUESTIONNAIRE,
         "\"The positive policy had the lowest score in all the uncertainty conditions.\"",
@@ -846,14 +968,49 @@ EXPERIMENT_FINDINGS: tuple[ExperimentFinding, ...] = (
         lambda c: "Over all conditions, median scores strictly in the order bell-shaped > "
                   "negative > positive, for each portion; " + _ALL.format("the two portions"),
         _check_quest_order),
+    _f_("exp-quest-bell-similar-across-conditions", SECTION_QUESTIONNAIRE,
+        "\"The score distributions of the bell-shaped policy in various uncertainty "
+        "conditions were similar.\"",
+        lambda c: "Per portion, a Kruskal-Wallis test of the bell-shaped policy's scores over "
+                  f"the conditions ({_conds(c)}) is not significant (p >= "
+                  f"{c.stats.exp_thresholds[1]:g}); " + _ALL.format("the two portions"),
+        _check_quest_bell_similar),
+    _f_("exp-quest-positive-hh-lowest", SECTION_QUESTIONNAIRE,
+        "\"The positive policy had consistently low scores in three uncertainty conditions, "
+        "and its score in the condition of high intent and high autonomy uncertainties was "
+        "the lowest.\"",
+        lambda c: "Per portion, the positive policy's median score in the condition with the "
+                  "longer wrong-target period and the larger offset is <= its median in each "
+                  "other condition (ties count); " + _ALL.format("the two portions"),
+        _check_quest_positive_hh_lowest),
+    _f_("exp-quest-negative-higher-low-autonomy", SECTION_QUESTIONNAIRE,
+        "\"It seems that the negative policy was evaluated higher when the autonomy "
+        "uncertainty was low.\"",
+        lambda c: "The negative policy's median score is higher at the small autonomy offset "
+                  "than at the large one, at each wrong-target period and for each portion; "
+                  + _ALL.format("(pair of conditions, portion)"),
+        _check_quest_negative_low_autonomy),
     _f_("exp-positive-not-as-low-as-simulated", SECTION_DISCUSSION,
         "\"In experiments, the positive policy still had the lowest success rates, but they "
         "were not that low as in the simulations.\"",
-        lambda c: "The positive policy's success rate over all experiment approaches is <= "
-                  "both others' and above its simulated rate over the autonomy levels from L1 "
-                  "and the intent levels below the highest (needs a sweep in the inputs); "
-                  + _ALL.format("the two claims"),
+        lambda c: "Per experiment condition: the positive policy's success rate is <= both "
+                  "others' and above its rate in a simulation at the same wrong-target period "
+                  "and offset under the simulation's trial rules (periods "
+                  f"{', '.join(f'{t:g}' for t in sorted(set(c.experiment.condition_intent_s)))} "
+                  "s, offsets "
+                  f"{', '.join(f'{o:g}' for o in sorted(set(c.experiment.condition_autonomy_m)))}"
+                  " m): the inputs' rows at those levels, else a simulation sbc check runs "
+                  f"({LEVELS_SETS} sets, seed {LEVELS_SEED}); "
+                  + _ALL.format("(condition, claim)"),
         _check_positive_not_as_low),
+    _f_("exp-positive-more-standstill", SECTION_DISCUSSION,
+        "\"In addition, there were more standstill moments when using the positive policy in "
+        "experiments.\"",
+        lambda c: "Per condition, the median standstill time of an approach (standstill_s: "
+                  f"both |x_t| and |m_t| at most metrics.zero_speed = {c.metrics.zero_speed:g} "
+                  "m/s, where F = 1) is higher for the positive policy than for each other; "
+                  "a claim about most conditions (" + _MOST.format("conditions") + ")",
+        _check_positive_more_standstill),
 )
 """Every experiment finding, in the paper's order."""
 
@@ -865,8 +1022,12 @@ def experiment_finding_ids() -> list[str]:
 
 def evaluate_experiment_findings(ed: ExperimentData, config: Config,
                                  simulation: pd.DataFrame | None = None,
-                                 findings: Sequence[ExperimentFinding] = EXPERIMENT_FINDINGS
-                                 ) -> list[FindingResult]:
-    """Evaluate every experiment finding on the experiment data (and a sweep's rows)."""
-    view = _View(ed, config, simulation)
+                                 findings: Sequence[ExperimentFinding] = EXPERIMENT_FINDINGS,
+                                 levels: LevelsRun | None = None) -> list[FindingResult]:
+    """Evaluate every experiment finding on the experiment data.
+
+    `simulation` are the inputs' simulated rows; `levels` the simulation `sbc check` ran
+    at the experiment's levels when those rows hold none (`sbc_cli.check.levels`).
+    """
+    view = _View(ed, config, simulation, levels)
     return [f.result(view) for f in findings]

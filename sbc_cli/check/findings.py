@@ -16,8 +16,12 @@ a claim about a set of cases is "yes" when it holds in all of them, "partly"
 when it holds in at least half, "no" otherwise; a claim about "most" cases is
 "yes" above one half, "partly" from one quarter. "Significant" is
 p < thresholds[1] of the compare result (the paper's circle level, 0.01);
-"the same" is not significant at that level. This module evaluates; it must
-not read files, run the simulator or print.
+"the same" is not significant at that level. A case (or a whole finding)
+that holds *by construction* of the model under the run's config (the
+`World` of `sbc_cli.check.construction`, docs/world.md) is labelled so and
+carries no evidence: the verdict rests on the other cases, and is "yes" by
+construction when none remains. This module evaluates; it must not read
+files, run the simulator or print.
 """
 
 from __future__ import annotations
@@ -32,9 +36,10 @@ import numpy as np
 import pandas as pd
 from scipy.stats import mannwhitneyu, spearmanr
 
+from sbc_cli.check.construction import STALL_ALPHA, Derivation, World, within, world_for
 from sbc_cli.config import Config
 from sbc_cli.runs.tables import as_bool
-from sbc_cli.sim.illustration import Illustration
+from sbc_cli.sim.illustration import Illustration, IllustrationRun
 from sbc_cli.stats.compare import CompareResult
 
 __all__ = [
@@ -44,6 +49,7 @@ __all__ = [
     "SECTION_HELPFULNESS",
     "SECTION_FRIENDLINESS",
     "SECTION_ILLUSTRATION",
+    "SECTION_DISCUSSION",
     "PAPER_MIN_SUCCESS",
     "SLIGHT",
     "HARDLY",
@@ -65,6 +71,7 @@ SECTION_SUCCESS = "Results of the Simulations/Success Rate and Completion Time"
 SECTION_HELPFULNESS = "Results of the Simulations/Helpfulness"
 SECTION_FRIENDLINESS = "Results of the Simulations/Friendliness"
 SECTION_ILLUSTRATION = "Discussion/Policy Illustration"
+SECTION_DISCUSSION = "Discussion/Simulations and Experiments"
 
 PAPER_MIN_SUCCESS = 0.20
 """The paper discards completion times of a policy with a success rate below 20 %."""
@@ -85,6 +92,18 @@ NEAR_ONE = 0.9
 """Helpfulness "near 1": at least 0.9."""
 AROUND = 0.15
 """A measure "around" a stated value: within 0.15 of it."""
+UNDERMINED = 0.10
+""""Undermined" a success rate: at least 10 percentage points lost (one approach in ten, a
+difference a reader of the paper's Fig. 8 percentages sees; docs/world.md)."""
+MAJORITY_FAILURES = 0.5
+"""Most failures: more than this share of a cell's failures."""
+HALF_CONTROL = 0.5
+"""alpha below this returns "a majority of the control power" to the human (1 - alpha > alpha)."""
+ILLUS_MID = 0.110
+ILLUS_NEAR = 0.050
+"""The illustration's marked points (m from the target): "110 mm away" and "50 mm away"."""
+_EPS = 1e-9
+"""Rates are ratios of counts: a 10-point drop of 60 in 600 must not fail on rounding."""
 
 PAPER_POLICIES = ("positive", "negative", "bell")
 MEASURES = ("completion_time", "helpfulness", "friendliness")
@@ -109,6 +128,10 @@ class FindingResult:
             physical precondition the run lacks, with its numbers; for "n/a",
             what data is missing; empty for "yes".
         details: the numbers behind the evidence, JSON-ready.
+        by_construction: the verdict holds by construction of the model under the run's
+            config (nothing else remains to test): it carries no evidence.
+        construction: the parts (cases) of the finding that hold by construction, each
+            with the reason; they are shown but left out of the verdict.
     """
 
     id: str
@@ -119,6 +142,8 @@ class FindingResult:
     evidence: str
     explanation: str = ""
     details: dict[str, Any] = field(default_factory=dict)
+    by_construction: bool = False
+    construction: tuple[str, ...] = ()
 
     @property
     def reproduced(self) -> bool | None:
@@ -131,7 +156,16 @@ class FindingResult:
         """JSON-ready dict (the `findings` items of docs/findings.md)."""
         return {"id": self.id, "section": self.section, "statement": self.statement,
                 "rule": self.rule, "verdict": self.verdict, "evidence": self.evidence,
-                "explanation": self.explanation, "details": _jsonable(self.details)}
+                "explanation": self.explanation, "details": _jsonable(self.details),
+                "by_construction": self.by_construction,
+                "by_construction_parts": list(self.construction)}
+
+    @property
+    def construction_label(self) -> str:
+        """"by construction", "part by construction" or "" (text table and report)."""
+        if self.by_construction:
+            return "by construction"
+        return "part by construction" if self.construction else ""
 
 
 @dataclass(frozen=True)
@@ -140,6 +174,8 @@ class _Outcome:
     evidence: str
     explanation: str = ""
     details: dict[str, Any] = field(default_factory=dict)
+    by_construction: bool = False
+    construction: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -162,10 +198,10 @@ class Finding:
     _check: Callable[[_Data], _Outcome] = field(repr=False, compare=False)
 
     def evaluate(self, metrics: pd.DataFrame, compare: CompareResult,
-                 illustration: Illustration | None, config: Config | None = None
-                 ) -> FindingResult:
+                 illustration: Illustration | None, config: Config | None = None,
+                 world: World | None = None) -> FindingResult:
         """Evaluate on a per-approach table, its compare result and the illustration."""
-        return self._result(_Data(metrics, compare, illustration, config))
+        return self._result(_Data(metrics, compare, illustration, config, world))
 
     def _result(self, data: _Data) -> FindingResult:
         if self.needs == "illustration" and data.illus is None:
@@ -182,18 +218,22 @@ class Finding:
         return FindingResult(id=self.id, statement=self.statement, section=self.section,
                              rule=self.rule_text(data), verdict=out.verdict,
                              evidence=out.evidence, explanation=explanation,
-                             details=out.details)
+                             details=out.details, by_construction=out.by_construction,
+                             construction=out.construction)
 
     def rule_text(self, data: _Data) -> str:
         """The rule with its thresholds filled in from the values it is evaluated with.
 
         `$sig` and `$strong` are the compare result's significance thresholds,
         `$min_box` the config's `stats.min_success_for_box` (in %), `$paper_low`
-        the paper's 20 % of the positive policy's success.
+        the paper's 20 % of the positive policy's success, `$at_nominal` "within
+        R of" the nominal target for the config's `trial.stuck_nominal_radius`,
+        `$window` the stuck window W (s).
         """
         return Template(self.rule).safe_substitute(
             sig=f"{data.t_sig:g}", strong=f"{data.t_strong:g}",
-            min_box=f"{100 * data.min_box:g}", paper_low=f"{100 * PAPER_MIN_SUCCESS:g}")
+            min_box=f"{100 * data.min_box:g}", paper_low=f"{100 * PAPER_MIN_SUCCESS:g}",
+            at_nominal=within(data.nominal_radius), window=f"{data.stuck_window:g}")
 
 
 # --------------------------------------------------------------------------- verdict rules
@@ -232,6 +272,8 @@ class _Cell:
     help_iqr: float
     friend: float
     outcomes: dict[str, int]
+    at_nominal: int = 0  # failures that ended stuck within stuck_nominal_radius of the target
+    nominal_known: int = 0  # failures whose end_to_nominal_m is known
 
 
 def _median(v: pd.Series) -> float:
@@ -243,12 +285,16 @@ class _Data:
     """Per-condition, per-policy summaries and test lookups shared by all findings."""
 
     def __init__(self, metrics: pd.DataFrame, compare: CompareResult,
-                 illustration: Illustration | None, config: Config | None = None):
+                 illustration: Illustration | None, config: Config | None = None,
+                 world: World | None = None):
         self.compare = compare
         self.illus = illustration
         cfg = config if config is not None else Config()
+        self.world = world if world is not None else world_for(cfg, None, metrics)
         self.stuck_window = float(cfg.trial.stuck_window)
         self.success_radius = float(cfg.trial.success_radius)
+        self.nominal_radius = float(cfg.trial.stuck_nominal_radius)
+        self.dt = float(cfg.dt)
         self.t_sig = float(compare.thresholds[1])
         self.t_strong = float(compare.thresholds[0])
         self.min_box = float(cfg.stats.min_success_for_box)
@@ -272,25 +318,18 @@ class _Data:
                     else math.nan
             t["outcome"] = metrics.loc[keep, "sim_outcome"].astype(str) \
                 if "sim_outcome" in cols else ""
-            for c in ("intent_tau_s", "wrong_closest_m", "wrong_reached_s"):
+            for c in ("intent_tau_s", "wrong_closest_m", "wrong_reached_s", "end_to_nominal_m"):
                 t[c] = pd.to_numeric(metrics.loc[keep, c], errors="coerce") if c in cols \
                     else math.nan
             self.table = t.reset_index(drop=True)
         self.empty = self.table.empty
         if not self.empty:
             for (i, a, p), g in self.table.groupby(["i", "a", "policy"], sort=True):
+                key = (int(i), int(a), str(p))
+                self.cells[key] = self._cell(g)
                 ok = g["success"].to_numpy(dtype=bool)
                 times = g.loc[ok, "completion_time"].dropna()
                 h = g["helpfulness"].dropna()
-                outcomes = {str(k): int(v) for k, v in g["outcome"].value_counts().items()
-                            if str(k)}
-                self.cells[(int(i), int(a), str(p))] = _Cell(
-                    n=len(g), successes=int(ok.sum()), rate=float(ok.mean()) if len(g) else 0,
-                    n_time=len(times), time=float(times.median()) if len(times) else math.nan,
-                    help=_median(h),
-                    help_iqr=float(h.quantile(0.75) - h.quantile(0.25)) if len(h) else math.nan,
-                    friend=_median(g["friendliness"]), outcomes=outcomes)
-                key = (int(i), int(a), str(p))
                 self.samples[(*key, "completion_time")] = times.to_numpy(dtype=float)
                 self.samples[(*key, "helpfulness")] = h.to_numpy(dtype=float)
                 self.samples[(*key, "friendliness")] = \
@@ -306,6 +345,22 @@ class _Data:
                 self.tests[key2] = row
         self.intents = sorted({k[0] for k in self.cells})
         self.autonomies = sorted({k[1] for k in self.cells})
+
+    def _cell(self, g: pd.DataFrame) -> _Cell:
+        """One (condition, policy)'s summary, with where its failures ended."""
+        ok = g["success"].to_numpy(dtype=bool)
+        times = g.loc[ok, "completion_time"].dropna()
+        h = g["helpfulness"].dropna()
+        outcomes = {str(k): int(v) for k, v in g["outcome"].value_counts().items() if str(k)}
+        failed = g.loc[~ok]
+        end = failed["end_to_nominal_m"]
+        at_nominal = (failed["outcome"] == "stuck") & (end <= self.nominal_radius)
+        return _Cell(n=len(g), successes=int(ok.sum()), rate=float(ok.mean()) if len(g) else 0,
+                     n_time=len(times), time=float(times.median()) if len(times) else math.nan,
+                     help=_median(h),
+                     help_iqr=float(h.quantile(0.75) - h.quantile(0.25)) if len(h) else math.nan,
+                     friend=_median(g["friendliness"]), outcomes=outcomes,
+                     at_nominal=int(at_nominal.sum()), nominal_known=int(end.notna().sum()))
 
     # -- lookups ---------------------------------------------------------------------------
 
@@ -413,6 +468,78 @@ def _outcome_counts(data: _Data, keys: Iterable[tuple[int, int, str]]) -> str:
     return ", ".join(f"{n} {name}" for name, n in sorted(total.items())) or "none recorded"
 
 
+# --------------------------------------------------------------------------- cases and parts
+
+
+@dataclass
+class _Parts:
+    """A finding's cases sorted into evidence, by-construction and untestable ones.
+
+    A by-construction case is shown (grouped by its reason) but carries no
+    evidence; an untestable one lacks a physical precondition. The verdict
+    rests on the evidence cases; with none left it is "untestable" when some
+    case was, else "yes" by construction.
+    """
+
+    evidence: list[tuple[str, bool]] = field(default_factory=list)
+    untestable: list[str] = field(default_factory=list)
+    _built: dict[str, list[str]] = field(default_factory=dict)
+
+    def case(self, name: str, holds: bool) -> None:
+        self.evidence.append((name, bool(holds)))
+
+    def construct(self, name: str, reason: str) -> None:
+        self._built.setdefault(reason, []).append(name)
+
+    @property
+    def construction(self) -> tuple[str, ...]:
+        return tuple(f"{_list(names, 8)}: {reason}" for reason, names in self._built.items())
+
+    @property
+    def holds(self) -> list[bool]:
+        return [h for _, h in self.evidence]
+
+    def failing(self) -> list[str]:
+        return [name for name, h in self.evidence if not h]
+
+    def verdict(self, most: bool = False) -> tuple[str, bool]:
+        holds = self.holds
+        if holds:
+            return (verdict_most(sum(holds), len(holds)) if most else verdict_all(holds)), False
+        if self.untestable:
+            return "untestable", False
+        return ("yes", True) if self._built else ("n/a", False)
+
+    def outcome(self, evidence: str, explanation: str = "", details: dict[str, Any] | None = None,
+                most: bool = False) -> _Outcome:
+        verdict, whole = self.verdict(most)
+        if self.untestable and verdict != "untestable":
+            evidence += "; not testable: " + _list(self.untestable, 4)
+        if verdict == "untestable":
+            explanation = "Untestable in this run: " + "; ".join(self.untestable) + "."
+        info = {**(details or {}), "evidence_cases": len(self.evidence),
+                "holding": sum(self.holds), "untestable": list(self.untestable)}
+        return _Outcome(verdict, evidence, explanation, info, by_construction=whole,
+                        construction=self.construction)
+
+
+def _whole(out: _Outcome, derivation: Derivation, what: str) -> _Outcome:
+    """`out` labelled by construction when the derivation holds for the run's config.
+
+    Such a finding is evaluated as before and keeps its verdict; when the data
+    contradict the derivation, the explanation says so.
+    """
+    if not derivation.holds:
+        return out
+    expl = out.explanation
+    if out.verdict not in ("yes", "n/a"):
+        expl = (f"{expl} Under this config the derivation says these cells cannot fail "
+                "(below); the data do not come from this config's world, or the derivation "
+                "is wrong.").strip()
+    return _Outcome(out.verdict, out.evidence, expl, out.details, by_construction=True,
+                    construction=(f"{what}: {derivation.reason}",))
+
+
 # --------------------------------------------------------------------------- success rate
 
 
@@ -430,25 +557,11 @@ def _describe_cells(data: _Data, keys: list[tuple[int, int, str]], holds: list[b
     return _list(bad)
 
 
-def _check_all_100_no_autonomy(data: _Data) -> _Outcome:
-    keys, holds = _success_cells(data, PAPER_POLICIES, lambda r: r == 1.0,
-                                 lambda i: i < 5, lambda a: a == 0)
+def _all_at_100(data: _Data, policies: Sequence[str], autonomy: Callable[[int], bool],
+                what: str) -> _Outcome:
+    keys, holds = _success_cells(data, policies, lambda r: r == 1.0, lambda i: i < 5, autonomy)
     if not keys:
-        return _na("autonomy L0 with intent L0-L4")
-    ev = f"{_count(holds)} (condition, policy) cells at 100 %"
-    if not all(holds):
-        ev += f"; below: {_describe_cells(data, keys, holds)}"
-    failed = [k for k, h in zip(keys, holds, strict=True) if not h]
-    expl = f"Outcomes of the failed approaches: {_outcome_counts(data, failed)}."
-    return _Outcome(verdict_all(holds), ev, expl,
-                    {"cells": len(keys), "at_100": sum(holds)})
-
-
-def _check_neg_bell_100(data: _Data) -> _Outcome:
-    keys, holds = _success_cells(data, ("negative", "bell"), lambda r: r == 1.0,
-                                 lambda i: i < 5, lambda a: a >= 1)
-    if not keys:
-        return _na("autonomy L1-L5 with intent L0-L4")
+        return _na(what)
     ev = f"{_count(holds)} (condition, policy) cells at 100 %"
     if not all(holds):
         ev += f"; below: {_describe_cells(data, keys, holds)}"
@@ -457,66 +570,104 @@ def _check_neg_bell_100(data: _Data) -> _Outcome:
     return _Outcome(verdict_all(holds), ev, expl, {"cells": len(keys), "at_100": sum(holds)})
 
 
+def _check_all_100_no_autonomy(data: _Data) -> _Outcome:
+    out = _all_at_100(data, PAPER_POLICIES, lambda a: a == 0, "autonomy L0 with intent L0-L4")
+    return _whole(out, data.world.no_autonomy_cannot_fail(), "every cell (autonomy L0)")
+
+
+def _neg_bell_cannot_fail(data: _Data, levels: Sequence[int]) -> Derivation:
+    """The negative and bell-shaped policies cannot fail at any of these autonomy levels."""
+    got = [data.world.neg_bell_cannot_fail(a) for a in levels]
+    if not got or not all(d.holds for d in got):
+        return Derivation(False, "; ".join(d.reason for d in got if not d.holds))
+    return Derivation(True, "under the stall rule neither policy can be held: " +
+                      "; ".join(d.reason for d in got))
+
+
+def _check_neg_bell_100(data: _Data) -> _Outcome:
+    out = _all_at_100(data, ("negative", "bell"), lambda a: a >= 1,
+                      "autonomy L1-L5 with intent L0-L4")
+    levels = [a for a in data.autonomies if a >= 1]
+    return _whole(out, _neg_bell_cannot_fail(data, levels), "every cell (autonomy L1-L5)")
+
+
 def _check_positive_under_20(data: _Data) -> _Outcome:
-    keys, holds = _success_cells(data, ("positive",), lambda r: r < PAPER_MIN_SUCCESS,
-                                 lambda i: i < 5, lambda a: a >= 1)
+    keys = [(i, a, "positive") for i in data.intents for a in data.autonomies
+            if i < 5 and a >= 1 and (i, a, "positive") in data.cells]
     if not keys:
         return _na("the positive policy at autonomy L1-L5 with intent L0-L4")
+    parts, unknown = _Parts(), 0
+    for i, a, p in keys:
+        c = data.cells[(i, a, p)]
+        failures = c.n - c.successes
+        unknown += c.nominal_known == 0 and failures > 0
+        stalled = c.nominal_known == 0 or c.at_nominal > MAJORITY_FAILURES * failures
+        parts.case(f"{_c(i, a)} {_pct(c.rate)}, {c.at_nominal} of {failures} failures stuck "
+                   f"{within(data.nominal_radius)} of the nominal target",
+                   c.rate < PAPER_MIN_SUCCESS and stalled)
     rates = [data.cells[k].rate for k in keys]
-    low = f"{100 * PAPER_MIN_SUCCESS:g} %"
-    ev = (f"{_count(holds)} cells under {low} (mean {_pct(float(np.mean(rates)))}, max "
-          f"{_pct(max(rates))})")
-    if not all(holds):
-        ev += f"; at or above {low}: {_describe_cells(data, keys, holds)}"
-    stuck = _outcome_counts(data, keys)
-    expl = f"Positive-policy outcomes in these cells: {stuck}."
-    return _Outcome(verdict_all(holds), ev, expl,
-                    {"cells": len(keys), "under_20": sum(holds), "mean_rate": np.mean(rates)})
+    ev = (f"{_count(parts.holds)} conditions under {100 * PAPER_MIN_SUCCESS:g} % with most "
+          f"failures stuck at the nominal target (mean rate {_pct(float(np.mean(rates)))}, "
+          f"max {_pct(max(rates))})")
+    if parts.failing():
+        ev += "; not in " + _list(parts.failing())
+    if unknown:
+        ev += (f"; where the failures ended is unknown in {unknown} condition(s) (no "
+               "end_to_nominal_m): only their rate is checked")
+    expl = f"Positive-policy outcomes in these cells: {_outcome_counts(data, keys)}."
+    return parts.outcome(ev, expl, {"cells": len(keys), "mean_rate": np.mean(rates)})
 
 
-def _wrong_bolt_hold(data: _Data, autonomy: Callable[[int], bool]) -> _Outcome | None:
-    """None when the run could fail at intent L5, else why it could not.
+# --------------------------------------------------------------------------- intent L5
 
-    The paper's intent-L5 failures are stalls at the wrong bolt during the
-    wrong-target period (docs/world.md, feasibility row F1): possible only when
-    some L5 approach failed, or reached its wrong bolt (the tip within the
-    success radius of the robot's target) by tau - W, early enough to be held
-    there for the stuck window W before the period ends. Logs without nominal
-    bolt ids cannot tell, and then the verdict rule alone decides.
+
+def _wrong_bolt_arrival(data: _Data, policy: str, a: int) -> str | None:
+    """Why no approach of the policy at i5_a could be held at its wrong bolt in time, or None.
+
+    Needs the tip within the radius of the wrong bolt by tau - W (the column
+    `wrong_reached_s` measures arrival within the success radius, the
+    default stuck_nominal_radius); a stall anywhere needs no arrival; tables
+    without the `wrong_*` columns cannot tell (None).
     """
+    if not math.isfinite(data.nominal_radius):
+        return None
     t = data.table
-    rows = t[(t["i"] == 5) & t["a"].map(autonomy)]
-    if rows.empty or rows["wrong_closest_m"].isna().all() or (~rows["success"]).any():
+    rows = t[(t["i"] == 5) & (t["a"] == a) & (t["policy"] == policy)]
+    if rows.empty or rows["wrong_closest_m"].isna().all():
         return None
-    W, r_mm = data.stuck_window, 1000 * data.success_radius
-    deadline = rows["intent_tau_s"] - W
+    W = data.stuck_window
     reached = rows["wrong_reached_s"]
-    if (reached.notna() & (reached <= deadline)).any():
+    if (reached.notna() & (reached <= rows["intent_tau_s"] - W)).any():
         return None
-    parts, details = [], {}
-    for a, g in rows.groupby("a", sort=True):
-        closest, first = g["wrong_closest_m"].dropna(), g["wrong_reached_s"].dropna()
-        when = f"first arrival {first.min():.2f} s" if len(first) else "never arrived"
-        parts.append(f"i5_a{a}: closest {1000 * closest.min():.1f} mm, {when}")
-        details[f"i5_a{a}"] = {"closest_m": closest.min(), "first_arrival_s":
-                               first.min() if len(first) else None}
-    tau = float(rows["intent_tau_s"].max())
-    why = (f"Untestable in this run: the finding needs intent-L5 approaches held at the "
-           f"wrong bolt for the stuck window W = {W:g} s before the wrong-target period "
-           f"(tau = {tau:g} s) ends, i.e. arriving within {r_mm:g} mm of it by "
-           f"{tau - W:g} s; none of the {len(rows)} approaches failed or arrived that "
-           f"early (closest approach of the tip to the wrong bolt during the period, and "
-           f"earliest arrival: {_list(parts, 6)}).")
-    return _Outcome("untestable", "", why, {"stuck_window_s": W, "wrong_bolt": details})
+    closest, tau = float(rows["wrong_closest_m"].min()), float(rows["intent_tau_s"].max())
+    when = f"first arrival {reached.min():.2f} s" if reached.notna().any() else "never arrived"
+    return (f"no {policy} approach at i5_a{a} reached its wrong bolt "
+            f"({within(data.success_radius)}) by tau - W = {tau:g} - {W:g} = {tau - W:g} s, "
+            f"early enough to be held there for the stuck window W = {W:g} s before "
+            f"re-inference (closest {1000 * closest:.1f} mm, {when})")
 
 
-def _unless_untestable(out: _Outcome, data: _Data, autonomy: Callable[[int], bool]
-                       ) -> _Outcome:
-    """`out`, or `untestable` with its evidence when the L5 failure mechanism was impossible."""
-    pre = _wrong_bolt_hold(data, autonomy)
-    if pre is None or out.verdict == "n/a":
-        return out
-    return _Outcome("untestable", out.evidence, pre.explanation, {**out.details, **pre.details})
+def _l5_precondition(data: _Data, policy: str, a: int) -> str | None:
+    """Why the policy at i5_a cannot give an intent-L5 failure, or None when it can.
+
+    docs/world.md: the tip must be able to stall at the wrong bolt before
+    re-inference: the policy's alpha reaches 0.5 within stuck_nominal_radius of
+    its target (from the policy and the run's estimates, under the stall rule)
+    and some approach reached its wrong bolt by tau - W (from the run). An
+    observed failure shows that failing was possible (the earlier rule's clause).
+    """
+    c = data.cell(5, a, policy)
+    if c is not None and c.successes < c.n:
+        return None
+    why = []
+    if data.world.stall_rule:
+        d = data.world.can_stall(policy, 5, a)
+        if d is not None and not d.holds:
+            why.append(d.reason)
+    arrival = _wrong_bolt_arrival(data, policy, a)
+    if arrival is not None:
+        why.append(arrival)
+    return " and ".join(why) or None
 
 
 def _check_l5_lowers(data: _Data) -> _Outcome:
@@ -525,87 +676,113 @@ def _check_l5_lowers(data: _Data) -> _Outcome:
     lower = [i for i in data.intents if i < 5]
     if not lower:
         return _na("an intent level below L5")
-    ref = max(lower)
-    holds, parts = [], []
+    ref, parts = max(lower), _Parts()
     for p in PAPER_POLICIES:
         hi, lo = data.cell(5, 0, p), data.cell(ref, 0, p)
         if hi is None or lo is None:
             continue
-        holds.append(hi.rate < lo.rate)
-        parts.append(f"{p} {_pct(lo.rate)} at L{ref} -> {_pct(hi.rate)} at L5")
-    if not holds:
+        name = f"{p} {_pct(lo.rate)} at L{ref} -> {_pct(hi.rate)} at L5"
+        why = _l5_precondition(data, p, 0)
+        if why is not None:
+            parts.untestable.append(why)
+            continue
+        parts.case(name, lo.rate - hi.rate >= UNDERMINED - _EPS)
+    if not parts.evidence and not parts.untestable:
         return _na("the policies at intent L5 and a lower level, autonomy L0")
-    ev = "autonomy L0: " + "; ".join(parts)
-    expl = ("Outcomes at i5_a0: "
-            f"{_outcome_counts(data, [(5, 0, p) for p in PAPER_POLICIES])}.")
-    return _unless_untestable(_Outcome(verdict_all(holds), ev, expl, {"reference_level": ref}),
-                              data, lambda a: a == 0)
+    ev = (f"autonomy L0, at least {100 * UNDERMINED:g} points lost from L{ref} to L5 in "
+          f"{_count(parts.holds)} policies: " + "; ".join(n for n, _ in parts.evidence))
+    expl = f"Outcomes at i5_a0: {_outcome_counts(data, [(5, 0, p) for p in PAPER_POLICIES])}."
+    return parts.outcome(ev, expl, {"reference_level": ref})
+
+
+def _bell_best_case(data: _Data, parts: _Parts, i: int, a: int) -> None:
+    """One condition of success-bell-best: bell >= the others that are not equal by
+    construction (positive where it is the bell-shaped policy, negative where both
+    cannot fail and both are at 100 %)."""
+    b = data.cells[(i, a, "bell")].rate
+    others = []
+    for p in ("positive", "negative"):
+        r = data.cells[(i, a, p)].rate
+        if p == "positive" and r == b and data.world.positive_is_bell(a).holds:
+            parts.construct(_c(i, a), "positive = bell: " + data.world.positive_is_bell(a).reason)
+        elif p == "negative" and r == b == 1.0 and data.world.neg_bell_cannot_fail(a).holds:
+            parts.construct(_c(i, a), "negative and bell both 100 %: " +
+                            data.world.neg_bell_cannot_fail(a).reason)
+        else:
+            others.append((p, r))
+    if others:
+        parts.case(f"{_c(i, a)} bell {_pct(b)} vs " +
+                   ", ".join(f"{p} {_pct(r)}" for p, r in others), all(b >= r for _, r in others))
 
 
 def _check_bell_best(data: _Data) -> _Outcome:
     conds = data.conditions()
     if not conds:
         return _na("conditions with all three policies")
-    holds, bad = [], []
+    parts = _Parts()
     for i, a in conds:
-        b = data.cells[(i, a, "bell")].rate
-        best = max(data.cells[(i, a, p)].rate for p in ("positive", "negative"))
-        holds.append(b >= best)
-        if b < best:
-            bad.append(f"{_c(i, a)} bell {_pct(b)} < {_pct(best)}")
-    ev = f"bell's rate >= both others' in {_count(holds)} conditions"
-    if bad:
-        ev += f"; beaten in {_list(bad)}"
-    return _Outcome(verdict_all(holds), ev, "", {"conditions": len(conds)})
+        _bell_best_case(data, parts, i, a)
+    ev = (f"bell's rate >= the others' (those not equal by construction) in "
+          f"{_count(parts.holds)} conditions")
+    if parts.failing():
+        ev += f"; beaten in {_list(parts.failing())}"
+    return parts.outcome(ev, "", {"conditions": len(conds)})
 
 
 def _check_l5_bell_more(data: _Data) -> _Outcome:
     conds = data.conditions(intent=lambda i: i == 5)
     if not conds:
         return _na("intent L5 with all three policies")
-    holds, parts = [], []
-    for i, a in conds:
-        b = data.cells[(i, a, "bell")].rate
-        others = {p: data.cells[(i, a, p)].rate for p in ("positive", "negative")}
-        holds.append(all(b > r for r in others.values()))
-        parts.append(f"a{a}: bell {_pct(b)}, neg {_pct(others['negative'])}, pos "
-                     f"{_pct(others['positive'])}")
-    ev = (f"intent L5: bell strictly more successful than both others in {_count(holds)} "
-          f"autonomy levels ({_list(parts, 6)})")
-    ties = sum(1 for i, a in conds if data.cells[(i, a, "bell")].rate
-               == data.cells[(i, a, "negative")].rate == 1.0)
-    expl = (f"Both the bell-shaped and the negative policy at 100 % in {ties} of {len(conds)} "
-            "L5 conditions.")
-    return _unless_untestable(_Outcome(verdict_all(holds), ev, expl,
-                                       {"conditions": len(conds), "ties_at_100": ties}),
-                              data, lambda a: True)
+    parts = _Parts()
+    for _, a in conds:
+        b = data.cells[(5, a, "bell")].rate
+        for p in ("negative", "positive"):
+            r = data.cells[(5, a, p)].rate
+            name = f"a{a}: bell {_pct(b)} vs {p} {_pct(r)}"
+            if p == "positive" and r == b and data.world.positive_is_bell(a).holds:
+                parts.construct(f"a{a} vs positive", "a tie of identical policies: " +
+                                data.world.positive_is_bell(a).reason)
+            elif r == b == 1.0:
+                # also where the other policy could not fail (no untestable case here:
+                # such a policy is at 100 %, so bell ties it or is below it, which is
+                # evidence)
+                parts.construct(f"a{a} vs {p}", "a tie at 100 % (no policy can be more "
+                                "successful than every approach succeeding)")
+            else:
+                parts.case(name, b > r)
+    ev = (f"intent L5: bell strictly more successful in {_count(parts.holds)} comparisons "
+          f"(ties by construction left out): " + _list([n for n, _ in parts.evidence], 12)
+          if parts.evidence else "intent L5: every comparison is a tie by construction")
+    return parts.outcome(ev, "", {"conditions": len(conds)})
 
 
 def _check_l5_rises_with_autonomy(data: _Data) -> _Outcome:
     if 5 not in data.intents:
         return _na("intent L5")
-    holds, parts, details = [], [], {}
-    lowest: list[float] = []
+    parts, details = _Parts(), {}
     for p in ("negative", "bell"):
         levels = [a for a in data.autonomies if (5, a, p) in data.cells]
         if len(levels) < 2:
             continue
         rates = [data.cells[(5, a, p)].rate for a in levels]
         rho = _spearman(levels, rates)
-        ok = rates[-1] > rates[0] and math.isfinite(rho) and rho > 0
-        holds.append(ok)
-        parts.append(f"{p}: " + ", ".join(f"a{a} {_pct(r)}" for a, r in
-                                          zip(levels, rates, strict=True))
-                     + f" (Spearman rho {_f(rho, '.2f')})")
         details[p] = {"levels": levels, "rates": rates, "rho": rho}
-        lowest.append(min(rates))
-    if not holds:
+        for a, r in zip(levels, rates, strict=True):
+            if a >= 1 and r == 1.0 and data.world.neg_bell_cannot_fail(a).holds:
+                parts.construct(f"{p} a{a} 100 %", "cannot fail under the stall rule "
+                                "(see success-100-negative-bell-with-autonomy)")
+        why = _l5_precondition(data, p, levels[0])
+        if why is not None:
+            parts.untestable.append(why)
+            continue
+        parts.case(f"{p}: " + ", ".join(f"a{a} {_pct(r)}" for a, r in zip(levels, rates,
+                                                                           strict=True))
+                   + f" (Spearman rho {_f(rho, '.2f')})",
+                   rates[-1] > rates[0] and math.isfinite(rho) and rho > 0)
+    if not details:
         return _na("two or more autonomy levels at intent L5")
-    ev = "intent L5: " + "; ".join(parts)
-    flat = all(r == 1.0 for r in lowest)
-    expl = ("Both policies at 100 % at every autonomy level." if flat else "")
-    return _unless_untestable(_Outcome(verdict_all(holds), ev, expl, details), data,
-                              lambda a: True)
+    ev = "intent L5: " + "; ".join(n for n, _ in parts.evidence)
+    return parts.outcome(ev, "", details)
 
 
 def _spearman(x: Sequence[float], y: Sequence[float]) -> float:
@@ -724,24 +901,33 @@ def _check_negative_advantage_shrinks(data: _Data) -> _Outcome:
             return math.nan
         return data.cells[(i, a, "bell")].time - data.cells[(i, a, "negative")].time
 
-    holds, parts = [], []
-    for i in data.intents:
-        levels = [a for a in data.autonomies if math.isfinite(gap(i, a))]
-        if len(levels) >= 2:
-            g0, g1 = gap(i, levels[0]), gap(i, levels[-1])
-            holds.append(g1 < g0)
-            parts.append(f"i{i}: a{levels[0]} {g0:+.2f} -> a{levels[-1]} {g1:+.2f}")
-    for a in data.autonomies:
-        levels = [i for i in data.intents if math.isfinite(gap(i, a))]
-        if len(levels) >= 2:
-            g0, g1 = gap(levels[0], a), gap(levels[-1], a)
-            holds.append(g1 < g0)
-            parts.append(f"a{a}: i{levels[0]} {g0:+.2f} -> i{levels[-1]} {g1:+.2f}")
-    if not holds:
+    lines = [(f"i{i}", [(f"a{a}", gap(i, a)) for a in data.autonomies]) for i in data.intents]
+    lines += [(f"a{a}", [(f"i{i}", gap(i, a)) for i in data.intents]) for a in data.autonomies]
+    parts, without = _Parts(), []
+    for name, cells in lines:
+        shown = [(lv, g) for lv, g in cells if math.isfinite(g)]
+        if len(shown) < 2:
+            continue
+        (l0, g0), (l1, g1) = shown[0], shown[-1]
+        text = f"{name}: {l0} {g0:+.2f} -> {l1} {g1:+.2f}"
+        if g0 > 0:  # the negative policy is faster at the lowest level: a case
+            parts.case(text, g1 < g0 and g1 < 0)
+        else:
+            without.append(text)
+    if not parts.evidence and not without:
         return _na("two or more levels with both policies' completion times")
-    ev = (f"bell minus negative median time (s) shrinks from the lowest to the highest level "
-          f"in {_count(holds)} rows/columns: {_list(parts, 12)}")
-    return _Outcome(verdict_all(holds), ev)
+    ev = (f"bell minus negative median time (s), lowest -> highest level: of the rows/columns "
+          f"starting with a negative advantage (> 0), the gap shrinks and ends with negative "
+          f"slower (< 0) in {_count(parts.holds)}")
+    if parts.evidence:
+        ev += ": " + _list([n for n, _ in parts.evidence], 12)
+    if without:
+        ev += f"; no initial advantage in {len(without)}: " + _list(without, 6)
+    if not parts.evidence:
+        return _Outcome("no", ev, "No intent row or autonomy column starts with the negative "
+                        "policy faster: the premise (an advantage at low uncertainty) is absent.",
+                        {"cases": 0, "without_advantage": len(without)})
+    return parts.outcome(ev, "", {"without_advantage": len(without)})
 
 
 def _larger_high_intent_steps(data: _Data, policies: Sequence[str], value: Callable[[_Cell], float],
@@ -793,17 +979,16 @@ def _check_help_negative_highest(data: _Data) -> _Outcome:
     conds = data.conditions()
     if not conds:
         return _na("conditions with all three policies")
-    holds, bad = [], []
+    parts = _Parts()
     for i, a in conds:
         n = data.cells[(i, a, "negative")].help
         o = max(data.cells[(i, a, p)].help for p in ("positive", "bell"))
-        holds.append(n > o)
-        if not n > o:
-            bad.append(f"{_c(i, a)} neg {_f(n)} vs {_f(o)}")
-    ev = f"negative's median helpfulness above both others' in {_count(holds)} conditions"
-    if bad:
-        ev += f"; not in {_list(bad)}"
-    return _Outcome(verdict_all(holds), ev)
+        parts.case(f"{_c(i, a)} neg {_f(n)} vs {_f(o)}", n > o)
+    ev = (f"negative's median helpfulness above both others' in {_count(parts.holds)} "
+          "conditions")
+    if parts.failing():
+        ev += f"; not in {_list(parts.failing())}"
+    return parts.outcome(ev, most=True)
 
 
 def _check_help_bell_lowest(data: _Data) -> _Outcome:
@@ -827,21 +1012,32 @@ def _check_help_bell_lowest(data: _Data) -> _Outcome:
                      "positive_below_bell": len(pos_lowest)})
 
 
+def _same_as_bell(data: _Data, parts: _Parts, i: int, a: int, measure: str) -> None:
+    """Positive vs bell on a measure: by construction where the two are one policy (and
+    the test agrees, p >= sig), else an evidence case "not significantly different"."""
+    pp = data.p(i, a, measure, "positive")
+    d = data.world.positive_is_bell(a)
+    if d.holds and data.same(pp):
+        parts.construct(f"{_c(i, a)} ({_pv(pp)})", "positive = bell: " + d.reason)
+    else:
+        parts.case(f"{_c(i, a)} positive vs bell {_pv(pp)}", data.same(pp))
+
+
 def _check_help_positive_equals_bell(data: _Data) -> _Outcome:
     conds = data.conditions(autonomy=lambda a: a == 0)
     if not conds:
         return _na("autonomy L0 with all three policies")
-    holds, parts = [], []
+    parts = _Parts()
     for i, a in conds:
-        pp = data.p(i, a, "helpfulness", "positive")
+        _same_as_bell(data, parts, i, a, "helpfulness")
         pn = data.p(i, a, "helpfulness", "negative")
         hn, hb = data.cells[(i, a, "negative")].help, data.cells[(i, a, "bell")].help
-        holds.append(data.same(pp))
-        holds.append(hn > hb and data.significant(pn))
-        parts.append(f"i{i}: pos vs bell {_pv(pp)}, neg {_f(hn)} vs bell {_f(hb)} {_pv(pn)}")
-    ev = (f"autonomy L0: positive = bell and negative significantly higher in "
-          f"{_count(holds)} checks; " + _list(parts, 6))
-    return _Outcome(verdict_all(holds), ev)
+        parts.case(f"i{i}: neg {_f(hn)} vs bell {_f(hb)} {_pv(pn)}",
+                   hn > hb and data.significant(pn))
+    ev = (f"autonomy L0: negative significantly higher (and positive = bell where not by "
+          f"construction) in {_count(parts.holds)} checks; "
+          + _list([n for n, _ in parts.evidence], 6))
+    return parts.outcome(ev)
 
 
 def _check_help_autonomy_lowers(data: _Data) -> _Outcome:
@@ -892,13 +1088,33 @@ def _check_help_same_low(data: _Data) -> _Outcome:
     conds = data.conditions(("positive", "bell"), lambda i: i <= 1, lambda a: a <= 1)
     if not conds:
         return _na("intent and autonomy L0-L1")
-    holds, parts = [], []
+    parts = _Parts()
     for i, a in conds:
-        p = data.p(i, a, "helpfulness", "positive")
-        holds.append(data.same(p))
-        parts.append(f"{_c(i, a)} {_pv(p)}")
-    ev = f"positive vs bell helpfulness not significant in {_count(holds)}: " + ", ".join(parts)
-    return _Outcome(verdict_all(holds), ev)
+        _same_as_bell(data, parts, i, a, "helpfulness")
+    ev = (f"positive vs bell helpfulness not significant in {_count(parts.holds)} "
+          "conditions not equal by construction: " + _list([n for n, _ in parts.evidence]))
+    return parts.outcome(ev)
+
+
+def _check_help_bell_different(data: _Data) -> _Outcome:
+    conds = data.conditions()
+    if not conds:
+        return _na("conditions with all three policies")
+    parts = _Parts()
+    for i, a in conds:
+        pn = data.p(i, a, "helpfulness", "negative")
+        parts.case(f"{_c(i, a)} vs negative {_pv(pn)}", data.significant(pn))
+        d = data.world.positive_is_bell(a)
+        if d.holds:
+            parts.construct(f"{_c(i, a)} vs positive", "equal by construction: " + d.reason)
+        elif not (i <= 1 and a <= 1):  # the low block: "not statistically different" stands
+            pp = data.p(i, a, "helpfulness", "positive")
+            parts.case(f"{_c(i, a)} vs positive {_pv(pp)}", data.significant(pp))
+    ev = (f"bell's helpfulness different from the other policy's with p < {data.t_sig:g} in "
+          f"{_count(parts.holds)} comparisons")
+    if parts.failing():
+        ev += f"; not in {_list(parts.failing())}"
+    return parts.outcome(ev, most=True)
 
 
 def _check_help_bell_below_positive(data: _Data) -> _Outcome:
@@ -948,42 +1164,48 @@ def _check_friend_bell_highest(data: _Data) -> _Outcome:
     conds = data.conditions()
     if not conds:
         return _na("conditions with all three policies")
-    holds, bad = [], []
+    parts = _Parts()
     for i, a in conds:
         fb = data.cells[(i, a, "bell")].friend
         for p in ("positive", "negative"):
             if p == "positive" and a == 0:
-                continue  # the paper: the same at autonomy L0 (see friend-positive-equals-bell)
+                # the paper: the same at autonomy L0 (see friend-positive-equals-bell)
+                d = data.world.positive_is_bell(a)
+                if d.holds:
+                    parts.construct(f"{_c(i, a)} vs positive", "equal by construction: " +
+                                    d.reason)
+                continue
             fo = data.cells[(i, a, p)].friend
             pv = data.p(i, a, "friendliness", p)
-            ok = fb > fo and data.significant(pv)
-            holds.append(ok)
-            if not ok:
-                bad.append(f"{_c(i, a)} bell {_f(fb)} vs {p} {_f(fo)} ({_pv(pv)})")
-    if not holds:
+            parts.case(f"{_c(i, a)} bell {_f(fb)} vs {p} {_f(fo)} ({_pv(pv)})",
+                       fb > fo and data.significant(pv))
+    if not parts.evidence:
         return _na("comparisons of bell with another policy")
-    ev = f"bell higher and significantly different in {_count(holds)} comparisons"
-    if bad:
-        ev += f"; not in {_list(bad)}"
-    return _Outcome(verdict_all(holds), ev)
+    ev = f"bell higher and significantly different in {_count(parts.holds)} comparisons"
+    if parts.failing():
+        ev += f"; not in {_list(parts.failing())}"
+    return parts.outcome(ev)
 
 
 def _check_friend_positive_equals_bell(data: _Data) -> _Outcome:
     conds = data.conditions(autonomy=lambda a: a == 0)
     if not conds:
         return _na("autonomy L0 with all three policies")
-    holds, parts = [], []
+    parts = _Parts()
     for i, a in conds:
-        pp = data.p(i, a, "friendliness", "positive")
+        _same_as_bell(data, parts, i, a, "friendliness")
         pn = data.p(i, a, "friendliness", "negative")
         fb, fn = data.cells[(i, a, "bell")].friend, data.cells[(i, a, "negative")].friend
-        holds.append(data.same(pp))
-        holds.append(fb > fn and fb - fn < SLIGHT and data.significant(pn))
-        parts.append(f"i{i}: pos vs bell {_pv(pp)}; bell {_f(fb)} - neg {_f(fn)} = "
-                     f"{fb - fn:+.3f} ({_pv(pn)})")
-    ev = (f"autonomy L0: positive = bell, and both slightly (< {SLIGHT:g}) and significantly "
-          f"above negative, in {_count(holds)} checks; " + _list(parts, 6))
-    return _Outcome(verdict_all(holds), ev)
+        gap = f"bell {_f(fb)} - neg {_f(fn)} = {fb - fn:+.3f} ({_pv(pn)})"
+        parts.case(f"i{i}: {gap}", fb > fn and data.significant(pn))
+        if i <= 1:  # "slightly" holds where the uncertainties are low (the specific sentence)
+            parts.case(f"i{i} slight: {fb - fn:+.3f} < {SLIGHT:g}", fb - fn < SLIGHT)
+    ev = (f"autonomy L0: bell significantly above negative at every intent level, by less "
+          f"than {SLIGHT:g} at L0-L1 (and positive = bell where not by construction), in "
+          f"{_count(parts.holds)} checks")
+    if parts.failing():
+        ev += f"; not in {_list(parts.failing())}"
+    return parts.outcome(ev)
 
 
 def _check_friend_autonomy_drops_positive(data: _Data) -> _Outcome:
@@ -1162,6 +1384,84 @@ def _check_illus_friendliness_gap(data: _Data) -> _Outcome:
     return _Outcome(verdict_all(holds), ev, "", {"gap": gap})
 
 
+def _nearest_step(run: IllustrationRun, target: np.ndarray, distance: float) -> tuple[int, float]:
+    """The first step whose tip is nearest `distance` from the (true) target, and its distance."""
+    b = np.linalg.norm(np.asarray(run.steps["tip"]) - target, axis=1)
+    k = int(np.argmin(np.abs(b - distance)))
+    return k, float(b[k])
+
+
+def _check_illus_110mm(data: _Data) -> _Outcome:
+    illus = data.illus
+    assert illus is not None
+    if not all(p in illus.runs for p in PAPER_POLICIES):
+        return _na("all three policies in the illustration")
+    parts, where = _Parts(), []
+    for p in PAPER_POLICIES:
+        run = illus.runs[p]
+        k, b = _nearest_step(run, illus.target, ILLUS_MID)
+        where.append(f"{p} step {k} at {1000 * b:.1f} mm")
+        series = {"alpha": np.asarray(run.steps["alpha"], dtype=float), "H": run.H, "F": run.F}
+        # positive and bell: more control to the robot, more help, less friendly;
+        # negative: less help, friendlier
+        want = {"alpha": 1, "H": 1, "F": -1} if p != "negative" else {"H": -1, "F": 1}
+        for name, sign in want.items():
+            v0, v1 = float(series[name][0]), float(series[name][k])
+            parts.case(f"{p} {name} {v0:.3f} -> {v1:.3f} ({'rises' if sign > 0 else 'falls'})",
+                       sign * (v1 - v0) > 0)
+    ev = (f"from the start to the step nearest {1000 * ILLUS_MID:g} mm from the target "
+          f"({', '.join(where)}): {_count(parts.holds)} trends as the paper says; "
+          + "; ".join(n for n, _ in parts.evidence))
+    return parts.outcome(ev)
+
+
+def _check_illus_50mm(data: _Data) -> _Outcome:
+    illus = data.illus
+    assert illus is not None
+    if not all(p in illus.runs for p in PAPER_POLICIES):
+        return _na("all three policies in the illustration")
+    alpha, where = {}, []
+    for p in PAPER_POLICIES:
+        k, b = _nearest_step(illus.runs[p], illus.target, ILLUS_NEAR)
+        alpha[p] = float(np.asarray(illus.runs[p].steps["alpha"], dtype=float)[k])
+        where.append(f"{p} {alpha[p]:.3f} (step {k}, {1000 * b:.1f} mm)")
+    parts = _Parts()
+    for p in ("negative", "bell"):
+        parts.case(f"{p} below {HALF_CONTROL:g}", alpha[p] < HALF_CONTROL)
+    parts.case(f"positive above {HALF_CONTROL:g}", alpha["positive"] > HALF_CONTROL)
+    for p in ("negative", "bell"):
+        parts.case(f"positive above {p}", alpha["positive"] > alpha[p])
+    ev = (f"alpha at the step nearest {1000 * ILLUS_NEAR:g} mm from the target: "
+          f"{', '.join(where)}; {_count(parts.holds)} checks hold")
+    if parts.failing():
+        ev += f"; not: {_list(parts.failing())}"
+    return parts.outcome(ev, "", alpha)
+
+
+def _check_illus_stuck_trail(data: _Data) -> _Outcome:
+    illus = data.illus
+    assert illus is not None
+    run = illus.runs.get("positive")
+    if run is None:
+        return _na("the positive policy in the illustration")
+    if run.outcome != "stuck":
+        return _Outcome("no", f"positive: {run.outcome} after {run.duration:.2f} s",
+                        "The positive policy's illustration run did not end stuck: there is no "
+                        "stall window.", {"outcome": run.outcome})
+    n = len(run.F)
+    t = np.asarray(run.steps["t"], dtype=float) if "t" in run.steps else np.arange(n) * data.dt
+    # the final stall window: the last W seconds, from the step the stall began
+    window = t >= run.duration - data.stuck_window - _EPS
+    F = np.asarray(run.F, dtype=float)[window]
+    trail = [bool(f <= -1.0 + _EPS) for f in F]
+    if not trail:
+        return _na(f"steps in the positive run's last {data.stuck_window:g} s")
+    ev = (f"positive stuck after {run.duration:.2f} s; F = -1 at {_count(trail)} steps of its "
+          f"final stall window (the last W = {data.stuck_window:g} s; F there from "
+          f"{float(F.min()):.3f} to {float(F.max()):.3f})")
+    return _Outcome(verdict_all(trail), ev, "", {"steps": len(trail), "at_minus_one": sum(trail)})
+
+
 # --------------------------------------------------------------------------- the list
 
 
@@ -1172,6 +1472,13 @@ def _finding(id: str, section: str, statement: str, rule: str,
 
 
 _ALL = ("yes if it holds in every case, partly if in at least half, else no")
+_MOST = "yes in more than half of the cases, partly in at least a quarter, else no"
+_L5_UNTESTABLE = (
+    "A policy's case is untestable when it had no failure there and the tip could not stall "
+    f"at the wrong bolt before re-inference: under the stall rule its alpha stays below "
+    f"{STALL_ALPHA:g} $at_nominal of its target (the policy with the run's estimates), or no "
+    "approach reached its wrong bolt by tau - W (W = $window s; from the run); untestable "
+    "when every case is.")
 
 FINDINGS: tuple[Finding, ...] = (
     _finding(
@@ -1179,42 +1486,55 @@ FINDINGS: tuple[Finding, ...] = (
         "\"When no autonomy uncertainty was present and the intent uncertainty was not high "
         "(less than L5), three policies achieved a success rate of 100%.\"",
         f"Each policy's success rate is exactly 100 % at autonomy L0, intent L0-L4; cases: "
-        f"(condition, policy) cells; {_ALL}.",
+        f"(condition, policy) cells; {_ALL}. Labelled by construction when the run's config "
+        f"makes a failure there impossible (docs/world.md: the stall rule, "
+        f"stuck_nominal_radius <= the success radius, and no arrival at a wrong bolt by "
+        f"tau - W below L5).",
         _check_all_100_no_autonomy),
     _finding(
         "success-100-negative-bell-with-autonomy", SECTION_SUCCESS,
         "\"The negative and bell-shaped policies continued to have a success rate of 100% "
         "when the autonomy uncertainty increased from L1 to L5.\" (intent < L5)",
         f"Negative and bell success rates exactly 100 % at autonomy L1-L5, intent L0-L4; "
-        f"cases: (condition, policy) cells; {_ALL}.",
+        f"cases: (condition, policy) cells; {_ALL}. Labelled by construction when the run's "
+        f"config makes a failure there impossible (the stall rule, and the negative "
+        f"policy's alpha below {STALL_ALPHA:g} $at_nominal of the target and within the "
+        f"offset, from the run's sigma_a).",
         _check_neg_bell_100),
     _finding(
         "success-positive-under-20", SECTION_SUCCESS,
         "\"The positive policy resulted in the robot's end-effector stuck at the nominal "
         "target due to the autonomy uncertainty and had success rates lower than 20%.\"",
-        f"Positive success rate < $paper_low % at autonomy L1-L5, intent L0-L4; cases: "
-        f"conditions; "
-        f"{_ALL}.",
+        f"Per condition at autonomy L1-L5, intent L0-L4: the positive success rate is < "
+        f"$paper_low % and more than {100 * MAJORITY_FAILURES:g} % of its failures are stalls "
+        f"at the nominal target (outcome stuck, end_to_nominal_m $at_nominal); cases: "
+        f"conditions; {_ALL}.",
         _check_positive_under_20),
     _finding(
         "success-intent-l5-lowers", SECTION_SUCCESS,
         "\"The L5 intent uncertainty undermined all three policies' success rates.\"",
         "At autonomy L0 (where all three reach 100 % below L5), each policy's success rate "
-        f"at intent L5 is below its rate at L4 (the highest lower level present); cases: "
-        f"policies; {_ALL}.",
+        f"at intent L5 is at least {100 * UNDERMINED:g} percentage points below its rate at "
+        f"L4 (the highest lower level present; \"undermined\"); cases: policies; {_ALL}. "
+        f"{_L5_UNTESTABLE}",
         _check_l5_lowers),
     _finding(
         "success-bell-best", SECTION_SUCCESS,
         "\"The bell-shaped policy had the best success rate [in] all conditions.\"",
-        "In each condition the bell-shaped policy's success rate is >= both others' (ties "
-        f"count as best); cases: conditions; {_ALL}.",
+        "In each condition the bell-shaped policy's success rate is >= the others' (ties "
+        "count as best); the positive one where it is the bell-shaped policy (autonomy L0) "
+        "and the negative one where both cannot fail (stall rule, autonomy L1-L5) are equal "
+        f"by construction and left out; cases: conditions; {_ALL}.",
         _check_bell_best),
     _finding(
         "success-l5-bell-more-successful", SECTION_SUCCESS,
         "\"The L5 intent uncertainty undermined all three policies' success rates, but the "
         "bell-shaped policy was consistently more successful than the other policies.\"",
-        "At intent L5 the bell-shaped policy's success rate is strictly above both others' "
-        f"in each autonomy level; cases: autonomy levels; {_ALL}.",
+        "At intent L5, in each autonomy level, the bell-shaped policy's success rate is "
+        "strictly above each other policy's (\"consistently\"), except that a tie is allowed "
+        "and labelled by construction against positive where it is the bell-shaped policy "
+        "(autonomy L0) and where both rates are 100 %; cases: (autonomy level, other "
+        f"policy); {_ALL}.",
         _check_l5_bell_more),
     _finding(
         "success-l5-rises-with-autonomy", SECTION_SUCCESS,
@@ -1222,7 +1542,7 @@ FINDINGS: tuple[Finding, ...] = (
         "bell-shaped policies increased with the increase of the autonomy uncertainty.\"",
         "At intent L5, for the negative and bell-shaped policies: the rate at the highest "
         "autonomy level is above the rate at the lowest, and the Spearman correlation of "
-        f"rate with level is > 0; cases: the two policies; {_ALL}.",
+        f"rate with level is > 0; cases: the two policies; {_ALL}. {_L5_UNTESTABLE}",
         _check_l5_rises_with_autonomy),
     _finding(
         "time-rises-with-uncertainty", SECTION_SUCCESS,
@@ -1261,8 +1581,11 @@ FINDINGS: tuple[Finding, ...] = (
         "time-negative-advantage-shrinks", SECTION_SUCCESS,
         "\"The negative policy's advantage becomes smaller with increases of uncertainty in "
         "either intent or autonomy [...] and eventually overpassed its.\"",
-        "The gap (bell minus negative median completion time) is smaller at the highest "
-        f"level than at the lowest, for each intent row and each autonomy column; {_ALL}.",
+        "Cases: the intent rows and autonomy columns whose lowest level has a negative "
+        "advantage (the gap, bell minus negative median completion time, > 0); a case holds "
+        "when the gap is smaller at the highest level and negative (the negative policy "
+        f"slower: \"eventually overpassed\"); {_ALL}; no case at all is no (the premise is "
+        "absent).",
         _check_negative_advantage_shrinks),
     _finding(
         "time-larger-steps-at-high-intent", SECTION_SUCCESS,
@@ -1275,10 +1598,10 @@ FINDINGS: tuple[Finding, ...] = (
         _check_time_steps_high_intent),
     _finding(
         "help-negative-highest", SECTION_HELPFULNESS,
-        "\"The negative policy had the highest helpfulness across all uncertainty "
+        "\"Generally, the negative policy had the highest helpfulness across all uncertainty "
         "conditions.\"",
-        f"The negative policy's median helpfulness is above both others' in each condition; "
-        f"{_ALL}.",
+        "\"Generally\" is a majority claim: the negative policy's median helpfulness is "
+        f"above both others' in a condition; cases: conditions; {_MOST}.",
         _check_help_negative_highest),
     _finding(
         "help-bell-lowest-in-most", SECTION_HELPFULNESS,
@@ -1292,9 +1615,10 @@ FINDINGS: tuple[Finding, ...] = (
         "\"When no autonomy uncertainty was presented, the positive policy and the "
         "bell-shaped policy had the same helpfulness, which was significantly lower than "
         "the negative policy.\"",
-        "At autonomy L0, per intent level: positive vs bell not significant (p >= $sig: "
-        "\"the same\"), and negative's median above bell's with p < $sig; cases: the two "
-        f"checks per level; {_ALL}.",
+        "At autonomy L0, per intent level: negative's median above bell's with p < $sig; "
+        "positive vs bell not significant (p >= $sig: \"the same\") holds by construction "
+        "where the two are one policy (sigma_a = 0) and is then labelled so and left out; "
+        f"cases: the checks per level; {_ALL}.",
         _check_help_positive_equals_bell),
     _finding(
         "help-autonomy-lowers", SECTION_HELPFULNESS,
@@ -1314,7 +1638,9 @@ FINDINGS: tuple[Finding, ...] = (
         "help-positive-bell-same-when-low", SECTION_HELPFULNESS,
         "\"When both uncertainties were low (less than L2), the helpfulness of bell-shaped "
         "and positive policies were not statistically different.\"",
-        f"At intent and autonomy L0-L1: positive vs bell helpfulness p >= $sig; {_ALL}.",
+        "At intent and autonomy L0-L1: positive vs bell helpfulness p >= $sig; conditions "
+        f"where the two are one policy (autonomy L0) hold by construction and are left out; "
+        f"{_ALL}.",
         _check_help_same_low),
     _finding(
         "help-bell-below-positive-at-higher", SECTION_HELPFULNESS,
@@ -1344,9 +1670,11 @@ FINDINGS: tuple[Finding, ...] = (
         "\"When no autonomy uncertainty was presented, the positive policy and the "
         "bell-shaped policy had the same friendliness. Both [...] slightly higher than the "
         "negative policy, and this difference was statistically significant.\"",
-        f"At autonomy L0, per intent level: positive vs bell p >= $sig; and bell's median "
-        f"above negative's by less than {SLIGHT:g} (\"slightly\") with p < $sig; cases: the "
-        f"two checks per level; {_ALL}.",
+        "At autonomy L0: bell's median above negative's with p < $sig at every intent "
+        f"level, and by less than {SLIGHT:g} (\"slightly\") at intent L0-L1 only (the more "
+        "specific \"small but grew larger when the intent uncertainty was high\"); positive "
+        "vs bell p >= $sig holds by construction where the two are one policy and is then "
+        f"labelled so and left out; cases: the checks; {_ALL}.",
         _check_friend_positive_equals_bell),
     _finding(
         "friend-autonomy-drops-positive", SECTION_FRIENDLINESS,
@@ -1414,12 +1742,50 @@ FINDINGS: tuple[Finding, ...] = (
         f"negative F within {AROUND:g} of 0.5; {_ALL}.",
         _check_illus_start, "illustration"),
     _finding(
+        "illus-110mm-trends", SECTION_ILLUSTRATION,
+        "\"From the start point to the point 110 mm away, more control power was assigned to "
+        "the robotic agent by the positive and bell-shaped policy. Consequently, the robotic "
+        "agent became more helpful [...] friendliness gradually reduced. In contrast, the "
+        "robotic agent's helpfulness with the negative policy was reducing, but its "
+        "friendliness was increasing.\"",
+        f"From the first step to the step nearest {1000 * ILLUS_MID:g} mm from the target: "
+        "positive and bell alpha and H rise and F falls; negative H falls and F rises; cases: "
+        f"the eight trends; {_ALL}.",
+        _check_illus_110mm, "illustration"),
+    _finding(
+        "illus-50mm-returned", SECTION_ILLUSTRATION,
+        "\"When the end effector was 50 mm away from the target, it followed the robotic agent "
+        "completely [...] due to the assertion of the positive policy. [...] In contrast, the "
+        "negative and bell-shaped policies had returned a majority of the control power to "
+        "the human operator at this close range.\"",
+        f"At the step nearest {1000 * ILLUS_NEAR:g} mm from the target: negative and bell "
+        f"alpha < {HALF_CONTROL:g} (a majority of the control to the human), positive alpha > "
+        f"{HALF_CONTROL:g} and above both others'; cases: the five checks; {_ALL}.",
+        _check_illus_50mm, "illustration"),
+    _finding(
         "illus-friendliness-gap-small", SECTION_ILLUSTRATION,
         "\"The bell-shaped policy's trajectory was much closer to the human's than the "
         "negative policy [...], but their friendliness difference was only 0.1.\" "
         "(Discussion/Friendliness and Helpfulness, on Fig. 15)",
         "Mean friendliness of bell minus negative in the illustration within 0.05 of 0.1.",
         _check_illus_friendliness_gap, "illustration"),
+    _finding(
+        "help-bell-different-from-others", SECTION_DISCUSSION,
+        "\"In the simulation, the bell-shaped policy's helpfulness was statistically "
+        "different from others.\"",
+        "A majority claim: bell vs negative helpfulness p < $sig in every condition, and bell "
+        "vs positive outside autonomy L0 (equal by construction there, labelled so) and "
+        "outside the low block (intent and autonomy L0-L1, where the more specific \"not "
+        f"statistically different\" stands); cases: the comparisons; {_MOST}.",
+        _check_help_bell_different),
+    _finding(
+        "illus-stuck-trail-minus-one", SECTION_DISCUSSION,
+        "\"During this stuck time, the friendliness kept measuring -1 according to the "
+        "definition as the friendliness trail shown in Fig. 15b.\"",
+        "In the illustration, every step of the positive policy's final stall window (the "
+        f"last W = $window s before it ended stuck) has F = -1; cases: those steps; {_ALL}; "
+        "no when it did not end stuck.",
+        _check_illus_stuck_trail, "illustration"),
 )
 """Every finding, in the paper's order."""
 
@@ -1432,11 +1798,14 @@ def finding_ids() -> list[str]:
 def evaluate_findings(metrics: pd.DataFrame, compare: CompareResult,
                       illustration: Illustration | None,
                       findings: Sequence[Finding] = FINDINGS,
-                      config: Config | None = None) -> list[FindingResult]:
+                      config: Config | None = None, world: World | None = None
+                      ) -> list[FindingResult]:
     """Evaluate every finding on one table, its compare result and the illustration.
 
-    `config` gives the run's stuck window and success radius (the untestable
-    checks); default the documented defaults.
+    `config` gives the run's trial rules (stuck rule, window, radii: the untestable
+    checks and the by-construction derivations); default the documented defaults.
+    `world` gives the run's estimates (its manifest's calibration); default the table's
+    recorded `sigma_n`/`sigma_a`, else what the config gives (`world_for`).
     """
-    data = _Data(metrics, compare, illustration, config)
+    data = _Data(metrics, compare, illustration, config, world)
     return [f._result(data) for f in findings]
