@@ -127,21 +127,30 @@ class World:
         of any target, and within the offset of the perceived bolt, so no
         cancellation point between the perceived and the true bolt holds the tip.
         """
+        return self.neg_bell_cannot_fail_at([autonomy])
+
+    def neg_bell_cannot_fail_at(self, levels: list[int]) -> Derivation:
+        """`neg_bell_cannot_fail` at every one of these autonomy levels, in one sentence."""
+        t = self.config.trial
         if not self.stall_rule:
-            return Derivation(False, f"trial.stuck_rule = {self.config.trial.stuck_rule!r}")
-        levels = self.config.trial.autonomy_levels_m
-        if not 0 < autonomy < len(levels):
-            return Derivation(False, f"no autonomy offset at L{autonomy}")
-        r, offset = self.config.trial.stuck_nominal_radius, levels[autonomy]
-        near = self.peak_alpha("negative", 0, autonomy, r)
-        between = self.peak_alpha("negative", 0, autonomy, offset)
-        assert near is not None and between is not None  # negative needs sigma_a only
-        ok = near < STALL_ALPHA and between < STALL_ALPHA
-        return Derivation(ok, f"sigma_a = {_mm(self.sigma_a[autonomy])} at L{autonomy}: the "
-                          f"negative policy's alpha (the bell-shaped one's is at most it) peaks "
-                          f"at {near:.3f} {within(r)} of the target and {between:.3f} "
-                          f"within the offset {_mm(offset)}; a stall needs "
-                          f"{STALL_ALPHA:g}")
+            return Derivation(False, f"trial.stuck_rule = {t.stuck_rule!r}")
+        bad = [a for a in levels if not 0 < a < len(t.autonomy_levels_m)]
+        if bad or not levels:
+            return Derivation(False, f"no autonomy offset at L{bad[0] if bad else '-'}")
+        peaks = []
+        for a in levels:
+            near = self.peak_alpha("negative", 0, a, t.stuck_nominal_radius)
+            between = self.peak_alpha("negative", 0, a, t.autonomy_levels_m[a])
+            assert near is not None and between is not None  # negative needs sigma_a only
+            peaks.append((a, near, between))
+        ok = all(max(n, b) < STALL_ALPHA for _, n, b in peaks)
+        return Derivation(ok, (
+            "under the stall rule the negative policy's alpha (the bell-shaped one's is at "
+            f"most it) peaks, {within(t.stuck_nominal_radius)} of the target / within the "
+            "offset from the perceived bolt, at "
+            + ", ".join(f"L{a} {n:.3f}/{b:.3f}" for a, n, b in peaks)
+            + f" (sigma_a {', '.join(_mm(self.sigma_a[a]) for a, _, _ in peaks)}); a stall "
+            f"needs {STALL_ALPHA:g}"))
 
     def no_autonomy_cannot_fail(self) -> Derivation:
         """At autonomy L0 no approach below the top intent level can fail (docs/world.md).

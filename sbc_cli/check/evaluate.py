@@ -201,6 +201,8 @@ class CheckResult:
         """What the by-construction label means here, and which findings carry it."""
         whole = [f.id for f in self.by_construction]
         parts = [f.id for f in self.findings if f.construction and not f.by_construction]
+        if not whole and not parts:
+            return "by construction: no finding or part of one holds by construction here"
         return (f"by construction: {len(whole)} verdict(s) hold by construction of the model "
                 f"under this config and carry no evidence ({', '.join(whole) or 'none'}); "
                 f"{len(parts)} more finding(s) have parts that do, left out of their verdicts "
@@ -371,13 +373,7 @@ def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = Non
         results = evaluate_findings(placed, compare_result, illustration, findings,
                                     config, world_for(config, manifest, placed))
     if not exp.empty:
-        levels = None
-        if run_levels and not exp.rows.empty and not levels_rows(placed, config):
-            levels = levels_simulation(config)
-            if levels.error:
-                warnings.append(f"the simulation at the experiment's levels failed: "
-                                f"{levels.error}")
-        results += evaluate_experiment_findings(exp, config, placed, levels=levels)
+        results += _experiment_results(exp, config, placed, run_levels, warnings)
     sets, seeds, conds = _provenance(placed, manifest, config, warnings)
     thresholds = compare_result.thresholds if compare_result is not None else \
         config.stats.sim_thresholds
@@ -393,6 +389,18 @@ def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = Non
         experiment=exp if not exp.empty else None,
         exp_thresholds=(float(config.stats.exp_thresholds[0]),
                         float(config.stats.exp_thresholds[1])))
+
+
+def _experiment_results(exp: ExperimentData, config: Config, placed: pd.DataFrame,
+                        run_levels: bool, warnings: list[str]) -> list[FindingResult]:
+    """The experiment findings, with a simulation at the experiment's levels when the
+    inputs hold none (and there are experiment approaches to compare)."""
+    levels = None
+    if run_levels and not exp.rows.empty and not levels_rows(placed, config):
+        levels = levels_simulation(config)
+        if levels.error:
+            warnings.append(f"the simulation at the experiment's levels failed: {levels.error}")
+    return evaluate_experiment_findings(exp, config, placed, levels=levels)
 
 
 @dataclass

@@ -1007,8 +1007,9 @@ EXPERIMENT_FINDINGS: tuple[ExperimentFinding, ...] = (
         "\"In addition, there were more standstill moments when using the positive policy in "
         "experiments.\"",
         lambda c: "Per condition, the median standstill time of an approach (standstill_s: "
-                  f"both |x_t| and |m_t| at most metrics.zero_speed = {c.metrics.zero_speed:g} "
-                  "m/s, where F = 1) is higher for the positive policy than for each other; "
+                  "the human input and the command both at most metrics.zero_speed = "
+                  f"{c.metrics.zero_speed:g} m/s, where F = 1) is higher for the positive "
+                  "policy than for each other; "
                   "a claim about most conditions (" + _MOST.format("conditions") + ")",
         _check_positive_more_standstill),
 )

@@ -281,6 +281,27 @@ def _median(v: pd.Series) -> float:
     return float(v.median()) if len(v) else math.nan
 
 
+def _frame(metrics: pd.DataFrame) -> pd.DataFrame:
+    """The rows with levels and a policy, in the columns the findings read (typed)."""
+    cols = set(metrics.columns)
+    if not {"intent_level", "autonomy_level", "policy"} <= cols:
+        return pd.DataFrame()
+    il = pd.to_numeric(metrics["intent_level"], errors="coerce")
+    al = pd.to_numeric(metrics["autonomy_level"], errors="coerce")
+    pol = metrics["policy"].astype(str)
+    keep = il.notna() & al.notna() & (pol.str.strip() != "")
+    t = pd.DataFrame({"i": il[keep].astype(int), "a": al[keep].astype(int),
+                      "policy": pol[keep]})
+    t["success"] = as_bool(metrics.loc[keep, "success"]).fillna(False).astype(bool) \
+        if "success" in cols else False
+    for m in MEASURES:
+        t[m] = pd.to_numeric(metrics.loc[keep, m], errors="coerce") if m in cols else math.nan
+    t["outcome"] = metrics.loc[keep, "sim_outcome"].astype(str) if "sim_outcome" in cols else ""
+    for c in ("intent_tau_s", "wrong_closest_m", "wrong_reached_s", "end_to_nominal_m"):
+        t[c] = pd.to_numeric(metrics.loc[keep, c], errors="coerce") if c in cols else math.nan
+    return t.reset_index(drop=True)
+
+
 class _Data:
     """Per-condition, per-policy summaries and test lookups shared by all findings."""
 
@@ -301,27 +322,7 @@ class _Data:
         self.cells: dict[tuple[int, int, str], _Cell] = {}
         self.samples: dict[tuple[int, int, str, str], np.ndarray] = {}
         self.tests: dict[tuple[int, int, str, str], dict[str, Any]] = {}
-        cols = set(metrics.columns)
-        if not {"intent_level", "autonomy_level", "policy"} <= cols:
-            self.table = pd.DataFrame()
-        else:
-            il = pd.to_numeric(metrics["intent_level"], errors="coerce")
-            al = pd.to_numeric(metrics["autonomy_level"], errors="coerce")
-            pol = metrics["policy"].astype(str)
-            keep = il.notna() & al.notna() & (pol.str.strip() != "")
-            t = pd.DataFrame({"i": il[keep].astype(int), "a": al[keep].astype(int),
-                              "policy": pol[keep]})
-            t["success"] = as_bool(metrics.loc[keep, "success"]).fillna(False).astype(bool) \
-                if "success" in cols else False
-            for m in MEASURES:
-                t[m] = pd.to_numeric(metrics.loc[keep, m], errors="coerce") if m in cols \
-                    else math.nan
-            t["outcome"] = metrics.loc[keep, "sim_outcome"].astype(str) \
-                if "sim_outcome" in cols else ""
-            for c in ("intent_tau_s", "wrong_closest_m", "wrong_reached_s", "end_to_nominal_m"):
-                t[c] = pd.to_numeric(metrics.loc[keep, c], errors="coerce") if c in cols \
-                    else math.nan
-            self.table = t.reset_index(drop=True)
+        self.table = _frame(metrics)
         self.empty = self.table.empty
         if not self.empty:
             for (i, a, p), g in self.table.groupby(["i", "a", "policy"], sort=True):
@@ -575,20 +576,11 @@ def _check_all_100_no_autonomy(data: _Data) -> _Outcome:
     return _whole(out, data.world.no_autonomy_cannot_fail(), "every cell (autonomy L0)")
 
 
-def _neg_bell_cannot_fail(data: _Data, levels: Sequence[int]) -> Derivation:
-    """The negative and bell-shaped policies cannot fail at any of these autonomy levels."""
-    got = [data.world.neg_bell_cannot_fail(a) for a in levels]
-    if not got or not all(d.holds for d in got):
-        return Derivation(False, "; ".join(d.reason for d in got if not d.holds))
-    return Derivation(True, "under the stall rule neither policy can be held: " +
-                      "; ".join(d.reason for d in got))
-
-
 def _check_neg_bell_100(data: _Data) -> _Outcome:
     out = _all_at_100(data, ("negative", "bell"), lambda a: a >= 1,
                       "autonomy L1-L5 with intent L0-L4")
     levels = [a for a in data.autonomies if a >= 1]
-    return _whole(out, _neg_bell_cannot_fail(data, levels), "every cell (autonomy L1-L5)")
+    return _whole(out, data.world.neg_bell_cannot_fail_at(levels), "every cell (autonomy L1-L5)")
 
 
 def _check_positive_under_20(data: _Data) -> _Outcome:
@@ -1773,10 +1765,11 @@ FINDINGS: tuple[Finding, ...] = (
         "help-bell-different-from-others", SECTION_DISCUSSION,
         "\"In the simulation, the bell-shaped policy's helpfulness was statistically "
         "different from others.\"",
-        "A majority claim: bell vs negative helpfulness p < $sig in every condition, and bell "
-        "vs positive outside autonomy L0 (equal by construction there, labelled so) and "
+        "A majority claim over the comparisons of bell with negative in each condition and "
+        "with positive outside autonomy L0 (equal by construction there, labelled so) and "
         "outside the low block (intent and autonomy L0-L1, where the more specific \"not "
-        f"statistically different\" stands); cases: the comparisons; {_MOST}.",
+        "statistically different\" stands); a comparison holds when helpfulness differs "
+        f"with p < $sig; {_MOST}.",
         _check_help_bell_different),
     _finding(
         "illus-stuck-trail-minus-one", SECTION_DISCUSSION,
