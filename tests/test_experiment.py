@@ -164,9 +164,11 @@ def test_check_gives_the_experiment_findings_on_the_sample(tmp_path):
     ids = [f["id"] for f in doc["findings"]]
     assert ids == experiment_finding_ids()  # no sweep in the inputs: no simulation findings
     verdicts = {f["id"]: f["verdict"] for f in doc["findings"]}
-    # everything but the comparison with a sweep is evaluated on the sample
-    assert [i for i, v in verdicts.items() if v == "n/a"] == \
-        ["exp-positive-not-as-low-as-simulated"]
+    # everything is evaluated on the sample, the comparison with simulations through the
+    # simulation at the experiment's levels that sbc check runs itself
+    assert [i for i, v in verdicts.items() if v == "n/a"] == []
+    versus = {f["id"]: f for f in doc["findings"]}["exp-positive-not-as-low-as-simulated"]
+    assert "a simulation sbc check ran at the experiment's levels" in versus["evidence"]
     assert doc["experiment"]["participants"] == ["S01", "S02", "S03", "S04"]
     assert doc["experiment"]["thresholds"] == [0.01, 0.05]
     assert len(EXPERIMENT_FINDINGS) == len(set(ids))

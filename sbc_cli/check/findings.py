@@ -530,7 +530,7 @@ def _whole(out: _Outcome, derivation: Derivation, what: str) -> _Outcome:
     Such a finding is evaluated as before and keeps its verdict; when the data
     contradict the derivation, the explanation says so.
     """
-    if not derivation.holds:
+    if not derivation.holds or out.verdict == "n/a":
         return out
     expl = out.explanation
     if out.verdict not in ("yes", "n/a"):
