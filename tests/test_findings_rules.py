@@ -456,3 +456,17 @@ def test_end_to_nominal_and_standstill_from_a_log(tmp_path: Path):
     assert row["end_to_nominal_m"] == pytest.approx(0.3 - 0.205)
     assert row["standstill_s"] == pytest.approx(2 * 0.05)  # steps 5 and 6: both at rest
     assert row["sigma_n"] == 0.05 and math.isnan(row["sigma_a"])  # a bad value: NaN
+
+
+def test_rule_texts_come_from_the_values_used():
+    t = make_table(paper_world, intents=(4, 5), autonomies=(0,))
+    default = res(t)
+    other = res(t, trial(stuck_window=3.0, stuck_nominal_radius=0.04))
+    assert "W = 2 s" in default["success-intent-l5-lowers"].rule
+    assert "within 10 mm" in default["success-intent-l5-lowers"].rule
+    got = other["success-intent-l5-lowers"].rule
+    assert "W = 3 s" in got and "within 40 mm" in got and "W = 2 s" not in got
+    assert "within 40 mm" in other["success-positive-under-20"].rule
+    assert "at any distance" in res(t, trial(stuck_nominal_radius=math.inf))[
+        "success-positive-under-20"].rule
+    assert "W = 3 s" in other["illus-stuck-trail-minus-one"].rule

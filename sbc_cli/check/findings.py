@@ -84,10 +84,19 @@ GREAT = 0.10
 """A friendliness drop of at least 0.1 (no longer `SLIGHT`) is "great"."""
 SPREAD_FACTOR = 2.0
 """"Greatly increased the distribution variance": the IQR at least doubles."""
+PAPER_BELL_FASTER = (22, 36)
+"""The paper: bell faster than negative "in 22 out of 36 uncertainty conditions"."""
 COUNT_TOLERANCE = 3
 """The bell-faster count reproduces when within 3 of the paper's 22 (of 36 conditions)."""
+PAPER_TIMES = {"negative": 8.1, "bell": 8.8}
+"""The illustration's completion times in the paper (s)."""
 TIME_TOLERANCE = 0.10
 """Illustration times reproduce within 10 % of the paper's 8.1 s and 8.8 s."""
+PAPER_START_F = 0.5
+"""The paper: the negative policy's friendliness at the illustration's start "around 0.5"."""
+PAPER_F_GAP = 0.1
+GAP_TOLERANCE = 0.05
+"""The illustration's friendliness gap bell - negative: the paper's 0.1, within 0.05."""
 NEAR_ONE = 0.9
 """Helpfulness "near 1": at least 0.9."""
 AROUND = 0.15
@@ -858,8 +867,9 @@ def _check_bell_faster_count(data: _Data) -> _Outcome:
     if not conds:
         return _na("conditions with completion times of both policies")
     n, k = len(conds), sum(faster)
-    expected = 22 / 36 * n
-    tol = COUNT_TOLERANCE / 36 * n
+    paper, of = PAPER_BELL_FASTER
+    expected = paper / of * n
+    tol = COUNT_TOLERANCE / of * n
     if abs(k - expected) <= tol:
         verdict = "yes"
     elif 2 * k > n:
@@ -867,7 +877,7 @@ def _check_bell_faster_count(data: _Data) -> _Outcome:
     else:
         verdict = "no"
     ev = (f"bell's median completion time shorter than negative's in {k} of {n} conditions "
-          f"(paper: 22 of 36; {22 / 36 * n:.1f} expected of {n})")
+          f"(paper: {paper} of {of}; {expected:.1f} expected of {n})")
     return _Outcome(verdict, ev, "", {"bell_faster": k, "conditions": n,
                                         "expected": expected, "tolerance": tol})
 
@@ -1335,10 +1345,11 @@ def _check_illus_times(data: _Data) -> _Outcome:
     tn, tb = neg.completion_time, bell.completion_time
     holds = [neg.outcome == "success", bell.outcome == "success",
              math.isfinite(tn) and math.isfinite(tb) and tn < tb,
-             math.isfinite(tn) and abs(tn - 8.1) <= TIME_TOLERANCE * 8.1,
-             math.isfinite(tb) and abs(tb - 8.8) <= TIME_TOLERANCE * 8.8]
+             *(math.isfinite(t) and abs(t - PAPER_TIMES[p]) <= TIME_TOLERANCE * PAPER_TIMES[p]
+               for p, t in (("negative", tn), ("bell", tb)))]
     ev = (f"negative {neg.outcome} in {neg.duration:.2f} s, bell {bell.outcome} in "
-          f"{bell.duration:.2f} s (paper: 8.1 s and 8.8 s); {_count(holds)} checks hold")
+          f"{bell.duration:.2f} s (paper: {PAPER_TIMES['negative']:g} s and "
+          f"{PAPER_TIMES['bell']:g} s); {_count(holds)} checks hold")
     start_d = float(np.linalg.norm(illus.nominal))
     ev += (f"; the robot's target is {1000 * start_d:.1f} mm from the start, negative alpha "
            f"{float(neg.steps['alpha'][0]):.3f} there")
@@ -1353,9 +1364,9 @@ def _check_illus_start(data: _Data) -> _Outcome:
         return _na("all three policies in the illustration")
     a_pos, a_bell = float(runs["positive"].steps["alpha"][0]), float(runs["bell"].steps["alpha"][0])
     h_neg, f_neg = float(runs["negative"].H[0]), float(runs["negative"].F[0])
-    holds = [a_pos == 0.0, a_bell == 0.0, h_neg >= NEAR_ONE, abs(f_neg - 0.5) <= AROUND]
+    holds = [a_pos == 0.0, a_bell == 0.0, h_neg >= NEAR_ONE, abs(f_neg - PAPER_START_F) <= AROUND]
     ev = (f"at the start: alpha positive {a_pos:.3f}, bell {a_bell:.3f}; negative "
-          f"H {h_neg:.3f} (paper: near 1), F {f_neg:.3f} (paper: about 0.5)")
+          f"H {h_neg:.3f} (paper: near 1), F {f_neg:.3f} (paper: about {PAPER_START_F:g})")
     ev += (f"; negative alpha {float(runs['negative'].steps['alpha'][0]):.3f}, the robot's "
            f"target {1000 * float(np.linalg.norm(illus.nominal)):.1f} mm from the start")
     return _Outcome(verdict_all(holds), ev, "",
@@ -1370,9 +1381,10 @@ def _check_illus_friendliness_gap(data: _Data) -> _Outcome:
     if neg is None or bell is None:
         return _na("the negative and bell-shaped policies in the illustration")
     gap = float(np.mean(bell.F)) - float(np.mean(neg.F))
-    holds = [abs(gap - 0.1) <= 0.05]
+    holds = [abs(gap - PAPER_F_GAP) <= GAP_TOLERANCE]
     ev = (f"mean friendliness bell {float(np.mean(bell.F)):.3f}, negative "
-          f"{float(np.mean(neg.F)):.3f}: difference {gap:+.3f} (paper: 0.1, within 0.05)")
+          f"{float(np.mean(neg.F)):.3f}: difference {gap:+.3f} (paper: {PAPER_F_GAP:g}, within "
+          f"{GAP_TOLERANCE:g})")
     return _Outcome(verdict_all(holds), ev, "", {"gap": gap})
 
 
@@ -1558,7 +1570,8 @@ FINDINGS: tuple[Finding, ...] = (
         "\"In 22 out of 36 uncertainty conditions, the bell-shaped policy's completion was "
         "shorter.\"",
         "Count the conditions (with both policies' times shown) where the bell-shaped "
-        "median completion time is below the negative one's: yes within 3 of 22 (per 36 "
+        "median completion time is below the negative one's: yes within "
+        f"{COUNT_TOLERANCE} of {PAPER_BELL_FASTER[0]} (per {PAPER_BELL_FASTER[1]} "
         "conditions, scaled to the conditions present), partly if otherwise bell is faster "
         "in more than half, else no.",
         _check_bell_faster_count),
@@ -1722,7 +1735,8 @@ FINDINGS: tuple[Finding, ...] = (
         "task, and the negative policy (8.1s) had a shorter completion time than the "
         "bell-shaped policy (8.8s).\"",
         f"Checks: both succeed; negative faster than bell; each time within "
-        f"{100 * TIME_TOLERANCE:g} % of the paper's; {_ALL}.",
+        f"{100 * TIME_TOLERANCE:g} % of the paper's {PAPER_TIMES['negative']:g} s and "
+        f"{PAPER_TIMES['bell']:g} s; {_ALL}.",
         _check_illus_times, "illustration"),
     _finding(
         "illus-start-step", SECTION_ILLUSTRATION,
@@ -1731,7 +1745,7 @@ FINDINGS: tuple[Finding, ...] = (
         "agent's input, which resulted in helpfulness near 1 [...] the robotic agent's "
         "friendliness was around 0.5.\"",
         f"At the first step: positive and bell alpha = 0; negative H >= {NEAR_ONE:g}; "
-        f"negative F within {AROUND:g} of 0.5; {_ALL}.",
+        f"negative F within {AROUND:g} of {PAPER_START_F:g}; {_ALL}.",
         _check_illus_start, "illustration"),
     _finding(
         "illus-110mm-trends", SECTION_ILLUSTRATION,
@@ -1759,7 +1773,8 @@ FINDINGS: tuple[Finding, ...] = (
         "\"The bell-shaped policy's trajectory was much closer to the human's than the "
         "negative policy [...], but their friendliness difference was only 0.1.\" "
         "(Discussion/Friendliness and Helpfulness, on Fig. 15)",
-        "Mean friendliness of bell minus negative in the illustration within 0.05 of 0.1.",
+        f"Mean friendliness of bell minus negative in the illustration within "
+        f"{GAP_TOLERANCE:g} of {PAPER_F_GAP:g}.",
         _check_illus_friendliness_gap, "illustration"),
     _finding(
         "help-bell-different-from-others", SECTION_DISCUSSION,
