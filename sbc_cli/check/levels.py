@@ -62,24 +62,26 @@ def levels_config(config: Config) -> Config:
         autonomy_levels_m=tuple(sorted(set(ex.condition_autonomy_m)))))
 
 
-def _near(a: pd.Series, b: float) -> pd.Series:
-    return (pd.to_numeric(a, errors="coerce") - b).abs() <= 1e-9 * max(1.0, abs(b))
-
-
 def levels_rows(table: pd.DataFrame, config: Config) -> dict[str, pd.DataFrame]:
     """Simulated rows at each experiment condition's (period, offset), by condition label.
 
-    Only conditions whose rows hold the positive policy are given; an empty dict when the
-    table has no simulation at the experiment's levels.
+    `table` holds simulated rows (sbc check passes the rows with levels). They
+    are matched to the `[experiment]` conditions by the experiment analysis's
+    own rule (`condition_labels` on their `intent_tau_s` and
+    `autonomy_offset_m`); only conditions whose rows hold the positive policy
+    are given, so an empty dict means no simulation at the experiment's levels.
     """
-    need = {"intent_tau_s", "autonomy_offset_m", "policy", "success"}
-    if table.empty or not need <= set(table.columns):
+    from sbc_cli.experiment.analysis import condition_labels
+
+    if table.empty or not {"policy", "success"} <= set(table.columns):
         return {}
-    ex = config.experiment
+    # the levels mark a row as simulated to condition_labels; here every row is
+    bare = table.drop(columns=[c for c in ("intent_level", "autonomy_level", "condition",
+                                           "session_kind") if c in table.columns])
+    labels = condition_labels(bare, config.experiment).to_numpy()
     out = {}
-    for label, tau, off in zip(ex.conditions, ex.condition_intent_s, ex.condition_autonomy_m,
-                               strict=True):
-        rows = table[_near(table["intent_tau_s"], tau) & _near(table["autonomy_offset_m"], off)]
+    for label in config.experiment.conditions:
+        rows = table[labels == label]
         if (rows["policy"].astype(str) == "positive").any():
             out[label] = rows
     return out
