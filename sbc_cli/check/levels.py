@@ -27,10 +27,10 @@ from pathlib import Path
 import pandas as pd
 
 from sbc_cli.config import Config
-from sbc_cli.errors import SbcError
+from sbc_cli.errors import RunInterruptedError, SbcError
 
 __all__ = ["LEVELS_SEED", "LEVELS_SETS", "LevelsRun", "levels_config", "levels_rows",
-           "levels_simulation"]
+           "levels_simulation", "rate"]
 
 LEVELS_SETS = 10
 """Sets per condition: 60 approaches per policy and condition (6 bolts a set), about the
@@ -103,6 +103,9 @@ def levels_simulation(config: Config, sets: int = LEVELS_SETS, seed: int = LEVEL
             res = simulate(Path(tmp) / "run", cfg, sets=sets, seed=seed, metrics=True,
                            keep_steps="none")
             rows = pd.DataFrame([r for t in res.trials for r in t.metrics])
+    except RunInterruptedError:
+        # Ctrl-C stops sbc check too; the temporary run is gone, so nothing to resume
+        raise KeyboardInterrupt from None
     except (SbcError, OSError, ValueError) as e:  # the finding says why; never a traceback
         run = LevelsRun(pd.DataFrame(), sets, seed, time.perf_counter() - t0,
                         f"{type(e).__name__}: {e}")
