@@ -74,7 +74,8 @@ def test_analysis_compares_per_condition_at_the_experiment_thresholds():
     assert res["exp-bell-greatly-above-positive"].verdict == "yes"
     assert res["exp-negative-slower-significant"].verdict == "yes"
     assert res["exp-help-positive-same-as-bell"].verdict == "yes"
-    assert res["exp-help-negative-highest"].verdict == "yes"
+    # highest in all four conditions: the paper says exactly three of four
+    assert res["exp-help-negative-highest"].verdict == "partly"
     assert res["exp-friend-bell-most-friendly"].verdict == "yes"
     assert res["exp-friend-negative-least"].verdict == "yes"
     # no questionnaire and no sweep: those findings say what is missing
@@ -163,9 +164,11 @@ def test_check_gives_the_experiment_findings_on_the_sample(tmp_path):
     ids = [f["id"] for f in doc["findings"]]
     assert ids == experiment_finding_ids()  # no sweep in the inputs: no simulation findings
     verdicts = {f["id"]: f["verdict"] for f in doc["findings"]}
-    # everything but the comparison with a sweep is evaluated on the sample
-    assert [i for i, v in verdicts.items() if v == "n/a"] == \
-        ["exp-positive-not-as-low-as-simulated"]
+    # everything is evaluated on the sample, the comparison with simulations through the
+    # simulation at the experiment's levels that sbc check runs itself
+    assert [i for i, v in verdicts.items() if v == "n/a"] == []
+    versus = {f["id"]: f for f in doc["findings"]}["exp-positive-not-as-low-as-simulated"]
+    assert "a simulation sbc check ran at the experiment's levels" in versus["evidence"]
     assert doc["experiment"]["participants"] == ["S01", "S02", "S03", "S04"]
     assert doc["experiment"]["thresholds"] == [0.01, 0.05]
     assert len(EXPERIMENT_FINDINGS) == len(set(ids))
