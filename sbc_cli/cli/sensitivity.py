@@ -1,7 +1,8 @@
-"""`sbc sensitivity`: rerun a reduced sweep per moved parameter; which findings survive.
+"""`sbc sensitivity`: rerun the sweep per moved parameter or rule; which findings survive.
 
-The command parses the options, calls `sbc_cli.check.sensitivity.sensitivity`
-and prints the table (also written to OUT/sensitivity.{txt,md,csv,json}).
+This module owns the command's options and output only: it parses them,
+calls `sbc_cli.check.sensitivity.sensitivity` and prints the study's text
+(also written to OUT/sensitivity.{txt,md,csv,json}).
 Exit codes: 0 ok, 1 failure (the baseline run failed), 2 usage error
 (including an existing study without --force), 3 when some variants failed.
 """
@@ -31,25 +32,34 @@ __all__ = ["sensitivity_command"]
               help="Variants run in parallel [default: os.cpu_count()].")
 @click.option("--seed", type=int, default=0, show_default=True,
               help="Sweep seed (the same for every variant).")
-@click.option("--intent-levels", default="0,2,5", show_default=True,
-              help="Intent levels of the reduced sweep.")
-@click.option("--autonomy-levels", default="0,2,5", show_default=True,
-              help="Autonomy levels of the reduced sweep.")
+@click.option("--intent-levels", default=None,
+              help="Intent levels of the study's grid, e.g. 0-5 or 0,2,5 [default: all].")
+@click.option("--autonomy-levels", default=None,
+              help="Autonomy levels of the study's grid [default: all].")
+@click.option("--keep-steps", default="none", show_default=True,
+              help="Which approaches keep their per-step records in the variants' logs: "
+                   "all, none, failures, sample:N or failures+sample:N (docs/log-format.md); "
+                   "the verdicts are the same either way.")
 @config_option
 @force_option
 @handle_errors
 def sensitivity_command(out: Path, sets: int | None, quick: bool, jobs: int | None, seed: int,
-                        intent_levels: str, autonomy_levels: str, config_path: Path | None,
-                        force: bool) -> None:
-    """Which of the paper's findings survive when each key parameter moves?
+                        intent_levels: str | None, autonomy_levels: str | None, keep_steps: str,
+                        config_path: Path | None, force: bool) -> None:
+    """Which of the paper's findings survive when each key parameter or rule moves?
 
-    Moves D, E, Gamma, A', mu_theta, the success radius, the stuck window and
-    the time limit by a stated amount (±25 %; E +25 %/-15 %, D with E =
-    D^2/0.8) and switches the sigma-estimate reading, reruns a reduced sweep
-    (intent L0/L2/L5 x autonomy L0/L2/L5 by default) with the same seed for
-    the baseline and each variant, and re-evaluates every finding. A finding
-    survives a variant when its verdict equals the baseline's. The default
-    run takes about 10 minutes on two cores. See docs/calibration.md.
+    Moves D, E, Gamma, A', mu_theta, the success radius and the time limit by
+    a stated amount (±25 %; E -15/+25/+100 %, D with E = D^2/0.8), runs the
+    outcome rule's pre-registered grid (the stuck window W = 1, 2, 3, 5, 7,
+    10 s under the stall rule and under the old progress rule, the
+    nominal-target radius 1 cm, 4 cm or anywhere, the wrong bolt any or
+    nearest) and switches the sigma-estimate reading. Each runs the same
+    grid (all six intent x all six autonomy levels by default) with the
+    baseline's seed, and every finding is re-evaluated as `sbc check` does. A
+    finding survives a variant when its verdict equals the baseline's. The
+    output gives the verdicts, the success rates per policy, intent and
+    autonomy level of every run, and the outcome rule each ran under. See
+    docs/calibration.md for the variants and the wall time.
 
     Exit codes: 0 ok, 1 the baseline failed, 2 usage error, 3 some variants
     failed.
@@ -67,7 +77,7 @@ def sensitivity_command(out: Path, sets: int | None, quick: bool, jobs: int | No
     study = sensitivity(out, config, sets=sets, quick=quick,
                         jobs=jobs if jobs is not None else (os.cpu_count() or 1), seed=seed,
                         intent_levels=il, autonomy_levels=al, force=force,
-                        log=lambda msg: warn(msg))
+                        keep_steps=keep_steps, log=lambda msg: warn(msg))
     click.echo(study.to_text(), nl=False)
     click.echo(f"wrote {out / 'sensitivity.md'} (and .txt, .csv, .json)")
     failed = [v for v in study.variants if v.error]
