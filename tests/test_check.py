@@ -465,7 +465,7 @@ def test_sensitivity_small_study(tmp_path: Path):
 
     config = Config()
     names = [v.name for v in default_variants(config)]
-    assert "reading-per-axis" in names and len(names) == 21
+    assert "reading-per-axis" in names and len(names) == 30
     # the stuck window over 1-10 s (docs/world.md), the baseline's 2 s not repeated
     assert [n for n in names if n.startswith("stuck_window")] == [
         "stuck_window=1s", "stuck_window=3s", "stuck_window=5s", "stuck_window=7s",

@@ -63,9 +63,9 @@ ANYWHERE_RADIUS = 10.0
 
 The config takes finite numbers only (and the manifest is strict JSON), so
 inf is run as 10 m: farther than the tip can be from any nominal target (the
-MICO's links and the tool add up to 1.13 m, the bolts lie within 0.45 m of
-its base, the perceived bolts within 0.10 m of the bolts), so the radius
-never decides.
+MICO's joint offsets and the tool add up to 1.12 m, the bolts lie within
+0.36 m of its base, the perceived bolts within 0.10 m of the bolts: 1.58 m at
+most; a test checks it), so the radius never decides.
 """
 NOMINAL_RADII: tuple[float, ...] = (0.01, 0.04, math.inf)
 """`stuck_nominal_radius` values (m): the success radius, half the bolt spacing, anywhere."""
@@ -185,7 +185,7 @@ def _rule_variants(config: Config) -> list[Variant]:
                            stuck_rule=other_rule, stuck_window=w) for w in others]
     for r in NOMINAL_RADII:
         value = _radius_key(r)
-        if value == t.stuck_nominal_radius and t.stuck_rule == "stall":
+        if value == t.stuck_nominal_radius:  # the baseline, or the other rule's variant
             continue
         label = "inf" if math.isinf(r) else f"{100 * r:g}cm"
         extra = {} if t.stuck_rule == "stall" else {"stuck_rule": "stall"}
@@ -206,7 +206,7 @@ def _trial_variant(trial: TrialConfig, name: str, parameter: str, **values: Any)
 def _trial_value(key: str, value: Any) -> str:
     if key == "stuck_nominal_radius":
         if _anywhere(float(value)):
-            return f"inf (a stall anywhere; run as {float(value):g} m)"
+            return f"inf, a stall anywhere, run as {float(value):g} m"
         return f"{100 * float(value):g} cm"
     if key in ("stuck_window", "time_limit"):
         return f"{float(value):g} s"
