@@ -514,6 +514,23 @@ def _run_all(args: list[tuple[Any, ...]], everything: list[Variant], jobs: int,
         pool.shutdown(wait=True, cancel_futures=True)
 
 
+def _sets(sets: int | None, quick: bool) -> int:
+    if sets is None:
+        return QUICK_SETS if quick else DEFAULT_SETS
+    if quick and sets != QUICK_SETS:
+        raise ConfigError(f"--quick runs {QUICK_SETS} set per condition; do not also give "
+                          f"--sets {sets}")
+    if sets < 1:
+        raise ConfigError(f"--sets must be >= 1, got {sets}")
+    return sets
+
+
+def _keep_steps(text: str) -> None:
+    from sbc_cli.sim.unit import KeepSteps
+
+    KeepSteps.parse(text)
+
+
 def _grid(config: Config, intent_levels: Sequence[int],
           autonomy_levels: Sequence[int]) -> tuple[list[int], list[int]]:
     n_i, n_a = len(config.trial.intent_levels_s), len(config.trial.autonomy_levels_m)
@@ -555,19 +572,11 @@ def sensitivity(out: str | Path, config: Config | None = None, sets: int | None 
         OutputExistsError: the study exists and not force.
         SbcError: the baseline run failed.
     """
-    from sbc_cli.sim.unit import KeepSteps
-
     t_start = time.perf_counter()
     config = config if config is not None else Config()
     config.validate()
-    if sets is None:
-        sets = QUICK_SETS if quick else DEFAULT_SETS
-    elif quick and sets != QUICK_SETS:
-        raise ConfigError(f"--quick runs {QUICK_SETS} set per condition; do not also give "
-                          f"--sets {sets}")
-    if sets < 1:
-        raise ConfigError(f"--sets must be >= 1, got {sets}")
-    KeepSteps.parse(keep_steps)
+    sets = _sets(sets, quick)
+    _keep_steps(keep_steps)
     jobs = max(1, jobs if jobs is not None else (os.cpu_count() or 1))
     il, al = _grid(config, intent_levels, autonomy_levels)
     conds = [(i, a) for i in il for a in al]
