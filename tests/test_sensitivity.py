@@ -119,15 +119,23 @@ def test_variants_follow_a_progress_baseline():
 
 
 def test_anywhere_radius_exceeds_every_tip_to_target_distance():
-    """The tip is within the arm's reach of its base; targets within reach of the bolts."""
-    from sbc_cli.scene.mico import bolt_layout
-    from sbc_cli.scene.urdf import chain_origins
+    """While theta_t < 90 deg, |tip - true bolt| <= max(|home - true|, |target - true|).
+
+    Beyond that radius both inputs point back toward the true bolt (y_t points
+    to a target nearer to it than the tip), so the tip is never farther than
+    that radius plus the farthest target from the true bolt from any target.
+    """
+    from sbc_cli.sim.unit import scene_for
 
     config = Config()
-    reach = sum(float(np.linalg.norm(xyz)) for xyz, _ in chain_origins(config.scene.tool_length))
-    bolts = float(np.linalg.norm(bolt_layout(config.scene), axis=1).max())
-    bound = reach + bolts + max(config.trial.autonomy_levels_m)
-    assert bound < ANYWHERE_RADIUS
+    scene = scene_for(config)
+    bolts, home = np.asarray(scene.bolts), np.asarray(scene.home_tip)
+    offset = max(config.trial.autonomy_levels_m)
+    spread = float(np.linalg.norm(bolts[:, None] - bolts[None], axis=2).max())
+    from_true = max(float(np.linalg.norm(bolts - home, axis=1).max()), spread + offset)
+    assert from_true + spread + offset < ANYWHERE_RADIUS
+    # theta_t <= Theta; Theta ~ N(mu, sigma) is below 90 deg but for 7 sigma
+    assert config.human.mu_theta_deg + 7 * config.human.sigma_theta_deg <= 90.0
     assert "anywhere" in outcome_rule(_by_name(config)["stuck_nominal_radius=inf"].apply(config))
 
 

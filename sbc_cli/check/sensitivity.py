@@ -58,14 +58,16 @@ DEFAULT_KEEP_STEPS = "none"
 BASELINE = "baseline"
 STUCK_WINDOWS: tuple[float, ...] = (1.0, 2.0, 3.0, 5.0, 7.0, 10.0)
 """Stuck windows W (s) of the study: the paper's was "longer than necessary" (docs/world.md)."""
-ANYWHERE_RADIUS = 10.0
-"""m: `stuck_nominal_radius` for the reading "a stall anywhere" (inf).
+ANYWHERE_RADIUS = 1.0
+"""m: `stuck_nominal_radius` for the reading "a stall anywhere" (inf), as docs/world.md runs it.
 
 The config takes finite numbers only (and the manifest is strict JSON), so
-inf is run as 10 m: farther than the tip can be from any nominal target (the
-MICO's joint offsets and the tool add up to 1.12 m, the bolts lie within
-0.36 m of its base, the perceived bolts within 0.10 m of the bolts: 1.58 m at
-most; a test checks it), so the radius never decides.
+inf is run as 1 m, beyond any distance between the tip and a target in this
+world: while theta_t < 90 degrees the tip never gets farther from the true
+bolt than the farther of the home and the robot's target (beyond that both
+inputs point back toward the bolt), i.e. 0.28 m (bolts 8-18 cm apart, the
+perceived ones within 10 cm), so it is never more than 0.57 m from any target
+(a test checks the bound from the scene).
 """
 NOMINAL_RADII: tuple[float, ...] = (0.01, 0.04, math.inf)
 """`stuck_nominal_radius` values (m): the success radius, half the bolt spacing, anywhere."""
@@ -379,10 +381,10 @@ class SensitivityResult:
                   "are in sensitivity.json)")
 
     def markdown(self) -> str:
-        """The verdict table (a changed verdict marked *), the success rates, the variants."""
+        """The verdict table (a changed verdict marked *), the study, success rates, variants."""
         names = [v.variant.name for v in self.variants]
         head = ["finding", BASELINE, *names, "survives"]
-        lines = [self._head(), "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
         for fid in self.finding_ids:
             base = self.baseline.verdicts[fid]
             cells = [fid, base]
@@ -392,7 +394,8 @@ class SensitivityResult:
             k, n = self.survives(fid)
             cells.append(f"{k}/{n}")
             lines.append("| " + " | ".join(cells) + " |")
-        lines += ["", self._success_note() + ":", "", _markdown_table(self.success_table()),
+        lines += ["", self._head() + ".", "", self._success_note() + ":", "",
+                  _markdown_table(self.success_table()),
                   "", "Variants (and the outcome rule each ran under):", ""]
         lines.append(f"- `{BASELINE}`: {self.baseline.variant.change}; {self.baseline.rule}")
         for v in self.variants:
