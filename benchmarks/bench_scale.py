@@ -99,7 +99,7 @@ def memory(sets_list: list[int]) -> None:
 
 
 def reproduce(jobs: int) -> None:
-    from sbc_cli.check.reproduce import reproduce as run
+    from sbc_cli.pipelines.reproduce import reproduce as run
 
     with tempfile.TemporaryDirectory(prefix="sbc-rep-") as tmp:
         t = time.perf_counter()

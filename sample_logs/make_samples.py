@@ -16,10 +16,10 @@ import tempfile
 from pathlib import Path
 
 from sbc_cli.config import Config, config_from_dict
-from sbc_cli.experiment.bags import rounded, write_trial_bag
-from sbc_cli.experiment.synthetic import ParticipantModel, plan_experiment, run_trial
+from sbc_cli.logs.bag_writer import rounded, write_trial_bag
 from sbc_cli.sim.design import Condition
 from sbc_cli.sim.sweep import simulate
+from sbc_cli.teleop.participant import ParticipantModel, plan_experiment, run_trial
 
 HERE = Path(__file__).resolve().parent
 EXPERIMENT = HERE / "experiment"
@@ -74,7 +74,7 @@ def write_experiment(folder: Path = EXPERIMENT, participants: int = PARTICIPANTS
         path = folder / bag_name(participant, order, condition, policy)
         written.append(write_trial_bag(path, rounded(st.record), metadata={
             "synthetic": {"generator": "sample_logs/make_samples.py",
-                          "model": "sbc_cli.experiment.synthetic.ParticipantModel",
+                          "model": "sbc_cli.teleop.participant.ParticipantModel",
                           "seed": str(seed), "note": "SYNTHETIC participant, not a recording"}}))
         rows.extend([participant, condition, policy, trial, s, a]
                     for s, a in sorted(st.answers.items()))

@@ -269,8 +269,8 @@ def test_a_table_beside_bags_is_stale_once_a_bag_file_changes(written, tmp_path)
     later = time.time() + 10
     part = next(bag.glob("*.mcap"))
     os.utime(part, (later, later))  # a file of the bag rewritten in place after the table
-    from sbc_cli.runs.discover import discover
-    from sbc_cli.runs.tables import read_table, table_is_current
+    from sbc_cli.files.discover import discover
+    from sbc_cli.files.tables import read_table, table_is_current
 
     (source,) = discover([lab]).sources
     why = table_is_current(read_table(lab / "metrics.csv"), lab / "metrics.csv", source)

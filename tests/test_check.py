@@ -478,9 +478,9 @@ def test_reproduce_end_to_end(tmp_path: Path, tiny_config: Path):
     again = runner.invoke(main, args)
     assert again.exit_code == 2 and "--force" in again.output
     # the metrics split over processes give exactly the serial table
-    from sbc_cli.check.reproduce import parallel_metrics
     from sbc_cli.config import load_config
     from sbc_cli.metrics.compute import compute_metrics
+    from sbc_cli.pipelines.reproduce import parallel_metrics
 
     cfg = load_config(tiny_config)
     split, skipped = parallel_metrics(out / "logs", cfg, jobs=2)
@@ -500,7 +500,7 @@ def test_reproduce_options_are_checked(tmp_path: Path):
 
 @pytest.mark.slow
 def test_sensitivity_small_study(tmp_path: Path):
-    from sbc_cli.check.sensitivity import Variant, default_variants, sensitivity
+    from sbc_cli.pipelines.sensitivity import Variant, default_variants, sensitivity
 
     config = Config()
     names = [v.name for v in default_variants(config)]
@@ -538,7 +538,7 @@ def test_docs_list_every_finding_and_parameter():
                 "trial.stuck_progress", "trial.time_limit", "trial.rate_hz",
                 "estimate.reading", "scene.home_q", "scene.tool_length", "scene.bolt_center"):
         assert f"`{key}`" in calibration, key
-    from sbc_cli.check.sensitivity import default_variants
+    from sbc_cli.pipelines.sensitivity import default_variants
 
     for v in default_variants(Config()):
         assert f"| {v.name} " in calibration or f" {v.name} |" in calibration, v.name

@@ -15,7 +15,7 @@ import pytest
 from click.testing import CliRunner
 
 from sbc_cli.cli import main
-from sbc_cli.runs.manifest import read_manifest, sha256_file, verify_run
+from sbc_cli.files.manifest import read_manifest, sha256_file, verify_run
 
 PLAN = ["--sets", "3", "--intent-levels", "0,5", "--autonomy-levels", "5"]
 _TIMING = ("elapsed_s", "merged_from")

@@ -23,7 +23,7 @@ from scipy.stats import binomtest, mannwhitneyu
 from sbc_cli.cli import main
 from sbc_cli.errors import ConfigError, SbcError
 from sbc_cli.logs.writer import SessionLogWriter, vec
-from sbc_cli.runs.gather import gather
+from sbc_cli.metrics.gather import gather
 from sbc_cli.stats.compare import (
     SUCCESS_COLUMNS,
     TEST_COLUMNS,

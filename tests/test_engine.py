@@ -259,8 +259,8 @@ def test_bulk_float_text_is_repr():
 def test_metrics_in_the_simulating_process_equal_sbc_metrics(tmp_path):
     import pandas as pd
 
-    from sbc_cli.check.reproduce import sweep_metrics
     from sbc_cli.metrics.compute import compute_metrics
+    from sbc_cli.pipelines.reproduce import sweep_metrics
     from sbc_cli.sim.sweep import simulate
 
     cfg = config_from_dict({"estimate": {"calibration_sets": 2}})

@@ -19,10 +19,10 @@ from sbc_cli.check.experiment import (
 )
 from sbc_cli.cli import main
 from sbc_cli.config import Config
-from sbc_cli.experiment.analysis import condition_labels, experiment_analysis
 from sbc_cli.logs.writer import SessionLogWriter
 from sbc_cli.metrics.compute import compute_metrics
 from sbc_cli.report import experiment_figures as xfigs
+from sbc_cli.stats.experiment import condition_labels, experiment_analysis
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT / "sample_logs" / "experiment"
@@ -176,7 +176,7 @@ def test_check_gives_the_experiment_findings_on_the_sample(tmp_path):
 
 @pytest.fixture(scope="module")
 def plan():
-    from sbc_cli.experiment.synthetic import plan_experiment
+    from sbc_cli.teleop.participant import plan_experiment
 
     return plan_experiment(Config(), 1, 0)
 
@@ -186,7 +186,7 @@ QUIET = {"heading_sd_deg": 0.0, "speed_sd": 0.0, "standstill_rate": 0.0, "confli
 
 
 def _human(cfg, seed=0, **model):
-    from sbc_cli.experiment.synthetic import ParticipantModel, SyntheticHuman
+    from sbc_cli.teleop.participant import ParticipantModel, SyntheticHuman
 
     return SyntheticHuman(np.random.default_rng(seed), ParticipantModel(**model), cfg.human.speed,
                   cfg.dt, cfg.model.D)
@@ -216,8 +216,8 @@ def test_plans_are_the_protocols_draws_laid_on_the_plane(plan):
 
 def test_synthetic_approaches_end_by_the_engines_rule(plan, monkeypatch):
     """Whatever the engine's outcome rule says ends the synthetic approach, nothing else."""
-    from sbc_cli.experiment.synthetic import ParticipantModel, run_trial
     from sbc_cli.sim.engine import Engine, Outcome
+    from sbc_cli.teleop.participant import ParticipantModel, run_trial
 
     def ends_at_step_3(self, t, idx, tip, true, d, nid, x):
         end = np.full(len(idx), self.i == 3)
@@ -233,9 +233,9 @@ def test_synthetic_approaches_end_by_the_engines_rule(plan, monkeypatch):
 
 def test_synthetic_outcome_is_the_engines_for_the_same_inputs(plan):
     """Replaying an approach's human inputs through a bare engine gives the same ending."""
-    from sbc_cli.experiment.synthetic import run_approach
     from sbc_cli.model.policies import resolve_policy
     from sbc_cli.sim.engine import ApproachSpec, Engine, PointKinematics
+    from sbc_cli.teleop.participant import run_approach
 
     cfg = Config().for_experiment()
     p, est = plan.plans["HL"][0], plan.estimates["HL"]
@@ -254,7 +254,7 @@ def test_synthetic_outcome_is_the_engines_for_the_same_inputs(plan):
 def test_experimenters_window_ends_a_stall_at_the_nominal_target_sooner(plan):
     """Stalled at the perceived bolt: stuck after 1 s by the experimenter's rules, 2 s by the
     sweep's (docs/world.md, the outcome rule)."""
-    from sbc_cli.experiment.synthetic import run_approach
+    from sbc_cli.teleop.participant import run_approach
 
     p, est = plan.plans["LH"][0], plan.estimates["LH"]
     ends = {}
@@ -269,7 +269,7 @@ def test_experimenters_window_ends_a_stall_at_the_nominal_target_sooner(plan):
 
 
 def test_sample_trials_use_the_experimenters_rules(plan):
-    from sbc_cli.experiment.synthetic import ParticipantModel, run_trial
+    from sbc_cli.teleop.participant import ParticipantModel, run_trial
 
     cfg = Config()
     k = next(i for i, t in enumerate(plan.trials) if t[1:3] == ("LH", "positive"))
@@ -282,8 +282,8 @@ def test_sample_trials_use_the_experimenters_rules(plan):
 
 
 def test_synthetic_trials_are_deterministic(tmp_path, plan):
-    from sbc_cli.experiment.bags import rounded, write_trial_bag
-    from sbc_cli.experiment.synthetic import ParticipantModel, run_trial
+    from sbc_cli.logs.bag_writer import rounded, write_trial_bag
+    from sbc_cli.teleop.participant import ParticipantModel, run_trial
 
     def bag(name, seed):
         st = run_trial(Config(), plan, ParticipantModel(), seed, 1)

@@ -26,10 +26,10 @@ from sbc_cli.check.experiment import evaluate_experiment_findings
 from sbc_cli.check.findings import FindingResult
 from sbc_cli.check.levels import LevelsRun, levels_config, levels_rows
 from sbc_cli.config import Config
-from sbc_cli.experiment.analysis import experiment_analysis
 from sbc_cli.logs.writer import SessionLogWriter
 from sbc_cli.metrics.compute import compute_metrics
 from sbc_cli.stats.compare import compare
+from sbc_cli.stats.experiment import experiment_analysis
 from sbc_cli.stats.groups import kruskal_wallis
 
 CFG = Config()

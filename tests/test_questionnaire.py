@@ -9,7 +9,7 @@ import pytest
 
 from sbc_cli.config import ExperimentConfig, config_from_dict
 from sbc_cli.errors import ConfigError
-from sbc_cli.experiment.questionnaire import (
+from sbc_cli.files.questionnaire import (
     find_questionnaires,
     join_scores,
     load_questionnaires,

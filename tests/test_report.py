@@ -33,7 +33,9 @@ from click.testing import CliRunner
 from sbc_cli.cli import main
 from sbc_cli.config import Config, config_from_dict, tomllib
 from sbc_cli.errors import OutputExistsError
+from sbc_cli.files.manifest import log_entry
 from sbc_cli.logs.writer import SessionLogWriter
+from sbc_cli.metrics.gather import gather
 from sbc_cli.model.policies import POLICY_COLORS
 from sbc_cli.report import figures as figs
 from sbc_cli.report.render import (
@@ -43,8 +45,6 @@ from sbc_cli.report.render import (
     config_toml,
     render_report,
 )
-from sbc_cli.runs.gather import gather
-from sbc_cli.runs.manifest import log_entry
 
 ROOT = Path(__file__).resolve().parents[1]
 POLICIES = ("positive", "negative", "bell")
@@ -488,8 +488,8 @@ def test_wheel_ships_the_templates(tmp_path: Path):
 
 
 def test_folder_tables_skip_other_outputs_and_cover_is_by_path_suffix(tmp_path):
-    from sbc_cli.runs.discover import Source, folder_tables
-    from sbc_cli.runs.tables import table_is_current
+    from sbc_cli.files.discover import Source, folder_tables
+    from sbc_cli.files.tables import table_is_current
 
     for name in ("compare.csv", "findings.json", "reproduce.json", "a.csv", "metrics.csv"):
         (tmp_path / name).write_text("x\n")

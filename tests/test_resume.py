@@ -20,7 +20,7 @@ import pytest
 from click.testing import CliRunner
 
 from sbc_cli.cli import main
-from sbc_cli.runs.manifest import read_manifest, sha256_file, verify_run
+from sbc_cli.files.manifest import read_manifest, sha256_file, verify_run
 
 SBC = str(Path(sys.executable).parent / "sbc")
 # bell, with a pause per call: every batch takes seconds on any machine, so a
@@ -221,9 +221,9 @@ def test_a_raising_policy_is_named_and_leaves_no_run(tmp_path):
 
 
 def test_reproduce_metrics_after_resume_read_back_the_kept_logs(tmp_path):
-    from sbc_cli.check.reproduce import sweep_metrics
     from sbc_cli.config import Config
     from sbc_cli.metrics.compute import compute_metrics
+    from sbc_cli.pipelines.reproduce import sweep_metrics
     from sbc_cli.sim.design import Condition
     from sbc_cli.sim.sweep import simulate
 

@@ -21,7 +21,9 @@ import pytest
 from click.testing import CliRunner
 
 from sbc_cli.check.findings import FINDINGS, VERDICTS
-from sbc_cli.check.sensitivity import (
+from sbc_cli.cli import main
+from sbc_cli.config import Config, config_from_dict
+from sbc_cli.pipelines.sensitivity import (
     ANYWHERE_RADIUS,
     DEFAULT_AUTONOMY_LEVELS,
     DEFAULT_INTENT_LEVELS,
@@ -33,8 +35,6 @@ from sbc_cli.check.sensitivity import (
     sensitivity,
     success_rows,
 )
-from sbc_cli.cli import main
-from sbc_cli.config import Config, config_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 

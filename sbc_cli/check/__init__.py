@@ -1,4 +1,4 @@
-"""Does the sweep reproduce the paper? Findings as data, `check`, `reproduce`, `sensitivity`.
+"""Does the sweep reproduce the paper? The findings as data and `check`.
 
 `findings` holds the paper's qualitative simulation findings and their
 verdict rules, `experiment` its experiment findings; `construction` derives
@@ -6,10 +6,9 @@ from the run's config and calibration what the model makes certain (the
 "by construction" label) or impossible (the untestable cases); `levels` is
 the small simulation at the experiment's own levels the experiment
 comparison needs; `evaluate` gathers a run and evaluates them all
-(`check`); `reproduce` runs simulate -> metrics -> compare -> check ->
-report into one run folder; `sensitivity` reruns a reduced sweep with each
-key parameter moved and tabulates which findings survive. Nothing here
-changes the simulator or the model.
+(`check`). The pipelines that end with a check (`reproduce`,
+`sensitivity`) are `sbc_cli.pipelines`. Nothing here changes the simulator
+or the model.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """`check()`: evaluate the paper's findings on a run folder or metrics tables.
 
-`check` gathers the per-approach table with `sbc_cli.runs.gather` (a run
+`check` gathers the per-approach table with `sbc_cli.metrics.gather` (a run
 folder's current metrics table, else its verified logs; or tables and logs
 named directly) and the config (the one given, else the run's manifest,
 else the defaults), runs
@@ -41,11 +41,11 @@ from sbc_cli.check.findings import (
 from sbc_cli.check.levels import levels_rows, levels_simulation
 from sbc_cli.config import Config
 from sbc_cli.errors import EXIT_FAILURE, EXIT_OK, EXIT_PARTIAL, SbcError
-from sbc_cli.experiment.analysis import ExperimentData, experiment_analysis
-from sbc_cli.experiment.questionnaire import find_questionnaires, is_questionnaire
-from sbc_cli.runs.gather import gather
+from sbc_cli.files.questionnaire import find_questionnaires, is_questionnaire
+from sbc_cli.metrics.gather import gather
 from sbc_cli.sim.illustration import Illustration, run_illustration
 from sbc_cli.stats.compare import DEFAULT_MEASURES, CompareResult, compare
+from sbc_cli.stats.experiment import ExperimentData, experiment_analysis
 
 __all__ = ["JSON_SCHEMA", "CheckError", "CheckResult", "check", "placed_rows"]
 

@@ -5,7 +5,7 @@ Experiments" (and of the Discussion where it speaks of the experiments):
 an id, the statement, a rule generated from the parameters it uses (the
 experiment thresholds `stats.exp_thresholds`, the condition table of
 `[experiment]`, and the module constants below), and an evaluation over the
-`ExperimentData` of `sbc_cli.experiment.analysis`. Results are the
+`ExperimentData` of `sbc_cli.stats.experiment`. Results are the
 simulation findings' `FindingResult`s, so `sbc check`, its JSON and the
 report list both kinds alike.
 
@@ -46,7 +46,7 @@ from sbc_cli.check.findings import (
 )
 from sbc_cli.check.levels import LEVELS_SEED, LEVELS_SETS, LevelsRun, levels_rows, rate
 from sbc_cli.config import Config
-from sbc_cli.experiment.analysis import SCORE_MEASURES, ExperimentData
+from sbc_cli.stats.experiment import SCORE_MEASURES, ExperimentData
 from sbc_cli.stats.groups import kruskal_wallis
 
 __all__ = [

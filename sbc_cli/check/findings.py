@@ -38,7 +38,7 @@ from scipy.stats import mannwhitneyu, spearmanr
 
 from sbc_cli.check.construction import STALL_ALPHA, Derivation, World, within, world_for
 from sbc_cli.config import Config
-from sbc_cli.runs.tables import as_bool
+from sbc_cli.files.tables import as_bool
 from sbc_cli.sim.illustration import Illustration, IllustrationRun
 from sbc_cli.stats.compare import CompareResult
 

@@ -71,7 +71,7 @@ def levels_rows(table: pd.DataFrame, config: Config) -> dict[str, pd.DataFrame]:
     `autonomy_offset_m`); only conditions whose rows hold the positive policy
     are given, so an empty dict means no simulation at the experiment's levels.
     """
-    from sbc_cli.experiment.analysis import condition_labels
+    from sbc_cli.stats.experiment import condition_labels
 
     if table.empty or not {"policy", "success"} <= set(table.columns):
         return {}
@@ -117,7 +117,7 @@ def levels_simulation(config: Config, sets: int = LEVELS_SETS, seed: int = LEVEL
 
 def rate(rows: pd.DataFrame, policy: str) -> float:
     """The policy's success rate in the rows, NaN without any."""
-    from sbc_cli.runs.tables import as_bool
+    from sbc_cli.files.tables import as_bool
 
     sel = rows[rows["policy"].astype(str) == policy]
     if sel.empty:

@@ -24,8 +24,8 @@ from sbc_cli.cli.common import (
     warn_skipped,
 )
 from sbc_cli.config import load_config
-from sbc_cli.runs.atomic import check_outputs, refuse_inputs, write_text
-from sbc_cli.runs.formats import output_format
+from sbc_cli.files.atomic import check_outputs, refuse_inputs, write_text
+from sbc_cli.files.formats import output_format
 
 __all__ = ["check_command"]
 

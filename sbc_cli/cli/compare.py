@@ -29,13 +29,12 @@ from sbc_cli.cli.common import (
 )
 from sbc_cli.config import Config, load_config
 from sbc_cli.errors import EXIT_FAILURE, EXIT_OK, EXIT_PARTIAL, ConfigError
-from sbc_cli.experiment.analysis import SCORE_MEASURES, experiment_analysis, sort_by_condition
-from sbc_cli.experiment.questionnaire import find_questionnaires, is_questionnaire
+from sbc_cli.files.atomic import check_outputs, refuse_inputs, write_text
+from sbc_cli.files.formats import output_format
+from sbc_cli.files.questionnaire import find_questionnaires, is_questionnaire
 from sbc_cli.logs.mapping import load_mapping
+from sbc_cli.metrics.gather import gather
 from sbc_cli.model.policies import REFERENCE_POLICY
-from sbc_cli.runs.atomic import check_outputs, refuse_inputs, write_text
-from sbc_cli.runs.formats import output_format
-from sbc_cli.runs.gather import gather
 from sbc_cli.stats.compare import (
     CI_LEVEL,
     CI_METHOD,
@@ -44,6 +43,7 @@ from sbc_cli.stats.compare import (
     CompareResult,
     compare,
 )
+from sbc_cli.stats.experiment import SCORE_MEASURES, experiment_analysis, sort_by_condition
 
 __all__ = ["compare_command", "parse_columns", "parse_thresholds", "text_output",
            "json_output"]

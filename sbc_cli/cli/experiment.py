@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import click
@@ -50,7 +51,7 @@ def experiment_command(participant: str, out: Path, seed: int, questionnaire: st
             --device scripted --questionnaire none --no-live --no-realtime
     """
     from sbc_cli.teleop.protocol import run_experiment
-    from sbc_cli.teleop.questionnaire import TerminalQuestioner, WindowQuestioner
+    from sbc_cli.teleop.questionnaire import WindowQuestioner
     from sbc_cli.teleop.session import SessionInterruptedError
 
     config = with_device(load_config(config_path), device)
@@ -73,3 +74,14 @@ def experiment_command(participant: str, out: Path, seed: int, questionnaire: st
     state = "complete" if res.complete else "incomplete"
     click.echo(f"session {participant}: {len(res.done)} trial(s) recorded, {state}; "
                f"{res.out}")
+
+
+class TerminalQuestioner:
+    """click prompts on the terminal, one statement at a time, re-asked until valid."""
+
+    def ask(self, statements: Sequence[str], low: int, high: int, title: str) -> list[int]:
+        from sbc_cli.teleop.questionnaire import scale_help
+
+        click.echo(f"\n{title}\nHow much do you agree? ({scale_help(low, high)})")
+        return [int(click.prompt(f"  {k}. {text}", type=click.IntRange(low, high)))
+                for k, text in enumerate(statements, start=1)]

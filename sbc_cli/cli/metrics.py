@@ -31,11 +31,11 @@ from sbc_cli.errors import (
     EXIT_PARTIAL,
     SbcError,
 )
+from sbc_cli.files.atomic import check_outputs
+from sbc_cli.files.formats import TABLE_FORMATS, output_format
+from sbc_cli.files.tables import StepTableWriter, write_table
 from sbc_cli.logs.mapping import load_mapping
 from sbc_cli.metrics.compute import STEP_COLUMNS, MetricsResult, compute_metrics
-from sbc_cli.runs.atomic import check_outputs
-from sbc_cli.runs.formats import TABLE_FORMATS, output_format
-from sbc_cli.runs.tables import StepTableWriter, write_table
 
 __all__ = ["metrics_command"]
 

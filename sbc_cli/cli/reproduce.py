@@ -1,6 +1,6 @@
 """`sbc reproduce`: simulate, metrics, compare, check and report into one run folder.
 
-The command parses the options, calls `sbc_cli.check.reproduce.reproduce`
+The command parses the options, calls `sbc_cli.pipelines.reproduce.reproduce`
 and prints the verdict counts and the files. Exit codes: 0 ok, 1 failure,
 2 usage error (including an existing run folder without --force), 3 when
 some logs could not be read back.
@@ -70,7 +70,7 @@ def reproduce_command(out: Path, sets: int | None, quick: bool, jobs: int | None
       sbc reproduce --out runs/full --jobs 2
       sbc reproduce --resume --out runs/full
     """
-    from sbc_cli.check.reproduce import reproduce
+    from sbc_cli.pipelines.reproduce import reproduce
     from sbc_cli.sim.design import Condition
 
     config = load_config(config_path)

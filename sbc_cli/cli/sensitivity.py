@@ -1,7 +1,7 @@
 """`sbc sensitivity`: rerun the sweep per moved parameter or rule; which findings survive.
 
 This module owns the command's options and output only: it parses them,
-calls `sbc_cli.check.sensitivity.sensitivity` and prints the study's text
+calls `sbc_cli.pipelines.sensitivity.sensitivity` and prints the study's text
 (also written to OUT/sensitivity.{txt,md,csv,json}).
 Exit codes: 0 ok, 1 failure (the baseline run failed), 2 usage error
 (including an existing study without --force), 3 when some variants failed.
@@ -69,7 +69,7 @@ def sensitivity_command(out: Path, sets: int | None, quick: bool, jobs: int | No
       sbc sensitivity --out runs/sensitivity
       sbc sensitivity --out runs/sens-quick --quick
     """
-    from sbc_cli.check.sensitivity import sensitivity
+    from sbc_cli.pipelines.sensitivity import sensitivity
 
     config = load_config(config_path)
     il = parse_levels(intent_levels, len(config.trial.intent_levels_s), "intent")

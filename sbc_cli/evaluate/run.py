@@ -27,8 +27,8 @@ from sbc_cli.config import Config
 from sbc_cli.errors import ConfigError, OutputExistsError
 from sbc_cli.evaluate.claims import CLAIMS, ClaimResult, ask_claims
 from sbc_cli.evaluate.scorecard import Scorecard, score
+from sbc_cli.files.atomic import write_text
 from sbc_cli.model.policies import BUILTIN_POLICIES, canonical_policy_name
-from sbc_cli.runs.atomic import write_text
 
 __all__ = ["QUICK_SETS", "DEFAULT_SETS", "OUTPUT_FILES", "EvaluateResult", "evaluate"]
 
@@ -113,7 +113,7 @@ def evaluate(policies: Sequence[str], out: str | Path, config: Config | None = N
     Returns:
         An EvaluateResult; `gate_failed` says whether the gate failed.
     """
-    from sbc_cli.check.reproduce import sweep_metrics
+    from sbc_cli.pipelines.reproduce import sweep_metrics
     from sbc_cli.sim.sweep import simulate
 
     config = config if config is not None else Config()

@@ -30,52 +30,16 @@ from contextlib import ExitStack, contextmanager, suppress
 from pathlib import Path, PurePath
 from typing import Any
 
-from sbc_cli.logs.container import MCAP_MAGIC, Limits
+from sbc_cli.files.discover import recording_kind
+from sbc_cli.files.formats import BAG_INFO_KEY, BAG_METADATA
+from sbc_cli.logs.container import Limits
 from sbc_cli.logs.foreign import McapRecording, Recording
 from sbc_cli.logs.reader import LogReadError, open_mcap
 
-__all__ = ["BAG_METADATA", "RosbagsRecording", "is_bag_folder", "open_recording",
-           "recording_kind"]
+__all__ = ["RosbagsRecording", "open_recording"]
 
-BAG_METADATA = "metadata.yaml"
-"""The file that makes a folder a ROS 2 bag."""
-ROS1_MAGIC = b"#ROSBAG V2.0\n"
-SQLITE_MAGIC = b"SQLite format 3\x00"
-_KEY = "rosbag2_bagfile_information"
 _MAX_METADATA_YAML = 1 << 24
 """A metadata.yaml lists topics and files: megabytes at the most."""
-
-
-def is_bag_folder(folder: Path) -> bool:
-    """True when the folder holds a rosbag2 `metadata.yaml` (any folder that claims to be one).
-
-    Only the key is looked for, without parsing, so that a damaged
-    metadata.yaml still makes the folder a bag, to be refused with its reason.
-    """
-    meta = folder / BAG_METADATA
-    try:
-        with open(meta, "rb") as f:
-            return _KEY.encode() in f.read(1 << 16)
-    except OSError:
-        return False
-
-
-def recording_kind(path: Path) -> str | None:
-    """'bag' (a ROS 2 bag folder), 'mcap', 'db3', 'ros1' or None, from the content first."""
-    if path.is_dir():
-        return "bag" if is_bag_folder(path) else None
-    try:
-        with open(path, "rb") as f:
-            head = f.read(16)
-    except OSError:
-        head = b""
-    if head.startswith(MCAP_MAGIC):
-        return "mcap"
-    if head.startswith(SQLITE_MAGIC):
-        return "db3"
-    if head.startswith(ROS1_MAGIC):
-        return "ros1"
-    return {".mcap": "mcap", ".db3": "db3", ".bag": "ros1"}.get(path.suffix.lower())
 
 
 @contextmanager
@@ -128,9 +92,9 @@ def _bag_metadata(folder: Path) -> dict[str, Any]:
     except YAMLError as e:
         first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         raise LogReadError(folder, f"its {where} is not valid YAML ({first})") from None
-    info = data.get(_KEY) if isinstance(data, dict) else None
+    info = data.get(BAG_INFO_KEY) if isinstance(data, dict) else None
     if not isinstance(info, dict):
-        raise LogReadError(folder, f"its {where} has no '{_KEY}' table")
+        raise LogReadError(folder, f"its {where} has no '{BAG_INFO_KEY}' table")
     return info
 
 

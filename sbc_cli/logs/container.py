@@ -65,9 +65,10 @@ from mcap.records import (
     SummaryOffset,
 )
 
+from sbc_cli.files.formats import MCAP_MAGIC
+
 __all__ = ["ContainerError", "ContainerInfo", "Limits", "MCAP_MAGIC", "scan"]
 
-MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 (_HEADER, _FOOTER, _SCHEMA, _CHANNEL, _MESSAGE, _CHUNK, _MESSAGE_INDEX, _CHUNK_INDEX,
  _ATTACHMENT, _ATTACHMENT_INDEX, _STATISTICS, _METADATA, _METADATA_INDEX, _SUMMARY_OFFSET,

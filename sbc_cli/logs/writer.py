@@ -2,7 +2,7 @@
 
 `SessionLogWriter` writes one trial (one policy, one condition, one set,
 six approaches) through sbc's one atomic writer
-(`sbc_cli.runs.atomic.AtomicFile`): a temporary file beside the destination,
+(`sbc_cli.files.atomic.AtomicFile`): a temporary file beside the destination,
 renamed into place only when the file is complete, so an interrupted sweep never
 leaves a half-written log under a final name. This module knows the format
 constants (`sbc_cli.logs.schema`) and mcap's writer, nothing about the
@@ -27,6 +27,7 @@ from mcap.records import Chunk, ChunkIndex, MessageIndex
 from mcap.writer import CompressionType, IndexType, Writer
 
 from sbc_cli import __version__
+from sbc_cli.files.atomic import AtomicFile
 from sbc_cli.logs.foxglove import ARM_TOPIC, SCENE_TOPIC, TF_TOPIC, FoxgloveScene, McapChannels
 from sbc_cli.logs.schema import (
     APPROACH_SCHEMA,
@@ -38,7 +39,6 @@ from sbc_cli.logs.schema import (
     STEP_TOPIC,
     schema_bytes,
 )
-from sbc_cli.runs.atomic import AtomicFile
 
 __all__ = ["SessionLogWriter", "session_metadata", "vec"]
 

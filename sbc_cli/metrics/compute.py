@@ -1,7 +1,7 @@
 """Per-approach metrics of any number of logs: success, time, helpfulness, friendliness.
 
 `compute_metrics` expands files and folders to MCAP logs with
-`sbc_cli.runs.discover.find_logs` (sorted, so the output order is
+`sbc_cli.files.discover.find_logs` (sorted, so the output order is
 deterministic; run folders verified against their manifest), reads one
 file at a time (sbc's own format, or a foreign MCAP through a `Mapping`),
 segments it into approaches, and reduces each approach to one row of the
@@ -26,7 +26,7 @@ import pandas as pd
 
 from sbc_cli.config import Config, InputsConfig
 from sbc_cli.errors import ConfigError, LogError
-from sbc_cli.logs.bags import recording_kind
+from sbc_cli.files.discover import choose_config, discover, recording_kind
 from sbc_cli.logs.container import Limits
 from sbc_cli.logs.mapping import Mapping, load_mapping, read_mapped
 from sbc_cli.logs.plausibility import plausibility_warnings
@@ -42,7 +42,6 @@ from sbc_cli.logs.schema import SESSION_METADATA
 from sbc_cli.logs.sessions import SessionTables, apply_labels
 from sbc_cli.logs.validate import meta_float, meta_int, step_array_problem
 from sbc_cli.metrics.measures import cosine, step_measures
-from sbc_cli.runs.discover import choose_config, discover
 
 __all__ = [
     "APPROACH_COLUMNS",

@@ -1,7 +1,7 @@
 """The compute step of the report: everything the figures and tables are drawn from.
 
 `compute_report` turns the gathered inputs (`Gathered` of
-`sbc_cli.runs.gather.gather`) into a `ReportData`: the simulation
+`sbc_cli.metrics.gather.gather`) into a `ReportData`: the simulation
 rows placed on the condition grid and their comparisons at the simulation
 thresholds, the provenance the captions state (sets, seed, config digests),
 the model inputs of Figs. 1-4 (calibrated sigmas when a manifest has them),
@@ -25,14 +25,14 @@ import pandas as pd
 
 from sbc_cli.config import Config
 from sbc_cli.errors import SbcError
-from sbc_cli.experiment.analysis import ExperimentData, experiment_analysis
-from sbc_cli.experiment.questionnaire import find_questionnaires
+from sbc_cli.files.questionnaire import find_questionnaires
 from sbc_cli.model.policies import POLICY_LABELS
 from sbc_cli.report import figures as figs
+from sbc_cli.stats.experiment import ExperimentData, experiment_analysis
 
 if TYPE_CHECKING:
+    from sbc_cli.metrics.gather import Gathered
     from sbc_cli.model.intent import FusionDemo
-    from sbc_cli.runs.gather import Gathered
     from sbc_cli.sim.illustration import Illustration
     from sbc_cli.stats.compare import CompareResult
 

@@ -1,7 +1,7 @@
 """`render_report`: one self-contained HTML report of a run (docs/report.md).
 
 A pipeline of four steps, one module each: gather the inputs
-(`sbc_cli.runs.gather`: a run folder's verified logs or its current metrics
+(`sbc_cli.metrics.gather`: a run folder's verified logs or its current metrics
 table, tables and logs named directly), compute what the report shows
 (`sbc_cli.report.data`: comparisons, provenance, the model figures' own
 runs, the experiment part), draw the figures and build the sections
@@ -34,14 +34,14 @@ import jinja2
 
 from sbc_cli import __version__
 from sbc_cli.config import Config
-from sbc_cli.experiment.analysis import ExperimentData
-from sbc_cli.experiment.questionnaire import is_questionnaire
+from sbc_cli.files.atomic import check_outputs, refuse_inputs, write_text
+from sbc_cli.files.formats import output_format
+from sbc_cli.files.questionnaire import is_questionnaire
+from sbc_cli.metrics.gather import gather
 from sbc_cli.report.content import ReportError, ReportFigure, ReportSection, ReportTable
 from sbc_cli.report.data import ReportData, compute_report, condition_label, policy_label
 from sbc_cli.report.sections import build_sections
-from sbc_cli.runs.atomic import check_outputs, refuse_inputs, write_text
-from sbc_cli.runs.formats import output_format
-from sbc_cli.runs.gather import gather
+from sbc_cli.stats.experiment import ExperimentData
 
 __all__ = [
     "ReportError",
@@ -153,7 +153,7 @@ def render_report(inputs: list[Path], out: Path, config: Config | None = None,
                   sections: Sequence[ReportSection] = ()) -> ReportResult:
     """Render the HTML report of runs, logs, metrics tables and experiment sessions.
 
-    A pipeline: gather the inputs (`sbc_cli.runs.gather`), compute what is shown
+    A pipeline: gather the inputs (`sbc_cli.metrics.gather`), compute what is shown
     (`sbc_cli.report.data.compute_report`), draw the figures and build the
     sections (`sbc_cli.report.sections.build_sections`), render the template.
 

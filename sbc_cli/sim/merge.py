@@ -23,9 +23,9 @@ from pathlib import Path
 from typing import Any
 
 from sbc_cli.errors import ConfigError, OutputExistsError
-from sbc_cli.runs.atomic import temp_path
-from sbc_cli.runs.formats import MANIFEST_NAME
-from sbc_cli.runs.manifest import (
+from sbc_cli.files.atomic import temp_path
+from sbc_cli.files.formats import MANIFEST_NAME
+from sbc_cli.files.manifest import (
     MANIFEST_FORMAT,
     Manifest,
     ManifestError,

@@ -34,10 +34,9 @@ import numpy as np
 from sbc_cli import __version__
 from sbc_cli.config import Config
 from sbc_cli.errors import ConfigError, OutputError, OutputExistsError, RunInterruptedError
-from sbc_cli.model.policies import canonical_policy_name
-from sbc_cli.runs.atomic import clean_temp_files
-from sbc_cli.runs.formats import MANIFEST_NAME
-from sbc_cli.runs.manifest import (
+from sbc_cli.files.atomic import clean_temp_files
+from sbc_cli.files.formats import MANIFEST_NAME
+from sbc_cli.files.manifest import (
     MANIFEST_FORMAT,
     ManifestError,
     read_manifest,
@@ -45,6 +44,7 @@ from sbc_cli.runs.manifest import (
     verify_run,
     write_manifest,
 )
+from sbc_cli.model.policies import canonical_policy_name
 from sbc_cli.sim.approach import IntentSource
 from sbc_cli.sim.calibration import Calibration, calibrate
 from sbc_cli.sim.design import Condition, all_conditions

@@ -6,7 +6,7 @@ and every non-reference policy, runs a two-sided `scipy.stats.mannwhitneyu`
 of that policy's approaches against the reference policy's, with medians,
 the rank-biserial effect size and the paper's significance marker; it also
 gives each policy's success rate with a binomial confidence interval.
-Inputs are gathered by `sbc_cli.runs.gather` (tables, logs, run folders).
+Inputs are gathered by `sbc_cli.metrics.gather` (tables, logs, run folders).
 docs/compare.md is the long form, including the JSON schema of
 `CompareResult.to_json`. This module owns the statistics; it must not
 print, read or write files or import click.
@@ -26,8 +26,8 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.stats import binomtest, mannwhitneyu
 
 from sbc_cli.errors import ConfigError
+from sbc_cli.files.tables import TableError, as_bool
 from sbc_cli.model.policies import POLICY_LABELS, REFERENCE_POLICY
-from sbc_cli.runs.tables import TableError, as_bool
 
 __all__ = [
     "CI_LEVEL",

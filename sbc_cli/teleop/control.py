@@ -8,7 +8,7 @@ robot input of SS3 capped by the human input's magnitude (the paper's
 experiment: "the smaller value of the human input or the distance to the
 nominal target"), the policy, the blend and the outcome rules are the
 engine's. The synthetic participant of the sample experiment
-(`sbc_cli.experiment.synthetic`) steps the same `SharedControl` with its
+(`sbc_cli.teleop.participant`) steps the same `SharedControl` with its
 modelled input on ideal kinematics. It holds no device, window or file.
 """
 

@@ -13,7 +13,7 @@ come from the sweep's calibration run at the conditions' levels
 approaches end by the sweep's outcome rule with the experimenter's
 overrides (`Config.for_experiment()`: `[experiment] stuck_window` and
 `time_limit` in place of `[trial]`'s), in `sbc experiment` and `sbc teleop`
-alike. The synthetic participant (`sbc_cli.experiment.synthetic`) runs the
+alike. The synthetic participant (`sbc_cli.teleop.participant`) runs the
 same plan, draws and rules.
 
 The session folder holds `manifest.json` (the plan and what is done, with
@@ -38,12 +38,13 @@ import numpy as np
 from sbc_cli import __version__
 from sbc_cli.config import Config
 from sbc_cli.errors import ConfigError, OutputExistsError, SbcError
+from sbc_cli.files.atomic import write_text
+from sbc_cli.files.questionnaire import QUESTIONNAIRE_NAME, read_answer_rows, write_answer_rows
 from sbc_cli.model.policies import Estimates, resolve_policy
-from sbc_cli.runs.atomic import write_text
 from sbc_cli.sim.approach import ApproachPlan
 from sbc_cli.sim.calibration import experiment_estimates
 from sbc_cli.sim.design import STREAM_EXPERIMENT, STREAM_ORDER, draw_set, stream
-from sbc_cli.teleop.questionnaire import QUESTIONNAIRE_FILE, Questioner, read_rows, write_rows
+from sbc_cli.teleop.questionnaire import Questioner
 from sbc_cli.teleop.session import LiveSession, TrialSpec
 
 __all__ = [
@@ -202,7 +203,7 @@ def _ask(questioner: Questioner | None, config: Config, participant: str, cell: 
     rows.extend({"participant": participant, "condition": cell["condition"],
                  "policy": cell["policy"], "trial": cell["trial"], "statement": k,
                  "agreement": a} for k, a in enumerate(answers, start=1))
-    write_rows(qpath, rows)
+    write_answer_rows(qpath, rows)
     return True
 
 
@@ -230,7 +231,7 @@ def run_experiment(out: str | Path, participant: str, config: Config,
     out_dir = Path(out)
     mpath = out_dir / "manifest.json"
     manifest = _open_manifest(mpath, participant, seed, config, force)
-    qpath = out_dir / QUESTIONNAIRE_FILE
+    qpath = out_dir / QUESTIONNAIRE_NAME
     result = ExperimentResult(out=out_dir, manifest=mpath, participant=participant)
     with session_factory() as session:
         bolts = session.bolts
@@ -252,9 +253,9 @@ def run_experiment(out: str | Path, participant: str, config: Config,
             }
             out_dir.mkdir(parents=True, exist_ok=True)
             rows: list[dict[str, Any]] = []
-            write_rows(qpath, rows)
+            write_answer_rows(qpath, rows)
         else:
-            rows = list(read_rows(qpath))
+            rows = list(read_answer_rows(qpath))
             result.resumed_from = len(manifest["done"])
         write_text(mpath, json.dumps(manifest, indent=1))
         result.done = manifest["done"]

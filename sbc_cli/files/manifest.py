@@ -23,8 +23,8 @@ from pathlib import Path, PurePosixPath
 from typing import Any
 
 from sbc_cli.errors import LogError
-from sbc_cli.runs.atomic import write_json
-from sbc_cli.runs.formats import LOG_SUFFIX, MANIFEST_NAME
+from sbc_cli.files.atomic import write_json
+from sbc_cli.files.formats import LOG_SUFFIX, MANIFEST_NAME
 
 __all__ = [
     "MANIFEST_FORMAT",

@@ -1,4 +1,4 @@
-"""`sbc_cli.runs`: finding inputs, verifying a run folder, table currency, outputs.
+"""`sbc_cli.files`: finding inputs, verifying a run folder, table currency, outputs.
 
 Run folders are built by code (`make_run` of test_report: synthetic logs and
 a manifest with every log's SHA-256); each test damages one thing and checks
@@ -18,12 +18,12 @@ from test_report import make_run, small_config
 
 from sbc_cli.cli import main
 from sbc_cli.errors import ConfigError, NoInputError, OutputError, OutputExistsError
+from sbc_cli.files.atomic import AtomicFile, check_outputs, clean_temp_files, temp_path, write_text
+from sbc_cli.files.discover import discover
+from sbc_cli.files.formats import output_format
+from sbc_cli.files.manifest import ManifestError, read_manifest, verify_run
 from sbc_cli.metrics.compute import compute_metrics
-from sbc_cli.runs.atomic import AtomicFile, check_outputs, clean_temp_files, temp_path, write_text
-from sbc_cli.runs.discover import discover
-from sbc_cli.runs.formats import output_format
-from sbc_cli.runs.gather import gather
-from sbc_cli.runs.manifest import ManifestError, read_manifest, verify_run
+from sbc_cli.metrics.gather import gather
 
 
 @pytest.fixture(scope="module")

@@ -30,8 +30,8 @@ from mcap.writer import Writer as McapWriter
 from mcap_ros2.writer import Writer
 from numpy.typing import NDArray
 
+from sbc_cli.files.atomic import AtomicFile
 from sbc_cli.logs.ros2 import MSGDEFS
-from sbc_cli.runs.atomic import AtomicFile
 
 __all__ = ["TOPICS", "DEVICE_ROTATION", "TrialRecord", "rounded", "write_trial_bag"]
 

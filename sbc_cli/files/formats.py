@@ -13,6 +13,11 @@ from pathlib import Path
 from sbc_cli.errors import ConfigError
 
 __all__ = [
+    "BAG_INFO_KEY",
+    "BAG_METADATA",
+    "MCAP_MAGIC",
+    "ROS1_MAGIC",
+    "SQLITE_MAGIC",
     "EXTENSIONS",
     "LOG_FORMATS",
     "LOG_SUFFIX",
@@ -22,6 +27,17 @@ __all__ = [
     "input_kind",
     "output_format",
 ]
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+"""The first (and last) bytes of every MCAP file."""
+ROS1_MAGIC = b"#ROSBAG V2.0\n"
+"""The first bytes of a ROS 1 bag."""
+SQLITE_MAGIC = b"SQLite format 3\x00"
+"""The first bytes of an SQLite3 database (a rosbag2 `.db3`)."""
+BAG_METADATA = "metadata.yaml"
+"""The file that makes a folder a ROS 2 bag."""
+BAG_INFO_KEY = "rosbag2_bagfile_information"
+"""The top-level key of a rosbag2 metadata.yaml."""
 
 EXTENSIONS: dict[str, str] = {
     ".mcap": "mcap",
@@ -41,7 +57,7 @@ EXTENSIONS: dict[str, str] = {
 LOG_SUFFIX = ".mcap"
 LOG_FORMATS: tuple[str, ...] = ("mcap", "db3", "rosbag1")
 """The formats read as logs: MCAP, ROS 2 SQLite3 bags (.db3) and ROS 1 bags (.bag); a ROS 2
-bag folder (with metadata.yaml) is a log too, found by `sbc_cli.runs.discover`."""
+bag folder (with metadata.yaml) is a log too, found by `sbc_cli.files.discover`."""
 MANIFEST_NAME = "manifest.json"
 TABLE_FORMATS: tuple[str, ...] = ("csv", "parquet", "json")
 """The formats a per-approach or per-step table is read from and written to."""

@@ -20,9 +20,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from sbc_cli.runs.atomic import AtomicFile
-from sbc_cli.runs.discover import Source
-from sbc_cli.runs.formats import EXTENSIONS, TABLE_FORMATS
+from sbc_cli.files.atomic import AtomicFile
+from sbc_cli.files.discover import Source
+from sbc_cli.files.formats import EXTENSIONS, TABLE_FORMATS
 
 __all__ = [
     "MAX_TABLE_BYTES",

@@ -38,7 +38,7 @@ import pandas as pd
 from sbc_cli import __version__
 from sbc_cli.config import STUCK_RULES, WRONG_BOLTS, Config, TrialConfig, config_from_dict
 from sbc_cli.errors import ConfigError, OutputExistsError, SbcError
-from sbc_cli.runs.atomic import write_text
+from sbc_cli.files.atomic import write_text
 
 __all__ = ["DEFAULT_SETS", "QUICK_SETS", "DEFAULT_INTENT_LEVELS", "DEFAULT_AUTONOMY_LEVELS",
            "DEFAULT_KEEP_STEPS", "STUCK_WINDOWS", "NOMINAL_RADII", "ANYWHERE_RADIUS",
@@ -467,7 +467,7 @@ def _run_variant(args: tuple[str, str, str, int, int, list[tuple[int, int]], str
     variant_json, config_json, folder, sets, seed, conds, keep_steps = args
     t0 = time.perf_counter()
     from sbc_cli.check.evaluate import check
-    from sbc_cli.check.reproduce import sweep_metrics
+    from sbc_cli.pipelines.reproduce import sweep_metrics
     from sbc_cli.sim.design import Condition
     from sbc_cli.sim.sweep import simulate
 

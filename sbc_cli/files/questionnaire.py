@@ -20,6 +20,7 @@ reads only the CSV files it is given and must not read logs or draw.
 from __future__ import annotations
 
 import csv
+import io
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -30,6 +31,7 @@ import pandas as pd
 
 from sbc_cli.config import ExperimentConfig
 from sbc_cli.errors import LogError
+from sbc_cli.files.atomic import write_text
 
 __all__ = [
     "ANSWER_COLUMNS",
@@ -44,6 +46,8 @@ __all__ = [
     "load_questionnaires",
     "read_questionnaire",
     "score_answers",
+    "read_answer_rows",
+    "write_answer_rows",
 ]
 
 QUESTIONNAIRE_NAME = "questionnaire.csv"
@@ -321,3 +325,41 @@ def join_scores(trials: pd.DataFrame, scores: pd.DataFrame) -> tuple[pd.DataFram
         warnings.append(f"{len(orphans)} questionnaire(s) match no recorded trial (e.g. "
                         f"{'; '.join(names)}); they still count in the questionnaire figure")
     return out, warnings
+
+
+def read_answer_rows(path: Path) -> list[dict[str, str]]:
+    """The raw rows of an existing questionnaire CSV (none when there is no file).
+
+    The reading rules of `read_questionnaire`: UTF-8 with or without a byte
+    order mark, header names stripped, the `ANSWER_COLUMNS` required (extra
+    columns kept as read); values are not checked here.
+
+    Raises:
+        QuestionnaireError: the file is not a questionnaire CSV.
+    """
+    if not path.exists():
+        return []
+    try:
+        with open(path, encoding="utf-8-sig", newline="") as fh:
+            reader = csv.DictReader(fh)
+            header = [h.strip() for h in (reader.fieldnames or [])]
+            missing = [c for c in ANSWER_COLUMNS if c not in header]
+            if missing:
+                raise QuestionnaireError(f"{path}: not a questionnaire CSV: no column(s) "
+                                         f"{', '.join(missing)}")
+            reader.fieldnames = header
+            return list(reader)
+    except UnicodeDecodeError:
+        raise QuestionnaireError(f"{path}: not UTF-8 text") from None
+    except (OSError, csv.Error) as e:
+        raise QuestionnaireError(f"{path}: cannot read the CSV ({e})") from None
+
+
+def write_answer_rows(path: Path, rows: Sequence[dict[str, Any]]) -> None:
+    """Write every answer row atomically, `ANSWER_COLUMNS` header first (UTF-8)."""
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=ANSWER_COLUMNS, lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: row[k] for k in ANSWER_COLUMNS})
+    write_text(path, buf.getvalue())

@@ -1,7 +1,7 @@
 """What the inputs of a command are, and which log files they hold.
 
 An input is a run folder (it holds `manifest.json`: its logs are verified
-against the manifest, see `sbc_cli.runs.manifest`), a ROS 2 bag folder (it
+against the manifest, see `sbc_cli.files.manifest`), a ROS 2 bag folder (it
 holds a rosbag2 `metadata.yaml`: one log, however many files it is split
 into), any other folder (its logs, recursively, and perhaps a per-approach
 table at its top; run folders and bag folders inside it are taken as
@@ -24,16 +24,20 @@ from pathlib import Path
 
 from sbc_cli.config import Config, config_from_dict
 from sbc_cli.errors import ConfigError, NoInputError
-from sbc_cli.logs.bags import is_bag_folder, recording_kind
-from sbc_cli.runs.formats import (
+from sbc_cli.files.formats import (
+    BAG_INFO_KEY,
+    BAG_METADATA,
     EXTENSIONS,
     LOG_FORMATS,
     MANIFEST_NAME,
+    MCAP_MAGIC,
+    ROS1_MAGIC,
+    SQLITE_MAGIC,
     TABLE_FORMATS,
     format_of,
     input_kind,
 )
-from sbc_cli.runs.manifest import (
+from sbc_cli.files.manifest import (
     MANIFEST_FORMAT,
     Manifest,
     ManifestError,
@@ -48,6 +52,39 @@ __all__ = ["InputSet", "Source", "choose_config", "discover", "find_logs", "fold
 NOT_TABLES = frozenset({"manifest", "compare", "findings", "reproduce", "sensitivity",
                         "questionnaire", "sessions"})
 """Stems of files other commands write into a run folder; never per-approach tables."""
+
+
+
+def is_bag_folder(folder: Path) -> bool:
+    """True when the folder holds a rosbag2 `metadata.yaml` (any folder that claims to be one).
+
+    Only the key is looked for, without parsing, so that a damaged
+    metadata.yaml still makes the folder a bag, to be refused with its reason.
+    """
+    meta = folder / BAG_METADATA
+    try:
+        with open(meta, "rb") as f:
+            return BAG_INFO_KEY.encode() in f.read(1 << 16)
+    except OSError:
+        return False
+
+
+def recording_kind(path: Path) -> str | None:
+    """'bag' (a ROS 2 bag folder), 'mcap', 'db3', 'ros1' or None, from the content first."""
+    if path.is_dir():
+        return "bag" if is_bag_folder(path) else None
+    try:
+        with open(path, "rb") as f:
+            head = f.read(16)
+    except OSError:
+        head = b""
+    if head.startswith(MCAP_MAGIC):
+        return "mcap"
+    if head.startswith(SQLITE_MAGIC):
+        return "db3"
+    if head.startswith(ROS1_MAGIC):
+        return "ros1"
+    return {".mcap": "mcap", ".db3": "db3", ".bag": "ros1"}.get(path.suffix.lower())
 
 
 @dataclass

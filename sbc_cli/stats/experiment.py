@@ -25,7 +25,7 @@ import numpy as np
 import pandas as pd
 
 from sbc_cli.config import Config, ExperimentConfig
-from sbc_cli.experiment.questionnaire import (
+from sbc_cli.files.questionnaire import (
     KEY_COLUMNS,
     SCORE_COLUMNS,
     Questionnaires,

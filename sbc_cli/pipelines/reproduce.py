@@ -30,9 +30,9 @@ from sbc_cli import __version__
 from sbc_cli.check.evaluate import CheckResult, check
 from sbc_cli.config import Config
 from sbc_cli.errors import ConfigError, OutputExistsError
+from sbc_cli.files.atomic import write_text
+from sbc_cli.files.discover import find_logs
 from sbc_cli.metrics.compute import APPROACH_COLUMNS, compute_metrics
-from sbc_cli.runs.atomic import write_text
-from sbc_cli.runs.discover import find_logs
 from sbc_cli.sim.design import Condition
 from sbc_cli.sim.sweep import SweepResult, simulate
 from sbc_cli.stats.compare import CompareResult, compare
