@@ -14,15 +14,8 @@ or the model.
 from __future__ import annotations
 
 from sbc_cli.check.evaluate import CheckError, CheckResult, check
-from sbc_cli.check.findings import (
-    FINDINGS,
-    NOT_REPRODUCED,
-    VERDICTS,
-    Finding,
-    FindingResult,
-    evaluate_findings,
-    finding_ids,
-)
+from sbc_cli.check.findings import FINDINGS, evaluate_findings, finding_ids
+from sbc_cli.check.rules import NOT_REPRODUCED, VERDICTS, Finding, FindingResult
 
 __all__ = [
     "FINDINGS",

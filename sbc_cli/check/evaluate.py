@@ -30,15 +30,9 @@ import pandas as pd
 from sbc_cli import __version__
 from sbc_cli.check.construction import world_for
 from sbc_cli.check.experiment import evaluate_experiment_findings
-from sbc_cli.check.findings import (
-    FINDINGS,
-    NOT_REPRODUCED,
-    VERDICTS,
-    Finding,
-    FindingResult,
-    evaluate_findings,
-)
+from sbc_cli.check.findings import FINDINGS, evaluate_findings
 from sbc_cli.check.levels import levels_rows, levels_simulation
+from sbc_cli.check.rules import NOT_REPRODUCED, VERDICTS, Finding, FindingResult
 from sbc_cli.config import Config
 from sbc_cli.errors import EXIT_FAILURE, EXIT_OK, EXIT_PARTIAL, SbcError
 from sbc_cli.files.questionnaire import find_questionnaires, is_questionnaire

@@ -36,15 +36,9 @@ import numpy as np
 import pandas as pd
 from scipy.special import comb
 
-from sbc_cli.check.findings import (
-    PAPER_POLICIES,
-    SLIGHT,
-    VERDICTS,
-    FindingResult,
-    verdict_all,
-    verdict_most,
-)
 from sbc_cli.check.levels import LEVELS_SEED, LEVELS_SETS, LevelsRun, levels_rows, rate
+from sbc_cli.check.rules import VERDICTS, FindingResult, verdict_all, verdict_most
+from sbc_cli.check.tolerances import PAPER_POLICIES, SLIGHT
 from sbc_cli.config import Config
 from sbc_cli.stats.experiment import SCORE_MEASURES, ExperimentData
 from sbc_cli.stats.groups import kruskal_wallis

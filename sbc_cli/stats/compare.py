@@ -23,11 +23,12 @@ from typing import Any
 import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike, NDArray
-from scipy.stats import binomtest, mannwhitneyu
+from scipy.stats import binomtest
 
 from sbc_cli.errors import ConfigError
 from sbc_cli.files.tables import TableError, as_bool
 from sbc_cli.model.policies import POLICY_LABELS, REFERENCE_POLICY
+from sbc_cli.stats.ranks import mann_whitney
 
 __all__ = [
     "CI_LEVEL",
@@ -392,7 +393,6 @@ def _test(x: NDArray[np.float64], y: NDArray[np.float64]) -> dict[str, Any]:
                            "U": math.nan, "p": math.nan, "p_adjusted": math.nan,
                            "effect_size": math.nan, "marker": "none"}
     if x.size and y.size:
-        res = mannwhitneyu(x, y, alternative="two-sided")
-        U = float(res.statistic)
-        row.update(U=U, p=float(res.pvalue), effect_size=rank_biserial(U, x.size, y.size))
+        res = mann_whitney(x, y)
+        row.update(U=res.U, p=res.p, effect_size=rank_biserial(res.U, x.size, y.size))
     return row

@@ -1,0 +1,186 @@
+"""The Policy Illustration findings: checks of the 2D run of Fig. 15.
+
+Each takes the `SimData` of `sbc_cli.check.sim_view` (whose `illus` is the
+`Illustration` of `sbc_cli.sim.illustration.run_illustration`; a finding
+that needs it is n/a without one) and returns an `Outcome`: how the
+positive policy ends, the negative and bell-shaped times, alpha, H and F at
+the start, at the marked points 110 mm and 50 mm from the target, and in
+the final stall window. This module evaluates; it must not run the
+illustration, read files or print.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sbc_cli.check.rules import Outcome, Parts, count, listing, verdict_all
+from sbc_cli.check.sim_view import SimData
+from sbc_cli.check.tolerances import (
+    AROUND,
+    EPS,
+    GAP_TOLERANCE,
+    HALF_CONTROL,
+    ILLUS_MID,
+    ILLUS_NEAR,
+    NEAR_ONE,
+    PAPER_F_GAP,
+    PAPER_POLICIES,
+    PAPER_START_F,
+    PAPER_TIMES,
+    TIME_TOLERANCE,
+)
+from sbc_cli.sim.illustration import IllustrationRun
+
+__all__ = ["illus_110mm", "illus_50mm", "illus_friendliness_gap", "illus_positive_stuck",
+           "illus_start", "illus_stuck_trail", "illus_times"]
+
+
+
+def illus_positive_stuck(data: SimData) -> Outcome:
+    illus = data.illus
+    assert illus is not None
+    run = illus.runs.get("positive")
+    if run is None:
+        return data.na("the positive policy in the illustration")
+    end = np.asarray(run.steps["tip"])[-1]
+    to_nominal = float(np.linalg.norm(end - illus.nominal))
+    to_true = float(np.linalg.norm(end - illus.target))
+    holds = [run.outcome == "stuck", to_nominal < to_true]
+    ev = (f"positive: {run.outcome} after {run.duration:.2f} s, ending {1000 * to_nominal:.1f} "
+          f"mm from the nominal and {1000 * to_true:.1f} mm from the true target")
+    return Outcome(verdict_all(holds), ev, "",
+                    {"outcome": run.outcome, "to_nominal_m": to_nominal, "to_true_m": to_true})
+
+
+def illus_times(data: SimData) -> Outcome:
+    illus = data.illus
+    assert illus is not None
+    neg, bell = illus.runs.get("negative"), illus.runs.get("bell")
+    if neg is None or bell is None:
+        return data.na("the negative and bell-shaped policies in the illustration")
+    tn, tb = neg.completion_time, bell.completion_time
+    holds = [neg.outcome == "success", bell.outcome == "success",
+             math.isfinite(tn) and math.isfinite(tb) and tn < tb,
+             *(math.isfinite(t) and abs(t - PAPER_TIMES[p]) <= TIME_TOLERANCE * PAPER_TIMES[p]
+               for p, t in (("negative", tn), ("bell", tb)))]
+    ev = (f"negative {neg.outcome} in {neg.duration:.2f} s, bell {bell.outcome} in "
+          f"{bell.duration:.2f} s (paper: {PAPER_TIMES['negative']:g} s and "
+          f"{PAPER_TIMES['bell']:g} s); {count(holds)} checks hold")
+    start_d = float(np.linalg.norm(illus.nominal))
+    ev += (f"; the robot's target is {1000 * start_d:.1f} mm from the start, negative alpha "
+           f"{float(neg.steps['alpha'][0]):.3f} there")
+    return Outcome(verdict_all(holds), ev, "", {"negative_s": tn, "bell_s": tb})
+
+
+def illus_start(data: SimData) -> Outcome:
+    illus = data.illus
+    assert illus is not None
+    runs = illus.runs
+    if not all(p in runs for p in PAPER_POLICIES):
+        return data.na("all three policies in the illustration")
+    a_pos, a_bell = float(runs["positive"].steps["alpha"][0]), float(runs["bell"].steps["alpha"][0])
+    h_neg, f_neg = float(runs["negative"].H[0]), float(runs["negative"].F[0])
+    holds = [a_pos == 0.0, a_bell == 0.0, h_neg >= NEAR_ONE, abs(f_neg - PAPER_START_F) <= AROUND]
+    ev = (f"at the start: alpha positive {a_pos:.3f}, bell {a_bell:.3f}; negative "
+          f"H {h_neg:.3f} (paper: near 1), F {f_neg:.3f} (paper: about {PAPER_START_F:g})")
+    ev += (f"; negative alpha {float(runs['negative'].steps['alpha'][0]):.3f}, the robot's "
+           f"target {1000 * float(np.linalg.norm(illus.nominal)):.1f} mm from the start")
+    return Outcome(verdict_all(holds), ev, "",
+                    {"alpha_positive": a_pos, "alpha_bell": a_bell, "H_negative": h_neg,
+                     "F_negative": f_neg})
+
+
+def illus_friendliness_gap(data: SimData) -> Outcome:
+    illus = data.illus
+    assert illus is not None
+    neg, bell = illus.runs.get("negative"), illus.runs.get("bell")
+    if neg is None or bell is None:
+        return data.na("the negative and bell-shaped policies in the illustration")
+    gap = float(np.mean(bell.F)) - float(np.mean(neg.F))
+    holds = [abs(gap - PAPER_F_GAP) <= GAP_TOLERANCE]
+    ev = (f"mean friendliness bell {float(np.mean(bell.F)):.3f}, negative "
+          f"{float(np.mean(neg.F)):.3f}: difference {gap:+.3f} (paper: {PAPER_F_GAP:g}, within "
+          f"{GAP_TOLERANCE:g})")
+    return Outcome(verdict_all(holds), ev, "", {"gap": gap})
+
+
+def _nearest_step(run: IllustrationRun, target: np.ndarray, distance: float) -> tuple[int, float]:
+    """The first step whose tip is nearest `distance` from the (true) target, and its distance."""
+    b = np.linalg.norm(np.asarray(run.steps["tip"]) - target, axis=1)
+    k = int(np.argmin(np.abs(b - distance)))
+    return k, float(b[k])
+
+
+def illus_110mm(data: SimData) -> Outcome:
+    illus = data.illus
+    assert illus is not None
+    if not all(p in illus.runs for p in PAPER_POLICIES):
+        return data.na("all three policies in the illustration")
+    parts, where = Parts(), []
+    for p in PAPER_POLICIES:
+        run = illus.runs[p]
+        k, b = _nearest_step(run, illus.target, ILLUS_MID)
+        where.append(f"{p} step {k} at {1000 * b:.1f} mm")
+        series = {"alpha": np.asarray(run.steps["alpha"], dtype=float), "H": run.H, "F": run.F}
+        # positive and bell: more control to the robot, more help, less friendly;
+        # negative: less help, friendlier
+        want = {"alpha": 1, "H": 1, "F": -1} if p != "negative" else {"H": -1, "F": 1}
+        for name, sign in want.items():
+            v0, v1 = float(series[name][0]), float(series[name][k])
+            parts.case(f"{p} {name} {v0:.3f} -> {v1:.3f} ({'rises' if sign > 0 else 'falls'})",
+                       sign * (v1 - v0) > 0)
+    ev = (f"from the start to the step nearest {1000 * ILLUS_MID:g} mm from the target "
+          f"({', '.join(where)}): {count(parts.holds)} trends as the paper says; "
+          + "; ".join(n for n, _ in parts.evidence))
+    return parts.outcome(ev)
+
+
+def illus_50mm(data: SimData) -> Outcome:
+    illus = data.illus
+    assert illus is not None
+    if not all(p in illus.runs for p in PAPER_POLICIES):
+        return data.na("all three policies in the illustration")
+    alpha, where = {}, []
+    for p in PAPER_POLICIES:
+        k, b = _nearest_step(illus.runs[p], illus.target, ILLUS_NEAR)
+        alpha[p] = float(np.asarray(illus.runs[p].steps["alpha"], dtype=float)[k])
+        where.append(f"{p} {alpha[p]:.3f} (step {k}, {1000 * b:.1f} mm)")
+    parts = Parts()
+    for p in ("negative", "bell"):
+        parts.case(f"{p} below {HALF_CONTROL:g}", alpha[p] < HALF_CONTROL)
+    parts.case(f"positive above {HALF_CONTROL:g}", alpha["positive"] > HALF_CONTROL)
+    for p in ("negative", "bell"):
+        parts.case(f"positive above {p}", alpha["positive"] > alpha[p])
+    ev = (f"alpha at the step nearest {1000 * ILLUS_NEAR:g} mm from the target: "
+          f"{', '.join(where)}; {count(parts.holds)} checks hold")
+    if parts.failing():
+        ev += f"; not: {listing(parts.failing())}"
+    return parts.outcome(ev, "", alpha)
+
+
+def illus_stuck_trail(data: SimData) -> Outcome:
+    illus = data.illus
+    assert illus is not None
+    run = illus.runs.get("positive")
+    if run is None:
+        return data.na("the positive policy in the illustration")
+    if run.outcome != "stuck":
+        return Outcome("no", f"positive: {run.outcome} after {run.duration:.2f} s",
+                        "The positive policy's illustration run did not end stuck: there is no "
+                        "stall window.", {"outcome": run.outcome})
+    n = len(run.F)
+    t = np.asarray(run.steps["t"], dtype=float) if "t" in run.steps else np.arange(n) * data.dt
+    # the final stall window: the last W seconds, from the step the stall began
+    window = t >= run.duration - data.stuck_window - EPS
+    F = np.asarray(run.F, dtype=float)[window]
+    trail = [bool(f <= -1.0 + EPS) for f in F]
+    if not trail:
+        return data.na(f"steps in the positive run's last {data.stuck_window:g} s")
+    ev = (f"positive stuck after {run.duration:.2f} s; F = -1 at {count(trail)} steps of its "
+          f"final stall window (the last W = {data.stuck_window:g} s; F there from "
+          f"{float(F.min()):.3f} to {float(F.max()):.3f})")
+    return Outcome(verdict_all(trail), ev, "", {"steps": len(trail), "at_minus_one": sum(trail)})
+
+

@@ -1,0 +1,218 @@
+"""Generic predicates: a finding that compares policies per condition, written as data.
+
+Most of the paper's statements compare one policy's measure with other
+policies' in each condition of a filter: "the negative policy had the
+highest helpfulness", "the bell-shaped policy's friendliness was
+statistically different from others". Such a finding is a `PerCondition`:
+which conditions (`where`), one or more `Versus` comparisons evaluated in
+each (the subject policy, the others, the measure, the relation and the
+significance test, and which comparisons hold by construction or are left
+out), and how the cases become an outcome (`Summary`, the simulation
+findings' evidence form, or `Holds`, the experiment findings'). The
+predicates read a `View` (`sbc_cli.check.rules`) through `value`, `pair_p`
+and `label`, so they serve simulations and experiments alike. Findings whose
+logic is unusual stay hand-written functions; this module knows no finding
+and must not read files or print.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from sbc_cli.check.rules import (
+    Outcome,
+    Parts,
+    View,
+    case_outcome,
+    count,
+    listing,
+    verdict_all,
+)
+
+__all__ = ["Case", "Holds", "PerCondition", "Summary", "Tally", "Versus", "above",
+           "at_least", "at_most", "below"]
+
+
+def above(mine: float, theirs: float) -> bool:
+    return mine > theirs
+
+
+def below(mine: float, theirs: float) -> bool:
+    return mine < theirs
+
+
+def at_least(mine: float, theirs: float) -> bool:
+    return mine >= theirs
+
+
+def at_most(mine: float, theirs: float) -> bool:
+    return mine <= theirs
+
+
+@dataclass(frozen=True)
+class Case:
+    """One comparison in one condition: the subject's value against another policy's (or,
+    compared with all others at once, against their extreme), with the test's p."""
+
+    view: Any  # the View (Any: the checks read their own view's attributes)
+    cond: Any
+    other: str  # the other policy; "" when compared with the others' extreme
+    mine: float
+    theirs: float
+    values: dict[str, float] = field(default_factory=dict)  # the others compared, in order
+    p: float = math.nan  # NaN without a test
+
+    @property
+    def label(self) -> str:
+        return str(self.view.label(self.cond))
+
+    @property
+    def i(self) -> int:
+        """A simulated condition's intent level."""
+        return int(self.cond[0])
+
+    @property
+    def a(self) -> int:
+        """A simulated condition's autonomy level."""
+        return int(self.cond[1])
+
+
+@dataclass(frozen=True)
+class Versus:
+    """The subject policy's measure against other policies' in one condition.
+
+    `against` "each" makes one case per other policy (tested when `test` is
+    "significant" or "same", p < or >= the view's threshold); "max" or "min"
+    one case against the largest or smallest of the others' values (no test).
+    `holds(mine, theirs)` is the relation (None: the test alone decides). An
+    other policy for which `exempt` gives (name, reason) holds by
+    construction and is left out; one that `skip` names is left out silently.
+    """
+
+    subject: str
+    measure: str
+    others: tuple[str, ...]
+    name: Callable[[Case], str]
+    holds: Callable[[float, float], bool] | None = None
+    test: str | None = None
+    against: str = "each"
+    exempt: Callable[[Case], tuple[str, str] | None] | None = None
+    skip: Callable[[Case], bool] | None = None
+
+    def add(self, view: View, cond: Any, parts: Parts) -> None:
+        """This comparison's cases in `cond`, into `parts`."""
+        mine = view.value(cond, self.subject, self.measure)
+        left: dict[str, float] = {}
+        for other in self.others:
+            k = Case(view, cond, other, mine, view.value(cond, other, self.measure),
+                     p=view.pair_p(cond, self.measure, self.subject, other)
+                     if self.test else math.nan)
+            built = self.exempt(k) if self.exempt is not None else None
+            if built is not None:
+                parts.construct(*built)
+            elif self.skip is None or not self.skip(k):
+                if self.against == "each":
+                    parts.case(self.name(k), self._holds(view, k))
+                else:
+                    left[other] = k.theirs
+        if left:
+            # the builtin max/min over the others in their order (a NaN first stays)
+            extreme = max(left.values()) if self.against == "max" else min(left.values())
+            k = Case(view, cond, "", mine, extreme, left)
+            parts.case(self.name(k), self._holds(view, k))
+
+    def _holds(self, view: View, k: Case) -> bool:
+        ok = self.holds is None or self.holds(k.mine, k.theirs)
+        if self.test == "significant":
+            ok = ok and view.significant(k.p)
+        elif self.test == "same":
+            ok = ok and view.same(k.p)
+        return ok
+
+
+@dataclass(frozen=True)
+class Tally:
+    """What the report of a `PerCondition` reads: the view, the conditions, the cases."""
+
+    view: Any
+    conds: list[Any]
+    parts: Parts
+
+    @property
+    def count(self) -> str:
+        return count(self.parts.holds)
+
+    @property
+    def names(self) -> list[str]:
+        return self.parts.names
+
+
+@dataclass(frozen=True)
+class Summary:
+    """The simulation findings' outcome: `evidence(tally)`, then "; <failing> <the failing
+    cases>" when `failing` is given and some fail.
+
+    `most` makes it a majority claim; `counted` puts the case counts in the details
+    (`Parts.outcome`), else the details are only `details(tally)`; `when_none` makes
+    the finding n/a (with that text) when no evidence case is left.
+    """
+
+    evidence: Callable[[Tally], str]
+    failing: str = ""
+    most: bool = False
+    counted: bool = True
+    explain: Callable[[Tally], str] | None = None
+    details: Callable[[Tally], dict[str, Any]] | None = None
+    when_none: str = ""
+
+    def __call__(self, t: Tally) -> Outcome:
+        if self.when_none and not t.parts.evidence:
+            return t.view.na(self.when_none)
+        ev = self.evidence(t)
+        if self.failing and t.parts.failing():
+            ev += f"; {self.failing} {listing(t.parts.failing())}"
+        expl = self.explain(t) if self.explain is not None else ""
+        details = self.details(t) if self.details is not None else {}
+        if self.counted:
+            return t.parts.outcome(ev, expl, details, most=self.most)
+        return Outcome(verdict_all(t.parts.holds), ev, expl, details)
+
+
+@dataclass(frozen=True)
+class Holds:
+    """The experiment findings' outcome: "what: holds in k/n (every case)", the verdict from
+    `claim(k, n)` (default: a claim over every case)."""
+
+    what: str | Callable[[Tally], str]
+    claim: Callable[[int, int], str] | None = None
+
+    def __call__(self, t: Tally) -> Outcome:
+        holds = t.parts.holds
+        verdict = verdict_all(holds) if self.claim is None else \
+            self.claim(sum(holds), len(holds))
+        what = self.what if isinstance(self.what, str) else self.what(t)
+        return case_outcome(verdict, what, t.parts.evidence)
+
+
+@dataclass(frozen=True)
+class PerCondition:
+    """A claim over conditions: in each condition `where` selects, every `Versus` gives its
+    cases, in order; n/a (with `missing`) when no condition is selected."""
+
+    where: Callable[[Any], list[Any]]
+    versus: tuple[Versus, ...]
+    missing: str
+    report: Callable[[Tally], Outcome]
+
+    def __call__(self, view: View) -> Outcome:
+        conds = self.where(view)
+        if not conds:
+            return view.na(self.missing)
+        parts = Parts()
+        for cond in conds:
+            for v in self.versus:
+                v.add(view, cond, parts)
+        return self.report(Tally(view, conds, parts))
