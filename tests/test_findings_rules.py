@@ -23,8 +23,8 @@ from test_check import all_succeed, make_table, paper_world
 from sbc_cli.check import CheckResult, check, evaluate_findings
 from sbc_cli.check.construction import World, world_for
 from sbc_cli.check.experiment import evaluate_experiment_findings
-from sbc_cli.check.rules import FindingResult
 from sbc_cli.check.levels import LevelsRun, levels_config, levels_rows
+from sbc_cli.check.rules import FindingResult
 from sbc_cli.config import Config
 from sbc_cli.logs.writer import SessionLogWriter
 from sbc_cli.metrics.compute import compute_metrics

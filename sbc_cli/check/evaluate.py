@@ -169,16 +169,34 @@ class CheckResult:
                 "conditions": list(ed.conditions), "policies": list(ed.policies),
                 "thresholds": [float(t) for t in self.exp_thresholds]}
 
+    @property
+    def experiment_only(self) -> bool:
+        """Experiment data and no simulated approach: the header describes the experiment."""
+        return self.experiment is not None and not self.n_approaches
+
+    def _experiment_data(self, kind: str = "") -> str:
+        ed = self.experiment
+        assert ed is not None
+        return (f"{len(ed.rows)} {kind}approaches in {len(ed.trials)} trials of "
+                f"{len(ed.participants)} participant(s), {len(ed.scores)} questionnaires, "
+                f"conditions {', '.join(ed.conditions) or 'none'}")
+
+    def _experiment_significance(self) -> str:
+        t0, t1 = self.exp_thresholds
+        return f"significant: p < {t1:g}, highly: p < {t0:g}"
+
     def experiment_line(self) -> str | None:
         """One line saying what experiment data the experiment findings used."""
-        ed = self.experiment
-        if ed is None:
+        if self.experiment is None:
             return None
-        t0, t1 = self.exp_thresholds
-        return (f"experiment: {len(ed.rows)} approaches in {len(ed.trials)} trials of "
-                f"{len(ed.participants)} participant(s), {len(ed.scores)} questionnaires, "
-                f"conditions {', '.join(ed.conditions) or 'none'}; significant: p < {t1:g}, "
-                f"highly: p < {t0:g}")
+        return f"experiment: {self._experiment_data()}; {self._experiment_significance()}"
+
+    def data_text(self) -> str:
+        """The data read: the simulated approaches, or the experiment's when there are none."""
+        if self.experiment_only:
+            return f"{self._experiment_data('experiment ')}; no simulated approach"
+        return (f"{self.n_approaches} approaches in {len(self.conditions)} conditions, "
+                f"{self.sets} set(s) per condition, seed {self.seed}")
 
     def json_text(self) -> str:
         """`to_json` as indented JSON text with a final newline."""
@@ -203,14 +221,18 @@ class CheckResult:
                 f"({', '.join(parts) or 'none'})")
 
     def header_lines(self) -> list[str]:
+        """The counts, the data read, the significance levels, what holds by construction."""
+        strict = ", ".join(v for v in VERDICTS if v in NOT_REPRODUCED)
+        if self.experiment_only:
+            significance = (f"{self._experiment_significance()} (the experiment thresholds; "
+                            "two-sided Mann-Whitney U per condition)")
+        else:
+            significance = (f"significant: p < {self.thresholds[1]:g} (two-sided Mann-Whitney "
+                            f"U, correction {self.correction or 'none'})")
         return [
             f"sbc check: {len(self.findings)} findings: {self.counts_text()}",
-            f"data: {self.n_approaches} approaches in {len(self.conditions)} conditions, "
-            f"{self.sets} set(s) per condition, seed {self.seed}; config {self.config_digest} "
-            f"({self.config_source})",
-            f"significant: p < {self.thresholds[1]:g} (two-sided Mann-Whitney U, correction "
-            f"{self.correction or 'none'}); --strict fails on: "
-            + ", ".join(v for v in VERDICTS if v in NOT_REPRODUCED),
+            f"data: {self.data_text()}; config {self.config_digest} ({self.config_source})",
+            f"{significance}; --strict fails on: {strict}",
             self.construction_line(),
         ]
 
@@ -218,7 +240,7 @@ class CheckResult:
         """The human table: a summary line per finding, then each finding in full."""
         lines = self.header_lines()
         exp_line = self.experiment_line()
-        if exp_line:
+        if exp_line and not self.experiment_only:  # else the header's data line says it
             lines.append(exp_line)
         lines += [f"note: {w}" for w in self.warnings]
         lines += [f"skipped: {p}: {r}" for p, r in self.skipped]
@@ -242,6 +264,20 @@ class CheckResult:
                                                subsequent_indent=" " * (len(label) + 4)))
         return "\n".join(lines) + "\n"
 
+    def _findings_of(self) -> str:
+        if self.experiment_only:
+            return "experiment results"
+        if self.experiment is not None:
+            return "simulation results, policy illustration and experiment results"
+        return "simulation results and policy illustration"
+
+    def _data_paragraph(self) -> str:
+        if self.experiment_only:
+            return f"Data: {self.data_text()}, config {self.config_digest}."
+        return (f"Data: {self.n_approaches} approaches, {len(self.conditions)} conditions, "
+                f"{self.sets} set(s) per condition, seed {self.seed}, config "
+                f"{self.config_digest}.")
+
     def report_section(self) -> Any:
         """The findings as a `ReportSection` for `render_report(..., sections=[...])`."""
         from sbc_cli.report.render import ReportSection, ReportTable
@@ -254,8 +290,8 @@ class CheckResult:
         return ReportSection(
             id="findings", title="Findings of the paper: reproduced?",
             paragraphs=[
-                f"{len(self.findings)} qualitative findings of the paper's simulation results "
-                f"and policy illustration, each evaluated on this run by sbc check "
+                f"{len(self.findings)} qualitative findings of the paper's "
+                f"{self._findings_of()}, each evaluated on this run by sbc check "
                 f"({self.counts_text()}).",
                 "Verdicts: a claim over a set of cases is \"yes\" when it holds in every case, "
                 "\"partly\" when in at least half, \"no\" otherwise; \"most\" claims are "
@@ -270,9 +306,7 @@ class CheckResult:
                 "Such a part is shown in its own column and left out of the verdict; a "
                 "finding with nothing else left keeps its verdict, labelled \"by "
                 "construction\", and is counted apart. " + self.construction_line() + ".",
-                f"Data: {self.n_approaches} approaches, {len(self.conditions)} conditions, "
-                f"{self.sets} set(s) per condition, seed {self.seed}, config "
-                f"{self.config_digest}.",
+                self._data_paragraph(),
                 *([self.experiment_line() or ""] if self.experiment is not None else []),
             ],
             counts=counts,
@@ -358,9 +392,7 @@ def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = Non
     manifest = g.manifests[0][1] if g.manifests else {}
     if not placed.empty:
         if compare_result is None:
-            measures = tuple(m for m in DEFAULT_MEASURES if m in placed.columns)
-            compare_result = compare(placed, measures=measures or DEFAULT_MEASURES,
-                                     thresholds=config.stats.sim_thresholds)
+            compare_result = _compare(placed, config)
         warnings.extend(compare_result.warnings)
         if illustration is None and run_illus:
             illustration = run_illustration(config)
@@ -383,6 +415,13 @@ def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = Non
         experiment=exp if not exp.empty else None,
         exp_thresholds=(float(config.stats.exp_thresholds[0]),
                         float(config.stats.exp_thresholds[1])))
+
+
+def _compare(placed: pd.DataFrame, config: Config) -> CompareResult:
+    """The simulation rows' compare result at the config's simulation thresholds."""
+    measures = tuple(m for m in DEFAULT_MEASURES if m in placed.columns)
+    return compare(placed, measures=measures or DEFAULT_MEASURES,
+                   thresholds=config.stats.sim_thresholds)
 
 
 def _experiment_results(exp: ExperimentData, config: Config, placed: pd.DataFrame,
