@@ -20,7 +20,7 @@ from typing import Any
 import pandas as pd
 from scipy.stats import mannwhitneyu
 
-from sbc_cli.stats.paired import BETTER, paired_tests
+from sbc_cli.stats.paired import BETTER, SetTable, paired_tests
 
 __all__ = ["CLAIMS", "Claim", "ClaimResult", "ask_claims"]
 
@@ -33,7 +33,7 @@ class Claim:
     quote: str
     section: str
     rule: str
-    evaluate: Callable[[str, pd.DataFrame, list[str], float], tuple[list[bool], str]]
+    evaluate: Callable[[str, _Cells, list[str], float], tuple[list[bool], str]]
 
 
 @dataclass
@@ -58,22 +58,31 @@ def _verdict(holds: list[bool]) -> str:
     return "yes" if k == len(holds) else ("partly" if 2 * k >= len(holds) else "no")
 
 
-def _conditions(table: pd.DataFrame) -> list[tuple[int, int]]:
-    return sorted({(int(i), int(a)) for i, a in
-                   table[["intent_level", "autonomy_level"]].itertuples(index=False)})
+class _Cells:
+    """The run's rows grouped once by (intent, autonomy, policy), with the per-set table."""
+
+    def __init__(self, table: pd.DataFrame, measures: list[str]):
+        cols = ["success", "completion_time", "helpfulness", "friendliness"]
+        self.table = table
+        self.groups = {(int(i), int(a), str(p)): g[cols] for (i, a, p), g in
+                       table.groupby(["intent_level", "autonomy_level", "policy"], sort=True)}
+        self.conditions = sorted({(i, a) for i, a, _ in self.groups})
+        self.sets = SetTable(table, measures)
+
+    def cell(self, cond: tuple[int, int], policy: str) -> pd.DataFrame:
+        return self.groups.get((*cond, policy), _EMPTY)
 
 
-def _cell(table: pd.DataFrame, cond: tuple[int, int], policy: str) -> pd.DataFrame:
-    return table[(table["intent_level"] == cond[0]) & (table["autonomy_level"] == cond[1])
-                 & (table["policy"] == policy)]
+_EMPTY = pd.DataFrame({c: pd.Series(dtype=float) for c in
+                       ("success", "completion_time", "helpfulness", "friendliness")})
 
 
-def _most_successful(p: str, table: pd.DataFrame, others: list[str],
+def _most_successful(p: str, cells: _Cells, others: list[str],
                      alpha: float) -> tuple[list[bool], str]:
     holds, beaten = [], []
-    for c in _conditions(table):
-        rate = _cell(table, c, p)["success"].astype(bool).mean()
-        best = max(_cell(table, c, o)["success"].astype(bool).mean() for o in others)
+    for c in cells.conditions:
+        rate = cells.cell(c, p)["success"].astype(bool).mean()
+        best = max(cells.cell(c, o)["success"].astype(bool).mean() for o in others)
         holds.append(bool(rate >= best))
         if rate < best:
             beaten.append(f"i{c[0]}_a{c[1]} ({100 * rate:.1f} % < {100 * best:.1f} %)")
@@ -81,14 +90,14 @@ def _most_successful(p: str, table: pd.DataFrame, others: list[str],
                    if beaten else "never beaten")
 
 
-def _most_friendly(p: str, table: pd.DataFrame, others: list[str],
+def _most_friendly(p: str, cells: _Cells, others: list[str],
                    alpha: float) -> tuple[list[bool], str]:
     holds, fails = [], []
-    for c in _conditions(table):
-        x = _cell(table, c, p)["friendliness"].astype(float).dropna()
+    for c in cells.conditions:
+        x = cells.cell(c, p)["friendliness"].astype(float).dropna()
         ok = len(x) > 0
         for o in others:
-            y = _cell(table, c, o)["friendliness"].astype(float).dropna()
+            y = cells.cell(c, o)["friendliness"].astype(float).dropna()
             if not (len(x) and len(y)):
                 ok = False
                 continue
@@ -101,30 +110,31 @@ def _most_friendly(p: str, table: pd.DataFrame, others: list[str],
                    + (" ..." if len(fails) > 6 else "") if fails else "in every condition")
 
 
-def _pooled_time(table: pd.DataFrame, policy: str) -> float:
-    rows = table[(table["policy"] == policy) & table["success"].astype(bool)]
+def _pooled_time(cells: _Cells, policy: str) -> float:
+    t = cells.table
+    rows = t[(t["policy"] == policy) & t["success"].astype(bool)]
     v = rows["completion_time"].astype(float).dropna()
     return float(v.median()) if len(v) else math.nan
 
 
-def _efficient_overall(p: str, table: pd.DataFrame, others: list[str],
+def _efficient_overall(p: str, cells: _Cells, others: list[str],
                        alpha: float) -> tuple[list[bool], str]:
-    mine = _pooled_time(table, p)
+    mine = _pooled_time(cells, p)
     holds, parts = [], []
     for o in others:
-        theirs = _pooled_time(table, o)
+        theirs = _pooled_time(cells, o)
         if math.isfinite(mine) and math.isfinite(theirs):
             holds.append(mine < theirs)
             parts.append(f"{o} {theirs:.2f} s")
     return holds, f"median over all successes {mine:.2f} s; " + ", ".join(parts)
 
 
-def _never_worse(p: str, table: pd.DataFrame, others: list[str],
+def _never_worse(p: str, cells: _Cells, others: list[str],
                  alpha: float) -> tuple[list[bool], str]:
     holds, worse = [], []
     measures = [m for m, b in BETTER.items() if b]
     for o in others:
-        for t in paired_tests(table, o, [p], measures):
+        for t in paired_tests(cells.sets, o, [p], measures):
             bad = math.isfinite(t.p_holm) and t.p_holm < alpha and \
                 t.direction * BETTER[t.measure] < 0
             holds.append(not bad)
@@ -135,13 +145,13 @@ def _never_worse(p: str, table: pd.DataFrame, others: list[str],
                    "worse")
 
 
-def _less_helpful_more_friendly(p: str, table: pd.DataFrame, others: list[str],
+def _less_helpful_more_friendly(p: str, cells: _Cells, others: list[str],
                                 alpha: float) -> tuple[list[bool], str]:
     if "negative" not in others:
         return [], "the negative policy is not in the run"
     holds = []
-    for c in _conditions(table):
-        a, b = _cell(table, c, p), _cell(table, c, "negative")
+    for c in cells.conditions:
+        a, b = cells.cell(c, p), cells.cell(c, "negative")
         holds.append(bool(a["helpfulness"].median() < b["helpfulness"].median()
                           and a["friendliness"].median() > b["friendliness"].median()))
     return holds, f"less helpful and more friendly than negative in {sum(holds)} of " \
@@ -187,12 +197,13 @@ CLAIMS: tuple[Claim, ...] = (
 def ask_claims(table: pd.DataFrame, policies: list[str], alpha: float) -> list[ClaimResult]:
     """Every claim asked of every policy of the run."""
     out = []
+    cells = _Cells(table, [m for m, b in BETTER.items() if b])
     for claim in CLAIMS:
         for p in policies:
             others = [o for o in policies if o != p]
             if not others:
                 continue
-            holds, evidence = claim.evaluate(p, table, others, alpha)
+            holds, evidence = claim.evaluate(p, cells, others, alpha)
             out.append(ClaimResult(claim.id, p, _verdict(holds), len(holds), sum(holds),
                                    evidence))
     return out

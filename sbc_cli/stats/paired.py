@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 
 from sbc_cli.stats.compare import holm
 
-__all__ = ["BETTER", "PAIR_KEYS", "PairedTest", "per_set", "paired_tests", "tally",
+__all__ = ["BETTER", "PAIR_KEYS", "PairedTest", "SetTable", "per_set", "paired_tests", "tally",
            "wilcoxon_paired", "wilcoxon_method", "min_attainable_p"]
 
 BETTER: dict[str, int] = {"success": +1, "completion_time": -1, "friendliness": +1,
@@ -112,7 +112,20 @@ def min_attainable_p(n_pairs: int) -> float:
     return 2.0 / 2.0 ** n_pairs if n_pairs > 0 else math.nan
 
 
-def paired_tests(table: pd.DataFrame, reference: str, policies: Sequence[str],
+class SetTable:
+    """The per-set summaries of every policy of a table, per measure, computed once.
+
+    `wide[measure]` has one row per (intent_level, autonomy_level, set) and one
+    column per policy; any pair of policies is then tested from it.
+    """
+
+    def __init__(self, table: pd.DataFrame, measures: Sequence[str]):
+        self.wide = {m: per_set(table, m).pivot_table(index=list(PAIR_KEYS), columns="policy",
+                                                      values=m, aggfunc="first")
+                     for m in measures}
+
+
+def paired_tests(table: pd.DataFrame | SetTable, reference: str, policies: Sequence[str],
                  measures: Sequence[str], label: Any = None) -> list[PairedTest]:
     """Paired tests of every policy against the reference, per condition and measure.
 
@@ -120,34 +133,38 @@ def paired_tests(table: pd.DataFrame, reference: str, policies: Sequence[str],
     (the family a wins/ties/losses tally is read from).
 
     Args:
-        table: per-approach rows with PAIR_KEYS, `policy` and the measures.
+        table: per-approach rows with PAIR_KEYS, `policy` and the measures, or
+            their `SetTable` (to test many pairs without summarising again).
         label: callable (intent_level, autonomy_level) -> condition label;
             default "i{intent}_a{autonomy}".
     """
     name = label or (lambda i, a: f"i{i}_a{a}")
+    sets = table if isinstance(table, SetTable) else SetTable(table, measures)
     out: list[PairedTest] = []
     for measure in measures:
-        sets = per_set(table, measure)
-        wide = sets.pivot_table(index=list(PAIR_KEYS), columns="policy", values=measure,
-                                aggfunc="first")
+        wide = sets.wide[measure]
         for policy in policies:
-            family: list[PairedTest] = []
-            for (i, a), rows in wide.groupby(level=[0, 1], sort=True):
-                if policy not in rows or reference not in rows:
-                    continue
-                both = rows[[policy, reference]].dropna()
-                x, y = both[policy].to_numpy(float), both[reference].to_numpy(float)
-                stat, p = wilcoxon_paired(x, y)
-                diff = x - y
-                med = _median(diff)
-                sign = 0.0 if not diff.size else (np.sign(med) if med else np.sign(diff.mean()))
-                family.append(PairedTest(
-                    name(int(i), int(a)), policy, reference, measure, int(len(both)),
-                    _median(x), _median(y), med, stat, p, direction=int(sign)))
+            if policy not in wide or reference not in wide:
+                continue
+            family = [_test(name(int(i), int(a)), rows, policy, reference, measure)
+                      for (i, a), rows in wide[[policy, reference]].groupby(level=[0, 1],
+                                                                           sort=True)]
             adjusted = holm(np.array([t.p for t in family], dtype=float))
             out.extend(PairedTest(**{**t.__dict__, "p_holm": float(q)})
                        for t, q in zip(family, adjusted, strict=True))
     return out
+
+
+def _test(condition: str, rows: pd.DataFrame, policy: str, reference: str,
+          measure: str) -> PairedTest:
+    both = rows.dropna()
+    x, y = both[policy].to_numpy(float), both[reference].to_numpy(float)
+    stat, p = wilcoxon_paired(x, y)
+    diff = x - y
+    med = _median(diff)
+    sign = 0.0 if not diff.size else (np.sign(med) if med else np.sign(diff.mean()))
+    return PairedTest(condition, policy, reference, measure, int(len(both)), _median(x),
+                      _median(y), med, stat, p, direction=int(sign))
 
 
 def _median(v: NDArray[np.float64]) -> float:
