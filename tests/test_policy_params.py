@@ -115,3 +115,23 @@ def test_two_settings_of_one_policy_run_side_by_side(user_module, tmp_path):
            "--policy", f"{user_module}:sigmoid?k=2.0"]
     res = CliRunner().invoke(main, dup)
     assert res.exit_code == 2 and "listed twice" in res.output
+
+
+def test_policies_from_a_toml_table(user_module, tmp_path):
+    from sbc_cli.model.policies import policies_from_toml
+
+    f = tmp_path / "p.toml"
+    f.write_text(f'[[policy]]\nfunction = "{user_module}:sigmoid"\nk = 8\nd0 = 0.05\n\n'
+                 f'[[policy]]\nfunction = "{user_module}:sigmoid"\nflip = true\n')
+    names = policies_from_toml(f)
+    assert names == [f"{user_module}:sigmoid?d0=0.05&k=8.0", f"{user_module}:sigmoid?flip=true"]
+    assert resolve_policy(names[0]).params == {"k": 8.0, "d0": 0.05}
+    for bad in ('[[policy]]\nk = 1\n', f'[[policy]]\nfunction = "{user_module}:sigmoid?k=1"\n',
+                f'[[policy]]\nfunction = "{user_module}:sigmoid"\nkk = 1\n',
+                f'[[policy]]\nfunction = "{user_module}:sigmoid"\nk = [1, 2]\n',
+                'policy = 3\n', 'not toml = = ='):
+        f.write_text(bad)
+        with pytest.raises(PolicyError):
+            policies_from_toml(f)
+    with pytest.raises(PolicyError, match="cannot read"):
+        policies_from_toml(tmp_path / "missing.toml")

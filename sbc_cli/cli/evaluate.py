@@ -24,7 +24,11 @@ __all__ = ["evaluate_command"]
 
 
 @click.command("evaluate")
-@click.argument("policies", nargs=-1, required=True)
+@click.argument("policies", nargs=-1)
+@click.option("--policies", "policy_files", multiple=True,
+              type=click.Path(dir_okay=False, path_type=Path),
+              help="A TOML file of [[policy]] tables (function = \"module:function\" and its "
+                   "parameters as keys), evaluated beside POLICY...; repeatable.")
 @click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path), required=True,
               help="The run folder (logs/, manifest.json, metrics.csv, scorecard.json, "
                    "scorecard.html).")
@@ -55,9 +59,9 @@ __all__ = ["evaluate_command"]
 @config_option
 @force_option
 @handle_errors
-def evaluate_command(policies: tuple[str, ...], out: Path, sets: int | None, quick: bool,
-                     seed: int, jobs: int | None, reference: str, fail_if_worse: str | None,
-                     margin: str | None, keep_steps: str, resume: bool, fmt: str,
+def evaluate_command(policies: tuple[str, ...], policy_files: tuple[Path, ...], out: Path,
+                     sets: int | None, quick: bool, seed: int, jobs: int | None,
+                     reference: str, fail_if_worse: str | None, margin: str | None, keep_steps: str, resume: bool, fmt: str,
                      config_path: Path | None, force: bool) -> None:
     """Score POLICY... against the paper's three on the paper's protocol.
 
@@ -67,8 +71,8 @@ def evaluate_command(policies: tuple[str, ...], out: Path, sets: int | None, qui
     policy and uncertainty block, wins/ties/losses over the conditions
     (paired Wilcoxon tests, Holm), the paper's claims re-asked, the
     policies' alpha and illustration. A policy is a built-in name or
-    module:function, with parameters as 'module:function?k=4&d0=0.1'. See
-    docs/evaluate.md.
+    module:function, with parameters as 'module:function?k=4&d0=0.1' or in
+    a TOML file given with --policies. See docs/evaluate.md.
 
     Exit codes: 0 ok, 1 the gate failed or a failure, 2 usage error.
 
@@ -80,7 +84,12 @@ def evaluate_command(policies: tuple[str, ...], out: Path, sets: int | None, qui
           --out runs/ci
     """
     from sbc_cli.evaluate import evaluate, parse_gate, parse_margins
+    from sbc_cli.model.policies import policies_from_toml
     from sbc_cli.sim.sweep import resume_options
+
+    names = list(policies) + [n for f in policy_files for n in policies_from_toml(f)]
+    if not names:
+        raise click.UsageError("give at least one POLICY or --policies FILE")
 
     gate = parse_gate(fail_if_worse)
     margins = parse_margins(margin)
@@ -92,7 +101,7 @@ def evaluate_command(policies: tuple[str, ...], out: Path, sets: int | None, qui
         seed = seed if explicit("seed") else run["seed"]
         keep_steps = keep_steps if explicit("keep_steps") else run["keep_steps"]
     with naming_config(config_path):
-        res = evaluate(list(policies), out, config, sets=sets, quick=quick, seed=seed,
+        res = evaluate(names, out, config, sets=sets, quick=quick, seed=seed,
                        jobs=jobs if jobs is not None else (os.cpu_count() or 1),
                        reference=reference, force=force, resume=resume, gate=gate,
                        margins=margins, keep_steps=keep_steps, progress=Progress("simulate"),

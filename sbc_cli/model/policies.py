@@ -17,6 +17,7 @@ import inspect
 from collections.abc import Callable
 from dataclasses import dataclass
 from importlib.metadata import entry_points
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -39,6 +40,7 @@ __all__ = [
     "split_policy_spec",
     "policy_spec",
     "canonical_policy_name",
+    "policies_from_toml",
     "BoundPolicy",
     "evaluate_policy",
     "takes_array_estimates",
@@ -141,6 +143,45 @@ def _literal(v: object) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
     return repr(v) if isinstance(v, float) else str(v)
+
+
+def policies_from_toml(path: str | Path) -> list[str]:
+    """The policy names of a TOML file's `[[policy]]` tables (docs/policies.md).
+
+    Each table has `function` (a name as on the command line, without a
+    query) and its parameters as keys; the result is the canonical name with
+    the parameters as a query, checked like any other name.
+
+    Raises:
+        PolicyError: the file is unreadable, not TOML, or a table is malformed.
+    """
+    from sbc_cli.config import tomllib
+
+    p = Path(path)
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except OSError as e:
+        raise PolicyError(f"{p}: cannot read ({e.strerror or e})") from None
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
+        raise PolicyError(f"{p}: not a TOML file ({e})") from None
+    tables = data.get("policy")
+    if not isinstance(tables, list) or not tables or set(data) - {"policy"}:
+        raise PolicyError(f"{p}: expected one or more [[policy]] tables and nothing else")
+    names = []
+    for k, table in enumerate(tables, start=1):
+        func = table.get("function") if isinstance(table, dict) else None
+        if not isinstance(func, str) or not func or "?" in func:
+            raise PolicyError(f"{p}: [[policy]] {k} needs function = \"module:function\" "
+                              "(no query; give the parameters as keys)")
+        params = {key: v for key, v in table.items() if key != "function"}
+        bad = [key for key, v in params.items() if not isinstance(v, (bool, int, float, str))]
+        if bad:
+            raise PolicyError(f"{p}: [[policy]] {k}: {', '.join(bad)} must be a number, a "
+                              "boolean or a string")
+        name = policy_spec(func, params)
+        resolve_policy(name)
+        names.append(canonical_policy_name(name))
+    return names
 
 
 def canonical_policy_name(name: str) -> str:
