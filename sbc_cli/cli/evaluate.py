@@ -61,8 +61,9 @@ __all__ = ["evaluate_command"]
 @handle_errors
 def evaluate_command(policies: tuple[str, ...], policy_files: tuple[Path, ...], out: Path,
                      sets: int | None, quick: bool, seed: int, jobs: int | None,
-                     reference: str, fail_if_worse: str | None, margin: str | None, keep_steps: str, resume: bool, fmt: str,
-                     config_path: Path | None, force: bool) -> None:
+                     reference: str, fail_if_worse: str | None, margin: str | None,
+                     keep_steps: str, resume: bool, fmt: str, config_path: Path | None,
+                     force: bool) -> None:
     """Score POLICY... against the paper's three on the paper's protocol.
 
     Runs every condition with the given policies beside the positive,
