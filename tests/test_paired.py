@@ -63,7 +63,7 @@ def test_paired_tests_match_scipy_on_the_same_pairs():
         assert x.p == pytest.approx(ref.pvalue) and x.statistic == pytest.approx(ref.statistic)
         assert x.n_pairs == 12
         ps.append(ref.pvalue)
-    assert [x.p_holm for x in tests] == pytest.approx(list(holm(np.array(ps))))
+    assert [x.p_adjusted for x in tests] == pytest.approx(list(holm(np.array(ps))))
     counts = tally(tests)[("mine", "friendliness")]
     # 12 sets of matched pairs: the 0.05 shifts are found, in their directions, after Holm
     assert counts["wins"] == ["i0_a1"] and counts["losses"] == ["i1_a0"]

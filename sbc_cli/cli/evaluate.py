@@ -50,6 +50,10 @@ __all__ = ["evaluate_command"]
 @click.option("--margin", "margin", default=None, metavar="MEASURE=VALUE[,...]",
               help="Overall margins of the gate [default: success=0.05 (5 points), "
                    "completion_time=0.5 (s), friendliness=0.05].")
+@click.option("--correction", type=click.Choice(["holm", "none"]), default="holm",
+              show_default=True,
+              help="Correction of the per-condition p values for the number of conditions, "
+                   "per policy and measure.")
 @click.option("--keep-steps", default="none", show_default=True,
               help="Which approaches keep their per-step records in the logs (all, none, "
                    "failures, sample:N); the scorecard is the same either way.")
@@ -62,8 +66,8 @@ __all__ = ["evaluate_command"]
 def evaluate_command(policies: tuple[str, ...], policy_files: tuple[Path, ...], out: Path,
                      sets: int | None, quick: bool, seed: int, jobs: int | None,
                      reference: str, fail_if_worse: str | None, margin: str | None,
-                     keep_steps: str, resume: bool, fmt: str, config_path: Path | None,
-                     force: bool) -> None:
+                     correction: str, keep_steps: str, resume: bool, fmt: str,
+                     config_path: Path | None, force: bool) -> None:
     """Score POLICY... against the paper's three on the paper's protocol.
 
     Runs every condition with the given policies beside the positive,
@@ -105,8 +109,8 @@ def evaluate_command(policies: tuple[str, ...], policy_files: tuple[Path, ...], 
         res = evaluate(names, out, config, sets=sets, quick=quick, seed=seed,
                        jobs=jobs if jobs is not None else (os.cpu_count() or 1),
                        reference=reference, force=force, resume=resume, gate=gate,
-                       margins=margins, keep_steps=keep_steps, progress=Progress("simulate"),
-                       log=lambda msg: warn(msg))
+                       margins=margins, keep_steps=keep_steps, correction=correction,
+                       progress=Progress("simulate"), log=lambda msg: warn(msg))
     card = res.scorecard
     if fmt == "json":
         click.echo(json.dumps(res.to_json(), indent=2, allow_nan=False))

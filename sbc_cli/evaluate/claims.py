@@ -135,7 +135,7 @@ def _never_worse(p: str, cells: _Cells, others: list[str],
     measures = [m for m, b in BETTER.items() if b]
     for o in others:
         for t in paired_tests(cells.sets, o, [p], measures):
-            bad = math.isfinite(t.p_holm) and t.p_holm < alpha and \
+            bad = math.isfinite(t.p_adjusted) and t.p_adjusted < alpha and \
                 t.direction * BETTER[t.measure] < 0
             holds.append(not bad)
             if bad:
@@ -181,8 +181,9 @@ CLAIMS: tuple[Claim, ...] = (
           "policies in all the uncertainty combinations across all the measures",
           "Conclusion",
           "Against every other policy, no condition where success, completion time or "
-          "friendliness is worse with a Holm-corrected paired p below the significance "
-          "level; cases: (other policy, measure, condition).", _never_worse),
+          "friendliness is worse with a paired p below the significance level after Holm's "
+          "correction over the conditions; cases: (other policy, measure, condition).",
+          _never_worse),
     Claim("less-helpful-more-friendly",
           "while using the bell-shaped policy, the robotic agent was less helpful yet more "
           "friendly",

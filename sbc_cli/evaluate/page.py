@@ -97,8 +97,8 @@ def _tally_table(res: EvaluateResult) -> ReportTable:
         "tally", "Wins, ties and losses",
         f"Over the {len(card.conditions)} conditions, each policy against "
         f"{_label(card.reference)}: a win is a condition where the Wilcoxon signed-rank test "
-        f"on the {card.sets} per-set differences gives a Holm-adjusted p < {card.alpha:g} "
-        "(Holm over the conditions of one policy and measure) in the better direction. "
+        f"on the {card.sets} per-set differences gives an adjusted p < {card.alpha:g} "
+        f"({card.correction_text}, per policy and measure) in the better direction. "
         "Helpfulness has no better direction and is counted above/below.",
         ["policy", "measure", "better", "wins", "ties", "losses", "lost in"], rows,
         full=True)
@@ -149,16 +149,17 @@ def _tests_table(res: EvaluateResult) -> ReportTable:
         u = unpaired.get((t.condition, t.policy, t.measure), {})
         rows.append([t.condition, _label(t.policy), _NAMES[t.measure], str(t.n_pairs),
                      _fmt(t.median_difference, ".3g", True), _fmt(t.p, ".2g"),
-                     _fmt(t.p_holm, ".2g"), _fmt(u.get("p", math.nan), ".2g"),
+                     _fmt(t.p_adjusted, ".2g"), _fmt(u.get("p", math.nan), ".2g"),
                      _fmt(u.get("p_adjusted", math.nan), ".2g")])
     return ReportTable(
         "tests", "Paired and unpaired tests per condition",
         f"Per condition and measure: the paired Wilcoxon signed-rank test on the per-set "
-        f"differences (policy minus {_label(card.reference)}; median difference, p, Holm p) "
-        "beside the paper's unpaired two-sided Mann-Whitney U on the approaches (p, Holm p; "
+        f"differences (policy minus {_label(card.reference)}; median difference, p, adjusted "
+        f"p) beside the paper's unpaired two-sided Mann-Whitney U on the approaches (p, "
+        f"adjusted p; {card.correction_text}; "
         "success has no Mann-Whitney test: its rates are in the headline).",
         ["condition", "policy", "measure", "pairs", "median diff", "paired p",
-         "paired Holm p", "Mann-Whitney p", "Mann-Whitney Holm p"], rows,
+         "paired adjusted p", "Mann-Whitney p", "Mann-Whitney adjusted p"], rows,
         [False, False, False, True, True, True, True, True, True])
 
 
@@ -172,7 +173,8 @@ def _figures(res: EvaluateResult, config: Config) -> list[ReportFigure]:
                 "grid", "Figure 1", "Where each policy wins and loses",
                 f"Each condition (intent level i, autonomy level a) coloured by the paired "
                 f"comparison with {_label(card.reference)}: green better, grey no significant "
-                f"difference, red worse (Holm p < {card.alpha:g}); for helpfulness green is "
+                f"difference, red worse (adjusted p < {card.alpha:g}, "
+                f"{card.correction_text}); for helpfulness green is "
                 "above and red below. Policies: " + _policy_list(card.policies) + ".",
                 "grids of conditions coloured by win, tie or loss per policy and measure")]
     out.append(_png(alpha_profiles(config, names), "alpha", "Figure 2",
@@ -219,7 +221,8 @@ def scorecard_sections(res: EvaluateResult, config: Config) -> list[ReportSectio
         sections.append(ReportSection(
             "gate", "The gate (--fail-if-worse)", paragraphs=[
                 f"Measures: {', '.join(card.gate_measures)}; a policy fails when it is worse "
-                f"than {_label(card.reference)} with a Holm-adjusted paired p < {card.alpha:g} "
+                f"than {_label(card.reference)} with an adjusted paired p < {card.alpha:g} "
+                f"({card.correction_text}) "
                 "in any condition, or worse overall by more than the margin ("
                 + ", ".join(f"{k} {v:g}" for k, v in card.margins.items()) + ")."],
             items=items, counts={"failed" if card.gate else "passed": max(1, len(card.gate))}))

@@ -29,6 +29,7 @@ from sbc_cli.evaluate.claims import CLAIMS, ClaimResult, ask_claims
 from sbc_cli.evaluate.scorecard import Scorecard, score
 from sbc_cli.files.atomic import write_text
 from sbc_cli.model.policies import BUILTIN_POLICIES, canonical_policy_name
+from sbc_cli.stats.paired import CORRECTIONS
 
 __all__ = ["QUICK_SETS", "DEFAULT_SETS", "OUTPUT_FILES", "EvaluateResult", "evaluate"]
 
@@ -89,6 +90,7 @@ def evaluate(policies: Sequence[str], out: str | Path, config: Config | None = N
              jobs: int | None = None, reference: str = "bell", force: bool = False,
              resume: bool = False, gate: Sequence[str] = (),
              margins: dict[str, float] | None = None, keep_steps: str = "none",
+             correction: str = "holm",
              progress: Callable[[int, int], None] | None = None,
              log: Log | None = None,
              conditions: Sequence[Any] | None = None) -> EvaluateResult:
@@ -105,6 +107,8 @@ def evaluate(policies: Sequence[str], out: str | Path, config: Config | None = N
         reference: the policy every other is scored against (default bell).
         force: replace an existing run; resume: finish an interrupted one.
         gate: measures of `--fail-if-worse`; margins: its overall margins.
+        correction: "holm" (default) or "none", over the conditions of each
+            (policy, measure).
         keep_steps: which approaches keep step records in the logs (the scorecard
             does not depend on it; "none" is the fast default).
         conditions: a subset of the conditions (`sbc_cli.sim.design.Condition`;
@@ -123,6 +127,9 @@ def evaluate(policies: Sequence[str], out: str | Path, config: Config | None = N
     elif quick and sets != QUICK_SETS:
         raise ConfigError(f"--quick runs {QUICK_SETS} sets per condition; do not also give "
                           f"--sets {sets}")
+    if correction not in CORRECTIONS:
+        raise ConfigError(f"--correction must be one of {', '.join(CORRECTIONS)}, "
+                          f"got {correction!r}")
     jobs = jobs if jobs is not None else (os.cpu_count() or 1)
     run_policies = _run_policies(policies, reference)
     by_canon = {canonical_policy_name(p): p for p in run_policies}
@@ -150,7 +157,7 @@ def evaluate(policies: Sequence[str], out: str | Path, config: Config | None = N
 
     t = time.perf_counter()
     say(f"score: {', '.join(evaluated)} against {reference}")
-    card = score(table, config, reference, evaluated, gate, margins)
+    card = score(table, config, reference, evaluated, gate, margins, correction)
     claims = ask_claims(table, run_policies, card.alpha)
     timings["score"] = time.perf_counter() - t
 

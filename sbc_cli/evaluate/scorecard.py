@@ -30,7 +30,14 @@ import pandas as pd
 from sbc_cli.config import Config
 from sbc_cli.errors import ConfigError
 from sbc_cli.stats.compare import compare
-from sbc_cli.stats.paired import BETTER, PairedTest, min_attainable_p, paired_tests, tally
+from sbc_cli.stats.paired import (
+    BETTER,
+    CORRECTIONS,
+    PairedTest,
+    min_attainable_p,
+    paired_tests,
+    tally,
+)
 
 __all__ = ["MEASURES", "GATE_MEASURES", "DEFAULT_MARGINS", "Block", "blocks", "Headline",
            "Scorecard", "GateFailure", "score", "parse_gate", "parse_margins"]
@@ -144,6 +151,7 @@ class Scorecard:
     conditions: list[str]
     gate: list[GateFailure] = field(default_factory=list)
     gate_measures: tuple[str, ...] = ()
+    correction: str = "holm"
     margins: dict[str, float] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
 
@@ -151,12 +159,19 @@ class Scorecard:
     def gate_failed(self) -> bool:
         return bool(self.gate)
 
+    @property
+    def correction_text(self) -> str:
+        """How the p values were adjusted, for captions: "Holm over the 36 conditions"."""
+        if self.correction == "holm":
+            return f"Holm's correction over the {len(self.conditions)} conditions"
+        return "no correction for the conditions"
+
     def to_json(self) -> dict[str, Any]:
         return {
             "reference": self.reference, "policies": self.policies,
             "all_policies": self.all_policies, "sets": self.sets,
             "conditions": self.conditions,
-            "significance": {"alpha": self.alpha, "correction": "holm",
+            "significance": {"alpha": self.alpha, "correction": self.correction,
                              "family": "the conditions of one (policy, measure)",
                              "paired_test": "Wilcoxon signed-rank on per-set differences "
                                             "(scipy.stats.wilcoxon, two-sided)",
@@ -277,21 +292,22 @@ def _headline(table: pd.DataFrame, config: Config, reference: str, policies: lis
 
 
 def _unpaired(table: pd.DataFrame, config: Config, reference: str,
-              policies: list[str]) -> pd.DataFrame:
-    """Mann-Whitney U per condition, Holm over the conditions of each (policy, measure)."""
+              policies: list[str], correction: str) -> pd.DataFrame:
+    """Mann-Whitney U per condition, corrected over the conditions of each (policy, measure)."""
     frames = []
     for p in policies:
         for m in MEASURES[1:]:
             sub = table[table["policy"].isin([p, reference])]
             res = compare(sub, measures=(m,), reference=reference,
-                          thresholds=config.stats.sim_thresholds, correction="holm")
+                          thresholds=config.stats.sim_thresholds,
+                          correction="holm" if correction == "holm" else None)
             frames.append(res.tests)
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
 
 
 def score(table: pd.DataFrame, config: Config, reference: str = "bell",
           policies: Sequence[str] | None = None, gate: Sequence[str] = (),
-          margins: dict[str, float] | None = None) -> Scorecard:
+          margins: dict[str, float] | None = None, correction: str = "holm") -> Scorecard:
     """The scorecard of a sweep's per-approach table (docs/evaluate.md).
 
     Args:
@@ -301,7 +317,12 @@ def score(table: pd.DataFrame, config: Config, reference: str = "bell",
         policies: the evaluated policies (default: every other policy in the table).
         gate: measures on which a policy worse than the reference fails the gate.
         margins: the gate's overall margins (default DEFAULT_MARGINS).
+        correction: "holm" (default) over the conditions of each (policy, measure),
+            or "none".
     """
+    if correction not in CORRECTIONS:
+        raise ConfigError(f"--correction must be one of {', '.join(CORRECTIONS)}, "
+                          f"got {correction!r}")
     present = [str(p) for p in dict.fromkeys(table["policy"].astype(str))]
     if reference not in present:
         raise ConfigError(f"reference policy {reference!r} is not in the run "
@@ -309,7 +330,7 @@ def score(table: pd.DataFrame, config: Config, reference: str = "bell",
     evaluated = [p for p in (policies or present) if p != reference]
     alpha = float(config.stats.sim_thresholds[1])
     block_list = blocks(config)
-    paired = paired_tests(table, reference, evaluated, MEASURES, _label)
+    paired = paired_tests(table, reference, evaluated, MEASURES, _label, correction)
     sets = int(table.groupby(["intent_level", "autonomy_level"])["set"].nunique().min()) \
         if len(table) else 0
     conds = sorted({(int(i), int(a)) for i, a in
@@ -317,15 +338,17 @@ def score(table: pd.DataFrame, config: Config, reference: str = "bell",
     card = Scorecard(reference=reference, policies=evaluated, all_policies=present,
                      blocks=block_list,
                      headline=_headline(table, config, reference, evaluated, block_list),
-                     paired=paired, unpaired=_unpaired(table, config, reference, evaluated),
+                     paired=paired,
+                     unpaired=_unpaired(table, config, reference, evaluated, correction),
                      tallies=tally(paired, alpha), alpha=alpha, sets=sets,
                      conditions=[_label(i, a) for i, a in conds], gate_measures=tuple(gate),
+                     correction=correction,
                      margins=dict(margins or DEFAULT_MARGINS))
     floor = min_attainable_p(sets)
-    if sets and floor * len(conds) >= alpha:
+    if sets and floor * (len(conds) if correction == "holm" else 1) >= alpha:
         card.notes.append(
             f"With {sets} sets per condition the smallest paired p is {floor:.2g}; after "
-            f"Holm over {len(conds)} conditions no condition can reach p < {alpha:g}, so "
+            f"{card.correction_text} no condition can reach p < {alpha:g}, so "
             "every paired comparison is a tie here: use more sets (--sets) for wins and "
             "losses.")
     card.gate = _gate(card, gate)

@@ -27,8 +27,8 @@ from numpy.typing import NDArray
 
 from sbc_cli.stats.compare import holm
 
-__all__ = ["BETTER", "PAIR_KEYS", "PairedTest", "SetTable", "per_set", "paired_tests", "tally",
-           "wilcoxon_paired", "wilcoxon_method", "min_attainable_p"]
+__all__ = ["BETTER", "PAIR_KEYS", "PairedTest", "SetTable", "CORRECTIONS", "per_set",
+           "paired_tests", "tally", "wilcoxon_paired", "wilcoxon_method", "min_attainable_p"]
 
 BETTER: dict[str, int] = {"success": +1, "completion_time": -1, "friendliness": +1,
                           "helpfulness": 0}
@@ -58,7 +58,7 @@ class PairedTest:
     median_difference: float  # policy minus reference, per set
     statistic: float
     p: float
-    p_holm: float = math.nan
+    p_adjusted: float = math.nan
     direction: int = 0  # sign of the median difference (of the mean where the median is 0)
 
     def to_json(self) -> dict[str, Any]:
@@ -125,12 +125,17 @@ class SetTable:
                      for m in measures}
 
 
+CORRECTIONS = ("holm", "none")
+"""`correction` values: Holm's step-down over a family, or none (p_adjusted = p)."""
+
+
 def paired_tests(table: pd.DataFrame | SetTable, reference: str, policies: Sequence[str],
-                 measures: Sequence[str], label: Any = None) -> list[PairedTest]:
+                 measures: Sequence[str], label: Any = None,
+                 correction: str = "holm") -> list[PairedTest]:
     """Paired tests of every policy against the reference, per condition and measure.
 
-    Holm's correction is applied per (policy, measure) over the conditions
-    (the family a wins/ties/losses tally is read from).
+    The correction (Holm by default) is applied per (policy, measure) over the
+    conditions (the family a wins/ties/losses tally is read from).
 
     Args:
         table: per-approach rows with PAIR_KEYS, `policy` and the measures, or
@@ -149,8 +154,9 @@ def paired_tests(table: pd.DataFrame | SetTable, reference: str, policies: Seque
             family = [_test(name(int(i), int(a)), rows, policy, reference, measure)
                       for (i, a), rows in wide[[policy, reference]].groupby(level=[0, 1],
                                                                            sort=True)]
-            adjusted = holm(np.array([t.p for t in family], dtype=float))
-            out.extend(PairedTest(**{**t.__dict__, "p_holm": float(q)})
+            raw = np.array([t.p for t in family], dtype=float)
+            adjusted = holm(raw) if correction == "holm" else raw
+            out.extend(PairedTest(**{**t.__dict__, "p_adjusted": float(q)})
                        for t, q in zip(family, adjusted, strict=True))
     return out
 
@@ -184,7 +190,7 @@ def tally(tests: Sequence[PairedTest], alpha: float = 0.05
     for t in tests:
         row = out.setdefault((t.policy, t.measure), {"wins": [], "ties": [], "losses": []})
         sign = BETTER.get(t.measure, 0) or 1
-        significant = math.isfinite(t.p_holm) and t.p_holm < alpha and t.direction != 0
+        significant = math.isfinite(t.p_adjusted) and t.p_adjusted < alpha and t.direction != 0
         if not significant:
             row["ties"].append(t.condition)
         elif t.direction * sign > 0:
