@@ -167,3 +167,16 @@ def test_config_levels_drive_the_blocks():
     b = blocks(Config())
     assert [x.name for x in b] == ["all", "LL", "LH", "HL", "HH"]
     assert b[1].intent == (0, 1, 2) and b[4].autonomy == (3, 4, 5)
+
+
+def test_existing_run_needs_force_or_resume_and_resume_rescores_the_same(gate_runs, tmp_path):
+    bad, _ = gate_runs
+    out = bad.out
+    with pytest.raises(Exception) as err:
+        evaluate(["sigmoid_policy:robot_always"], out, sets=12, jobs=1, conditions=CONDS)
+    assert "--force" in str(err.value)
+    again = evaluate(["sigmoid_policy:robot_always"], out, sets=12, jobs=1, conditions=CONDS,
+                     gate=("success", "friendliness"), resume=True)
+    assert again.to_json()["headline"] == bad.to_json()["headline"]
+    assert [t.p for t in again.scorecard.paired] == [t.p for t in bad.scorecard.paired]
+    assert again.gate_failed
