@@ -49,6 +49,10 @@ STUCK_RULES = ("stall", "progress")
 """`trial.stuck_rule` values: the tip stands still (default), or no progress (comparison)."""
 WRONG_BOLTS = ("any", "nearest")
 """`trial.wrong_bolt` values: which other bolt the wrong-target period believes in."""
+MODES = ("kinematic", "dynamic")
+"""`trial.mode` values: IK then set joints (default), or PD-controlled physics."""
+DEVICES = ("keyboard", "joystick", "spacemouse", "scripted")
+"""`teleop.device` values: the live input devices, and the scripted dry run."""
 
 
 @dataclass(frozen=True)
@@ -380,7 +384,7 @@ class TeleopConfig:
 
     def validate(self) -> None:
         """Reject unusable device settings; raises ConfigError."""
-        if self.device not in ("keyboard", "joystick", "spacemouse", "scripted"):
+        if self.device not in DEVICES:
             raise ConfigError("teleop.device must be keyboard, joystick, spacemouse or scripted, "
                               f"got {self.device!r}")
         if self.depth not in ("follow", "none"):
@@ -475,7 +479,7 @@ class Config:
         if self.engine.kinematics not in ("numpy", "pybullet"):
             raise ConfigError(f"engine.kinematics must be 'numpy' or 'pybullet', "
                               f"got {self.engine.kinematics!r}")
-        if t.mode not in ("kinematic", "dynamic"):
+        if t.mode not in MODES:
             raise ConfigError(f"trial.mode must be 'kinematic' or 'dynamic', got {t.mode!r}")
         if self.estimate.reading not in ("distance", "per-axis"):
             raise ConfigError(

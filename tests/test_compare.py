@@ -516,6 +516,6 @@ def test_json_keys_match_docs(table_csv, tmp_path):
     assert r.exit_code == 3, r.output
     assert _keys(json.loads(r.stdout)) == _documented_keys()
     lib = compare(make_table(n=3)).to_json()
-    assert _keys(lib) == _documented_keys() - {"inputs", "skipped_files",
+    assert _keys(lib) == _documented_keys() - {"data", "inputs", "skipped_files",
                                                "skipped_files[].file",
                                                "skipped_files[].reason", "exit_code"}

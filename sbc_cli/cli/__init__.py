@@ -2,6 +2,11 @@
 
 Exit codes (the contract scripts rely on): 0 ok, 1 failure, 2 usage error
 (bad option or config), 3 finished but some inputs were skipped or data lost.
+
+Start-up: the command modules import click, the standard library and sbc's
+light modules (errors, config, option vocabularies) at module level, and the
+library a command calls inside the command, so `sbc --help` and `sbc CMD
+--help` load no numpy, pandas, scipy or pybullet (tests/test_startup.py).
 """
 
 from __future__ import annotations
@@ -10,13 +15,21 @@ import warnings
 
 import click
 
-from sbc_cli import __version__
-
 __all__ = ["main"]
 
 
+def _version(ctx: click.Context, _param: click.Parameter, value: bool) -> None:
+    if not value or ctx.resilient_parsing:
+        return
+    from sbc_cli import __version__
+
+    click.echo(f"sbc, version {__version__}")
+    ctx.exit()
+
+
 @click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
-@click.version_option(__version__, "--version", prog_name="sbc")
+@click.option("--version", is_flag=True, expose_value=False, is_eager=True, callback=_version,
+              help="Show the version and exit.")
 @click.option("--debug", is_flag=True, help="Show tracebacks for errors.")
 def main(debug: bool) -> None:
     """Uncertainty-aware shared-control arbitration: simulate, measure, compare, report.
@@ -32,29 +45,22 @@ def main(debug: bool) -> None:
 
 def _register() -> None:
     # Imported here so each command module stays independent of the others.
-    from sbc_cli.cli.simulate import simulate_command
-
-    main.add_command(simulate_command)
-    from sbc_cli.cli.merge import merge_command
-    main.add_command(merge_command)
-    from sbc_cli.cli.metrics import metrics_command
-    main.add_command(metrics_command)
-    from sbc_cli.cli.compare import compare_command
-    main.add_command(compare_command)
-    from sbc_cli.cli.report import report_command
-    main.add_command(report_command)
     from sbc_cli.cli.check import check_command
-    main.add_command(check_command)
-    from sbc_cli.cli.reproduce import reproduce_command
-    main.add_command(reproduce_command)
+    from sbc_cli.cli.compare import compare_command
     from sbc_cli.cli.evaluate import evaluate_command
-    main.add_command(evaluate_command)
-    from sbc_cli.cli.sensitivity import sensitivity_command
-    main.add_command(sensitivity_command)
-    from sbc_cli.cli.teleop import teleop_command
-    main.add_command(teleop_command)
     from sbc_cli.cli.experiment import experiment_command
-    main.add_command(experiment_command)
+    from sbc_cli.cli.merge import merge_command
+    from sbc_cli.cli.metrics import metrics_command
+    from sbc_cli.cli.report import report_command
+    from sbc_cli.cli.reproduce import reproduce_command
+    from sbc_cli.cli.sensitivity import sensitivity_command
+    from sbc_cli.cli.simulate import simulate_command
+    from sbc_cli.cli.teleop import teleop_command
+
+    for command in (simulate_command, merge_command, metrics_command, compare_command,
+                    report_command, check_command, reproduce_command, evaluate_command,
+                    sensitivity_command, teleop_command, experiment_command):
+        main.add_command(command)
 
 
 _register()

@@ -15,14 +15,14 @@ from pathlib import Path
 import click
 
 from sbc_cli.cli.common import (
-    config_option,
+    exit_with,
     explicit,
-    force_option,
     handle_errors,
     warn,
     warn_incomplete,
     warn_skipped,
 )
+from sbc_cli.cli.options import config_option, force_option, format_option, out_option
 from sbc_cli.config import load_config
 from sbc_cli.files.atomic import check_outputs, refuse_inputs, write_text
 from sbc_cli.files.formats import output_format
@@ -32,15 +32,13 @@ __all__ = ["check_command"]
 
 @click.command("check")
 @click.argument("inputs", nargs=-1, required=True, type=click.Path(path_type=Path))
-@click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
-              show_default=True,
-              help="Output format (JSON: docs/findings.md); with --out, the extension "
-                   "(.txt, .json) decides.")
+@format_option("text", "json", help="Output format (JSON: docs/findings.md); with --out, the "
+                                    "extension (.txt, .json) decides.")
 @click.option("--strict", is_flag=True,
               help="Exit 1 when any finding is not reproduced (verdict no or partly; n/a "
                    "does not fail). For CI gates.")
-@click.option("--out", "out", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="Write the output to this file (atomically) instead of stdout.")
+@out_option("Write the output to this file (atomically) instead of stdout.", folder=False,
+            required=False)
 @config_option
 @force_option
 @handle_errors
@@ -92,5 +90,4 @@ def check_command(inputs: tuple[Path, ...], fmt: str, strict: bool, out: Path | 
     if strict and result.not_reproduced:
         warn(f"--strict: {len(result.not_reproduced)} finding(s) not reproduced: "
              + ", ".join(f.id for f in result.not_reproduced))
-    if code:
-        click.get_current_context().exit(code)
+    exit_with(code)

@@ -1,7 +1,8 @@
-"""Shared pieces of the click layer: error handling, diagnostics, shared options.
+"""Shared pieces of the click layer: error handling, diagnostics, progress, --resume.
 
 The CLI is thin: a command parses options, calls one library function and
-prints its result. Library errors (`SbcError`) become one line on stderr and
+prints its result; the options it shares with other commands are
+`sbc_cli.cli.options`. Library errors (`SbcError`) become one line on stderr and
 the exit code their class carries (`sbc_cli.errors`); `--debug` on the group
 shows the traceback. Every diagnostic is one line: control characters from
 file names or log contents are escaped, so a hostile string cannot break a
@@ -10,17 +11,20 @@ line or send terminal escapes. docs/robustness.md is the long form.
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import re
 import sys
+import time
 import traceback
 import unicodedata
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any, TextIO, TypeVar
 
 import click
 
-from sbc_cli.errors import EXIT_FAILURE, EXIT_USAGE, SbcError
+from sbc_cli.errors import EXIT_FAILURE, EXIT_USAGE, ConfigError, SbcError
 
 __all__ = [
     "handle_errors",
@@ -29,9 +33,12 @@ __all__ = [
     "warn_skipped",
     "warn_incomplete",
     "one_line",
-    "config_option",
-    "force_option",
     "explicit",
+    "exit_with",
+    "naming_config",
+    "parse_levels",
+    "resumed",
+    "Progress",
 ]
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -119,10 +126,89 @@ def explicit(name: str) -> bool:
     return source is not None and source.name == "COMMANDLINE"
 
 
-config_option = click.option(
-    "--config", "config_path", type=click.Path(dir_okay=False, path_type=Path), default=None,
-    help="TOML config file (see docs/config.md); defaults are the documented ones.",
-)
-force_option = click.option("--force", is_flag=True, help="Overwrite existing outputs.")
+def exit_with(code: int) -> None:
+    """End the command with `code` (after its output); 0 returns normally."""
+    if code:
+        click.get_current_context().exit(code)
+
+
+def parse_levels(text: str | None, n: int, what: str) -> list[int]:
+    """'0,2,5' or '0-3' or None (all) to a list of level indices."""
+    if text is None:
+        return list(range(n))
+    levels: list[int] = []
+    for part in text.split(","):
+        part = part.strip()
+        try:
+            if "-" in part:
+                lo, hi = (int(v) for v in part.split("-", 1))
+                levels.extend(range(lo, hi + 1))
+            else:
+                levels.append(int(part))
+        except ValueError:
+            raise ConfigError(
+                f"--{what}-levels: cannot read {part!r} (use e.g. 0,2,5 or 0-3)"
+            ) from None
+    bad = [v for v in levels if not 0 <= v < n]
+    if bad:
+        raise ConfigError(f"--{what}-levels: {bad} outside 0..{n - 1}")
+    return sorted(set(levels))
+
+
+_CONFIG_KEY = re.compile(r"^[a-z_]+\.[A-Za-z_]+ ")
+
+
+@contextlib.contextmanager
+def naming_config(config_path: Path | None) -> Iterator[None]:
+    """A config value refused later (e.g. model.E by the calibration) names the file too."""
+    try:
+        yield
+    except ConfigError as e:
+        if config_path is not None and _CONFIG_KEY.match(str(e)):
+            raise ConfigError(f"{config_path}: {e}") from None
+        raise
+
+
+_GIVEN_BY = {"config": ("config_path",), "sets": ("sets", "quick"),
+             "conditions": ("intent_levels", "autonomy_levels")}
+"""The command-line options that stand for a run option (default: its own name)."""
+
+
+def resumed(out: Path, **values: Any) -> dict[str, Any]:
+    """--resume: `values` (named as the run's options: config, sets, seed, conditions, ...)
+    with each one not given on the command line replaced by the run's own."""
+    from sbc_cli.sim.sweep import resume_options
+
+    run = resume_options(out)
+    return {key: value if any(explicit(p) for p in _GIVEN_BY.get(key, (key,))) else run[key]
+            for key, value in values.items()}
+
+
+class Progress:
+    """A progress bar with ETA on a terminal; plain lines otherwise (CI logs)."""
+
+    def __init__(self, label: str, stream: TextIO | None = None, every_s: float = 10.0):
+        self.label = label
+        self.stream = stream or sys.stderr
+        self.tty = self.stream.isatty()
+        self.start = time.monotonic()
+        self.last = 0.0
+        self.every_s = every_s
+
+    def __call__(self, done: int, total: int) -> None:
+        now = time.monotonic()
+        elapsed = now - self.start
+        eta = elapsed / done * (total - done) if done else float("nan")
+        if self.tty:
+            width = 30
+            filled = int(width * done / total)
+            bar = "#" * filled + "-" * (width - filled)
+            msg = f"\r{self.label} [{bar}] {done}/{total} {elapsed:5.0f}s ETA {eta:5.0f}s"
+            print(msg, end="\n" if done == total else "", file=self.stream, flush=True)
+        elif done == total or now - self.last >= self.every_s:
+            self.last = now
+            print(f"{self.label}: {done}/{total} units, {elapsed:.0f}s elapsed, ETA {eta:.0f}s",
+                  file=self.stream, flush=True)
+
 
 _ = EXIT_USAGE  # re-exported meaning: click's usage errors exit 2 as well

@@ -15,28 +15,33 @@ from pathlib import Path
 
 import click
 
-from sbc_cli.cli.common import config_option, explicit, force_option, handle_errors, warn
-from sbc_cli.cli.simulate import Progress, naming_config
+from sbc_cli.cli.common import Progress, exit_with, handle_errors, naming_config, resumed, warn
+from sbc_cli.cli.options import (
+    config_option,
+    force_option,
+    format_option,
+    jobs_option,
+    out_option,
+    seed_option,
+)
 from sbc_cli.config import load_config
-from sbc_cli.errors import EXIT_FAILURE
+from sbc_cli.errors import EXIT_FAILURE, EXIT_OK
+from sbc_cli.model.names import REFERENCE_POLICY
 
 __all__ = ["evaluate_command"]
 
 
 @click.command("evaluate")
 @click.argument("policies", nargs=-1, required=True)
-@click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path), required=True,
-              help="The run folder (logs/, manifest.json, metrics.csv, scorecard.json, "
-                   "scorecard.html).")
+@out_option("The run folder (logs/, manifest.json, metrics.csv, scorecard.json, "
+            "scorecard.html).", folder=True)
 @click.option("--sets", type=click.IntRange(min=1), default=None,
               help="Sets per condition [default: 100, the paper's; 8 with --quick].")
 @click.option("--quick", is_flag=True,
               help="The edit-run loop: all 36 conditions with 8 sets each.")
-@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
-              help="Sweep seed (>= 0).")
-@click.option("--jobs", "-j", type=click.IntRange(min=1), default=None,
-              help="Worker processes [default: os.cpu_count()].")
-@click.option("--reference", default="bell", show_default=True,
+@seed_option()
+@jobs_option()
+@click.option("--reference", default=REFERENCE_POLICY, show_default=True,
               help="The policy every other one is scored against.")
 @click.option("--fail-if-worse", "fail_if_worse", default=None, metavar="MEASURE[,MEASURE]",
               help="Exit 1 when a policy is worse than the reference on one of these "
@@ -50,8 +55,7 @@ __all__ = ["evaluate_command"]
               help="Which approaches keep their per-step records in the logs (all, none, "
                    "failures, sample:N); the scorecard is the same either way.")
 @click.option("--resume", is_flag=True, help="Finish an interrupted evaluation in OUT.")
-@click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
-              show_default=True, help="What to print on stdout.")
+@format_option("text", "json", help="What to print on stdout.")
 @config_option
 @force_option
 @handle_errors
@@ -80,17 +84,13 @@ def evaluate_command(policies: tuple[str, ...], out: Path, sets: int | None, qui
           --out runs/ci
     """
     from sbc_cli.evaluate import evaluate, parse_gate, parse_margins
-    from sbc_cli.sim.sweep import resume_options
 
     gate = parse_gate(fail_if_worse)
     margins = parse_margins(margin)
     config = load_config(config_path)
-    if resume:
-        run = resume_options(out)
-        config = config if explicit("config_path") else run["config"]
-        sets = sets if explicit("sets") or quick else run["sets"]
-        seed = seed if explicit("seed") else run["seed"]
-        keep_steps = keep_steps if explicit("keep_steps") else run["keep_steps"]
+    if resume:  # the run's own options, where none is given
+        config, sets, seed, keep_steps = resumed(out, config=config, sets=sets, seed=seed,
+                                                 keep_steps=keep_steps).values()
     with naming_config(config_path):
         res = evaluate(list(policies), out, config, sets=sets, quick=quick, seed=seed,
                        jobs=jobs if jobs is not None else (os.cpu_count() or 1),
@@ -115,5 +115,4 @@ def evaluate_command(policies: tuple[str, ...], out: Path, sets: int | None, qui
             warn(f"gate failed: {g.text}")
         if not card.gate:
             warn(f"gate passed ({', '.join(card.gate_measures)})")
-    if res.gate_failed:
-        click.get_current_context().exit(EXIT_FAILURE)
+    exit_with(EXIT_FAILURE if res.gate_failed else EXIT_OK)

@@ -7,7 +7,8 @@ from pathlib import Path
 
 import click
 
-from sbc_cli.cli.common import config_option, fail, force_option, handle_errors
+from sbc_cli.cli.common import fail, handle_errors
+from sbc_cli.cli.options import config_option, force_option, out_option, seed_option
 from sbc_cli.cli.teleop import live_options, session_factory, with_device
 from sbc_cli.config import load_config
 from sbc_cli.errors import EXIT_FAILURE
@@ -18,10 +19,8 @@ __all__ = ["experiment_command"]
 @click.command("experiment")
 @click.option("--participant", required=True,
               help="The lab's participant id (free text; store no names here).")
-@click.option("--out", type=click.Path(file_okay=False, path_type=Path), required=True,
-              help="Session folder: manifest.json, logs/, questionnaire.csv.")
-@click.option("--seed", type=int, default=0, show_default=True,
-              help="Experiment seed: the conditions' draws and the trial order.")
+@out_option("Session folder: manifest.json, logs/, questionnaire.csv.", folder=True)
+@seed_option("Experiment seed: the conditions' draws and the trial order.")
 @click.option("--questionnaire", type=click.Choice(["terminal", "window", "none"]),
               default="terminal", show_default=True,
               help="Where the participant answers the statements after each trial.")

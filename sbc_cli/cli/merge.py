@@ -12,17 +12,16 @@ from pathlib import Path
 
 import click
 
-from sbc_cli.cli.common import force_option, handle_errors
+from sbc_cli.cli.common import handle_errors
+from sbc_cli.cli.options import force_option, format_option, out_option
 
 __all__ = ["merge_command"]
 
 
 @click.command("merge")
 @click.argument("runs", nargs=-1, required=True, type=click.Path(path_type=Path))
-@click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path), required=True,
-              help="The run folder to create from the shards.")
-@click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
-              show_default=True, help="Summary format on stdout.")
+@out_option("The run folder to create from the shards.", folder=True)
+@format_option("text", "json")
 @force_option
 @handle_errors
 def merge_command(runs: tuple[Path, ...], out: Path, fmt: str, force: bool) -> None:

@@ -11,31 +11,27 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import click
 
 from sbc_cli.cli.common import (
-    config_option,
+    exit_with,
     fail,
-    force_option,
     handle_errors,
     one_line,
     warn,
     warn_incomplete,
     warn_skipped,
 )
+from sbc_cli.cli.options import config_option, force_option, format_option, out_option
 from sbc_cli.config import load_config
-from sbc_cli.errors import (
-    EXIT_FAILURE,
-    EXIT_OK,
-    EXIT_PARTIAL,
-    SbcError,
-)
+from sbc_cli.errors import EXIT_FAILURE, EXIT_OK, EXIT_PARTIAL, SbcError
 from sbc_cli.files.atomic import check_outputs
 from sbc_cli.files.formats import TABLE_FORMATS, output_format
-from sbc_cli.files.tables import StepTableWriter, write_table
-from sbc_cli.logs.mapping import load_mapping
-from sbc_cli.metrics.compute import STEP_COLUMNS, MetricsResult, compute_metrics
+
+if TYPE_CHECKING:
+    from sbc_cli.metrics.compute import MetricsResult
 
 __all__ = ["metrics_command"]
 
@@ -82,8 +78,7 @@ def summary_text(result: MetricsResult, out: Path, steps_out: Path | None, rows:
 
 @click.command("metrics")
 @click.argument("inputs", nargs=-1, required=True, type=click.Path(path_type=Path))
-@click.option("--out", "out", type=click.Path(dir_okay=False, path_type=Path), required=True,
-              help="Per-approach table (.csv, .parquet or .json).")
+@out_option("Per-approach table (.csv, .parquet or .json).", folder=False)
 @click.option("--format-out", "format_out", type=click.Choice(TABLE_FORMATS), default=None,
               help="Table format of --out and --steps (default: from the extension).")
 @click.option("--steps", "steps_out", type=click.Path(dir_okay=False, path_type=Path),
@@ -93,8 +88,7 @@ def summary_text(result: MetricsResult, out: Path, steps_out: Path | None, rows:
               help="TOML mapping for recordings that are not sbc logs: MCAP, ROS 2 and ROS 1 "
                    "bags (docs/mapping.md).")
 @config_option
-@click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
-              show_default=True, help="Summary format on stdout.")
+@format_option("text", "json")
 @force_option
 @handle_errors
 def metrics_command(inputs: tuple[Path, ...], out: Path, format_out: str | None,
@@ -135,6 +129,10 @@ def metrics_command(inputs: tuple[Path, ...], out: Path, format_out: str | None,
 def _metrics(inputs: tuple[Path, ...], out: Path, format_out: str | None,
              steps_out: Path | None, mapping_path: Path | None, config_path: Path | None,
              fmt: str, force: bool) -> None:
+    from sbc_cli.files.tables import StepTableWriter, write_table
+    from sbc_cli.logs.mapping import load_mapping
+    from sbc_cli.metrics.compute import STEP_COLUMNS, compute_metrics
+
     out_fmt = output_format(out, TABLE_FORMATS, format_out, override="--format-out")
     steps_fmt = output_format(steps_out, TABLE_FORMATS, format_out, option="--steps",
                               override="--format-out") if steps_out is not None else None
@@ -171,8 +169,7 @@ def _metrics(inputs: tuple[Path, ...], out: Path, format_out: str | None,
         _json_summary(result, out, steps_out, code)
     else:
         click.echo(summary_text(result, out, steps_out, sink.rows if sink else 0))
-    if code:
-        click.get_current_context().exit(code)
+    exit_with(code)
 
 
 def _json_summary(result: MetricsResult, out: Path | None, steps_out: Path | None,

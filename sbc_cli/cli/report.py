@@ -14,14 +14,8 @@ from pathlib import Path
 
 import click
 
-from sbc_cli.cli.common import (
-    config_option,
-    force_option,
-    handle_errors,
-    warn,
-    warn_incomplete,
-    warn_skipped,
-)
+from sbc_cli.cli.common import exit_with, handle_errors, warn, warn_incomplete, warn_skipped
+from sbc_cli.cli.options import config_option, force_option, out_option
 from sbc_cli.config import load_config
 from sbc_cli.errors import EXIT_OK, EXIT_PARTIAL
 
@@ -30,8 +24,7 @@ __all__ = ["report_command"]
 
 @click.command("report")
 @click.argument("inputs", nargs=-1, required=True, type=click.Path(path_type=Path))
-@click.option("--out", "out", type=click.Path(dir_okay=False, path_type=Path), required=True,
-              help="The HTML file to write (one self-contained file).")
+@out_option("The HTML file to write (one self-contained file).", folder=False)
 @click.option("--title", default=None, help="Report title (default: names the inputs).")
 @click.option("--findings", "with_findings", is_flag=True,
               help="Also evaluate the paper's findings (as sbc check does) and add them as a "
@@ -83,6 +76,4 @@ def report_command(inputs: tuple[Path, ...], out: Path, title: str | None,
     missing = [m for m in result.missing if not m.startswith("Input skipped")]
     if missing:
         click.echo(f"  {len(missing)} item(s) under 'What is missing' in the report")
-    code = EXIT_PARTIAL if result.partial else EXIT_OK
-    if code:
-        click.get_current_context().exit(code)
+    exit_with(EXIT_PARTIAL if result.partial else EXIT_OK)

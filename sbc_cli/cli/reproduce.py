@@ -13,28 +13,39 @@ from pathlib import Path
 
 import click
 
-from sbc_cli.cli.common import config_option, explicit, force_option, handle_errors, warn
-from sbc_cli.cli.simulate import Progress, naming_config, parse_levels
+from sbc_cli.cli.common import (
+    Progress,
+    exit_with,
+    handle_errors,
+    naming_config,
+    parse_levels,
+    resumed,
+    warn,
+    warn_skipped,
+)
+from sbc_cli.cli.options import (
+    config_option,
+    force_option,
+    jobs_option,
+    out_option,
+    seed_option,
+)
 from sbc_cli.config import load_config
 from sbc_cli.errors import EXIT_OK, EXIT_PARTIAL
-from sbc_cli.sim.sweep import resume_options
 
 __all__ = ["reproduce_command"]
 
 
 @click.command("reproduce")
-@click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path), required=True,
-              help="The run folder (logs/, manifest.json, metrics.csv, compare.*, "
-                   "findings.*, report.html, reproduce.json).")
+@out_option("The run folder (logs/, manifest.json, metrics.csv, compare.*, findings.*, "
+            "report.html, reproduce.json).", folder=True)
 @click.option("--sets", type=click.IntRange(min=1), default=None,
               help="Sets per condition [default: 100, the paper's; 8 with --quick].")
 @click.option("--quick", is_flag=True,
               help="A first look: all 36 conditions with 8 sets each (a few minutes on two "
                    "cores).")
-@click.option("--jobs", "-j", type=click.IntRange(min=1), default=None,
-              help="Worker processes for the sweep and the metrics [default: os.cpu_count()].")
-@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
-              help="Sweep seed (>= 0).")
+@jobs_option("Worker processes for the sweep and the metrics [default: os.cpu_count()].")
+@seed_option()
 @click.option("--resume", is_flag=True,
               help="Finish an interrupted reproduce run in OUT: its logs are verified by "
                    "SHA-256, only the missing ones run, then every later stage reruns.")
@@ -76,12 +87,9 @@ def reproduce_command(out: Path, sets: int | None, quick: bool, jobs: int | None
     config = load_config(config_path)
     conditions = None
     if resume:  # the run's own options, where none is given
-        run = resume_options(out)
-        config = config if explicit("config_path") else run["config"]
-        sets = sets if explicit("sets") or quick else run["sets"]
-        seed = seed if explicit("seed") else run["seed"]
-        keep_steps = keep_steps if explicit("keep_steps") else run["keep_steps"]
-        conditions = run["conditions"]
+        config, sets, seed, keep_steps, conditions = resumed(
+            out, config=config, sets=sets, seed=seed, keep_steps=keep_steps,
+            conditions=None).values()
     if intent_levels is not None or autonomy_levels is not None:
         il = parse_levels(intent_levels, len(config.trial.intent_levels_s), "intent")
         al = parse_levels(autonomy_levels, len(config.trial.autonomy_levels_m), "autonomy")
@@ -92,12 +100,9 @@ def reproduce_command(out: Path, sets: int | None, quick: bool, jobs: int | None
                            seed=seed, force=force, conditions=conditions,
                            progress=Progress("simulate"), log=lambda msg: warn(msg),
                            keep_steps=keep_steps, resume=resume)
-    for path, reason in result.skipped:
-        warn(f"skipped {path}: {reason}")
+    warn_skipped(result.skipped)
     click.echo(f"reproduced into {out} in {result.elapsed_s:.0f} s: {len(result.table)} "
                f"approaches, {len(result.check.conditions)} conditions, {result.sets} set(s)")
     click.echo(f"  findings: {result.check.counts_text()} (details: {out / 'findings.txt'})")
     click.echo(f"  report:   {result.report}")
-    code = EXIT_PARTIAL if result.skipped else EXIT_OK
-    if code:
-        click.get_current_context().exit(code)
+    exit_with(EXIT_PARTIAL if result.skipped else EXIT_OK)

@@ -14,8 +14,14 @@ from pathlib import Path
 
 import click
 
-from sbc_cli.cli.common import config_option, force_option, handle_errors, warn
-from sbc_cli.cli.simulate import parse_levels
+from sbc_cli.cli.common import exit_with, handle_errors, parse_levels, warn
+from sbc_cli.cli.options import (
+    config_option,
+    force_option,
+    jobs_option,
+    out_option,
+    seed_option,
+)
 from sbc_cli.config import load_config
 from sbc_cli.errors import EXIT_OK, EXIT_PARTIAL
 
@@ -23,15 +29,13 @@ __all__ = ["sensitivity_command"]
 
 
 @click.command("sensitivity")
-@click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path), required=True,
-              help="Study folder: variants/<name>/ runs and sensitivity.{txt,md,csv,json}.")
+@out_option("Study folder: variants/<name>/ runs and sensitivity.{txt,md,csv,json}.",
+            folder=True)
 @click.option("--sets", type=click.IntRange(min=1), default=None,
               help="Sets per condition [default: 6; 1 with --quick].")
 @click.option("--quick", is_flag=True, help="One set per condition.")
-@click.option("--jobs", "-j", type=click.IntRange(min=1), default=None,
-              help="Variants run in parallel [default: os.cpu_count()].")
-@click.option("--seed", type=int, default=0, show_default=True,
-              help="Sweep seed (the same for every variant).")
+@jobs_option("Variants run in parallel [default: os.cpu_count()].")
+@seed_option("Sweep seed (the same for every variant).")
 @click.option("--intent-levels", default=None,
               help="Intent levels of the study's grid, e.g. 0-5 or 0,2,5 [default: all].")
 @click.option("--autonomy-levels", default=None,
@@ -83,6 +87,4 @@ def sensitivity_command(out: Path, sets: int | None, quick: bool, jobs: int | No
     failed = [v for v in study.variants if v.error]
     for v in failed:
         warn(f"variant {v.variant.name} failed: {v.error}")
-    code = EXIT_PARTIAL if failed else EXIT_OK
-    if code:
-        click.get_current_context().exit(code)
+    exit_with(EXIT_PARTIAL if failed else EXIT_OK)

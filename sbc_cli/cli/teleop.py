@@ -13,13 +13,12 @@ from typing import Any
 
 import click
 
-from sbc_cli.cli.common import config_option, force_option, handle_errors
-from sbc_cli.config import Config, load_config
+from sbc_cli.cli.common import handle_errors
+from sbc_cli.cli.options import config_option, force_option, out_option, seed_option
+from sbc_cli.config import DEVICES, Config, load_config
 from sbc_cli.errors import ConfigError
 
 __all__ = ["teleop_command", "live_options", "session_factory", "with_device"]
-
-DEVICES = ("keyboard", "joystick", "spacemouse", "scripted")
 
 
 def live_options(func: Callable[..., Any]) -> Callable[..., Any]:
@@ -70,16 +69,15 @@ def parse_bolts(text: str | None) -> tuple[int, ...] | None:
 
 
 @click.command("teleop")
-@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True,
-              help="The trial's log (.mcap), sbc's log format with source 'sbc teleop'.")
+@out_option("The trial's log (.mcap), sbc's log format with source 'sbc teleop'.",
+            folder=False)
 @click.option("--policy", default="bell", show_default=True,
               help="positive, negative, bell, an 'sbc.policies' entry point or module:function.")
 @click.option("--condition", default=None,
               help="Experiment condition label (experiment.conditions; default the first, LL).")
 @click.option("--bolts", default=None, help="Bolts to approach in order, e.g. 0,3,5 "
                                               "(default: the condition's three).")
-@click.option("--seed", type=int, default=0, show_default=True,
-              help="Seed of the condition's draws (as in sbc experiment).")
+@seed_option("Seed of the condition's draws (as in sbc experiment).")
 @live_options
 @config_option
 @force_option

@@ -24,6 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from sbc_cli.config import ModelConfig
 from sbc_cli.errors import PolicyError, PolicyFailedError
 from sbc_cli.model.arbitration import conf_au, conf_in
+from sbc_cli.model.names import REFERENCE_POLICY
 
 __all__ = [
     "Estimates",
@@ -87,9 +88,6 @@ for _policy in BUILTIN_POLICIES.values():
 def takes_array_estimates(policy: Policy) -> bool:
     """Whether `policy` declared that it accepts per-row estimates."""
     return bool(getattr(policy, ARRAY_ESTIMATES, False))
-
-REFERENCE_POLICY = "bell"
-"""The policy every other one is compared against."""
 
 POLICY_COLORS = {"positive": "#2ca02c", "negative": "#1f77b4", "bell": "#d62728"}
 """The paper's colours: positive green, negative blue, bell-shaped red."""

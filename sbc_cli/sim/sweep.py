@@ -44,6 +44,7 @@ from sbc_cli.files.manifest import (
     verify_run,
     write_manifest,
 )
+from sbc_cli.model.names import INTENT_MODELS
 from sbc_cli.model.policies import canonical_policy_name
 from sbc_cli.sim.approach import IntentSource
 from sbc_cli.sim.calibration import Calibration, calibrate
@@ -86,8 +87,6 @@ __all__ = [
     "INTENT_MODELS",
     "RUN_OUTPUTS",
 ]
-
-INTENT_MODELS = ("injected", "inferred")
 
 RUN_OUTPUTS = ("metrics.csv", "metrics.parquet", "metrics.json", "compare.json", "compare.csv",
                "findings.json", "findings.txt", "report.html", "reproduce.json")

@@ -25,9 +25,12 @@ import pandas as pd
 from numpy.typing import ArrayLike, NDArray
 from scipy.stats import binomtest, mannwhitneyu
 
+from sbc_cli.config import Config
 from sbc_cli.errors import ConfigError
 from sbc_cli.files.tables import TableError, as_bool
-from sbc_cli.model.policies import POLICY_LABELS, REFERENCE_POLICY
+from sbc_cli.model.names import REFERENCE_POLICY
+from sbc_cli.model.policies import POLICY_LABELS
+from sbc_cli.stats.defaults import DEFAULT_GROUP_BY, DEFAULT_MEASURES
 
 __all__ = [
     "CI_LEVEL",
@@ -41,14 +44,13 @@ __all__ = [
     "TEST_COLUMNS",
     "CompareError",
     "CompareResult",
+    "CompareSpec",
     "compare",
     "holm",
     "marker",
     "rank_biserial",
 ]
 
-DEFAULT_MEASURES: tuple[str, ...] = ("completion_time", "helpfulness", "friendliness")
-DEFAULT_GROUP_BY: tuple[str, ...] = ("intent_level", "autonomy_level")
 SUCCESS_ONLY_MEASURES: frozenset[str] = frozenset({"completion_time"})
 """Measures compared over successful approaches only (docs/model.md §4)."""
 
@@ -71,6 +73,38 @@ SUCCESS_COLUMNS: tuple[str, ...] = ("policy", "n", "successes", "rate", "ci_low"
 """Columns of `CompareResult.success` after the group_by columns."""
 
 _CORRECTIONS = (None, "holm")
+
+
+@dataclass(frozen=True)
+class CompareSpec:
+    """What to compare and how, as `sbc compare`'s options say; None takes the default of
+    the data compared (`sbc_cli.stats.comparisons`).
+
+    Attributes:
+        measures: the columns to compare.
+        group_by: the columns a group is made of; () is the whole table.
+        reference: the policy every other one is tested against.
+        thresholds: (p1, p2), or "sim" / "exp" for the config's `stats` pair.
+        correction: None or "holm".
+    """
+
+    measures: tuple[str, ...] | None = None
+    group_by: tuple[str, ...] | None = None
+    reference: str = REFERENCE_POLICY
+    thresholds: tuple[float, float] | str | None = None
+    correction: str | None = None
+
+    def arguments(self, config: Config, measures: tuple[str, ...],
+                  group_by: tuple[str, ...], thresholds: str) -> dict[str, Any]:
+        """`compare` keyword arguments: this spec, with the given defaults for unset fields
+        (`thresholds`: "sim" or "exp")."""
+        pair = self.thresholds if self.thresholds is not None else thresholds
+        if isinstance(pair, str):
+            pair = config.stats.sim_thresholds if pair == "sim" else config.stats.exp_thresholds
+        return {"measures": self.measures or measures,
+                "group_by": group_by if self.group_by is None else self.group_by,
+                "reference": self.reference, "thresholds": pair,
+                "correction": self.correction}
 
 
 class CompareError(ConfigError):
@@ -269,6 +303,66 @@ def _group_label(group_by: tuple[str, ...], key: tuple[Any, ...]) -> str:
     return ", ".join(f"{c}={_plain(v)}" for c, v in zip(group_by, key, strict=True))
 
 
+def _prepared(table: pd.DataFrame, measures: tuple[str, ...], group_by: tuple[str, ...],
+              warnings: list[str]) -> tuple[pd.DataFrame, bool]:
+    """The rows with a policy: group_by columns, policy, `__m_<measure>` and `__success`."""
+    policy = table["policy"]
+    has_policy = policy.notna() & (policy.astype(str).str.strip() != "")
+    if not has_policy.all():
+        warnings.append(f"{int((~has_policy).sum())} row(s) without a policy ignored")
+    data = table.loc[has_policy, list(group_by)].copy()
+    data["policy"] = policy[has_policy].astype(str).to_numpy()
+    for m in measures:
+        data[f"__m_{m}"] = _numeric(table, m)[has_policy].to_numpy()
+    has_success = "success" in table.columns
+    if has_success:
+        try:
+            data["__success"] = as_bool(table.loc[has_policy, "success"])
+        except TableError as e:
+            raise CompareError(str(e)) from None
+    else:
+        warnings.append("the table has no success column: no success rates, and "
+                        "completion_time uses every non-empty value")
+    return data, has_success
+
+
+def _success_rows(by_policy: dict[str, pd.DataFrame], gvals: dict[str, Any]
+                  ) -> list[dict[str, Any]]:
+    """Each policy's success rate in one group, with its Wilson interval."""
+    rows = []
+    for p in _policy_order(by_policy):
+        s = by_policy[p]["__success"].dropna().astype(bool)
+        n, k = int(s.size), int(s.sum())
+        if n:
+            ci = binomtest(k, n).proportion_ci(confidence_level=CI_LEVEL, method=CI_METHOD)
+            low, high, rate = float(ci.low), float(ci.high), k / n
+        else:
+            low = high = rate = math.nan
+        rows.append({**gvals, "policy": p, "n": n, "successes": k, "rate": rate,
+                     "ci_low": low, "ci_high": high})
+    return rows
+
+
+def _group_tests(by_policy: dict[str, pd.DataFrame], gvals: dict[str, Any], label: str,
+                 measures: tuple[str, ...], reference: str, others: tuple[str, ...],
+                 has_success: bool, warnings: list[str]) -> list[dict[str, Any]]:
+    """Every measure x non-reference policy of one group against the reference."""
+    if reference not in by_policy:
+        warnings.append(f"{label}: no {reference!r} approaches; its tests are left out")
+        return []
+    missing = [p for p in others if p not in by_policy]
+    if missing:
+        warnings.append(f"{label}: no approaches of {', '.join(missing)}; marker none")
+    rows = []
+    for m in measures:
+        y = _sample(by_policy[reference], m, has_success)
+        for p in others:
+            x = _sample(by_policy[p], m, has_success) if p in by_policy else np.empty(0)
+            rows.append({**gvals, "measure": m, "policy": p, "reference": reference,
+                         **_test(x, y)})
+    return rows
+
+
 def compare(table: pd.DataFrame,
             measures: tuple[str, ...] = DEFAULT_MEASURES,
             group_by: tuple[str, ...] = DEFAULT_GROUP_BY,
@@ -299,25 +393,7 @@ def compare(table: pd.DataFrame,
         else thresholds
     _check_args(table, measures, group_by, reference, thresholds, correction)
     warnings: list[str] = []
-
-    policy = table["policy"]
-    has_policy = policy.notna() & (policy.astype(str).str.strip() != "")
-    if not has_policy.all():
-        warnings.append(f"{int((~has_policy).sum())} row(s) without a policy ignored")
-    data = table.loc[has_policy, list(group_by)].copy()
-    data["policy"] = policy[has_policy].astype(str).to_numpy()
-    for m in measures:
-        data[f"__m_{m}"] = _numeric(table, m)[has_policy].to_numpy()
-    has_success = "success" in table.columns
-    if has_success:
-        try:
-            data["__success"] = as_bool(table.loc[has_policy, "success"])
-        except TableError as e:
-            raise CompareError(str(e)) from None
-    else:
-        warnings.append("the table has no success column: no success rates, and "
-                        "completion_time uses every non-empty value")
-
+    data, has_success = _prepared(table, measures, group_by, warnings)
     all_policies = _policy_order(data["policy"].unique())
     others = tuple(p for p in all_policies if p != reference)
     if len(data) and reference not in all_policies:
@@ -332,44 +408,16 @@ def compare(table: pd.DataFrame,
         key = raw_key if isinstance(raw_key, tuple) else (raw_key,)
         gvals = dict(zip(group_by, key, strict=True))
         by_policy = {str(p): sub for p, sub in g.groupby("policy", sort=False)}
-
         if has_success:
-            for p in _policy_order(by_policy):
-                s = by_policy[p]["__success"].dropna().astype(bool)
-                n, k = int(s.size), int(s.sum())
-                if n:
-                    ci = binomtest(k, n).proportion_ci(confidence_level=CI_LEVEL,
-                                                       method=CI_METHOD)
-                    low, high, rate = float(ci.low), float(ci.high), k / n
-                else:
-                    low = high = rate = math.nan
-                success_rows.append({**gvals, "policy": p, "n": n, "successes": k,
-                                     "rate": rate, "ci_low": low, "ci_high": high})
-
-        if reference not in all_policies:
-            continue
-        if reference not in by_policy:
-            warnings.append(f"{_group_label(group_by, key)}: no {reference!r} approaches; "
-                            "its tests are left out")
-            continue
-        missing = [p for p in others if p not in by_policy]
-        if missing:
-            warnings.append(f"{_group_label(group_by, key)}: no approaches of "
-                            f"{', '.join(missing)}; marker none")
-        ref = by_policy[reference]
-        for m in measures:
-            y = _sample(ref, m, has_success)
-            for p in others:
-                x = _sample(by_policy[p], m, has_success) if p in by_policy else np.empty(0)
-                test_rows.append({**gvals, "measure": m, "policy": p, "reference": reference,
-                                  **_test(x, y)})
+            success_rows += _success_rows(by_policy, gvals)
+        if reference in all_policies:
+            test_rows += _group_tests(by_policy, gvals, _group_label(group_by, key), measures,
+                                      reference, others, has_success, warnings)
 
     tests = _frame(test_rows, group_by, TEST_COLUMNS, table)
-    if correction == "holm":
-        tests["p_adjusted"] = holm(tests["p"].to_numpy(dtype=float))
-    else:
-        tests["p_adjusted"] = tests["p"].astype(float)
-    tests["marker"] = [marker(float(p), thresholds) for p in tests["p_adjusted"]]
+    p = tests["p"].to_numpy(dtype=float)
+    tests["p_adjusted"] = holm(p) if correction == "holm" else p
+    tests["marker"] = [marker(float(v), thresholds) for v in tests["p_adjusted"]]
     success = _frame(success_rows, group_by, SUCCESS_COLUMNS, table)
     return CompareResult(tests=tests, success=success, measures=measures, group_by=group_by,
                          reference=reference, thresholds=thresholds, correction=correction,

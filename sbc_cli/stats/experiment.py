@@ -15,6 +15,7 @@ must not read logs (it gets the table) or draw.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -33,7 +34,8 @@ from sbc_cli.files.questionnaire import (
     load_questionnaires,
 )
 from sbc_cli.model.policies import POLICY_LABELS
-from sbc_cli.stats.compare import DEFAULT_MEASURES, CompareResult, compare
+from sbc_cli.stats.compare import CompareResult, CompareSpec, compare
+from sbc_cli.stats.defaults import DEFAULT_MEASURES
 
 __all__ = [
     "SCORE_MEASURES",
@@ -205,12 +207,12 @@ def _policies(*frames: pd.DataFrame) -> list[str]:
 
 
 def _compare(table: pd.DataFrame, measures: tuple[str, ...], config: Config,
-             order: list[str], warnings: list[str]) -> CompareResult | None:
-    """Each policy against the bell-shaped one per condition, rows in condition order."""
+             order: list[str], warnings: list[str], spec: CompareSpec) -> CompareResult | None:
+    """Each policy against the reference per condition (or as `spec` says), rows in
+    condition order."""
     if table.empty:
         return None
-    res = compare(table, measures=measures, group_by=("condition",),
-                  thresholds=config.stats.exp_thresholds)
+    res = compare(table, **spec.arguments(config, measures, ("condition",), "exp"))
     warnings.extend(w for w in res.warnings if not w.startswith(_NO_SUCCESS_WARNING))
     return sort_by_condition(res, order)
 
@@ -229,14 +231,18 @@ def sort_by_condition(res: CompareResult, order: Sequence[str]) -> CompareResult
 
 
 def experiment_analysis(table: pd.DataFrame, config: Config,
-                        questionnaires: Sequence[Path] = ()) -> ExperimentData:
+                        questionnaires: Sequence[Path] = (),
+                        spec: CompareSpec | None = None) -> ExperimentData:
     """Label, summarise and compare the experiment rows of a table, with questionnaires.
 
     Args:
         table: per-approach rows of any kind (simulation rows are left out).
         config: `[experiment]` for labels and scoring, `stats.exp_thresholds`.
         questionnaires: questionnaire CSV files (see `find_questionnaires`).
+        spec: how to compare (default: per condition at `stats.exp_thresholds`); its
+            measures apply to the approaches, the questionnaires keep `SCORE_MEASURES`.
     """
+    spec = spec or CompareSpec()
     ex = config.experiment
     warnings: list[str] = []
     rows = experiment_rows(table, ex) if len(table) else pd.DataFrame()
@@ -259,10 +265,12 @@ def experiment_analysis(table: pd.DataFrame, config: Config,
         warnings.append(f"{len(scores)} questionnaire(s) but no experiment approach: only "
                         "the questionnaire figure can be drawn")
     conditions = condition_order([*_text(rows, "condition"), *_text(scores, "condition")], ex)
-    measures = tuple(m for m in DEFAULT_MEASURES if m in rows.columns) or DEFAULT_MEASURES
-    cmp = _compare(rows, measures, config, conditions, warnings)
+    measures = spec.measures or tuple(m for m in DEFAULT_MEASURES if m in rows.columns) \
+        or DEFAULT_MEASURES
+    cmp = _compare(rows, measures, config, conditions, warnings, spec)
     score_table = scores[[*KEY_COLUMNS, *SCORE_MEASURES]] if len(scores) else scores
-    score_cmp = _compare(score_table, SCORE_MEASURES, config, conditions, warnings)
+    score_cmp = _compare(score_table, SCORE_MEASURES, config, conditions, warnings,
+                         dataclasses.replace(spec, measures=None))
     return ExperimentData(rows=rows, trials=trials, scores=scores, conditions=conditions,
                           policies=_policies(rows, scores), compare=cmp,
                           score_compare=score_cmp, questionnaires=q, warnings=warnings)
