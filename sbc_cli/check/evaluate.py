@@ -44,8 +44,10 @@ from sbc_cli.errors import EXIT_FAILURE, EXIT_OK, EXIT_PARTIAL, SbcError
 from sbc_cli.files.questionnaire import find_questionnaires, is_questionnaire
 from sbc_cli.metrics.gather import gather
 from sbc_cli.sim.illustration import Illustration, run_illustration
-from sbc_cli.stats.compare import DEFAULT_MEASURES, CompareResult, compare
-from sbc_cli.stats.experiment import ExperimentData, experiment_analysis
+from sbc_cli.stats.compare import CompareResult
+from sbc_cli.stats.comparisons import comparisons
+from sbc_cli.stats.comparisons import simulated_rows as placed_rows
+from sbc_cli.stats.experiment import ExperimentData
 
 __all__ = ["JSON_SCHEMA", "CheckError", "CheckResult", "check", "placed_rows"]
 
@@ -303,18 +305,6 @@ def _construction_cell(f: FindingResult) -> str:
 # --------------------------------------------------------------------------- gathering
 
 
-def placed_rows(table: pd.DataFrame) -> pd.DataFrame:
-    """Rows with numeric intent and autonomy levels (the simulation's conditions)."""
-    if not {"intent_level", "autonomy_level"} <= set(table.columns):
-        return table.iloc[0:0]
-    il = pd.to_numeric(table["intent_level"], errors="coerce")
-    al = pd.to_numeric(table["autonomy_level"], errors="coerce")
-    out = table.loc[il.notna() & al.notna()].copy()
-    out["intent_level"] = il[out.index].astype(int)
-    out["autonomy_level"] = al[out.index].astype(int)
-    return out.reset_index(drop=True)
-
-
 def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = None,
           config: Config | None = None, compare_result: CompareResult | None = None,
           illustration: Illustration | None = None, run_illus: bool = True,
@@ -347,8 +337,8 @@ def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = Non
     paths = [Path(p) for p in inputs]
     g = _gather(paths, table, config)
     config, data, skipped, warnings = g.config, g.table, g.skipped, g.warnings
-    placed = placed_rows(data)
-    exp = experiment_analysis(data, config, find_questionnaires(paths))
+    found = comparisons(data, config, find_questionnaires(paths), simulation=compare_result)
+    placed, exp, compare_result = found.simulated, found.experiment, found.simulation
     warnings.extend(exp.warnings)
     skipped.extend(exp.skipped + exp.dropped)
     if placed.empty and exp.empty:
@@ -362,11 +352,7 @@ def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = Non
 
     results: list[FindingResult] = []
     manifest = g.manifests[0][1] if g.manifests else {}
-    if not placed.empty:
-        if compare_result is None:
-            measures = tuple(m for m in DEFAULT_MEASURES if m in placed.columns)
-            compare_result = compare(placed, measures=measures or DEFAULT_MEASURES,
-                                     thresholds=config.stats.sim_thresholds)
+    if not placed.empty and compare_result is not None:
         warnings.extend(compare_result.warnings)
         if illustration is None and run_illus:
             illustration = run_illustration(config)

@@ -25,7 +25,7 @@ from sbc_cli.cli.common import (
     warn_skipped,
 )
 from sbc_cli.cli.options import config_option, force_option, format_option, out_option
-from sbc_cli.config import load_config
+from sbc_cli.config import Config, load_config
 from sbc_cli.errors import EXIT_FAILURE, EXIT_OK, EXIT_PARTIAL, SbcError
 from sbc_cli.files.atomic import check_outputs
 from sbc_cli.files.formats import TABLE_FORMATS, output_format
@@ -39,12 +39,14 @@ def _fmt(v: float | None, spec: str = ".3f") -> str:
     return "n/a" if v is None else format(v, spec)
 
 
-def summary_text(result: MetricsResult, out: Path, steps_out: Path | None, rows: int) -> str:
-    """The human summary printed on stdout."""
+def summary_text(result: MetricsResult, out: Path, steps_out: Path | None, rows: int,
+                 data: str) -> str:
+    """The human summary printed on stdout; `data` says what the approaches are."""
     s = result.summary
     lines = [
         f"sbc metrics: {s['inputs']} log(s), {s['processed']} processed, {s['skipped']} skipped;"
         f" {s['approaches']} approaches, {s['steps']} steps",
+        f"  data: {data}",
     ]
     if s["approaches"]:
         lines.append(f"  success {s['successes']}/{s['approaches']} "
@@ -168,7 +170,10 @@ def _metrics(inputs: tuple[Path, ...], out: Path, format_out: str | None,
     if fmt == "json":
         _json_summary(result, out, steps_out, code)
     else:
-        click.echo(summary_text(result, out, steps_out, sink.rows if sink else 0))
+        from sbc_cli.stats.comparisons import describe_table
+
+        data = describe_table(result.approaches, config or Config())
+        click.echo(summary_text(result, out, steps_out, sink.rows if sink else 0, data))
     exit_with(code)
 
 

@@ -69,10 +69,8 @@ def report_command(inputs: tuple[Path, ...], out: Path, title: str | None,
     warn_incomplete(result.incomplete)
     for note in result.warnings:
         warn(f"note: {note}")
-    trials = f", {len(result.experiment.trials)} experiment trial(s)" \
-        if result.experiment is not None else ""
-    click.echo(f"wrote {out} ({result.n_approaches} approaches, {len(result.conditions)} "
-               f"simulation condition(s){trials}, {len(result.figures)} figures)")
+    click.echo(f"wrote {out} ({result.n_approaches} approaches: {result.described}; "
+               f"{len(result.figures)} figures)")
     missing = [m for m in result.missing if not m.startswith("Input skipped")]
     if missing:
         click.echo(f"  {len(missing)} item(s) under 'What is missing' in the report")

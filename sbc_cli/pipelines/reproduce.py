@@ -27,7 +27,7 @@ from typing import Any
 import pandas as pd
 
 from sbc_cli import __version__
-from sbc_cli.check.evaluate import CheckResult, check
+from sbc_cli.check.evaluate import CheckError, CheckResult, check
 from sbc_cli.config import Config
 from sbc_cli.errors import ConfigError, OutputExistsError
 from sbc_cli.files.atomic import write_text
@@ -35,7 +35,8 @@ from sbc_cli.files.discover import find_logs
 from sbc_cli.metrics.compute import APPROACH_COLUMNS, compute_metrics
 from sbc_cli.sim.design import Condition
 from sbc_cli.sim.sweep import SweepResult, simulate
-from sbc_cli.stats.compare import CompareResult, compare
+from sbc_cli.stats.compare import CompareResult
+from sbc_cli.stats.comparisons import comparisons
 
 __all__ = ["QUICK_SETS", "PAPER_SETS", "OUTPUT_FILES", "ReproduceResult", "reproduce",
            "parallel_metrics", "sweep_metrics"]
@@ -231,7 +232,9 @@ def reproduce(out: str | Path, config: Config | None = None, sets: int | None = 
 
     t = time.perf_counter()
     say("compare: Mann-Whitney U per condition against the bell-shaped policy")
-    cmp = compare(table, thresholds=config.stats.sim_thresholds)
+    cmp = comparisons(table, config).simulation
+    if cmp is None:
+        raise CheckError(f"{out}: no approach could be read back from the sweep's logs")
     doc = cmp.to_json()
     doc["inputs"] = [str(files["metrics"])]
     files["compare_json"] = out / "compare.json"

@@ -28,6 +28,7 @@ from sbc_cli.errors import SbcError
 from sbc_cli.files.questionnaire import find_questionnaires
 from sbc_cli.model.policies import POLICY_LABELS
 from sbc_cli.report import figures as figs
+from sbc_cli.stats.comparisons import comparisons, simulated_rows
 from sbc_cli.stats.experiment import ExperimentData, experiment_analysis
 
 if TYPE_CHECKING:
@@ -123,20 +124,6 @@ class ReportData:
                 f"E = {m.E:g}, \u0393 = {m.gamma:g}); no run data.")
 
 
-def _levels(table: pd.DataFrame, col: str) -> pd.Series:
-    if col not in table.columns:
-        return pd.Series(np.nan, index=table.index)
-    return pd.to_numeric(table[col], errors="coerce")
-
-
-def _placed(table: pd.DataFrame) -> pd.DataFrame:
-    il, al = _levels(table, "intent_level"), _levels(table, "autonomy_level")
-    placed = table.loc[il.notna() & al.notna()].copy()
-    placed["intent_level"] = il[placed.index].astype(int)
-    placed["autonomy_level"] = al[placed.index].astype(int)
-    return placed
-
-
 def _provenance(table: pd.DataFrame, placed: pd.DataFrame, manifest: dict[str, Any]
                 ) -> tuple[str, str, int]:
     """(seed text, sets-per-condition text, seed of the report's own stream)."""
@@ -169,16 +156,17 @@ def _digests(table: pd.DataFrame, config: Config, source: str, warnings: list[st
     return data_digests
 
 
-def _statistics(d: ReportData) -> None:
-    if not len(d.placed) or "policy" not in d.placed:
-        return
-    from sbc_cli.stats.compare import compare
-
+def _statistics(d: ReportData, questionnaires: Sequence[Path]) -> None:
+    """The comparisons of both parts (`comparisons`, as sbc compare and check make them)."""
     try:
-        d.cmp = compare(d.placed, thresholds=d.config.stats.sim_thresholds)
-        d.warnings.extend(d.cmp.warnings)
-    except SbcError as e:
+        found = comparisons(d.table, d.config, questionnaires)
+        d.cmp, exp = found.simulation, found.experiment
+        d.warnings.extend(found.warnings)
+    except SbcError as e:  # a bad column must not lose the rest of the report
         d.failures.append(f"the comparisons could not be computed: {e}")
+        exp = experiment_analysis(d.table, d.config, questionnaires)
+    d.warnings.extend(exp.warnings)
+    d.experiment = exp if not exp.empty else None
 
 
 def _sigmas(d: ReportData) -> None:
@@ -229,7 +217,7 @@ def compute_report(run: Gathered, config: Config, config_source: str,
                    inputs: Sequence[Path]) -> ReportData:
     """Everything the report shows, from the gathered inputs and the config."""
     table = run.table
-    placed = _placed(table)
+    placed = simulated_rows(table)
     conds = sorted({(int(i), int(a)) for i, a in
                     zip(placed["intent_level"], placed["autonomy_level"], strict=True)})
     n_i = max(len(config.trial.intent_levels_s), max((c[0] for c in conds), default=-1) + 1)
@@ -244,10 +232,7 @@ def compute_report(run: Gathered, config: Config, config_source: str,
                    rng_seed=rng_seed, data_digests=_digests(table, config, config_source,
                                                             warnings),
                    warnings=warnings)
-    _statistics(d)
+    _statistics(d, find_questionnaires(inputs))
     _sigmas(d)
     _runs(d)
-    exp = experiment_analysis(table, config, find_questionnaires(inputs))
-    d.warnings.extend(exp.warnings)
-    d.experiment = exp if not exp.empty else None
     return d

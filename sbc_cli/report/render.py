@@ -41,6 +41,7 @@ from sbc_cli.metrics.gather import gather
 from sbc_cli.report.content import ReportError, ReportFigure, ReportSection, ReportTable
 from sbc_cli.report.data import ReportData, compute_report, condition_label, policy_label
 from sbc_cli.report.sections import build_sections
+from sbc_cli.stats.comparisons import describe
 from sbc_cli.stats.experiment import ExperimentData
 
 __all__ = [
@@ -74,6 +75,8 @@ class ReportResult:
         incomplete: (run folder, reason) for each run whose manifest plans unwritten logs.
         experiment: the experiment part's data, or None without experiment data.
         dropped: questionnaire rows dropped for a bad value (data lost).
+        described: one line on the data, simulated and experiment
+            (`sbc_cli.stats.comparisons.describe`).
     """
 
     out: Path
@@ -93,6 +96,7 @@ class ReportResult:
     incomplete: list[tuple[Path, str]] = field(default_factory=list)
     experiment: ExperimentData | None = None
     dropped: list[tuple[Path, str]] = field(default_factory=list)
+    described: str = ""
 
     @property
     def figures(self) -> list[ReportFigure]:
@@ -208,7 +212,9 @@ def render_report(inputs: list[Path], out: Path, config: Config | None = None,
                         config_digest=data.digest, compare=data.cmp,
                         missing_logs=list(run.missing_logs),
                         incomplete=list(run.incomplete), experiment=ed,
-                        dropped=ed.dropped if ed else [])
+                        dropped=ed.dropped if ed else [],
+                        described=describe(data.placed, ed, len(data.table) - len(data.placed)
+                                           - (len(ed.rows) if ed else 0)))
 
 
 def _facts(d: ReportData) -> list[tuple[str, str]]:

@@ -27,7 +27,8 @@ from sbc_cli.stats.compare import CompareResult, CompareSpec, compare
 from sbc_cli.stats.defaults import DEFAULT_GROUP_BY, DEFAULT_MEASURES
 from sbc_cli.stats.experiment import ExperimentData, condition_labels, experiment_analysis
 
-__all__ = ["PARTS", "Comparisons", "comparisons", "describe", "simulated_rows"]
+__all__ = ["PARTS", "Comparisons", "comparisons", "describe", "describe_table",
+           "simulated_rows"]
 
 
 def simulated_rows(table: pd.DataFrame) -> pd.DataFrame:
@@ -77,19 +78,29 @@ class Comparisons:
 def describe(simulated: pd.DataFrame, experiment: ExperimentData | None, other: int = 0) -> str:
     """"N simulated approaches in K condition(s); M experiment approaches in T trial(s) of P
     participant(s), Q questionnaire(s), conditions ..."; "no approaches" when empty."""
+    # Every command that reads approaches says which kind it read with this line, so that a
+    # folder of experiment sessions is never summarised as if it were a sweep.
     parts = []
     if len(simulated):
         k = len(simulated.drop_duplicates(list(DEFAULT_GROUP_BY)))
         parts.append(f"{len(simulated)} simulated approaches in {k} condition(s)")
     ed = experiment
     if ed is not None and not ed.empty:
+        scores = f", {len(ed.scores)} questionnaire(s)" if len(ed.scores) else ""
         parts.append(f"{len(ed.rows)} experiment approaches in {len(ed.trials)} trial(s) of "
-                     f"{len(ed.participants)} participant(s), {len(ed.scores)} "
-                     f"questionnaire(s), conditions {', '.join(ed.conditions) or 'none'}")
+                     f"{len(ed.participants)} participant(s){scores}, conditions "
+                     f"{', '.join(ed.conditions) or 'none'}")
     if other:
         parts.append(f"{other} other approach(es) (no condition levels, no experiment "
                      "condition)")
     return "; ".join(parts) or "no approaches"
+
+
+def describe_table(table: pd.DataFrame, config: Config) -> str:
+    """`describe` of a per-approach table (no questionnaires), for commands that only read."""
+    simulated = simulated_rows(table)
+    exp = experiment_analysis(table, config)
+    return describe(simulated, exp, max(len(table) - len(simulated) - len(exp.rows), 0))
 
 
 def comparisons(table: pd.DataFrame, config: Config, questionnaires: Sequence[Path] = (),
