@@ -137,3 +137,35 @@ def test_stderr_carries_only_sbc_lines(tmp_path):
     assert r.returncode == 0, r.stderr
     assert all(ln.startswith("sbc: ") for ln in r.stderr.splitlines()), r.stderr
     assert "pybullet" not in r.stderr + r.stdout
+
+
+SEEDED = sorted(n for n, c in main.commands.items() if any(p.name == "seed" for p in c.params))
+
+
+def test_every_seed_is_the_shared_option():
+    from sbc_cli.cli.options import SEED
+
+    assert {"simulate", "reproduce", "evaluate", "sensitivity", "teleop",
+            "experiment"} <= set(SEEDED)
+    for name in SEEDED:
+        (seed,) = [p for p in main.commands[name].params if p.name == "seed"]
+        assert seed.type is SEED and seed.default == 0, name
+
+
+@pytest.mark.parametrize("name", SEEDED)
+@pytest.mark.parametrize("value", ["-1", str(2**63), "x"])
+def test_a_bad_seed_is_a_one_line_usage_error(tmp_path, name, value):
+    """Before the shared option, `--seed -1` reached numpy's SeedSequence: an internal error."""
+    required = {"evaluate": ["positive"], "experiment": ["--participant", "P01"]}
+    r = invoke(name, *required.get(name, []), "--seed", value, "--out", tmp_path / "x.mcap")
+    line = _one_error(r, 2, "--seed", f"{name} --help")
+    assert r.stderr.strip() == line and r.stdout == ""
+    assert not (tmp_path / "x.mcap").exists()
+
+
+@pytest.mark.parametrize("args", [["--bogus"], ["nosuch"], ["compare"],
+                                  ["simulate", "--out", "r", "--mode", "fast"]])
+def test_click_usage_errors_are_one_line(args):
+    r = invoke(*args)
+    line = _one_error(r, 2)
+    assert r.stderr.strip() == line and "Usage:" not in r.output

@@ -131,15 +131,17 @@ def test_missing_devices_are_one_line_errors(tmp_path):
 def test_orders_and_draws_are_seeded_and_shared():
     from sbc_cli.teleop.protocol import condition_plans, experiment_conditions, trial_order
 
-    assert trial_order(0, "P01", 12) == trial_order(0, "P01", 12)
-    assert sorted(trial_order(0, "P01", 12)) == list(range(12))
+    # Pinned: a recorded session's order and draws must come out the same on every
+    # machine and version, so a change of stream or seeding fails here.
+    assert trial_order(0, "P01", 12) == [11, 4, 10, 3, 7, 5, 2, 9, 8, 6, 0, 1]
+    assert trial_order(1, "P01", 12) == [6, 0, 7, 9, 11, 1, 5, 3, 10, 4, 8, 2]
     assert trial_order(0, "P01", 12) != trial_order(0, "P02", 12)
     cfg = Config()
     bolts = np.arange(18, dtype=float).reshape(6, 3)
     cond = experiment_conditions(cfg)[3]
-    a, b = condition_plans(cfg, bolts, 0, cond), condition_plans(cfg, bolts, 0, cond)
-    assert [p.bolt for p in a] == [p.bolt for p in b] and len(a) == 3
-    assert len({p.bolt for p in a}) == 3
+    a = condition_plans(cfg, bolts, 0, cond)
+    assert [(p.bolt, p.wrong_id) for p in a] == [(0, 3), (3, 0), (1, 5)]
+    assert [p.bolt for p in condition_plans(cfg, bolts, 1, cond)] == [3, 2, 0]
     assert all(p.wrong_id is not None and p.tau == 10.0 for p in a)
     assert np.allclose(np.linalg.norm(a[0].perceived - bolts, axis=1), 0.03)
 

@@ -11,11 +11,48 @@ library a command calls inside the command, so `sbc --help` and `sbc CMD
 
 from __future__ import annotations
 
+import contextlib
 import warnings
+from collections.abc import Iterator
+from typing import Any
 
 import click
 
+from sbc_cli.cli.common import one_line
+
 __all__ = ["main"]
+
+
+class _UsageLine(click.UsageError):
+    """A usage error shown as sbc shows every error: one `sbc: error:` line on stderr."""
+
+    def show(self, file: Any = None) -> None:
+        where = f" (see '{self.ctx.command_path} --help')" if self.ctx is not None else ""
+        click.echo(f"sbc: error: {one_line(self.format_message())}{where}", file=file,
+                   err=file is None)
+
+
+@contextlib.contextmanager
+def _usage_on_one_line() -> Iterator[None]:
+    try:
+        yield
+    except _UsageLine:
+        raise
+    except click.UsageError as e:  # click's own is a usage block of four lines
+        raise _UsageLine(e.format_message(), e.ctx) from None
+
+
+class _Group(click.Group):
+    """The `sbc` group: a usage error of the group or of any command is one line, exit 2."""
+
+    def make_context(self, info_name: str | None, args: list[str],
+                     parent: click.Context | None = None, **extra: Any) -> click.Context:
+        with _usage_on_one_line():
+            return super().make_context(info_name, args, parent, **extra)
+
+    def invoke(self, ctx: click.Context) -> Any:
+        with _usage_on_one_line():
+            return super().invoke(ctx)
 
 
 def _version(ctx: click.Context, _param: click.Parameter, value: bool) -> None:
@@ -27,7 +64,8 @@ def _version(ctx: click.Context, _param: click.Parameter, value: bool) -> None:
     ctx.exit()
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
+@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"],
+                                           "max_content_width": 100})
 @click.option("--version", is_flag=True, expose_value=False, is_eager=True, callback=_version,
               help="Show the version and exit.")
 @click.option("--debug", is_flag=True, help="Show tracebacks for errors.")

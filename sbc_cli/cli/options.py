@@ -22,7 +22,14 @@ __all__ = ["SEED", "config_option", "force_option", "format_option", "jobs_optio
 
 F = TypeVar("F", bound=Callable[..., Any])
 
-SEED = click.IntRange(min=0, max=2**63 - 1)
+class _Seed(click.IntRange):
+    name = "integer"
+
+    def _describe_range(self) -> str:  # click's would print 9223372036854775807
+        return "0 to 2**63 - 1"
+
+
+SEED = _Seed(min=0, max=2**63 - 1)
 """Every seed: non-negative (numpy's SeedSequence refuses negative ones) and within int64."""
 
 FORCE_HELP = ("Replace what this command wrote before in the output (sbc's own files: a run's "
