@@ -37,6 +37,7 @@ from sbc_cli.stats.defaults import DEFAULT_GROUP_BY, DEFAULT_MEASURES
 if TYPE_CHECKING:
     import pandas as pd
 
+    from sbc_cli.metrics.gather import Gathered
     from sbc_cli.stats.compare import CompareResult, CompareSpec
     from sbc_cli.stats.comparisons import Comparisons
 
@@ -159,6 +160,42 @@ def _chosen(found: Comparisons, spec: CompareSpec, skipped: int
     return res, scores, f"compared: {what} approaches{extra}, {by} (data: {found.describe()})"
 
 
+def _gathered(inputs: tuple[Path, ...], config_path: Path | None,
+              mapping_path: Path | None) -> Gathered:
+    """The per-approach table of the inputs (questionnaires are read with the experiment)."""
+    from sbc_cli.files.questionnaire import is_questionnaire
+    from sbc_cli.logs.mapping import load_mapping
+    from sbc_cli.metrics.gather import gather
+
+    return gather([p for p in inputs if not is_questionnaire(p)] or list(inputs),
+                  load_config(config_path) if config_path is not None else None,
+                  load_mapping(mapping_path) if mapping_path is not None else None)
+
+
+def _warned(loaded: Gathered, found: Comparisons) -> list[tuple[Path, str]]:
+    """Every input, questionnaire or row not used, and every warning, on stderr; returns
+    the skipped ones."""
+    skipped = [*loaded.skipped, *found.experiment.skipped, *found.experiment.dropped]
+    warn_skipped(skipped)
+    warn_incomplete(loaded.incomplete)
+    for w in [*found.experiment.warnings, *found.warnings]:
+        warn(f"warning: {w}")
+    return skipped
+
+
+def _rendered(fmt: str, which: str, result: CompareResult, scores: CompareResult | None,
+              data: str, json_extra: tuple[list[Path], list[tuple[Path, str]], int]) -> str:
+    """The output in `fmt`: the JSON document (with the inputs, skipped files and exit
+    code of `json_extra`), one CSV table, or the text tables."""
+    if fmt == "json":
+        return json_output(result, *json_extra, questionnaires=scores, data=data)
+    if fmt == "csv":
+        return (result.tests if which == "tests" else result.success).to_csv(index=False)
+    return f"{data}\n" + text_output(result) + (
+        "\nQuestionnaire portions (higher is better)\n" + text_output(scores, False)
+        if scores is not None else "")
+
+
 def _spec(by: str, measures: tuple[str, ...], reference: str, thresholds: str,
           holm: bool) -> CompareSpec:
     from sbc_cli.stats.compare import CompareSpec
@@ -228,9 +265,7 @@ def compare_command(inputs: tuple[Path, ...], by: str, measures: tuple[str, ...]
       sbc compare m.csv --by participant --measure helpfulness --format csv
       sbc compare sample_logs/experiment --experiment
     """
-    from sbc_cli.files.questionnaire import find_questionnaires, is_questionnaire
-    from sbc_cli.logs.mapping import load_mapping
-    from sbc_cli.metrics.gather import gather
+    from sbc_cli.files.questionnaire import find_questionnaires
     from sbc_cli.stats.comparisons import comparisons
 
     if out is not None:
@@ -238,29 +273,14 @@ def compare_command(inputs: tuple[Path, ...], by: str, measures: tuple[str, ...]
                             default=fmt)
     check_outputs([out], force, inputs)
     spec = _spec(by, measures, reference, thresholds, holm)  # usage errors before reading
-    config = load_config(config_path) if config_path is not None else None
-    mapping = load_mapping(mapping_path) if mapping_path is not None else None
-    tables_and_logs = [p for p in inputs if not is_questionnaire(p)]
-    loaded = gather(tables_and_logs or list(inputs), config, mapping)
+    loaded = _gathered(inputs, config_path, mapping_path)
     refuse_inputs([out], loaded.files)
     found = comparisons(loaded.table, loaded.config, find_questionnaires(inputs), spec,
                         part="experiment" if experiment else "auto")
-    ed = found.experiment
-    skipped = [*loaded.skipped, *ed.skipped, *ed.dropped]
-    warn_skipped(skipped)
-    warn_incomplete(loaded.incomplete)
-    for w in [*ed.warnings, *found.warnings]:
-        warn(f"warning: {w}")
+    skipped = _warned(loaded, found)
     result, scores, data = _chosen(found, spec, len(skipped))
     code = EXIT_PARTIAL if loaded.partial or skipped else EXIT_OK
-    if fmt == "json":
-        text = json_output(result, list(inputs), skipped, code, scores, data)
-    elif fmt == "csv":
-        text = (result.tests if which == "tests" else result.success).to_csv(index=False)
-    else:
-        text = f"{data}\n" + text_output(result) + (
-            "\nQuestionnaire portions (higher is better)\n" + text_output(scores, False)
-            if scores is not None else "")
+    text = _rendered(fmt, which, result, scores, data, (list(inputs), skipped, code))
     if out is not None:
         write_text(out, text)
         warn(f"wrote {out} ({len(result.tests)} tests, {len(result.success)} success rows)")

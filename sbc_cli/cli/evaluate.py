@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import click
 
@@ -27,6 +28,9 @@ from sbc_cli.cli.options import (
 from sbc_cli.config import load_config
 from sbc_cli.errors import EXIT_FAILURE, EXIT_OK
 from sbc_cli.model.names import REFERENCE_POLICY
+
+if TYPE_CHECKING:
+    from sbc_cli.evaluate import EvaluateResult
 
 __all__ = ["evaluate_command"]
 
@@ -97,6 +101,12 @@ def evaluate_command(policies: tuple[str, ...], out: Path, sets: int | None, qui
                        reference=reference, force=force, resume=resume, gate=gate,
                        margins=margins, keep_steps=keep_steps, progress=Progress("simulate"),
                        log=lambda msg: warn(msg))
+    _print(res, fmt)
+    exit_with(EXIT_FAILURE if res.gate_failed else EXIT_OK)
+
+
+def _print(res: EvaluateResult, fmt: str) -> None:
+    """The wins/ties/losses (or the JSON) on stdout; notes and the gate on stderr."""
     card = res.scorecard
     if fmt == "json":
         click.echo(json.dumps(res.to_json(), indent=2, allow_nan=False))
@@ -115,4 +125,3 @@ def evaluate_command(policies: tuple[str, ...], out: Path, sets: int | None, qui
             warn(f"gate failed: {g.text}")
         if not card.gate:
             warn(f"gate passed ({', '.join(card.gate_measures)})")
-    exit_with(EXIT_FAILURE if res.gate_failed else EXIT_OK)

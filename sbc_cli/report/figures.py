@@ -569,21 +569,14 @@ def draw_marker(ax: Axes, x: float, marker: str, color: str) -> None:
                 clip_on=False, zorder=5)
 
 
-def _condition_grid(table: pd.DataFrame, config: Config, measure: str,
-                    tests: pd.DataFrame | None, success: bool) -> Figure:
-    """Boxplots of `measure` per policy in a grid of intent x autonomy levels."""
-    n_i = _levels(table, "intent_level", len(config.trial.intent_levels_s))
-    n_a = _levels(table, "autonomy_level", len(config.trial.autonomy_levels_m))
+def _grid_data(table: pd.DataFrame, measure: str, success: bool
+               ) -> tuple[dict[tuple[int, int, str], FloatArray],
+                          dict[tuple[int, int, str], float]]:
+    """Per (intent level, autonomy level, policy): the values to box and the success rate."""
     have = table.copy()
     for col in ("intent_level", "autonomy_level"):
         have[col] = pd.to_numeric(have[col], errors="coerce") if col in have else np.nan
     have = have.dropna(subset=["intent_level", "autonomy_level"])
-    policies = policy_order(have["policy"].astype(str).unique()) if len(have) else []
-    if not policies:
-        policies = list(BUILTIN_POLICIES)
-    markers = _marker_lookup(tests, measure)
-    min_rate = config.stats.min_success_for_box
-
     values: dict[tuple[int, int, str], FloatArray] = {}
     rates: dict[tuple[int, int, str], float] = {}
     for (il, al, pol), g in have.groupby(["intent_level", "autonomy_level", "policy"]):
@@ -594,8 +587,11 @@ def _condition_grid(table: pd.DataFrame, config: Config, measure: str,
         if success:
             v = v[ok]
         values[key] = v.dropna().to_numpy(dtype=float)
-    shown = [v for k, v in values.items()
-             if len(v) and not (success and rates.get(k, 0.0) < min_rate)]
+    return values, rates
+
+
+def _grid_ylim(shown: list[FloatArray], success: bool) -> tuple[float, float]:
+    """One y range for every cell, from the boxes drawn."""
     if shown:
         allv = np.concatenate(shown)
         lo, hi = float(allv.min()), float(allv.max())
@@ -603,13 +599,42 @@ def _condition_grid(table: pd.DataFrame, config: Config, measure: str,
         lo, hi = (0.0, 1.0) if success else (-1.0, 1.0)
     # A floor on the span keeps near-constant data from zooming into rounding noise.
     span = max(hi - lo, 0.1 * max(abs(lo), abs(hi)), 0.05)
-    ylim = (lo - 0.08 * span, hi + 0.22 * span)
+    return (lo - 0.08 * span, hi + 0.22 * span)
 
-    width = 2.4 + 1.65 * n_a
-    height = 1.3 + 1.6 * n_i + (0.5 if n_a < 4 else 0.0)  # room for a wrapped legend
-    fig = Figure(figsize=(width, height))
-    axs = np.atleast_2d(fig.subplots(n_i, n_a, squeeze=False))
+
+def _grid_cell(ax: Any, cell: tuple[int, int], policies: list[str],
+               values: dict[tuple[int, int, str], FloatArray],
+               rates: dict[tuple[int, int, str], float], markers: dict[Any, str],
+               success: bool, min_rate: float) -> None:
+    """One condition's boxes, markers and tick labels (success rates under the boxes)."""
+    i, j = cell
     npol = len(policies)
+    if not any((i, j, p) in values for p in policies):
+        ax.set_xticklabels([""] * npol)
+        ax.text(0.5, 0.5, "no data", transform=ax.transAxes, ha="center",
+                va="center", color=_NO_DATA_COLOR, fontsize=10)
+        ax.set_facecolor("#f6f6f6")
+        return
+    ticks = []
+    for k, p in enumerate(policies):
+        key = (i, j, p)
+        if key not in values:
+            ticks.append("n/a")
+            continue
+        color = policy_color(p, policies)
+        rate, v = rates[key], values[key]
+        if len(v) and not (success and rate < min_rate):
+            policy_box(ax, k, v, color)
+            if p != REFERENCE_POLICY and key in markers:
+                draw_marker(ax, k, markers[key], color)
+        ticks.append(("" if rate >= 1.0 else f"{100 * rate:.0f}%") if success else "")
+    ax.set_xticklabels(ticks, fontsize=9.5)
+
+
+def _grid_axes(fig: Figure, n_i: int, n_a: int, npol: int, ylim: tuple[float, float],
+               config: Config) -> Any:
+    """The n_i x n_a axes, sharing the y range, with the level labels on the edges."""
+    axs = np.atleast_2d(fig.subplots(n_i, n_a, squeeze=False))
     for i in range(n_i):
         for j in range(n_a):
             ax = axs[i, j]
@@ -625,32 +650,28 @@ def _condition_grid(table: pd.DataFrame, config: Config, measure: str,
                 ax.set_ylabel(_level_label("intent", i, config), fontsize=10)
             else:
                 ax.tick_params(labelleft=False)
-            cell = [p for p in policies if (i, j, p) in values]
-            if not cell:
-                ax.set_xticklabels([""] * npol)
-                ax.text(0.5, 0.5, "no data", transform=ax.transAxes, ha="center",
-                        va="center", color=_NO_DATA_COLOR, fontsize=10)
-                ax.set_facecolor("#f6f6f6")
-                continue
-            ticks = []
-            for k, p in enumerate(policies):
-                key = (i, j, p)
-                color = policy_color(p, policies)
-                if key not in values:
-                    ticks.append("n/a")
-                    continue
-                rate = rates[key]
-                v = values[key]
-                hidden = success and rate < min_rate
-                if len(v) and not hidden:
-                    policy_box(ax, k, v, color)
-                    if p != REFERENCE_POLICY and key in markers:
-                        draw_marker(ax, k, markers[key], color)
-                if success:
-                    ticks.append("" if rate >= 1.0 else f"{100 * rate:.0f}%")
-                else:
-                    ticks.append("")
-            ax.set_xticklabels(ticks, fontsize=9.5)
+    return axs
+
+
+def _condition_grid(table: pd.DataFrame, config: Config, measure: str,
+                    tests: pd.DataFrame | None, success: bool) -> Figure:
+    """Boxplots of `measure` per policy in a grid of intent x autonomy levels."""
+    n_i = _levels(table, "intent_level", len(config.trial.intent_levels_s))
+    n_a = _levels(table, "autonomy_level", len(config.trial.autonomy_levels_m))
+    values, rates = _grid_data(table, measure, success)
+    policies = policy_order(sorted({k[2] for k in values})) or list(BUILTIN_POLICIES)
+    markers = _marker_lookup(tests, measure)
+    min_rate = config.stats.min_success_for_box
+    ylim = _grid_ylim([v for k, v in values.items()
+                       if len(v) and not (success and rates.get(k, 0.0) < min_rate)], success)
+
+    width = 2.4 + 1.65 * n_a
+    height = 1.3 + 1.6 * n_i + (0.5 if n_a < 4 else 0.0)  # room for a wrapped legend
+    fig = Figure(figsize=(width, height))
+    axs = _grid_axes(fig, n_i, n_a, len(policies), ylim, config)
+    for i in range(n_i):
+        for j in range(n_a):
+            _grid_cell(axs[i, j], (i, j), policies, values, rates, markers, success, min_rate)
     handles: list[Any] = [Patch(facecolor=policy_color(p, policies), alpha=0.55,
                                 edgecolor=policy_color(p, policies), label=policy_label(p))
                           for p in policies]
@@ -662,8 +683,8 @@ def _condition_grid(table: pd.DataFrame, config: Config, measure: str,
     top = 1.0 - (0.3 + 0.25 * legend_rows) / height
     fig.subplots_adjust(left=1.25 / width, right=1 - 0.15 / width, bottom=0.55 / height,
                         top=top, wspace=0.08, hspace=0.32 if success else 0.22)
-    ylabel = _MEASURE_LABELS.get(measure, measure)
-    fig.supylabel(ylabel, x=0.08 / width, ha="left", fontsize=11)
+    fig.supylabel(_MEASURE_LABELS.get(measure, measure), x=0.08 / width, ha="left",
+                  fontsize=11)
     if success:
         fig.text(0.5, 0.12 / height, "percentages under the boxes: success rate (hidden at 100 %);"
                  f" boxes hidden below {100 * min_rate:g} % success", ha="center", fontsize=9,
