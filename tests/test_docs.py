@@ -145,3 +145,56 @@ def test_log_format_doc_lists_every_field():
         assert f"| `{key}` |" in text, key
     for field in list(STEP_SCHEMA["properties"]) + list(APPROACH_SCHEMA["properties"]):
         assert f"| `{field}` |" in text, field
+
+
+def _mm(v: float) -> str:
+    return f"{1000 * v:g} mm"
+
+
+def _cm(v: float) -> str:
+    return f"{100 * v:g} cm"
+
+
+def _s(v: float) -> str:
+    return f"{v:g} s"
+
+
+def _doc_numbers() -> list[tuple[str, str]]:
+    """(where, phrase) for each number the docs and help text state about a config value,
+    each phrase written from the config's default."""
+    c = Config()
+    t, ex = c.trial, c.experiment
+    return [
+        ("docs/experiments.md", f"tip within {_cm(t.success_radius)} of the true bolt"),
+        ("docs/experiments.md", f"the tip stays within {_mm(t.stuck_radius)} of one point"),
+        ("docs/experiments.md", f"≤ {_mm(c.metrics.zero_speed)}/s restarts the window"),
+        ("docs/experiments.md", f"within {_cm(t.stuck_nominal_radius)} of the robot's nominal"),
+        ("docs/experiments.md", f"for **{_s(ex.stuck_window)}**"),
+        ("docs/experiments.md", f"half the simulations' W = {_s(t.stuck_window)}"),
+        ("docs/experiments.md", f"| timeout | **{_s(ex.time_limit)}** |"),
+        ("docs/experiments.md", f"(the simulations' is {_s(t.time_limit)})"),
+        ("docs/teleop.md", f"`trial.success_radius`, {_cm(t.success_radius)}, of the true"),
+        ("docs/teleop.md", f"`trial.stuck_radius`, {_mm(t.stuck_radius)}, of one point"),
+        ("docs/teleop.md", f"`trial.stuck_nominal_radius`, {_cm(t.stuck_nominal_radius)},"),
+        ("docs/teleop.md", f"`experiment.stuck_window` = {_s(ex.stuck_window)}"),
+        ("docs/teleop.md", f"`experiment.time_limit` = {_s(ex.time_limit)}"),
+        ("docs/teleop.md", f"{_s(ex.stuck_window)} is our choice (half the simulations' "
+                           f"{_s(t.stuck_window)}), {_s(ex.time_limit)} too"),
+        ("docs/world.md", f"`trial.stuck_radius` = **{_mm(t.stuck_radius)}**"),
+        ("docs/world.md", f"`trial.stuck_progress` = {_mm(t.stuck_progress)}"),
+        ("docs/world.md", f"`[experiment] stuck_window` = {_s(ex.stuck_window)}"),
+        ("docs/world.md", f"`[experiment] time_limit` = {_s(ex.time_limit)}"),
+        ("docs/world.md", f"**Time limit** {_s(t.time_limit)} (unchanged)"),
+        ("sbc experiment --help", f"{_s(ex.stuck_window)} and {_s(ex.time_limit)} by default"),
+    ]
+
+
+@pytest.mark.parametrize("where, phrase", _doc_numbers())
+def test_numbers_in_docs_are_the_configs(where, phrase):
+    """A number the docs state about a config value is that value: a changed default
+    fails here until the text says the new one."""
+    if where.startswith("sbc "):
+        text = CliRunner().invoke(main, [*where.split()[1:]]).output
+    else:
+        text = (ROOT / where).read_text(encoding="utf-8")
+    assert phrase in " ".join(text.split()), (where, phrase)
