@@ -169,3 +169,26 @@ def test_click_usage_errors_are_one_line(args):
     r = invoke(*args)
     line = _one_error(r, 2)
     assert r.stderr.strip() == line and "Usage:" not in r.output
+
+
+def test_shared_options_mean_the_same_on_every_command():
+    from sbc_cli.cli.options import FORCE_HELP
+
+    seen = {"--force": 0, "--jobs": 0, "--config": 0, "--format": 0, "--out": 0}
+    for name, command in main.commands.items():
+        for p in command.params:
+            opt = p.opts[0]
+            if opt not in seen:
+                continue
+            seen[opt] += 1
+            if opt == "--force":
+                assert p.help == FORCE_HELP, name
+            elif opt == "--jobs":
+                assert p.opts == ["--jobs", "-j"] and p.type.min == 1 and p.default is None
+            elif opt == "--config":
+                assert p.name == "config_path" and p.default is None, name
+            elif opt == "--format":
+                assert p.name == "fmt" and p.default == p.type.choices[0] == "text", name
+            else:
+                assert p.name == "out", name
+    assert seen["--force"] == len(main.commands) and min(seen.values()) >= 4, seen
