@@ -137,3 +137,58 @@ def test_stderr_carries_only_sbc_lines(tmp_path):
     assert r.returncode == 0, r.stderr
     assert all(ln.startswith("sbc: ") for ln in r.stderr.splitlines()), r.stderr
     assert "pybullet" not in r.stderr + r.stdout
+
+
+SEEDED = sorted(n for n, c in main.commands.items() if any(p.name == "seed" for p in c.params))
+
+
+def test_every_seed_is_the_shared_option():
+    from sbc_cli.cli.options import SEED
+
+    assert {"simulate", "reproduce", "evaluate", "sensitivity", "teleop",
+            "experiment"} <= set(SEEDED)
+    for name in SEEDED:
+        (seed,) = [p for p in main.commands[name].params if p.name == "seed"]
+        assert seed.type is SEED and seed.default == 0, name
+
+
+@pytest.mark.parametrize("name", SEEDED)
+@pytest.mark.parametrize("value", ["-1", str(2**63), "x"])
+def test_a_bad_seed_is_a_one_line_usage_error(tmp_path, name, value):
+    """Before the shared option, `--seed -1` reached numpy's SeedSequence: an internal error."""
+    required = {"evaluate": ["positive"], "experiment": ["--participant", "P01"]}
+    r = invoke(name, *required.get(name, []), "--seed", value, "--out", tmp_path / "x.mcap")
+    line = _one_error(r, 2, "--seed", f"{name} --help")
+    assert r.stderr.strip() == line and r.stdout == ""
+    assert not (tmp_path / "x.mcap").exists()
+
+
+@pytest.mark.parametrize("args", [["--bogus"], ["nosuch"], ["compare"],
+                                  ["simulate", "--out", "r", "--mode", "fast"]])
+def test_click_usage_errors_are_one_line(args):
+    r = invoke(*args)
+    line = _one_error(r, 2)
+    assert r.stderr.strip() == line and "Usage:" not in r.output
+
+
+def test_shared_options_mean_the_same_on_every_command():
+    from sbc_cli.cli.options import FORCE_HELP
+
+    seen = {"--force": 0, "--jobs": 0, "--config": 0, "--format": 0, "--out": 0}
+    for name, command in main.commands.items():
+        for p in command.params:
+            opt = p.opts[0]
+            if opt not in seen:
+                continue
+            seen[opt] += 1
+            if opt == "--force":
+                assert p.help == FORCE_HELP, name
+            elif opt == "--jobs":
+                assert p.opts == ["--jobs", "-j"] and p.type.min == 1 and p.default is None
+            elif opt == "--config":
+                assert p.name == "config_path" and p.default is None, name
+            elif opt == "--format":
+                assert p.name == "fmt" and p.default == p.type.choices[0] == "text", name
+            else:
+                assert p.name == "out", name
+    assert seen["--force"] == len(main.commands) and min(seen.values()) >= 4, seen

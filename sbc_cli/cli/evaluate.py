@@ -12,13 +12,25 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import click
 
-from sbc_cli.cli.common import config_option, explicit, force_option, handle_errors, warn
-from sbc_cli.cli.simulate import Progress, naming_config
+from sbc_cli.cli.common import Progress, exit_with, handle_errors, naming_config, resumed, warn
+from sbc_cli.cli.options import (
+    config_option,
+    force_option,
+    format_option,
+    jobs_option,
+    out_option,
+    seed_option,
+)
 from sbc_cli.config import load_config
-from sbc_cli.errors import EXIT_FAILURE
+from sbc_cli.errors import EXIT_FAILURE, EXIT_OK
+from sbc_cli.model.names import REFERENCE_POLICY
+
+if TYPE_CHECKING:
+    from sbc_cli.evaluate import EvaluateResult
 
 __all__ = ["evaluate_command"]
 
@@ -29,24 +41,21 @@ __all__ = ["evaluate_command"]
               type=click.Path(dir_okay=False, path_type=Path),
               help="A TOML file of [[policy]] tables (function = \"module:function\" and its "
                    "parameters as keys), evaluated beside POLICY...; repeatable.")
-@click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path), required=True,
-              help="The run folder (logs/, manifest.json, metrics.csv, scorecard.json, "
-                   "scorecard.html).")
+@out_option("The run folder (logs/, manifest.json, metrics.csv, scorecard.json, "
+            "scorecard.html).", folder=True)
 @click.option("--sets", type=click.IntRange(min=1), default=None,
               help="Sets per condition [default: 100, the paper's; 8 with --quick].")
 @click.option("--quick", is_flag=True,
               help="The edit-run loop: all 36 conditions with 8 sets each.")
-@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
-              help="Sweep seed (>= 0).")
-@click.option("--jobs", "-j", type=click.IntRange(min=1), default=None,
-              help="Worker processes [default: os.cpu_count()].")
-@click.option("--reference", default="bell", show_default=True,
+@seed_option()
+@jobs_option()
+@click.option("--reference", default=REFERENCE_POLICY, show_default=True,
               help="The policy every other one is scored against.")
 @click.option("--fail-if-worse", "fail_if_worse", default=None, metavar="MEASURE[,MEASURE]",
               help="Exit 1 when a policy is worse than the reference on one of these "
-                   "measures (success, completion_time, friendliness): with a Holm-adjusted "
-                   "paired p below the significance level in any condition, or overall by "
-                   "more than --margin.")
+                   "measures (success, completion_time, friendliness): with an adjusted "
+                   "paired p (--correction) below the significance level in any condition, or "
+                   "overall by more than --margin.")
 @click.option("--margin", "margin", default=None, metavar="MEASURE=VALUE[,...]",
               help="Overall margins of the gate [default: success=0.05 (5 points), "
                    "completion_time=0.5 (s), friendliness=0.05].")
@@ -58,8 +67,7 @@ __all__ = ["evaluate_command"]
               help="Which approaches keep their per-step records in the logs (all, none, "
                    "failures, sample:N); the scorecard is the same either way.")
 @click.option("--resume", is_flag=True, help="Finish an interrupted evaluation in OUT.")
-@click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
-              show_default=True, help="What to print on stdout.")
+@format_option("text", "json", help="What to print on stdout.")
 @config_option
 @force_option
 @handle_errors
@@ -90,7 +98,6 @@ def evaluate_command(policies: tuple[str, ...], policy_files: tuple[Path, ...], 
     """
     from sbc_cli.evaluate import evaluate, parse_gate, parse_margins
     from sbc_cli.model.policies import policies_from_toml
-    from sbc_cli.sim.sweep import resume_options
 
     names = list(policies) + [n for f in policy_files for n in policies_from_toml(f)]
     if not names:
@@ -99,18 +106,21 @@ def evaluate_command(policies: tuple[str, ...], policy_files: tuple[Path, ...], 
     gate = parse_gate(fail_if_worse)
     margins = parse_margins(margin)
     config = load_config(config_path)
-    if resume:
-        run = resume_options(out)
-        config = config if explicit("config_path") else run["config"]
-        sets = sets if explicit("sets") or quick else run["sets"]
-        seed = seed if explicit("seed") else run["seed"]
-        keep_steps = keep_steps if explicit("keep_steps") else run["keep_steps"]
+    if resume:  # the run's own options, where none is given
+        config, sets, seed, keep_steps = resumed(out, config=config, sets=sets, seed=seed,
+                                                 keep_steps=keep_steps).values()
     with naming_config(config_path):
         res = evaluate(names, out, config, sets=sets, quick=quick, seed=seed,
                        jobs=jobs if jobs is not None else (os.cpu_count() or 1),
                        reference=reference, force=force, resume=resume, gate=gate,
                        margins=margins, keep_steps=keep_steps, correction=correction,
                        progress=Progress("simulate"), log=lambda msg: warn(msg))
+    _print(res, fmt)
+    exit_with(EXIT_FAILURE if res.gate_failed else EXIT_OK)
+
+
+def _print(res: EvaluateResult, fmt: str) -> None:
+    """The wins/ties/losses (or the JSON) on stdout; notes and the gate on stderr."""
     card = res.scorecard
     if fmt == "json":
         click.echo(json.dumps(res.to_json(), indent=2, allow_nan=False))
@@ -129,5 +139,3 @@ def evaluate_command(policies: tuple[str, ...], policy_files: tuple[Path, ...], 
             warn(f"gate failed: {g.text}")
         if not card.gate:
             warn(f"gate passed ({', '.join(card.gate_measures)})")
-    if res.gate_failed:
-        click.get_current_context().exit(EXIT_FAILURE)
