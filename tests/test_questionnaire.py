@@ -78,8 +78,11 @@ def test_unusable_files_skipped(tmp_path):
                             ExperimentConfig())
     reasons = [r for _, r in q.skipped]
     assert "no column(s) condition, trial, agreement" in reasons[0]
-    assert reasons[1] == "not UTF-8 text" and reasons[2] == "no answers (only a header)"
-    assert reasons[3] == "no such file" and q.scores.empty
+    assert reasons[1] == "not UTF-8 text" and reasons[2] == "no such file" and q.scores.empty
+    # a header without answers loses nothing (a session recorded without a questionnaire):
+    # a note, not a skipped input
+    assert len(reasons) == 3 and not q.dropped
+    assert f"{tmp_path / 'c.csv'}: no answers (only a header)" in q.warnings
 
 
 def test_found_in_folders_and_joined_to_trials(tmp_path):

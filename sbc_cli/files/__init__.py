@@ -5,6 +5,8 @@
   (exists without --force, names an input, cannot be written).
 - `manifest`: a run folder's `manifest.json`: reading, writing, SHA-256
   verification of every log (missing, changed, unplanned).
+- `lifecycle`: output folders: what an existing one means (refused, `--force`,
+  `--resume`), which files in it are sbc's own, its manifest.
 - `discover`: what the inputs are (run folders, folders, logs and bags,
   tables, a manifest) and which log files they hold.
 - `tables`: per-approach tables as files: reading, writing, the `success`
@@ -20,4 +22,4 @@ the report. Gathering inputs into the per-approach table is
 
 from __future__ import annotations
 
-__all__ = ["atomic", "discover", "formats", "manifest", "questionnaire", "tables"]
+__all__ = ["atomic", "discover", "formats", "lifecycle", "manifest", "questionnaire", "tables"]

@@ -17,7 +17,8 @@ import json
 import os
 import re
 import secrets
-from collections.abc import Iterable
+import shutil
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from types import TracebackType
 from typing import IO, Any
@@ -30,6 +31,7 @@ __all__ = [
     "check_outputs",
     "clean_temp_files",
     "is_temp_file",
+    "place_file",
     "refuse_inputs",
     "temp_path",
     "write_bytes",
@@ -142,6 +144,37 @@ def write_text(path: str | Path, text: str) -> Path:
 def write_json(path: str | Path, doc: Any, indent: int | None = 2) -> Path:
     """Write a JSON document (no NaN) with a final newline to `path` atomically."""
     return write_text(path, json.dumps(doc, indent=indent, allow_nan=False) + "\n")
+
+
+def place_file(src: Path, dst: Path, check: Callable[[Path], None] | None = None) -> bool:
+    """Put a copy of `src` at `dst` atomically: hard-linked where the file system allows.
+
+    The link (or copy) is made under a temporary name beside `dst`, given to
+    `check` (which raises to refuse it, e.g. on a hash that differs), and
+    renamed into place; on any failure nothing is left at the temporary name
+    and `dst` is as it was. Returns True when `dst` is a hard link to `src`.
+
+    Raises:
+        OutputError: the link, copy or rename failed (naming `dst`).
+    """
+    tmp = temp_path(dst)
+    try:
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            os.link(src, tmp)
+            linked = True
+        except OSError:
+            shutil.copyfile(src, tmp)
+            linked = False
+        if check is not None:
+            check(tmp)
+        os.replace(tmp, dst)
+    except OSError as e:
+        raise OutputError(dst, _problem(e)) from None
+    finally:
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
+    return linked
 
 
 def _same_file(a: Path, b: Path) -> bool:

@@ -98,6 +98,9 @@ class Source:
         tables: per-approach table candidates at a folder's top level, `metrics.*` first.
         check: a run folder's verification against its manifest.
         manifest: a run folder's manifest, or the manifest named directly.
+        runs: for a folder, the run (or session) folders found below it; they are
+            sources of their own too (listed before the folder), and a table at the
+            folder's top may stand in for their logs as well as the folder's own.
     """
 
     path: Path
@@ -106,6 +109,7 @@ class Source:
     tables: list[Path] = field(default_factory=list)
     check: RunCheck | None = None
     manifest: Manifest | None = None
+    runs: list[Source] = field(default_factory=list)
 
 
 @dataclass
@@ -189,12 +193,15 @@ def _folder(folder: Path, out: InputSet, seen: set[Path]) -> None:
     """A folder that is not a run folder: its own logs and tables, and the runs inside.
 
     A folder whose only content is run (or session) folders, such as an
-    experiment's folder of participant sessions, is not a source of its own.
+    experiment's folder of participant sessions, is not a source of its own
+    unless it holds a table (`sbc metrics DIR --out DIR/metrics.csv`), which
+    may stand in for all of their logs.
     """
-    before = len(out.sources) + len(out.skipped)
+    first, before = len(out.sources), len(out.sources) + len(out.skipped)
     logs, tables = _walk(folder, out, seen), folder_tables(folder)
     if logs or tables or len(out.sources) + len(out.skipped) == before:
-        out.sources.append(Source(folder, "folder", logs=logs, tables=tables))
+        runs = [s for s in out.sources[first:] if s.kind == "run"]
+        out.sources.append(Source(folder, "folder", logs=logs, tables=tables, runs=runs))
 
 
 def _new(f: Path, seen: set[Path]) -> bool:

@@ -22,6 +22,7 @@ __all__ = [
     "LOG_FORMATS",
     "LOG_SUFFIX",
     "MANIFEST_NAME",
+    "QUESTIONNAIRE_NAME",
     "TABLE_FORMATS",
     "format_of",
     "input_kind",
@@ -59,6 +60,8 @@ LOG_FORMATS: tuple[str, ...] = ("mcap", "db3", "rosbag1")
 """The formats read as logs: MCAP, ROS 2 SQLite3 bags (.db3) and ROS 1 bags (.bag); a ROS 2
 bag folder (with metadata.yaml) is a log too, found by `sbc_cli.files.discover`."""
 MANIFEST_NAME = "manifest.json"
+QUESTIONNAIRE_NAME = "questionnaire.csv"
+"""The questionnaire file's name inside an experiment session folder."""
 TABLE_FORMATS: tuple[str, ...] = ("csv", "parquet", "json")
 """The formats a per-approach or per-step table is read from and written to."""
 

@@ -29,6 +29,7 @@ from sbc_cli.files.formats import LOG_SUFFIX, MANIFEST_NAME
 __all__ = [
     "MANIFEST_FORMAT",
     "MAX_MANIFEST_BYTES",
+    "SESSION_FORMAT",
     "Manifest",
     "ManifestError",
     "RunCheck",
@@ -41,9 +42,12 @@ __all__ = [
 ]
 
 MANIFEST_FORMAT = "sbc-sweep"
+"""The `format` of a sweep's manifest (sbc simulate, merge, reproduce, evaluate)."""
+SESSION_FORMAT = "sbc-experiment-session"
+"""The `format` of an experiment session's manifest (sbc experiment)."""
 FORMAT_KEYS: dict[str, tuple[str, str]] = {
     MANIFEST_FORMAT: ("planned", "written"),
-    "sbc-experiment-session": ("order", "done"),
+    SESSION_FORMAT: ("order", "done"),
 }
 """Manifest formats sbc verifies -> (key of the plan, key of the record of written logs)."""
 MAX_MANIFEST_BYTES = 256 * 2**20

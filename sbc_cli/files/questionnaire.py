@@ -12,8 +12,10 @@ a higher negative-portion score also means a better opinion of the robot.
 
 A file that cannot be read, or lacks a column, is skipped with its reason; a
 row with a bad value is dropped with its line number (data lost, the CLI's
-exit 3); a questionnaire portion with a statement missing is left unscored
-rather than summed short. This module owns the format and the scoring; it
+exit 3); a file with only the header holds no answers, which loses nothing
+(a note, not a skip: an experiment session recorded without a questionnaire
+by an earlier sbc has such a file); a questionnaire portion with a statement
+missing is left unscored rather than summed short. This module owns the format and the scoring; it
 reads only the CSV files it is given and must not read logs or draw.
 """
 
@@ -32,6 +34,7 @@ import pandas as pd
 from sbc_cli.config import ExperimentConfig
 from sbc_cli.errors import LogError
 from sbc_cli.files.atomic import write_text
+from sbc_cli.files.formats import QUESTIONNAIRE_NAME
 
 __all__ = [
     "ANSWER_COLUMNS",
@@ -49,9 +52,6 @@ __all__ = [
     "read_answer_rows",
     "write_answer_rows",
 ]
-
-QUESTIONNAIRE_NAME = "questionnaire.csv"
-"""The questionnaire file's name inside an experiment session folder."""
 
 KEY_COLUMNS: tuple[str, ...] = ("participant", "condition", "policy", "trial")
 """What identifies one questionnaire (one trial of one participant)."""
@@ -163,7 +163,8 @@ def read_questionnaire(path: str | Path, config: ExperimentConfig
 
     Returns:
         (answers, dropped): the kept rows (`ANSWER_COLUMNS`, `source`, `line`) and
-        (file, "line N: reason") for each row dropped for a bad value.
+        (file, "line N: reason") for each row dropped for a bad value. A file with
+        only the header holds no answers: no rows, nothing dropped.
 
     Raises:
         QuestionnaireError: the file cannot be read or lacks a column.
@@ -196,8 +197,6 @@ def read_questionnaire(path: str | Path, config: ExperimentConfig
         raise QuestionnaireError(f"{p}: not UTF-8 text") from None
     except (OSError, csv.Error) as e:
         raise QuestionnaireError(f"{p}: cannot read the CSV ({e})") from None
-    if not rows and not dropped:
-        raise QuestionnaireError(f"{p}: no answers (only a header)")
     df = pd.DataFrame(rows, columns=[*ANSWER_COLUMNS, "source", "line"])
     return df, dropped
 
@@ -275,6 +274,8 @@ def load_questionnaires(paths: Sequence[str | Path], config: ExperimentConfig
         dropped.extend(lost)
         if len(df):
             frames.append(df)
+        elif not lost:  # nothing lost: a questionnaire not (yet) answered
+            warnings.append(f"{p}: no answers (only a header)")
     answers = pd.concat(frames, ignore_index=True) if frames else \
         pd.DataFrame(columns=[*ANSWER_COLUMNS, "source", "line"])
     answers = _dedupe(answers, warnings, dropped)

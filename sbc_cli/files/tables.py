@@ -23,6 +23,7 @@ import pandas as pd
 from sbc_cli.files.atomic import AtomicFile
 from sbc_cli.files.discover import Source
 from sbc_cli.files.formats import EXTENSIONS, TABLE_FORMATS
+from sbc_cli.files.manifest import RunCheck
 
 __all__ = [
     "MAX_TABLE_BYTES",
@@ -180,13 +181,15 @@ def _modified(log: Path) -> float:
 def table_is_current(table: pd.DataFrame, table_path: Path, source: Source) -> str | None:
     """Why a folder's table cannot stand in for the folder's logs, or None when it can.
 
-    It can when its rows are exactly those of the logs to read (every one of them
-    has rows, no row names another log), it is newer than all of them, and, in
-    a run folder, each log has as many rows as the manifest records approaches
-    and the table's seed and config digest are the run's.
+    The logs are the folder's own and, for a folder of run (or session) folders,
+    theirs (`Source.runs`). It can when its rows are exactly those of the logs to
+    read (every one of them has rows, no row names another log), it is newer than
+    all of them, and, for each run folder, each log has as many rows as the
+    manifest records approaches and the rows' seed and config digest are the run's.
     """
-    logs = source.logs
-    if not logs and source.kind == "folder":
+    groups = [(source.check, source.logs), *((r.check, r.logs) for r in source.runs)]
+    logs = [f for _check, files in groups for f in files]
+    if not logs and source.kind == "folder" and not source.runs:
         return None
     srcs = sorted(set(table["source"].astype(str))) if "source" in table.columns else []
     index = _tails(srcs)
@@ -201,21 +204,34 @@ def table_is_current(table: pd.DataFrame, table_path: Path, source: Source) -> s
     newest = max((_modified(f) for f in logs), default=0.0)
     if table_path.stat().st_mtime < newest:
         return "a log in the folder is newer than it"
-    check = source.check
-    if check is not None:
-        run = check.manifest
-        counts = table["source"].astype(str).value_counts()
-        for rel in rels.values():
-            want = run.written.get(rel, {}).get("outcomes")
-            have = sum(int(counts[s]) for s in index[rel])
-            if isinstance(want, list) and have != len(want):
-                return f"it has {have} row(s) of {rel}, the manifest records {len(want)}"
-        for col, key in (("seed", "seed"), ("config_digest", "config_digest")):
-            want = run.data.get(key)
-            if col in table.columns and want is not None:
-                values = {str(v) for v in table[col].dropna().tolist() if str(v) != ""}
-                if values and values != {str(want)}:
-                    return f"its {col} ({', '.join(sorted(values))}) is not the run's ({want})"
+    for check, files in groups:
+        if check is not None:
+            why = _agrees_with_run(table, check, {f: rels[f] for f in files}, index)
+            if why is not None:
+                return why
+    return None
+
+
+def _agrees_with_run(table: pd.DataFrame, check: RunCheck, rels: dict[Path, str],
+                     index: dict[str, set[str]]) -> str | None:
+    """Why the table's rows of one run's logs disagree with its manifest, or None."""
+    run = check.manifest
+    if not rels:
+        return None
+    sources = table["source"].astype(str)
+    counts = sources.value_counts()
+    for f, rel in rels.items():
+        want = run.written.get(f.relative_to(run.folder).as_posix(), {}).get("outcomes")
+        have = sum(int(counts[s]) for s in index[rel])
+        if isinstance(want, list) and have != len(want):
+            return f"it has {have} row(s) of {rel}, the manifest records {len(want)}"
+    mine = sources.isin(set().union(*(index[r] for r in rels.values())))
+    for col, key in (("seed", "seed"), ("config_digest", "config_digest")):
+        want = run.data.get(key)
+        if col in table.columns and want is not None:
+            values = {str(v) for v in table.loc[mine, col].dropna().tolist() if str(v) != ""}
+            if values and values != {str(want)}:
+                return f"its {col} ({', '.join(sorted(values))}) is not the run's ({want})"
     return None
 
 

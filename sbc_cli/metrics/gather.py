@@ -8,8 +8,12 @@ says it stands for the folder's logs, otherwise from its logs through
 tables by extension; logs one file at a time. Rows of the same trial
 given twice are counted once and the repeat is named. Everything that
 could not be used is in `skipped` with its reason; nothing is raised for a
-bad input, only `NoInputError` when no input exists at all. This module
-owns the gathering; it computes no measure itself.
+bad input, only `NoInputError` when no input exists at all. A table at the
+top of a folder of runs or sessions (`sbc metrics DIR --out DIR/m.csv`)
+stands for their logs when it is current, as a run folder's does, and the
+runs are then not read again. `Gathered.composition` says what the data is
+(simulated or recorded rows, sweeps and sessions) for a summary. This
+module owns the gathering; it computes no measure itself.
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ import pandas as pd
 
 from sbc_cli.config import Config
 from sbc_cli.files.discover import Source, choose_config, discover
+from sbc_cli.files.manifest import MANIFEST_FORMAT, SESSION_FORMAT
 from sbc_cli.files.tables import TableError, duplicate_sources, read_table, table_is_current
 from sbc_cli.logs.mapping import Mapping
 from sbc_cli.metrics.compute import APPROACH_COLUMNS, compute_metrics
@@ -70,6 +75,24 @@ class Gathered:
         """True when an input was skipped or planned data is missing (exit 3)."""
         return bool(self.skipped or self.incomplete or self.missing_logs)
 
+    def composition(self) -> dict[str, int]:
+        """What the data is, for a command's summary line.
+
+        `simulated`: rows with simulation levels (intent_level and autonomy_level);
+        `recorded`: the other rows (experiment sessions, teleop trials, foreign
+        recordings); `sweeps` and `sessions`: the run manifests (sbc simulate and
+        friends; sbc experiment) the inputs named or held.
+        """
+        t = self.table
+        placed = (pd.to_numeric(t["intent_level"], errors="coerce").notna()
+                  & pd.to_numeric(t["autonomy_level"], errors="coerce").notna()
+                  if {"intent_level", "autonomy_level"} <= set(t.columns)
+                  else pd.Series(False, index=t.index))
+        formats = [str(doc.get("format")) for _p, doc in self.manifests]
+        return {"simulated": int(placed.sum()), "recorded": int((~placed).sum()),
+                "sweeps": formats.count(MANIFEST_FORMAT),
+                "sessions": formats.count(SESSION_FORMAT)}
+
 
 class _Reader:
     """Reads sources into frames, keeping the bookkeeping of `Gathered`."""
@@ -101,7 +124,8 @@ class _Reader:
         self.out.files.extend(files)
         self.add(res.approaches, label, how)
 
-    def folder(self, s: Source) -> None:
+    def current_table(self, s: Source) -> tuple[Path, pd.DataFrame] | None:
+        """The folder's first table that stands for its logs (notes on the others)."""
         for t in s.tables:
             try:
                 df = read_table(t)
@@ -111,13 +135,24 @@ class _Reader:
                 continue
             why = table_is_current(df, t, s)
             if why is None:
-                self.out.files.append(t)
-                self.add(df, str(t), f"metrics table in the {'run ' if s.check else ''}folder")
-                return
+                return t, df
             self.out.warnings.append(f"{t}: not used ({why}); the logs were read instead")
+        return None
+
+    def folder(self, s: Source, decided: dict[int, tuple[Path, pd.DataFrame] | None]) -> None:
+        """A run folder or folder: its current table (in `decided` if chosen already),
+        else its logs."""
+        chosen = decided[id(s)] if id(s) in decided else self.current_table(s)
+        if chosen is not None:
+            t, df = chosen
+            self.out.files.append(t)
+            where = ("run folder" if s.check else
+                     f"folder, for its {len(s.runs)} run folder(s)" if s.runs else "folder")
+            self.add(df, str(t), f"metrics table in the {where}")
+            return
         if s.logs:
             self.logs(s.logs, str(s.path), f"{len(s.logs)} log(s), metrics computed")
-        elif s.kind == "folder":
+        elif s.kind == "folder" and not s.runs:
             self.out.skipped.append((s.path, "no metrics table or .mcap log in this folder"))
         elif s.check is not None and not s.check.problems and not s.check.unwritten:
             self.out.skipped.append((s.path, "the run folder has no logs or metrics table"))
@@ -156,9 +191,15 @@ def gather(inputs: Sequence[str | Path], config: Config | None = None,
                    incomplete=list(found.incomplete), missing_logs=list(found.missing_logs),
                    given=found.given, missing=found.missing)
     reader = _Reader(out, mapping)
+    # A table at the top of a folder of runs stands for their logs: decided before the
+    # runs (listed first) are read, so that they are then not read a second time.
+    tables = {id(s): reader.current_table(s) for s in found.sources if s.runs and s.tables}
+    covered = {id(r) for s in found.sources if tables.get(id(s)) for r in s.runs}
     for s in found.sources:
+        if id(s) in covered:
+            continue
         if s.kind in ("run", "folder"):
-            reader.folder(s)
+            reader.folder(s, tables)
         elif s.kind == "log":
             reader.logs([s.path], str(s.path), "log, metrics computed")
         elif s.kind == "table":

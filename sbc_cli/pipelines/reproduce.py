@@ -6,17 +6,18 @@ writes to their metrics rows with `session_metrics`, the code `sbc metrics`
 runs, so metrics.csv needs no second pass over the logs), `compare`
 (compare.json, compare.csv), `check` (findings.json, findings.txt) and
 `render_report` with the findings as an extra section (report.html). A
-summary with the stage times goes to reproduce.json. Every file is written
-atomically, and nothing is overwritten without `force`. `quick` is the
-documented first look: all 36 conditions with `QUICK_SETS` sets. This module
-orders the stages; it computes nothing itself.
+summary with the stage times goes to reproduce.json. Each stage is a small
+function of the shared `_Pipeline` state, timed by `_Pipeline.stage`. Every
+file is written atomically; the run folder is `simulate`'s (what an existing
+one means, refused, `force`, `resume`, is `sbc_cli.files.lifecycle`'s), and
+`parallel_metrics` runs its processes through the sweep's executor. `quick`
+is the documented first look: all 36 conditions with `QUICK_SETS` sets. This
+module orders the stages; it computes nothing itself.
 """
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import json
-import multiprocessing as mp
 import os
 import time
 from collections.abc import Callable, Sequence
@@ -29,7 +30,7 @@ import pandas as pd
 from sbc_cli import __version__
 from sbc_cli.check.evaluate import CheckResult, check
 from sbc_cli.config import Config
-from sbc_cli.errors import ConfigError, OutputExistsError
+from sbc_cli.errors import ConfigError
 from sbc_cli.files.atomic import write_text
 from sbc_cli.files.discover import find_logs
 from sbc_cli.metrics.compute import APPROACH_COLUMNS, compute_metrics
@@ -109,24 +110,28 @@ def parallel_metrics(folder: Path, config: Config, jobs: int = 1
                      ) -> tuple[pd.DataFrame, list[tuple[Path, str]]]:
     """`compute_metrics` of a folder's logs, split over `jobs` processes by file.
 
-    The files are taken in `find_logs` order and split into contiguous chunks, so
-    the concatenated table has the rows in exactly the serial order.
+    The files are taken in `find_logs` order and split into contiguous chunks, run
+    by the sweep's `ProcessExecutor` (workers that ignore Ctrl-C and die with this
+    process) and put back in chunk order, so the concatenated table has the rows in
+    exactly the serial order.
     """
     files, missing = find_logs([folder])
     if jobs <= 1 or len(files) < 2 * jobs:
         res = compute_metrics([folder], config)
         return res.approaches, list(res.skipped)
+    from sbc_cli.metrics.compute import approaches_frame
+    from sbc_cli.sim.executors import ProcessExecutor, enumerate_unordered
+
     n = max(1, -(-len(files) // (4 * jobs)))
     chunks = [[str(f) for f in files[k:k + n]] for k in range(0, len(files), n)]
-    ctx = mp.get_context("spawn")
+    done = sorted(enumerate_unordered(ProcessExecutor(jobs), _metrics_chunk,
+                                      [(c, config.to_json()) for c in chunks]),
+                  key=lambda kv: kv[0])
     rows: list[dict[str, Any]] = []
     skipped: list[tuple[Path, str]] = list(missing)
-    with cf.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
-        for chunk_rows, chunk_skipped in pool.map(_metrics_chunk,
-                                                  [(c, config.to_json()) for c in chunks]):
-            rows.extend(chunk_rows)
-            skipped.extend((Path(p), r) for p, r in chunk_skipped)
-    from sbc_cli.metrics.compute import approaches_frame
+    for _k, (chunk_rows, chunk_skipped) in done:
+        rows.extend(chunk_rows)
+        skipped.extend((Path(p), r) for p, r in chunk_skipped)
 
     table = approaches_frame(rows) if rows else pd.DataFrame(columns=list(APPROACH_COLUMNS))
     return table, skipped
@@ -159,37 +164,31 @@ def _write_csv(df: pd.DataFrame, path: Path) -> None:
     write_text(path, df.to_csv(index=False))
 
 
-def reproduce(out: str | Path, config: Config | None = None, sets: int | None = None,
-              quick: bool = False, jobs: int | None = None, seed: int = 0,
-              force: bool = False, conditions: Sequence[Condition] | None = None,
-              progress: Callable[[int, int], None] | None = None,
-              log: Log | None = None, keep_steps: str = "all",
-              resume: bool = False) -> ReproduceResult:
-    """Run simulate -> metrics -> compare -> check -> report into one run folder.
+@dataclass
+class _Pipeline:
+    """The state the stages share: the run folder, the options, the files and the times."""
 
-    Args:
-        out: the run folder (created).
-        config: the config (default: the documented defaults).
-        sets: sets per condition (default: the paper's 100, or QUICK_SETS with quick).
-        quick: the first look: QUICK_SETS sets per condition, all conditions.
-        jobs: worker processes for the sweep and the metrics (default os.cpu_count()).
-        seed: the sweep seed.
-        force: overwrite an existing run folder's outputs.
-        conditions: a subset of conditions (default all; for tests and partial looks).
-        progress: the sweep's progress callback (units done, units total).
-        log: called with one line per stage (e.g. to print on stderr).
-        keep_steps: which approaches keep their step records (`simulate`'s option);
-            the metrics do not depend on it.
-        resume: finish the interrupted run in `out` (`simulate(resume=True)`); every
-            stage after the sweep reruns on the whole run.
+    out: Path
+    config: Config
+    sets: int
+    seed: int
+    jobs: int
+    say: Log
+    files: dict[str, Path] = field(default_factory=dict)
+    timings: dict[str, float] = field(default_factory=dict)
 
-    Returns:
-        A ReproduceResult.
+    def stage(self, name: str, line: str, run: Callable[[], Any]) -> Any:
+        """Announce a stage, run it, and record its wall time under `name`."""
+        t = time.perf_counter()
+        self.say(line)
+        value = run()
+        self.timings[name] = time.perf_counter() - t
+        return value
 
-    Raises:
-        OutputExistsError: an output exists and not force.
-        ConfigError: bad sets, jobs or config.
-    """
+
+def _options(config: Config | None, sets: int | None, quick: bool, jobs: int | None
+             ) -> tuple[Config, int, int]:
+    """The validated config, sets per condition and worker count (usage errors first)."""
     config = config if config is not None else Config()
     config.validate()
     if sets is None:
@@ -202,71 +201,103 @@ def reproduce(out: str | Path, config: Config | None = None, sets: int | None = 
     jobs = jobs if jobs is not None else (os.cpu_count() or 1)
     if jobs < 1:
         raise ConfigError(f"--jobs must be >= 1, got {jobs}")
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise OutputExistsError(f"{out}: exists and is not a folder")
-    existing = [name for name in OUTPUT_FILES if (out / name).exists()]
-    if existing and not force and not resume:
-        raise OutputExistsError(f"{out}: holds {', '.join(existing)}; use --force to overwrite")
-    say = log or (lambda _msg: None)
-    timings: dict[str, float] = {}
-    files: dict[str, Path] = {}
+    return config, sets, jobs
 
-    t = time.perf_counter()
-    say(f"simulate: {sets} set(s) per condition, seed {seed}, {jobs} job(s) -> {out}")
-    sweep = simulate(out, config, sets=sets, seed=seed,
-                     conditions=list(conditions) if conditions else None, jobs=jobs,
-                     force=force, progress=progress, metrics=True, keep_steps=keep_steps,
-                     resume=resume)
-    timings["simulate"] = time.perf_counter() - t
-    files["manifest"] = sweep.manifest
 
-    t = time.perf_counter()
-    say(f"metrics: {len(sweep.trials)} log(s), computed while simulating")
-    table = sweep_metrics(sweep, config)
-    skipped: list[tuple[Path, str]] = []
-    files["metrics"] = out / "metrics.csv"
-    _write_csv(table, files["metrics"])
-    timings["metrics"] = time.perf_counter() - t
+def _metrics_stage(p: _Pipeline, sweep: SweepResult) -> pd.DataFrame:
+    """metrics.csv from the rows the workers reduced while simulating."""
+    table = sweep_metrics(sweep, p.config)
+    p.files["metrics"] = p.out / "metrics.csv"
+    _write_csv(table, p.files["metrics"])
+    return table
 
-    t = time.perf_counter()
-    say("compare: Mann-Whitney U per condition against the bell-shaped policy")
-    cmp = compare(table, thresholds=config.stats.sim_thresholds)
+
+def _compare_stage(p: _Pipeline, table: pd.DataFrame) -> CompareResult:
+    """compare.json and compare.csv: every policy against the bell-shaped one."""
+    cmp = compare(table, thresholds=p.config.stats.sim_thresholds)
     doc = cmp.to_json()
-    doc["inputs"] = [str(files["metrics"])]
-    files["compare_json"] = out / "compare.json"
-    write_text(files["compare_json"], json.dumps(doc, indent=2, allow_nan=False) + "\n")
-    files["compare_csv"] = out / "compare.csv"
-    _write_csv(cmp.tests, files["compare_csv"])
-    timings["compare"] = time.perf_counter() - t
+    doc["inputs"] = [str(p.files["metrics"])]
+    p.files["compare_json"] = p.out / "compare.json"
+    write_text(p.files["compare_json"], json.dumps(doc, indent=2, allow_nan=False) + "\n")
+    p.files["compare_csv"] = p.out / "compare.csv"
+    _write_csv(cmp.tests, p.files["compare_csv"])
+    return cmp
 
-    t = time.perf_counter()
-    say("check: the paper's findings")
-    result = check([out / "manifest.json", files["metrics"]], config=config,
+
+def _check_stage(p: _Pipeline, cmp: CompareResult) -> CheckResult:
+    """findings.json and findings.txt: the paper's findings on the run."""
+    result = check([p.out / "manifest.json", p.files["metrics"]], config=p.config,
                    compare_result=cmp)
-    result.inputs = [str(out)]
+    result.inputs = [str(p.out)]
     result.config_source = "the reproduce run's config, as in manifest.json"
-    files["findings_json"] = out / "findings.json"
-    write_text(files["findings_json"], result.json_text())
-    files["findings_txt"] = out / "findings.txt"
-    write_text(files["findings_txt"], result.to_text())
-    timings["check"] = time.perf_counter() - t
+    p.files["findings_json"] = p.out / "findings.json"
+    write_text(p.files["findings_json"], result.json_text())
+    p.files["findings_txt"] = p.out / "findings.txt"
+    write_text(p.files["findings_txt"], result.to_text())
+    return result
 
-    t = time.perf_counter()
-    say("report: report.html with the findings section")
+
+def _report_stage(p: _Pipeline, result: CheckResult) -> Any:
+    """report.html with the findings as an extra section."""
     from sbc_cli.report.render import render_report
 
-    report = render_report([out / "manifest.json", files["metrics"]], out / "report.html",
-                           config=config, force=True,
-                           title=f"sbc reproduce: {out} ({sets} set(s) per condition, seed "
-                                 f"{seed})",
+    report = render_report([p.out / "manifest.json", p.files["metrics"]], p.out / "report.html",
+                           config=p.config, force=True,
+                           title=f"sbc reproduce: {p.out} ({p.sets} set(s) per condition, seed "
+                                 f"{p.seed})",
                            sections=[result.report_section()])
-    files["report"] = report.out
-    timings["report"] = time.perf_counter() - t
+    p.files["report"] = report.out
+    return report
 
-    res = ReproduceResult(out=out, sets=sets, seed=seed, quick=quick, sweep=sweep, table=table,
-                          compare=cmp, check=result, report=report.out, files=files,
-                          timings=timings, skipped=skipped + list(report.skipped))
-    files["summary"] = out / "reproduce.json"
-    write_text(files["summary"], json.dumps(res.summary(), indent=2) + "\n")
+
+def reproduce(out: str | Path, config: Config | None = None, sets: int | None = None,
+              quick: bool = False, jobs: int | None = None, seed: int = 0,
+              force: bool = False, conditions: Sequence[Condition] | None = None,
+              progress: Callable[[int, int], None] | None = None,
+              log: Log | None = None, keep_steps: str = "all",
+              resume: bool = False) -> ReproduceResult:
+    """Run simulate -> metrics -> compare -> check -> report into one run folder.
+
+    Args:
+        out: the run folder (created; an existing run is refused without force or resume,
+            as `simulate` decides through `sbc_cli.files.lifecycle`).
+        config: the config (default: the documented defaults).
+        sets: sets per condition (default: the paper's 100, or QUICK_SETS with quick).
+        quick: the first look: QUICK_SETS sets per condition, all conditions.
+        jobs: worker processes for the sweep and the metrics (default os.cpu_count()).
+        seed: the sweep seed.
+        force: replace an existing run folder's own files (its logs, manifest, outputs).
+        conditions: a subset of conditions (default all; for tests and partial looks).
+        progress: the sweep's progress callback (units done, units total).
+        log: called with one line per stage (e.g. to print on stderr).
+        keep_steps: which approaches keep their step records (`simulate`'s option);
+            the metrics do not depend on it.
+        resume: finish the interrupted run in `out` (`simulate(resume=True)`); every
+            stage after the sweep reruns on the whole run.
+
+    Raises:
+        OutputExistsError: `out` holds a run and neither force nor resume.
+        ConfigError: bad sets, jobs or config.
+    """
+    config, sets, jobs = _options(config, sets, quick, jobs)
+    p = _Pipeline(Path(out), config, sets, seed, jobs, log or (lambda _msg: None))
+    sweep = p.stage("simulate", f"simulate: {sets} set(s) per condition, seed {seed}, {jobs} "
+                                f"job(s) -> {p.out}",
+                    lambda: simulate(p.out, config, sets=sets, seed=seed,
+                                     conditions=list(conditions) if conditions else None,
+                                     jobs=jobs, force=force, progress=progress, metrics=True,
+                                     keep_steps=keep_steps, resume=resume))
+    p.files["manifest"] = sweep.manifest
+    table = p.stage("metrics", f"metrics: {len(sweep.trials)} log(s), computed while "
+                               "simulating", lambda: _metrics_stage(p, sweep))
+    cmp = p.stage("compare", "compare: Mann-Whitney U per condition against the bell-shaped "
+                             "policy", lambda: _compare_stage(p, table))
+    result = p.stage("check", "check: the paper's findings", lambda: _check_stage(p, cmp))
+    report = p.stage("report", "report: report.html with the findings section",
+                     lambda: _report_stage(p, result))
+    res = ReproduceResult(out=p.out, sets=sets, seed=seed, quick=quick, sweep=sweep,
+                          table=table, compare=cmp, check=result, report=report.out,
+                          files=p.files, timings=p.timings, skipped=list(report.skipped))
+    p.files["summary"] = p.out / "reproduce.json"
+    write_text(p.files["summary"], json.dumps(res.summary(), indent=2) + "\n")
     return res

@@ -15,17 +15,17 @@ on its own run folder exactly as `sbc check` does. A finding survives a
 variant when its verdict equals the baseline's on the same grid. Beside the
 verdicts each run reports its success rates (and stuck and timeout counts)
 per policy, intent and autonomy level, and the outcome rule it ran under,
-written from its config. Variants run in parallel worker processes, each
-writing its own run folder under OUT/variants/.
+written from its config. Variants run in parallel in the sweep's worker
+processes (`sbc_cli.sim.executors.ProcessExecutor`), each writing its own
+run folder under OUT/variants/; what an existing study folder means is
+`sbc_cli.files.lifecycle`'s.
 """
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import dataclasses
 import json
 import math
-import multiprocessing as mp
 import os
 import time
 from collections.abc import Callable, Sequence
@@ -37,8 +37,9 @@ import pandas as pd
 
 from sbc_cli import __version__
 from sbc_cli.config import STUCK_RULES, WRONG_BOLTS, Config, TrialConfig, config_from_dict
-from sbc_cli.errors import ConfigError, OutputExistsError, SbcError
+from sbc_cli.errors import ConfigError, SbcError
 from sbc_cli.files.atomic import write_text
+from sbc_cli.files.lifecycle import STUDY, prepare_output
 
 __all__ = ["DEFAULT_SETS", "QUICK_SETS", "DEFAULT_INTENT_LEVELS", "DEFAULT_AUTONOMY_LEVELS",
            "DEFAULT_KEEP_STEPS", "STUCK_WINDOWS", "NOMINAL_RADII", "ANYWHERE_RADIUS",
@@ -475,8 +476,8 @@ def _run_variant(args: tuple[str, str, str, int, int, list[tuple[int, int]], str
     out = Path(folder)
     try:
         config = variant.apply(config_from_dict(json.loads(config_json)))
-        sweep = simulate(out, config, sets=sets, seed=seed,
-                         conditions=[Condition(i, a) for i, a in conds], jobs=1, force=True,
+        sweep = simulate(out, config, sets=sets, seed=seed,  # the study's folder was prepared
+                         conditions=[Condition(i, a) for i, a in conds], jobs=1,
                          metrics=True, keep_steps=keep_steps)
         table = sweep_metrics(sweep, config)
         write_text(out / "metrics.csv", table.to_csv(index=False))
@@ -494,27 +495,17 @@ def _run_variant(args: tuple[str, str, str, int, int, list[tuple[int, int]], str
 
 def _run_all(args: list[tuple[Any, ...]], everything: list[Variant], jobs: int,
              done: Callable[[Variant, dict[str, Any]], None]) -> None:
-    """Run every variant in `jobs` spawned workers; `done` gets each result as it finishes.
+    """Run every variant in `jobs` worker processes; `done` gets each result as it finishes.
 
-    The workers ignore SIGINT and exit when the parent is gone (the sweep
-    executor's initializer); on Ctrl-C or any error here the variants not yet
+    The workers are the sweep's `ProcessExecutor`: they ignore SIGINT and exit
+    when the parent is gone; on Ctrl-C or any error here the variants not yet
     started are cancelled and the running workers terminated, so no worker
     outlives the study.
     """
-    from sbc_cli.sim.executors import _stop, _worker_init
+    from sbc_cli.sim.executors import ProcessExecutor, enumerate_unordered
 
-    pool = cf.ProcessPoolExecutor(max_workers=max(1, jobs), mp_context=mp.get_context("spawn"),
-                                  initializer=_worker_init, initargs=(os.getpid(),))
-    try:
-        futures = {pool.submit(_run_variant, a): v for a, v in zip(args, everything,
-                                                                    strict=True)}
-        for fut in cf.as_completed(futures):
-            done(futures[fut], fut.result())
-    except BaseException:
-        _stop(pool)
-        raise
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+    for k, result in enumerate_unordered(ProcessExecutor(max(1, jobs)), _run_variant, args):
+        done(everything[k], result)
 
 
 def _sets(sets: int | None, quick: bool) -> int:
@@ -565,7 +556,8 @@ def sensitivity(out: str | Path, config: Config | None = None, sets: int | None 
         seed: the sweep seed, the same for every variant.
         intent_levels, autonomy_levels: the grid (default all six of each).
         variants: the variants (default `default_variants(config)`).
-        force: overwrite an existing study.
+        force: replace an existing study (its tables and variant runs; nothing else in
+            the folder: `sbc_cli.files.lifecycle.STUDY`).
         keep_steps: which approaches keep their step records in the variants' logs
             (`simulate`'s option; the metrics and verdicts do not depend on it).
         log: called with one line per finished variant.
@@ -580,19 +572,32 @@ def sensitivity(out: str | Path, config: Config | None = None, sets: int | None 
     config.validate()
     sets = _sets(sets, quick)
     _keep_steps(keep_steps)
-    jobs = max(1, jobs if jobs is not None else (os.cpu_count() or 1))
     il, al = _grid(config, intent_levels, autonomy_levels)
     conds = [(i, a) for i in il for a in al]
-    out = Path(out)
-    if (out / "sensitivity.json").exists() and not force:
-        raise OutputExistsError(f"{out / 'sensitivity.json'}: exists; use --force")
     chosen = list(variants) if variants is not None else default_variants(config)
     _check_variants(chosen, config)
+    folder = prepare_output(out, STUDY, force=force)  # after every usage error
+    folder.make()
     everything = [Variant(BASELINE, "-", "the documented defaults (or --config)"), *chosen]
-    out.mkdir(parents=True, exist_ok=True)
+    jobs = min(max(1, jobs if jobs is not None else (os.cpu_count() or 1)), len(everything))
     args = [(json.dumps(dataclasses.asdict(v)), config.to_json(),
-             str(out / "variants" / _folder_name(v.name)), sets, seed, conds, keep_steps)
-            for v in everything]
+             str(folder.path / "variants" / _folder_name(v.name)), sets, seed, conds,
+             keep_steps) for v in everything]
+    results = _run_variants(folder.path, args, everything, jobs, log)
+    study = SensitivityResult(out=folder.path, sets=sets, seed=seed,
+                              conditions=[f"i{i}_a{a}" for i, a in conds],
+                              baseline=results[BASELINE],
+                              variants=[results[v.name] for v in chosen],
+                              elapsed_s=time.perf_counter() - t_start, intent_levels=il,
+                              autonomy_levels=al, keep_steps=keep_steps, jobs=jobs)
+    _write(study)
+    return study
+
+
+def _run_variants(out: Path, args: list[tuple[Any, ...]], everything: list[Variant], jobs: int,
+                  log: Callable[[str], None] | None) -> dict[str, VariantResult]:
+    """Every variant's result by name (a line per finished one); raises if the baseline
+    failed."""
     results: dict[str, VariantResult] = {}
 
     def done(v: Variant, r: dict[str, Any]) -> None:
@@ -604,18 +609,10 @@ def sensitivity(out: str | Path, config: Config | None = None, sets: int | None 
             log(f"{v.name}: " + (f"failed: {r['error']}" if r["error"]
                                  else f"done in {r['elapsed_s']:.0f} s"))
 
-    jobs = min(jobs, len(everything))
     _run_all(args, everything, jobs, done)
     if results[BASELINE].error:
         raise SbcError(f"the baseline run failed: {results[BASELINE].error}")
-    study = SensitivityResult(out=out, sets=sets, seed=seed,
-                              conditions=[f"i{i}_a{a}" for i, a in conds],
-                              baseline=results[BASELINE],
-                              variants=[results[v.name] for v in chosen],
-                              elapsed_s=time.perf_counter() - t_start, intent_levels=il,
-                              autonomy_levels=al, keep_steps=keep_steps, jobs=jobs)
-    _write(study)
-    return study
+    return results
 
 
 def _check_variants(chosen: Sequence[Variant], config: Config) -> None:

@@ -9,8 +9,11 @@ behind), and are terminated when the parent stops early. Workers never
 re-run the caller's script: the parent's `__main__` is hidden from them
 while they start, so a library call in a script without an
 `if __name__ == "__main__":` guard works. `DaskExecutor` submits to a
-dask.distributed scheduler. This module owns processes and clusters; it
-knows nothing of units, logs or manifests.
+dask.distributed scheduler. Every process pool of sbc is one of these (the
+sweep's units, `sbc reproduce`'s metrics split, `sbc sensitivity`'s
+variants); `enumerate_unordered` says which item each result is of. This
+module owns processes and clusters; it knows nothing of units, logs or
+manifests.
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from typing import Any, Protocol
 from sbc_cli.errors import ConfigError
 
 __all__ = ["EXECUTORS", "DaskExecutor", "Executor", "ProcessExecutor", "SerialExecutor",
-           "make_executor"]
+           "enumerate_unordered", "make_executor"]
 
 EXECUTORS = ("local", "dask")
 """`--executor` values: local (this process or `--jobs` worker processes) or dask."""
@@ -152,6 +155,21 @@ class DaskExecutor:
         """Close the client if this executor opened it."""
         if self._owned:
             self.client.close()
+
+
+def _indexed(job: tuple[int, Callable[[Any], Any], Any]) -> tuple[int, Any]:
+    k, fn, item = job
+    return k, fn(item)
+
+
+def enumerate_unordered(executor: Executor, fn: Callable[[Any], Any], items: Iterable[Any]
+                        ) -> Iterator[tuple[int, Any]]:
+    """(index of the item, fn(item)) for every item, as the results finish (any order).
+
+    `fn` must be picklable (a module-level function) for worker processes and Dask.
+    """
+    jobs = [(k, fn, item) for k, item in enumerate(items)]
+    yield from executor.map_unordered(_indexed, jobs)
 
 
 def make_executor(executor: str = "local", jobs: int = 1, scheduler: str | None = None

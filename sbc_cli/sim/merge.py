@@ -7,33 +7,32 @@ systems) into the new run folder and checked against their SHA-256 again;
 the one manifest plans the logs in the unsharded order and records them as
 an unsharded run would, so the merged folder is identical to running the
 plan in one go (only `elapsed_s` differs, and `merged_from` names the
-shards). Nothing is written over an existing run without `force`, and a
-failed merge leaves no half-merged folder. This module owns the joining; it
-runs no unit.
+shards). The output folder is prepared by `sbc_cli.files.lifecycle` (an
+existing run is refused without `force`, which replaces only sbc's own
+files), each log is placed atomically (`sbc_cli.files.atomic.place_file`),
+and a failed merge leaves no half-merged folder it created. This module owns
+the joining; it runs no unit.
 """
 
 from __future__ import annotations
 
-import os
-import shutil
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from sbc_cli.errors import ConfigError, OutputExistsError
-from sbc_cli.files.atomic import temp_path
+from sbc_cli.errors import ConfigError
+from sbc_cli.files.atomic import place_file
 from sbc_cli.files.formats import MANIFEST_NAME
+from sbc_cli.files.lifecycle import RUN, prepare_output
 from sbc_cli.files.manifest import (
     MANIFEST_FORMAT,
     Manifest,
     ManifestError,
     read_manifest,
-    run_logs_on_disk,
     sha256_file,
     verify_run,
-    write_manifest,
 )
 from sbc_cli.sim.tracking import TrackingStats
 
@@ -122,21 +121,11 @@ def _unsharded_plan(shards: list[Manifest]) -> list[dict[str, Any]]:
 
 def _place(src: Path, dst: Path, sha: str) -> bool:
     """Link (or copy) one log into the merged run and check its bytes; True when linked."""
-    dst.parent.mkdir(parents=True, exist_ok=True)
-    tmp = temp_path(dst)
-    try:
-        try:
-            os.link(src, tmp)
-            linked = True
-        except OSError:
-            shutil.copyfile(src, tmp)
-            linked = False
+    def same(tmp: Path) -> None:
         if sha256_file(tmp) != sha:
             raise ConfigError(f"{src}: changed while it was merged (SHA-256 differs)")
-        os.replace(tmp, dst)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return linked
+
+    return place_file(src, dst, same)
 
 
 def merge_runs(runs: Sequence[str | Path], out: str | Path, force: bool = False
@@ -146,7 +135,8 @@ def merge_runs(runs: Sequence[str | Path], out: str | Path, force: bool = False
     Raises:
         ConfigError: a folder is not a complete, verified shard of the same plan, a shard is
             missing or given twice, or `out` is one of the shards.
-        OutputExistsError: `out` holds a run or logs and not force.
+        OutputExistsError: `out` holds a run and not force, or files sbc cannot tell are
+            its own (`sbc_cli.files.lifecycle.prepare_output`).
     """
     t0 = time.perf_counter()
     out_dir = Path(out)
@@ -156,31 +146,29 @@ def merge_runs(runs: Sequence[str | Path], out: str | Path, force: bool = False
     for m in shards:
         if out_dir.resolve() == m.folder.resolve():
             raise ConfigError(f"{out_dir}: --out is one of the shards")
-    if (out_dir / MANIFEST_NAME).exists() or (out_dir.is_dir() and run_logs_on_disk(out_dir)):
-        if not force:
-            raise OutputExistsError(f"{out_dir}: holds a run; use --force to replace it")
-        shutil.rmtree(out_dir)
-    created = not out_dir.exists()
-    result = MergeResult(out=out_dir, manifest=out_dir / MANIFEST_NAME,
+    folder = prepare_output(out_dir, RUN, force=force)
+    result = MergeResult(out=out_dir, manifest=folder.manifest_path,
                          shards=[m.folder for m in shards])
+    placed: list[Path] = []
     try:
-        written = _copy_logs(shards, out_dir, result)
-        doc = _manifest(shards, written)
-        write_manifest(result.manifest, doc)
+        folder.make()
+        written = _copy_logs(shards, out_dir, result, placed)
+        folder.write_manifest(_manifest(shards, written))
     except BaseException:
-        if created:
-            shutil.rmtree(out_dir, ignore_errors=True)
+        folder.discard(placed)
         raise
     result.elapsed_s = time.perf_counter() - t0
     return result
 
 
-def _copy_logs(shards: list[Manifest], out_dir: Path, result: MergeResult
-               ) -> list[dict[str, Any]]:
+def _copy_logs(shards: list[Manifest], out_dir: Path, result: MergeResult,
+               placed: list[Path]) -> list[dict[str, Any]]:
     written: list[dict[str, Any]] = []
     for m in shards:
         for rel, entry in m.written.items():
-            if _place(m.folder / rel, out_dir / rel, entry["sha256"]):
+            linked = _place(m.folder / rel, out_dir / rel, entry["sha256"])
+            placed.append(out_dir / rel)
+            if linked:
                 result.linked += 1
             written.append(entry)
             result.logs += 1

@@ -6,13 +6,13 @@ policy (`sbc_cli.sim.unit`). Units run through an `Executor`
 (`sbc_cli.sim.executors`: this process, worker processes or a Dask
 cluster) and depend only on (seed, condition, set), so the result is the
 same for any subset, shard and number of workers. This module owns the
-orchestration around the units: the plan, the run folder (refused without
---force when it holds a run or logs; emptied of the old run's logs and
-outputs with --force), the manifest (written atomically when the run starts
-and again as units finish), resuming (finished logs verified by SHA-256,
-only the rest run), shards of a plan (`--shard I/N`), and stopping (SIGINT
-or SIGTERM keep the finished units and name the resume command; temporary
-files are removed). It must not compute a unit itself.
+orchestration around the units: the plan, the manifest (written atomically
+through the run folder when the run starts and again as units finish),
+resuming (finished logs verified by SHA-256, only the rest run), shards of
+a plan (`--shard I/N`), and stopping (SIGINT or SIGTERM keep the finished
+units and name the resume command; temporary files are removed). What an
+existing run folder means (refused, `--force`, `--resume`) is decided by
+`sbc_cli.files.lifecycle`. It must not compute a unit itself.
 """
 
 from __future__ import annotations
@@ -20,7 +20,6 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import hashlib
-import shutil
 import signal
 import threading
 import time
@@ -33,17 +32,15 @@ import numpy as np
 
 from sbc_cli import __version__
 from sbc_cli.config import Config
-from sbc_cli.errors import ConfigError, OutputError, OutputExistsError, RunInterruptedError
-from sbc_cli.files.atomic import clean_temp_files
-from sbc_cli.files.formats import MANIFEST_NAME
-from sbc_cli.files.manifest import (
-    MANIFEST_FORMAT,
-    ManifestError,
-    read_manifest,
-    run_logs_on_disk,
-    verify_run,
-    write_manifest,
+from sbc_cli.errors import ConfigError, OutputError, RunInterruptedError
+from sbc_cli.files.lifecycle import (
+    DERIVED_OUTPUTS,
+    RUN,
+    OutputFolder,
+    prepare_output,
+    resumable_manifest,
 )
+from sbc_cli.files.manifest import MANIFEST_FORMAT, verify_run
 from sbc_cli.model.policies import canonical_policy_name
 from sbc_cli.sim.approach import IntentSource
 from sbc_cli.sim.calibration import Calibration, calibrate
@@ -89,9 +86,9 @@ __all__ = [
 
 INTENT_MODELS = ("injected", "inferred")
 
-RUN_OUTPUTS = ("metrics.csv", "metrics.parquet", "metrics.json", "compare.json", "compare.csv",
-               "findings.json", "findings.txt", "report.html", "reproduce.json")
-"""Files other commands write at the top of a run folder; --force removes them with the run."""
+RUN_OUTPUTS = DERIVED_OUTPUTS
+"""Files other commands write at the top of a run folder; --force removes them with the run
+(`sbc_cli.files.lifecycle.DERIVED_OUTPUTS`)."""
 
 SAVE_EVERY_S = 2.0
 """The manifest is rewritten at most this often while units finish (and always at the end)."""
@@ -226,46 +223,6 @@ def _validate(plan: _Plan) -> None:
             raise ConfigError(f"condition {c.label} is outside the config's levels")
 
 
-def _prepare(out_dir: Path, force: bool, resume: bool) -> Any:
-    """Check the run folder; with force, empty it of the old run. Returns the resumed manifest."""
-    manifest_path = out_dir / MANIFEST_NAME
-    if out_dir.exists() and not out_dir.is_dir():
-        raise OutputExistsError(f"{out_dir}: exists and is not a folder")
-    if resume:
-        if force:
-            raise ConfigError("--resume continues a run and --force replaces it; give one")
-        if not manifest_path.is_file():
-            raise ConfigError(f"{out_dir}: nothing to resume (no {MANIFEST_NAME})")
-        try:
-            old = read_manifest(manifest_path)
-        except ManifestError as e:
-            raise ConfigError(f"cannot resume: {e}") from None
-        if old.data.get("format") != MANIFEST_FORMAT:
-            raise ConfigError(f"{manifest_path}: not a sweep's manifest; cannot resume it")
-        return old
-    logs = run_logs_on_disk(out_dir) if out_dir.is_dir() else []
-    if not force:
-        if manifest_path.exists():
-            raise OutputExistsError(f"{manifest_path}: a sweep is already there; use --resume "
-                                    "to finish it or --force to replace it")
-        if logs:
-            raise OutputExistsError(f"{out_dir}: holds {len(logs)} log(s) but no manifest "
-                                    f"(e.g. {logs[0]}); use --force to replace them")
-        return None
-    manifest_path.unlink(missing_ok=True)  # first: a half-cleared folder is never a run
-    for f in logs:
-        f.unlink(missing_ok=True)
-    for name in RUN_OUTPUTS:
-        (out_dir / name).unlink(missing_ok=True)
-    logs_dir = out_dir / "logs"
-    if logs_dir.is_dir():
-        for d in sorted((p for p in logs_dir.rglob("*") if p.is_dir()), reverse=True):
-            with contextlib.suppress(OSError):
-                d.rmdir()
-    clean_temp_files(out_dir, include_own=True)
-    return None
-
-
 def _calibration(plan: _Plan, old: Any) -> tuple[Calibration, np.ndarray, np.ndarray]:
     scene = scene_for(plan.config)
     bolts = np.asarray(scene.bolts, dtype=float)
@@ -367,11 +324,11 @@ def _run_chunk(units: list[WorkUnit]) -> list[TrialRecord]:
 
 
 class _Run:
-    """The manifest of a running sweep, saved as units finish."""
+    """The manifest of a running sweep, saved through its run folder as units finish."""
 
-    def __init__(self, path: Path, doc: dict[str, Any], result: SweepResult, config: Config,
-                 t_start: float):
-        self.path, self.doc, self.result, self.config = path, doc, result, config
+    def __init__(self, folder: OutputFolder, doc: dict[str, Any], result: SweepResult,
+                 config: Config, t_start: float):
+        self.folder, self.doc, self.result, self.config = folder, doc, result, config
         self.t_start = t_start
         self.saved = float("-inf")  # when a finished batch was last saved
 
@@ -391,7 +348,7 @@ class _Run:
             self.doc.pop("error", None)
         else:
             self.doc["error"] = error
-        write_manifest(self.path, self.doc)
+        self.folder.write_manifest(self.doc)
 
 
 def _execute(run: _Run, executor: Executor, chunks: list[list[WorkUnit]], n_policies: int,
@@ -420,7 +377,7 @@ def _execute(run: _Run, executor: Executor, chunks: list[list[WorkUnit]], n_poli
         run.save(error=f"{type(e).__name__}: {e}")
         raise
     finally:
-        clean_temp_files(out, include_own=True)
+        run.folder.clean_temp(include_own=True)
     run.save()
 
 
@@ -435,8 +392,8 @@ def simulate(out: str | Path, config: Config, sets: int = 100, seed: int = 0,
     """Run a sweep (or one shard of it) and write its logs and manifest into `out`.
 
     Args:
-        out: the run folder (created). A folder holding a manifest or logs is refused
-            unless force (which first removes the old logs, manifest and outputs) or
+        out: the run folder (created). A folder holding a run is refused unless force
+            (which first removes the old run's own files: `sbc_cli.files.lifecycle`) or
             resume (which keeps the logs that verify and runs the rest).
         config: the validated config.
         sets: sets per condition (the paper: 100).
@@ -467,32 +424,35 @@ def simulate(out: str | Path, config: Config, sets: int = 100, seed: int = 0,
                  all_conditions(config), tuple(policies), intent_model, keep_steps, foxglove,
                  metrics, shard)
     _validate(plan)
-    out_dir = Path(out)
-    old = _prepare(out_dir, force, resume)
-    created = not out_dir.exists()
-    if old is not None:
-        clean_temp_files(out_dir)
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise OutputError(out_dir, e.strerror or str(e)) from None
+    folder = prepare_output(out, RUN, force=force, resume=resume, resumable=True)
+    if executor is None:
+        executor = SerialExecutor() if jobs <= 1 else ProcessExecutor(jobs)
+    return _sweep(folder, plan, executor, progress, t_start)
+
+
+def _sweep(folder: OutputFolder, plan: _Plan, executor: Executor,
+           progress: Callable[[int, int], None] | None, t_start: float) -> SweepResult:
+    """Start the run in the prepared folder and run what is left of the plan.
+
+    A call that fails before any log is written leaves no folder it created.
+    """
+    folder.make()
     result: SweepResult | None = None
     try:
-        result = _start(plan, out_dir, old, t_start)
-        if executor is None:
-            executor = SerialExecutor() if jobs <= 1 else ProcessExecutor(jobs)
+        result = _start(plan, folder, t_start)
         _run_plan(result, plan, executor, progress)
     except (RunInterruptedError, OutputError):
         raise
     except BaseException:
-        if created and (result is None or not result.trials):
-            shutil.rmtree(out_dir, ignore_errors=True)  # a call that failed leaves no run
+        if result is None or not result.trials:
+            folder.discard()
         raise
     return result
 
 
-def _start(plan: _Plan, out_dir: Path, old: Any, t_start: float) -> SweepResult:
+def _start(plan: _Plan, folder: OutputFolder, t_start: float) -> SweepResult:
     """Calibrate (or take the run's calibration), plan the units, write the first manifest."""
+    old, out_dir = folder.manifest, folder.path
     cal, bolts, home_tip = _calibration(plan, old)
     units, digest = _units(plan, out_dir, cal)
     doc: dict[str, Any] = {
@@ -502,10 +462,10 @@ def _start(plan: _Plan, out_dir: Path, old: Any, t_start: float) -> SweepResult:
         "home_tip": home_tip.tolist(), "planned": _planned(units), "written": [],
     }
     kept = _kept(old, doc, units) if old is not None else []
-    result = SweepResult(out=out_dir, manifest=out_dir / MANIFEST_NAME, calibration=cal,
+    result = SweepResult(out=out_dir, manifest=folder.manifest_path, calibration=cal,
                          trials=kept, resumed=len(kept), planned=len(doc["planned"]))
     result.units = units
-    result.run = _Run(result.manifest, doc, result, plan.config, t_start)
+    result.run = _Run(folder, doc, result, plan.config, t_start)
     result.run.save()
     return result
 
@@ -529,15 +489,9 @@ def resume_options(out: str | Path) -> dict[str, Any]:
     """
     from sbc_cli.config import config_from_dict
 
-    path = Path(out) / MANIFEST_NAME
-    if not path.is_file():
-        raise ConfigError(f"{out}: nothing to resume (no {MANIFEST_NAME})")
-    try:
-        m = read_manifest(path)
-    except ManifestError as e:
-        raise ConfigError(f"cannot resume: {e}") from None
-    d = m.data
-    if d.get("format") != MANIFEST_FORMAT or not isinstance(d.get("config"), dict):
+    m = resumable_manifest(out, RUN)
+    d, path = m.data, m.path
+    if not isinstance(d.get("config"), dict):
         raise ConfigError(f"{path}: not a sweep's manifest; cannot resume it")
     config = config_from_dict(d["config"], where=str(path))
     labels = set(d.get("conditions") or [])

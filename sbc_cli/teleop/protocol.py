@@ -17,17 +17,19 @@ alike. The synthetic participant (`sbc_cli.teleop.participant`) runs the
 same plan, draws and rules.
 
 The session folder holds `manifest.json` (the plan and what is done, with
-each log's SHA-256), `logs/` and `questionnaire.csv`. It is rewritten
-atomically after every trial and every questionnaire, so an interrupt
-loses at most the trial under way, and running the same command again
-resumes at the first trial not done. This module owns the plan and the
-folder; the loop is `sbc_cli.teleop.session`.
+each log's SHA-256), `logs/` and, once a questionnaire is answered,
+`questionnaire.csv` (a session without a questionnaire has none). The
+manifest is rewritten atomically after every trial and every
+questionnaire, so an interrupt loses at most the trial under way, and
+running the same command again resumes at the first trial not done. What
+an existing session folder means (resumed, refused, `--force`) and every
+write of its manifest go through `sbc_cli.files.lifecycle` (`SESSION`).
+This module owns the plan; the loop is `sbc_cli.teleop.session`.
 """
 
 from __future__ import annotations
 
 import hashlib
-import json
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -38,7 +40,9 @@ import numpy as np
 from sbc_cli import __version__
 from sbc_cli.config import Config
 from sbc_cli.errors import ConfigError, OutputExistsError, SbcError
-from sbc_cli.files.atomic import write_text
+from sbc_cli.files.atomic import check_outputs
+from sbc_cli.files.lifecycle import SESSION, OutputFolder, existing_manifest, prepare_output
+from sbc_cli.files.manifest import SESSION_FORMAT, verify_run
 from sbc_cli.files.questionnaire import QUESTIONNAIRE_NAME, read_answer_rows, write_answer_rows
 from sbc_cli.model.policies import Estimates, resolve_policy
 from sbc_cli.sim.approach import ApproachPlan
@@ -62,7 +66,7 @@ __all__ = [
     "run_teleop",
 ]
 
-MANIFEST_FORMAT = "sbc-experiment-session"
+MANIFEST_FORMAT = SESSION_FORMAT
 
 
 @dataclass(frozen=True)
@@ -158,38 +162,34 @@ def _check_config(config: Config) -> None:
         resolve_policy(name)
 
 
-def _open_manifest(path: Path, participant: str, seed: int, config: Config,
-                   force: bool) -> dict[str, Any] | None:
-    """The manifest of the session to resume, None to start afresh.
+def _open_session(out: Path, participant: str, seed: int, config: Config,
+                  force: bool) -> OutputFolder:
+    """The session folder, through the one output lifecycle (`sbc_cli.files.lifecycle`).
 
-    With force, the old session's logs are removed so they cannot be mistaken
-    for the new session's.
+    A folder holding this participant's session (same seed and config) is
+    resumed, its recorded logs verified by SHA-256; one holding another
+    session is refused unless force, which removes the old session's own
+    files (manifest, logs, questionnaire) so they cannot be mistaken for the
+    new session's. `OutputFolder.manifest` is the session to resume, or None.
     """
-    if not path.exists():
-        return None
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as e:
-        raise SbcError(f"{path}: cannot read the session manifest: {e}") from None
-    if data.get("format") != MANIFEST_FORMAT:
-        raise OutputExistsError(f"{path}: not an experiment session; use another --out")
-    if force:
-        for rec in data.get("done", []):
-            (path.parent / rec["path"]).unlink(missing_ok=True)
-        return None
-    same = (data.get("participant"), data.get("seed"), data.get("config_digest"))
-    if same != (participant, seed, config.digest()):
-        raise OutputExistsError(
-            f"{path}: a session of participant {data.get('participant')!r} (seed "
-            f"{data.get('seed')}, config {data.get('config_digest')}) is there; resume it with "
-            "the same participant, seed and config, or use --force to start over")
-    out = path.parent
-    for rec in data.get("done", []):
-        log = out / rec["path"]
-        if not log.is_file() or hashlib.sha256(log.read_bytes()).hexdigest() != rec["sha256"]:
-            raise SbcError(f"{log}: missing or changed since it was recorded; the session "
-                           "cannot be resumed safely (move the folder aside)")
-    return dict(data)
+    old = existing_manifest(out, SESSION)
+    resume = old is not None and not force
+    if old is not None and resume:
+        data = old.data
+        same = (data.get("participant"), data.get("seed"), data.get("config_digest"))
+        if same != (participant, seed, config.digest()):
+            raise OutputExistsError(
+                f"{old.path}: a session of participant {data.get('participant')!r} (seed "
+                f"{data.get('seed')}, config {data.get('config_digest')}) is there; resume it "
+                "with the same participant, seed and config, or use --force to start over")
+    folder = prepare_output(out, SESSION, force=force, resume=resume)
+    if folder.manifest is not None:
+        recorded = folder.manifest.written
+        for log, _why in verify_run(folder.manifest).problems:
+            if log.relative_to(out).as_posix() in recorded:
+                raise SbcError(f"{log}: missing or changed since it was recorded; the session "
+                               "cannot be resumed safely (move the folder aside)")
+    return folder
 
 
 def _ask(questioner: Questioner | None, config: Config, participant: str, cell: dict[str, Any],
@@ -228,44 +228,48 @@ def run_experiment(out: str | Path, participant: str, config: Config,
     if not participant.strip():
         raise ConfigError("--participant must not be empty")
     _check_config(config)
-    out_dir = Path(out)
-    mpath = out_dir / "manifest.json"
-    manifest = _open_manifest(mpath, participant, seed, config, force)
-    qpath = out_dir / QUESTIONNAIRE_NAME
-    result = ExperimentResult(out=out_dir, manifest=mpath, participant=participant)
+    folder = _open_session(Path(out), participant, seed, config, force)
+    result = ExperimentResult(out=folder.path, manifest=folder.manifest_path,
+                              participant=participant)
+    qpath = folder.path / QUESTIONNAIRE_NAME
     with session_factory() as session:
-        bolts = session.bolts
         conds = {c.label: c for c in experiment_conditions(config)}
-        if manifest is None:
-            est = condition_estimates(config, bolts, np.asarray(session.scene.home_tip), seed)
-            manifest = {
-                "format": MANIFEST_FORMAT, "format_version": "1", "tool_version": __version__,
-                "participant": participant, "seed": seed, "config": config.to_dict(),
-                "config_digest": config.digest(), "device": config.teleop.device,
-                "conditions": [{"label": c.label, "intent_tau_s": c.tau,
-                                "autonomy_offset_m": c.offset, "sigma_n": est[c.label].sigma_n,
-                                "sigma_a": est[c.label].sigma_a,
-                                "bolts_in_trial": [p.bolt for p in condition_plans(
-                                    config, bolts, seed, c)]} for c in conds.values()],
-                "policies": list(config.protocol.policies), "order": participant_plan(
-                                                                    config, participant, seed),
-                "done": [], "complete": False,
-            }
-            out_dir.mkdir(parents=True, exist_ok=True)
+        if folder.manifest is None:
+            manifest = _new_manifest(config, participant, seed, session, conds)
             rows: list[dict[str, Any]] = []
-            write_answer_rows(qpath, rows)
+            folder.make()
         else:
+            manifest = dict(folder.manifest.data)
             rows = list(read_answer_rows(qpath))
             result.resumed_from = len(manifest["done"])
-        write_text(mpath, json.dumps(manifest, indent=1))
+        folder.write_manifest(manifest)
         result.done = manifest["done"]
         ask = questioner(session) if questioner is not None else None
-        _run_cells(session, manifest, mpath, conds, config, participant, seed, ask,
+        _run_cells(session, manifest, folder, conds, config, participant, seed, ask,
                    rows, qpath, result, progress)
     return result
 
 
-def _run_cells(session: LiveSession, manifest: dict[str, Any], mpath: Path,
+def _new_manifest(config: Config, participant: str, seed: int, session: LiveSession,
+                  conds: dict[str, ExperimentCondition]) -> dict[str, Any]:
+    """A new session's manifest: the conditions' estimates and bolts, the trial order."""
+    bolts = session.bolts
+    est = condition_estimates(config, bolts, np.asarray(session.scene.home_tip), seed)
+    return {
+        "format": MANIFEST_FORMAT, "format_version": "1", "tool_version": __version__,
+        "participant": participant, "seed": seed, "config": config.to_dict(),
+        "config_digest": config.digest(), "device": config.teleop.device,
+        "conditions": [{"label": c.label, "intent_tau_s": c.tau,
+                        "autonomy_offset_m": c.offset, "sigma_n": est[c.label].sigma_n,
+                        "sigma_a": est[c.label].sigma_a,
+                        "bolts_in_trial": [p.bolt for p in condition_plans(
+                            config, bolts, seed, c)]} for c in conds.values()],
+        "policies": list(config.protocol.policies),
+        "order": participant_plan(config, participant, seed), "done": [], "complete": False,
+    }
+
+
+def _run_cells(session: LiveSession, manifest: dict[str, Any], folder: OutputFolder,
                conds: dict[str, ExperimentCondition], config: Config, participant: str,
                seed: int, questioner: Questioner | None, rows: list[dict[str, Any]],
                qpath: Path, result: ExperimentResult,
@@ -286,21 +290,21 @@ def _run_cells(session: LiveSession, manifest: dict[str, Any], mpath: Path,
                              condition_plans(config, bolts, seed, cond), meta,
                              label=f"trial {cell['trial_order'] + 1} of {n}",
                              rules=config.for_experiment())
-            res = session.run_trial(spec, mpath.parent / cell["path"])
+            res = session.run_trial(spec, folder.path / cell["path"])
             rec = {**cell, "size": res.size, "sha256": res.sha256,
                    "outcomes": list(res.outcomes), "durations": list(res.durations),
                    "questionnaire": False}
             manifest["done"].append(rec)
-            write_text(mpath, json.dumps(manifest, indent=1))
+            folder.write_manifest(manifest)
             if progress is not None:
                 progress(f"trial {cell['trial_order'] + 1}/{n} ({cell['condition']}): "
                          + ", ".join(res.outcomes))
         if not rec["questionnaire"] and questioner is not None:
             rec["questionnaire"] = _ask(questioner, config, participant, cell, rows, qpath)
-            write_text(mpath, json.dumps(manifest, indent=1))
+            folder.write_manifest(manifest)
     manifest["complete"] = len(manifest["done"]) == n and (
         questioner is None or all(r["questionnaire"] for r in manifest["done"]))
-    write_text(mpath, json.dumps(manifest, indent=1))
+    folder.write_manifest(manifest)
     result.complete = bool(manifest["complete"])
 
 
@@ -334,8 +338,7 @@ def run_teleop(out: str | Path, config: Config, session_factory: Callable[[], Li
         force: overwrite `out`.
     """
     path = Path(out)
-    if path.exists() and not force:
-        raise OutputExistsError(f"{path}: exists; use --force to overwrite")
+    check_outputs([path], force)
     resolve_policy(policy)
     conds = {c.label: c for c in experiment_conditions(config)}
     label = condition or next(iter(conds))
