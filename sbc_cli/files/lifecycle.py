@@ -184,7 +184,7 @@ def _read(mpath: Path, kind: FolderKind) -> Manifest:
                                 "folder aside or choose another --out") from None
     other = _BY_FORMAT.get(str(m.data.get("format")))
     if other is not kind:
-        noun = other.noun if other is not None else "another kind of run"
+        noun = other.noun if other is not None else "another kind of sbc output"
         raise OutputExistsError(f"{folder}: holds {noun} ({MANIFEST_NAME}), not {kind.noun}; "
                                 "--force replaces only what this command wrote: choose "
                                 "another --out")
@@ -239,11 +239,7 @@ def _existing(path: Path, kind: FolderKind) -> _Found:
     found = _Found()
     if not path.is_dir():
         return found
-    top = existing_manifest(path, RUN if kind.manifest_format is None else kind)
-    if top is not None and kind.manifest_format is None:  # a run where a study belongs
-        raise OutputExistsError(f"{path}: holds {RUN.noun} ({MANIFEST_NAME}), not {kind.noun}; "
-                                "--force replaces only what this command wrote: choose "
-                                "another --out")
+    top = existing_manifest(path, kind)  # a study has none: any manifest is another kind's
     if top is not None:
         _run_files(top, kind, found)
     else:
