@@ -39,7 +39,7 @@ from sbc_cli.sim.sweep import SweepResult, simulate
 from sbc_cli.stats.compare import CompareResult, compare
 
 __all__ = ["QUICK_SETS", "PAPER_SETS", "OUTPUT_FILES", "ReproduceResult", "reproduce",
-           "parallel_metrics", "sweep_metrics"]
+           "parallel_metrics", "sweep_metrics", "sweep_options"]
 
 PAPER_SETS = 100
 """The paper's sets per condition (600 approaches per policy and condition)."""
@@ -186,18 +186,27 @@ class _Pipeline:
         return value
 
 
-def _options(config: Config | None, sets: int | None, quick: bool, jobs: int | None
-             ) -> tuple[Config, int, int]:
-    """The validated config, sets per condition and worker count (usage errors first)."""
+def sweep_options(config: Config | None, sets: int | None, quick: bool, quick_sets: int,
+                  default_sets: int) -> tuple[Config, int]:
+    """A pipeline's validated config (default the documented one) and sets per condition
+    (`default_sets`, or `quick_sets` with quick; a --sets that contradicts --quick and
+    one below 1 are usage errors)."""
     config = config if config is not None else Config()
     config.validate()
     if sets is None:
-        sets = QUICK_SETS if quick else PAPER_SETS
-    elif quick and sets != QUICK_SETS:
-        raise ConfigError(f"--quick runs {QUICK_SETS} sets per condition; do not also give "
+        sets = quick_sets if quick else default_sets
+    elif quick and sets != quick_sets:
+        raise ConfigError(f"--quick runs {quick_sets} set(s) per condition; do not also give "
                           f"--sets {sets}")
     if sets < 1:
         raise ConfigError(f"--sets must be >= 1, got {sets}")
+    return config, sets
+
+
+def _options(config: Config | None, sets: int | None, quick: bool, jobs: int | None
+             ) -> tuple[Config, int, int]:
+    """The validated config, sets per condition and worker count (usage errors first)."""
+    config, sets = sweep_options(config, sets, quick, QUICK_SETS, PAPER_SETS)
     jobs = jobs if jobs is not None else (os.cpu_count() or 1)
     if jobs < 1:
         raise ConfigError(f"--jobs must be >= 1, got {jobs}")

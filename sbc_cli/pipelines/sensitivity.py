@@ -508,17 +508,6 @@ def _run_all(args: list[tuple[Any, ...]], everything: list[Variant], jobs: int,
         done(everything[k], result)
 
 
-def _sets(sets: int | None, quick: bool) -> int:
-    if sets is None:
-        return QUICK_SETS if quick else DEFAULT_SETS
-    if quick and sets != QUICK_SETS:
-        raise ConfigError(f"--quick runs {QUICK_SETS} set per condition; do not also give "
-                          f"--sets {sets}")
-    if sets < 1:
-        raise ConfigError(f"--sets must be >= 1, got {sets}")
-    return sets
-
-
 def _keep_steps(text: str) -> None:
     from sbc_cli.sim.unit import KeepSteps
 
@@ -567,10 +556,10 @@ def sensitivity(out: str | Path, config: Config | None = None, sets: int | None 
         OutputExistsError: the study exists and not force.
         SbcError: the baseline run failed.
     """
+    from sbc_cli.pipelines.reproduce import sweep_options
+
     t_start = time.perf_counter()
-    config = config if config is not None else Config()
-    config.validate()
-    sets = _sets(sets, quick)
+    config, sets = sweep_options(config, sets, quick, QUICK_SETS, DEFAULT_SETS)
     _keep_steps(keep_steps)
     il, al = _grid(config, intent_levels, autonomy_levels)
     conds = [(i, a) for i in il for a in al]
