@@ -24,7 +24,7 @@ import pandas as pd
 
 from sbc_cli import __version__
 from sbc_cli.config import Config
-from sbc_cli.errors import ConfigError, OutputExistsError
+from sbc_cli.errors import ConfigError
 from sbc_cli.evaluate.claims import CLAIMS, ClaimResult, ask_claims
 from sbc_cli.evaluate.scorecard import Scorecard, score
 from sbc_cli.files.atomic import write_text
@@ -117,16 +117,10 @@ def evaluate(policies: Sequence[str], out: str | Path, config: Config | None = N
     Returns:
         An EvaluateResult; `gate_failed` says whether the gate failed.
     """
-    from sbc_cli.pipelines.reproduce import sweep_metrics
+    from sbc_cli.pipelines.reproduce import sweep_metrics, sweep_options
     from sbc_cli.sim.sweep import simulate
 
-    config = config if config is not None else Config()
-    config.validate()
-    if sets is None:
-        sets = QUICK_SETS if quick else DEFAULT_SETS
-    elif quick and sets != QUICK_SETS:
-        raise ConfigError(f"--quick runs {QUICK_SETS} sets per condition; do not also give "
-                          f"--sets {sets}")
+    config, sets = sweep_options(config, sets, quick, QUICK_SETS, DEFAULT_SETS)
     if correction not in CORRECTIONS:
         raise ConfigError(f"--correction must be one of {', '.join(CORRECTIONS)}, "
                           f"got {correction!r}")
@@ -138,10 +132,7 @@ def evaluate(policies: Sequence[str], out: str | Path, config: Config | None = N
                                    if c != ref_canon))
     if not evaluated:
         raise ConfigError(f"nothing to evaluate: every POLICY is the reference {reference!r}")
-    out = Path(out)
-    existing = [n for n in OUTPUT_FILES if (out / n).exists()]
-    if existing and not force and not resume:
-        raise OutputExistsError(f"{out}: holds {', '.join(existing)}; use --force to overwrite")
+    out = Path(out)  # an existing run is refused, replaced or resumed by `simulate`
     say = log or (lambda _m: None)
     timings: dict[str, float] = {}
     t = time.perf_counter()
