@@ -248,8 +248,8 @@ def test_the_header_describes_experiment_data(tmp_path: Path):
     table = _sessions()
     r = check(table=table, run_levels=False)
     head = r.to_text().splitlines()
-    assert head[1] == ("data: 48 experiment approaches in 48 trials of 4 participant(s), 0 "
-                       "questionnaires, conditions LL, LH, HL, HH; no simulated approach; "
+    assert head[1] == ("data: 48 experiment approaches in 48 trial(s) of 4 participant(s), "
+                       "conditions LL, LH, HL, HH; no simulated approach; "
                        f"config {CFG.digest()} (the documented defaults)")
     assert head[2].startswith("significant: p < 0.05, highly: p < 0.01 (the experiment "
                               "thresholds")

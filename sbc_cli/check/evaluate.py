@@ -38,8 +38,10 @@ from sbc_cli.errors import EXIT_FAILURE, EXIT_OK, EXIT_PARTIAL, SbcError
 from sbc_cli.files.questionnaire import find_questionnaires, is_questionnaire
 from sbc_cli.metrics.gather import gather
 from sbc_cli.sim.illustration import Illustration, run_illustration
-from sbc_cli.stats.compare import DEFAULT_MEASURES, CompareResult, compare
-from sbc_cli.stats.experiment import ExperimentData, experiment_analysis
+from sbc_cli.stats.compare import CompareResult
+from sbc_cli.stats.comparisons import comparisons, describe
+from sbc_cli.stats.comparisons import simulated_rows as placed_rows
+from sbc_cli.stats.experiment import ExperimentData
 
 __all__ = ["JSON_SCHEMA", "CheckError", "CheckResult", "check", "placed_rows"]
 
@@ -174,10 +176,10 @@ class CheckResult:
         """Experiment data and no simulated approach: the header describes the experiment."""
         return self.experiment is not None and not self.n_approaches
 
-    def _experiment_data(self, kind: str = "") -> str:
+    def _experiment_data(self) -> str:
         ed = self.experiment
         assert ed is not None
-        return (f"{len(ed.rows)} {kind}approaches in {len(ed.trials)} trials of "
+        return (f"{len(ed.rows)} approaches in {len(ed.trials)} trials of "
                 f"{len(ed.participants)} participant(s), {len(ed.scores)} questionnaires, "
                 f"conditions {', '.join(ed.conditions) or 'none'}")
 
@@ -194,7 +196,8 @@ class CheckResult:
     def data_text(self) -> str:
         """The data read: the simulated approaches, or the experiment's when there are none."""
         if self.experiment_only:
-            return f"{self._experiment_data('experiment ')}; no simulated approach"
+            # the line every command prints about the experiment data it read
+            return f"{describe(pd.DataFrame(), self.experiment)}; no simulated approach"
         return (f"{self.n_approaches} approaches in {len(self.conditions)} conditions, "
                 f"{self.sets} set(s) per condition, seed {self.seed}")
 
@@ -331,18 +334,6 @@ def _construction_cell(f: FindingResult) -> str:
 # --------------------------------------------------------------------------- gathering
 
 
-def placed_rows(table: pd.DataFrame) -> pd.DataFrame:
-    """Rows with numeric intent and autonomy levels (the simulation's conditions)."""
-    if not {"intent_level", "autonomy_level"} <= set(table.columns):
-        return table.iloc[0:0]
-    il = pd.to_numeric(table["intent_level"], errors="coerce")
-    al = pd.to_numeric(table["autonomy_level"], errors="coerce")
-    out = table.loc[il.notna() & al.notna()].copy()
-    out["intent_level"] = il[out.index].astype(int)
-    out["autonomy_level"] = al[out.index].astype(int)
-    return out.reset_index(drop=True)
-
-
 def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = None,
           config: Config | None = None, compare_result: CompareResult | None = None,
           illustration: Illustration | None = None, run_illus: bool = True,
@@ -375,8 +366,8 @@ def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = Non
     paths = [Path(p) for p in inputs]
     g = _gather(paths, table, config)
     config, data, skipped, warnings = g.config, g.table, g.skipped, g.warnings
-    placed = placed_rows(data)
-    exp = experiment_analysis(data, config, find_questionnaires(paths))
+    found = comparisons(data, config, find_questionnaires(paths), simulation=compare_result)
+    placed, exp, compare_result = found.simulated, found.experiment, found.simulation
     warnings.extend(exp.warnings)
     skipped.extend(exp.skipped + exp.dropped)
     if placed.empty and exp.empty:
@@ -390,9 +381,7 @@ def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = Non
 
     results: list[FindingResult] = []
     manifest = g.manifests[0][1] if g.manifests else {}
-    if not placed.empty:
-        if compare_result is None:
-            compare_result = _compare(placed, config)
+    if not placed.empty and compare_result is not None:
         warnings.extend(compare_result.warnings)
         if illustration is None and run_illus:
             illustration = run_illustration(config)
@@ -415,13 +404,6 @@ def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = Non
         experiment=exp if not exp.empty else None,
         exp_thresholds=(float(config.stats.exp_thresholds[0]),
                         float(config.stats.exp_thresholds[1])))
-
-
-def _compare(placed: pd.DataFrame, config: Config) -> CompareResult:
-    """The simulation rows' compare result at the config's simulation thresholds."""
-    measures = tuple(m for m in DEFAULT_MEASURES if m in placed.columns)
-    return compare(placed, measures=measures or DEFAULT_MEASURES,
-                   thresholds=config.stats.sim_thresholds)
 
 
 def _experiment_results(exp: ExperimentData, config: Config, placed: pd.DataFrame,

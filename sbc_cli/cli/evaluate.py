@@ -12,52 +12,69 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import click
 
-from sbc_cli.cli.common import config_option, explicit, force_option, handle_errors, warn
-from sbc_cli.cli.simulate import Progress, naming_config
+from sbc_cli.cli.common import Progress, exit_with, handle_errors, naming_config, resumed, warn
+from sbc_cli.cli.options import (
+    config_option,
+    force_option,
+    format_option,
+    jobs_option,
+    out_option,
+    seed_option,
+)
 from sbc_cli.config import load_config
-from sbc_cli.errors import EXIT_FAILURE
+from sbc_cli.errors import EXIT_FAILURE, EXIT_OK
+from sbc_cli.model.names import REFERENCE_POLICY
+
+if TYPE_CHECKING:
+    from sbc_cli.evaluate import EvaluateResult
 
 __all__ = ["evaluate_command"]
 
 
 @click.command("evaluate")
-@click.argument("policies", nargs=-1, required=True)
-@click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path), required=True,
-              help="The run folder (logs/, manifest.json, metrics.csv, scorecard.json, "
-                   "scorecard.html).")
+@click.argument("policies", nargs=-1)
+@click.option("--policies", "policy_files", multiple=True,
+              type=click.Path(dir_okay=False, path_type=Path),
+              help="A TOML file of [[policy]] tables (function = \"module:function\" and its "
+                   "parameters as keys), evaluated beside POLICY...; repeatable.")
+@out_option("The run folder (logs/, manifest.json, metrics.csv, scorecard.json, "
+            "scorecard.html).", folder=True)
 @click.option("--sets", type=click.IntRange(min=1), default=None,
               help="Sets per condition [default: 100, the paper's; 8 with --quick].")
 @click.option("--quick", is_flag=True,
               help="The edit-run loop: all 36 conditions with 8 sets each.")
-@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
-              help="Sweep seed (>= 0).")
-@click.option("--jobs", "-j", type=click.IntRange(min=1), default=None,
-              help="Worker processes [default: os.cpu_count()].")
-@click.option("--reference", default="bell", show_default=True,
+@seed_option()
+@jobs_option()
+@click.option("--reference", default=REFERENCE_POLICY, show_default=True,
               help="The policy every other one is scored against.")
 @click.option("--fail-if-worse", "fail_if_worse", default=None, metavar="MEASURE[,MEASURE]",
               help="Exit 1 when a policy is worse than the reference on one of these "
-                   "measures (success, completion_time, friendliness): with a Holm-adjusted "
-                   "paired p below the significance level in any condition, or overall by "
-                   "more than --margin.")
+                   "measures (success, completion_time, friendliness): with an adjusted "
+                   "paired p (--correction) below the significance level in any condition, or "
+                   "overall by more than --margin.")
 @click.option("--margin", "margin", default=None, metavar="MEASURE=VALUE[,...]",
               help="Overall margins of the gate [default: success=0.05 (5 points), "
                    "completion_time=0.5 (s), friendliness=0.05].")
+@click.option("--correction", type=click.Choice(["holm", "none"]), default="holm",
+              show_default=True,
+              help="Correction of the per-condition p values for the number of conditions, "
+                   "per policy and measure.")
 @click.option("--keep-steps", default="none", show_default=True,
               help="Which approaches keep their per-step records in the logs (all, none, "
                    "failures, sample:N); the scorecard is the same either way.")
 @click.option("--resume", is_flag=True, help="Finish an interrupted evaluation in OUT.")
-@click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
-              show_default=True, help="What to print on stdout.")
+@format_option("text", "json", help="What to print on stdout.")
 @config_option
 @force_option
 @handle_errors
-def evaluate_command(policies: tuple[str, ...], out: Path, sets: int | None, quick: bool,
-                     seed: int, jobs: int | None, reference: str, fail_if_worse: str | None,
-                     margin: str | None, keep_steps: str, resume: bool, fmt: str,
+def evaluate_command(policies: tuple[str, ...], policy_files: tuple[Path, ...], out: Path,
+                     sets: int | None, quick: bool, seed: int, jobs: int | None,
+                     reference: str, fail_if_worse: str | None, margin: str | None,
+                     correction: str, keep_steps: str, resume: bool, fmt: str,
                      config_path: Path | None, force: bool) -> None:
     """Score POLICY... against the paper's three on the paper's protocol.
 
@@ -67,8 +84,8 @@ def evaluate_command(policies: tuple[str, ...], out: Path, sets: int | None, qui
     policy and uncertainty block, wins/ties/losses over the conditions
     (paired Wilcoxon tests, Holm), the paper's claims re-asked, the
     policies' alpha and illustration. A policy is a built-in name or
-    module:function, with parameters as 'module:function?k=4&d0=0.1'. See
-    docs/evaluate.md.
+    module:function, with parameters as 'module:function?k=4&d0=0.1' or in
+    a TOML file given with --policies. See docs/evaluate.md.
 
     Exit codes: 0 ok, 1 the gate failed or a failure, 2 usage error.
 
@@ -80,23 +97,30 @@ def evaluate_command(policies: tuple[str, ...], out: Path, sets: int | None, qui
           --out runs/ci
     """
     from sbc_cli.evaluate import evaluate, parse_gate, parse_margins
-    from sbc_cli.sim.sweep import resume_options
+    from sbc_cli.model.policies import policies_from_toml
+
+    names = list(policies) + [n for f in policy_files for n in policies_from_toml(f)]
+    if not names:
+        raise click.UsageError("give at least one POLICY or --policies FILE")
 
     gate = parse_gate(fail_if_worse)
     margins = parse_margins(margin)
     config = load_config(config_path)
-    if resume:
-        run = resume_options(out)
-        config = config if explicit("config_path") else run["config"]
-        sets = sets if explicit("sets") or quick else run["sets"]
-        seed = seed if explicit("seed") else run["seed"]
-        keep_steps = keep_steps if explicit("keep_steps") else run["keep_steps"]
+    if resume:  # the run's own options, where none is given
+        config, sets, seed, keep_steps = resumed(out, config=config, sets=sets, seed=seed,
+                                                 keep_steps=keep_steps).values()
     with naming_config(config_path):
-        res = evaluate(list(policies), out, config, sets=sets, quick=quick, seed=seed,
+        res = evaluate(names, out, config, sets=sets, quick=quick, seed=seed,
                        jobs=jobs if jobs is not None else (os.cpu_count() or 1),
                        reference=reference, force=force, resume=resume, gate=gate,
-                       margins=margins, keep_steps=keep_steps, progress=Progress("simulate"),
-                       log=lambda msg: warn(msg))
+                       margins=margins, keep_steps=keep_steps, correction=correction,
+                       progress=Progress("simulate"), log=lambda msg: warn(msg))
+    _print(res, fmt)
+    exit_with(EXIT_FAILURE if res.gate_failed else EXIT_OK)
+
+
+def _print(res: EvaluateResult, fmt: str) -> None:
+    """The wins/ties/losses (or the JSON) on stdout; notes and the gate on stderr."""
     card = res.scorecard
     if fmt == "json":
         click.echo(json.dumps(res.to_json(), indent=2, allow_nan=False))
@@ -115,5 +139,3 @@ def evaluate_command(policies: tuple[str, ...], out: Path, sets: int | None, qui
             warn(f"gate failed: {g.text}")
         if not card.gate:
             warn(f"gate passed ({', '.join(card.gate_measures)})")
-    if res.gate_failed:
-        click.get_current_context().exit(EXIT_FAILURE)

@@ -24,11 +24,12 @@ import pandas as pd
 
 from sbc_cli import __version__
 from sbc_cli.config import Config
-from sbc_cli.errors import ConfigError, OutputExistsError
+from sbc_cli.errors import ConfigError
 from sbc_cli.evaluate.claims import CLAIMS, ClaimResult, ask_claims
 from sbc_cli.evaluate.scorecard import Scorecard, score
 from sbc_cli.files.atomic import write_text
 from sbc_cli.model.policies import BUILTIN_POLICIES, canonical_policy_name
+from sbc_cli.stats.paired import CORRECTIONS
 
 __all__ = ["QUICK_SETS", "DEFAULT_SETS", "OUTPUT_FILES", "EvaluateResult", "evaluate"]
 
@@ -89,6 +90,7 @@ def evaluate(policies: Sequence[str], out: str | Path, config: Config | None = N
              jobs: int | None = None, reference: str = "bell", force: bool = False,
              resume: bool = False, gate: Sequence[str] = (),
              margins: dict[str, float] | None = None, keep_steps: str = "none",
+             correction: str = "holm",
              progress: Callable[[int, int], None] | None = None,
              log: Log | None = None,
              conditions: Sequence[Any] | None = None) -> EvaluateResult:
@@ -105,6 +107,8 @@ def evaluate(policies: Sequence[str], out: str | Path, config: Config | None = N
         reference: the policy every other is scored against (default bell).
         force: replace an existing run; resume: finish an interrupted one.
         gate: measures of `--fail-if-worse`; margins: its overall margins.
+        correction: "holm" (default) or "none", over the conditions of each
+            (policy, measure).
         keep_steps: which approaches keep step records in the logs (the scorecard
             does not depend on it; "none" is the fast default).
         conditions: a subset of the conditions (`sbc_cli.sim.design.Condition`;
@@ -113,16 +117,13 @@ def evaluate(policies: Sequence[str], out: str | Path, config: Config | None = N
     Returns:
         An EvaluateResult; `gate_failed` says whether the gate failed.
     """
-    from sbc_cli.pipelines.reproduce import sweep_metrics
+    from sbc_cli.pipelines.reproduce import sweep_metrics, sweep_options
     from sbc_cli.sim.sweep import simulate
 
-    config = config if config is not None else Config()
-    config.validate()
-    if sets is None:
-        sets = QUICK_SETS if quick else DEFAULT_SETS
-    elif quick and sets != QUICK_SETS:
-        raise ConfigError(f"--quick runs {QUICK_SETS} sets per condition; do not also give "
-                          f"--sets {sets}")
+    config, sets = sweep_options(config, sets, quick, QUICK_SETS, DEFAULT_SETS)
+    if correction not in CORRECTIONS:
+        raise ConfigError(f"--correction must be one of {', '.join(CORRECTIONS)}, "
+                          f"got {correction!r}")
     jobs = jobs if jobs is not None else (os.cpu_count() or 1)
     run_policies = _run_policies(policies, reference)
     by_canon = {canonical_policy_name(p): p for p in run_policies}
@@ -131,10 +132,7 @@ def evaluate(policies: Sequence[str], out: str | Path, config: Config | None = N
                                    if c != ref_canon))
     if not evaluated:
         raise ConfigError(f"nothing to evaluate: every POLICY is the reference {reference!r}")
-    out = Path(out)
-    existing = [n for n in OUTPUT_FILES if (out / n).exists()]
-    if existing and not force and not resume:
-        raise OutputExistsError(f"{out}: holds {', '.join(existing)}; use --force to overwrite")
+    out = Path(out)  # an existing run is refused, replaced or resumed by `simulate`
     say = log or (lambda _m: None)
     timings: dict[str, float] = {}
     t = time.perf_counter()
@@ -150,7 +148,7 @@ def evaluate(policies: Sequence[str], out: str | Path, config: Config | None = N
 
     t = time.perf_counter()
     say(f"score: {', '.join(evaluated)} against {reference}")
-    card = score(table, config, reference, evaluated, gate, margins)
+    card = score(table, config, reference, evaluated, gate, margins, correction)
     claims = ask_claims(table, run_policies, card.alpha)
     timings["score"] = time.perf_counter() - t
 
