@@ -13,6 +13,7 @@ simulator; the optional Foxglove 3D channels are built by
 from __future__ import annotations
 
 import json
+import re
 import struct
 import zlib
 from collections.abc import Sequence
@@ -115,25 +116,28 @@ class SessionLogWriter:
                                  publish_time=log_ns, sequence=self._seq)
         self._seq += 1
 
-    def write_steps(self, log_ns: Sequence[int], approach: int, columns: Sequence[Any]) -> None:
+    def write_steps(self, log_ns: Sequence[int] | np.ndarray, approach: int,
+                    columns: Sequence[Any]) -> None:
         """Add one `/sbc/step` message per row of the step columns of one approach.
 
         `columns` are, in the record's field order: t (n,), tip, x, y, m (n, 3),
         alpha, conf_in, conf_au (n,), nominal_id (n,) ints, nominal (n, 3),
         true_id (n,) ints, true (n, 3). The file's bytes equal those of
-        `write_step` called row by row (a test); the records are formatted in
-        bulk (`_step_records`) and go straight into the open chunk
-        (`_append_messages`), the engine's hot path.
+        `write_step` called row by row (a test); the message records are laid
+        out in one compiled call (`_step_messages`) and go straight into the
+        open chunk (`_append_messages`), the engine's hot path.
         """
-        datas = _step_records(approach, columns)
-        stamps = list(log_ns)
-        if len(stamps) != len(datas):
-            raise ValueError(f"{len(stamps)} log times for {len(datas)} step rows")
-        if not _append_messages(self._writer, self._step, stamps, datas, self._seq):
-            for i, (ns, data) in enumerate(zip(stamps, datas, strict=True)):
-                self._writer.add_message(self._step, log_time=ns, data=data, publish_time=ns,
-                                         sequence=self._seq + i)
-        self._seq += len(datas)
+        stamps = np.asarray(log_ns, dtype=np.int64).reshape(-1)
+        buf, ends = _step_messages(approach, columns, stamps, self._step, self._seq)
+        if len(stamps) != len(ends):
+            raise ValueError(f"{len(stamps)} log times for {len(ends)} step rows")
+        if not _append_messages(self._writer, self._step, stamps, buf, ends):
+            starts = np.concatenate([[0], ends[:-1]]) + _MESSAGE_HEAD.size
+            for i, (ns, a, b) in enumerate(zip(stamps.tolist(), starts.tolist(),
+                                               ends.tolist(), strict=True)):
+                self._writer.add_message(self._step, log_time=ns, data=buf[a:b].tobytes(),
+                                         publish_time=ns, sequence=self._seq + i)
+        self._seq += len(ends)
 
     def approach_event(self, log_ns: int, record: dict[str, Any]) -> None:
         """Add one `/sbc/approach` start or end event."""
@@ -181,8 +185,6 @@ class SessionLogWriter:
 
 
 _MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, times
-_MESSAGE_OPCODE = 0x05
-_MESSAGE_FIELDS = 22  # channel id, sequence, log time, publish time
 
 
 # Our choice, measured (docs/engine.md): zstd level 1 compresses the step records'
@@ -248,32 +250,47 @@ class _Writer(Writer):
         builder.reset()
 
 
-_HEAD_DTYPE = np.dtype([("op", "u1"), ("length", "<u8"), ("channel", "<u2"), ("seq", "<u4"),
-                        ("log", "<u8"), ("publish", "<u8")])
-assert _HEAD_DTYPE.itemsize == _MESSAGE_HEAD.size
-
-
 class _BulkMessageIndex(MessageIndex):
-    """mcap's MessageIndex record, its (time, offset) pairs packed in one call (same bytes)."""
+    """mcap's MessageIndex record with its (time, offset) pairs kept in blocks (same bytes).
+
+    `records` holds (n, 2) arrays appended by `_append_messages` and, should
+    mcap's own `add_message` add to the same channel, its (time, offset)
+    tuples, in the order they were added.
+    """
 
     def write(self, stream: Any) -> None:
+        blocks: list[np.ndarray] = []
+        loose: list[tuple[int, int]] = []
+        for r in self.records:
+            if isinstance(r, np.ndarray):
+                if loose:
+                    blocks.append(np.array(loose, dtype="<u8"))
+                    loose = []
+                blocks.append(r)
+            else:
+                loose.append(r)
+        if loose:
+            blocks.append(np.array(loose, dtype="<u8"))
+        pairs = np.concatenate([b.reshape(-1, 2) for b in blocks]) if blocks else \
+            np.zeros((0, 2))
         stream.start_record(Opcode.MESSAGE_INDEX)
         stream.write2(self.channel_id)
-        stream.write4(len(self.records) * 16)
-        stream.write(np.array(self.records, dtype="<u8").reshape(-1).tobytes())
+        stream.write4(len(pairs) * 16)
+        stream.write(pairs.astype("<u8").tobytes())
         stream.finish_record()
 
 
-def _append_messages(writer: Writer, channel: int, stamps: list[int], datas: list[bytes],
-                     seq: int) -> bool:
+def _append_messages(writer: Writer, channel: int, stamps: np.ndarray, buf: np.ndarray,
+                     ends: np.ndarray) -> bool:
     """Append message records exactly as `Writer.add_message` would, without its per-call cost.
 
-    Writes the records' bytes into the open chunk (headers packed in bulk),
-    updates the chunk's message index and times and the file statistics, and
-    closes the chunk where `add_message` would (after the message that takes
-    it past the chunk size). Uses the writer's private state (mcap 1.x);
-    returns False, having done nothing, when that state is not there, and the
-    caller then uses `add_message`.
+    `buf` holds the records (header and data) back to back, `ends` where each
+    ends. Writes them into the open chunk, updates the chunk's message index
+    and times and the file statistics, and closes the chunk where
+    `add_message` would (after the message that takes it past the chunk
+    size). Uses the writer's private state (mcap 1.x); returns False, having
+    done nothing, when that state is not there, and the caller then uses
+    `add_message`.
     """
     try:
         stats = writer._Writer__statistics  # type: ignore[attr-defined]
@@ -283,31 +300,25 @@ def _append_messages(writer: Writer, channel: int, stamps: list[int], datas: lis
         builder.record_writer._buffer  # noqa: B018 (the state this relies on)
     except AttributeError:
         return False
-    if builder is None or not datas:
+    n = len(ends)
+    if builder is None or n == 0:
         return builder is not None
-    n = len(datas)
-    sizes = np.fromiter(map(len, datas), dtype=np.int64, count=n)
-    heads = np.empty(n, dtype=_HEAD_DTYPE)
-    heads["op"], heads["channel"] = _MESSAGE_OPCODE, channel
-    heads["length"] = _MESSAGE_FIELDS + sizes
-    heads["seq"] = np.arange(seq, seq + n, dtype=np.int64)
-    heads["log"] = heads["publish"] = stamps
-    raw, width = heads.tobytes(), _HEAD_DTYPE.itemsize
-    records = np.cumsum(sizes + width)
+    starts = np.concatenate([[0], ends[:-1]])
+    view = memoryview(buf)
     first = 0
     while first < n:
-        buf = builder.record_writer._buffer
-        start = buf.tell()
-        ends = start + records[first:] - (records[first - 1] if first else 0)
-        over = np.flatnonzero(ends > limit)
+        out = builder.record_writer._buffer
+        base = int(starts[first])
+        at = out.tell() - base  # a record's offset in the chunk is at + its start in buf
+        over = np.flatnonzero(ends[first:] + at > limit)
         last = first + (int(over[0]) + 1 if len(over) else n - first)
         part = stamps[first:last]
-        lo, hi = min(part), max(part)
+        lo, hi, count = int(part.min()), int(part.max()), last - first
         stats.message_start_time = lo if stats.message_count == 0 else min(
             lo, stats.message_start_time)
         stats.message_end_time = max(hi, stats.message_end_time)
-        stats.channel_message_counts[channel] += last - first
-        stats.message_count += last - first
+        stats.channel_message_counts[channel] += count
+        stats.message_count += count
         builder.message_start_time = lo if builder.num_messages == 0 else min(
             builder.message_start_time, lo)
         builder.message_end_time = max(builder.message_end_time, hi)
@@ -315,14 +326,9 @@ def _append_messages(writer: Writer, channel: int, stamps: list[int], datas: lis
         if not index:
             index = builder.message_indices[channel] = _BulkMessageIndex(channel_id=channel,
                                                                          records=[])
-        offsets = np.concatenate([[start], ends[:last - first - 1]]).tolist()
-        index.records.extend(zip(part, offsets, strict=True))
-        builder.num_messages += last - first
-        pieces: list[bytes] = []
-        for i in range(first, last):
-            pieces.append(raw[i * width:(i + 1) * width])
-            pieces.append(datas[i])
-        buf.write(b"".join(pieces))
+        index.records.append(np.stack([part, starts[first:last] + at], axis=1).astype("<u8"))
+        builder.num_messages += count
+        out.write(view[base:int(ends[last - 1])])
         if len(over):
             finalize()
         first = last
@@ -342,92 +348,132 @@ _STEP_FORMAT = (
 )
 
 
-# The same record in three parts: what changes at every step (MID) between the
-# approach and time (HEAD) and the targets (TAIL), which repeat.
-_STEP_HEAD = '{"approach":%d,"t":%r,'
-_STEP_MID = (_vec_format("tip") + "," + _vec_format("x") + "," + _vec_format("y") + ","
-             + _vec_format("m") + ',"alpha":%r,"conf_in":%r,"conf_au":%r,')
-_STEP_TAIL = ('"nominal_id":%d,' + _vec_format("nominal") + ',"true_id":%d,'
-              + _vec_format("true") + "}")
-assert _STEP_HEAD + _STEP_MID + _STEP_TAIL == _STEP_FORMAT
+def _step_layout() -> tuple[np.ndarray, ...]:
+    """`_STEP_FORMAT` for `step_kernel.step_messages`: field kinds and columns, literals.
 
-
-# The moving part of a step record with bytes placeholders, for `_step_records`.
-_STEP_ROW_HEAD = b'{"approach":%d,"t":%%s,'
-_STEP_ROW_MID = _STEP_MID.replace("%r", "%s").encode()
-_ROW_END = b"\x00"  # never inside a JSON record of numbers
-
-
-def _step_records(approach: int, columns: Sequence[Any]) -> list[bytes]:
-    """The JSON step records of one approach's columns, as `write_step` formats them.
-
-    The time and the 15 moving numbers of every row are turned into text at
-    once (`_float_texts`); the targets, which change at a few steps only, are
-    formatted once per run of equal rows; one bytes `%` then lays them into
-    the records.
+    The integer fields are the columns (approach, nominal_id, true_id), the
+    first 16 floats the moving columns (t, tip, x, y, m, alpha, conf_in,
+    conf_au), the rest the target columns (nominal, true). Returns kinds,
+    columns, the literals (padded), their starts and sizes.
     """
+    from sbc_cli.logs.step_kernel import FIELD_FIXED, FIELD_INT, FIELD_MOVING, SLACK
+
+    specs = re.findall(r"%[dr]", _STEP_FORMAT)
+    pieces = [p.encode() for p in re.split(r"%[dr]", _STEP_FORMAT)]
+    assert max(map(len, pieces)) <= 16  # the kernel copies 16 bytes a literal
+    kinds, cols, counts = [], [], {"d": 0, "r": 0}
+    for spec in specs:
+        k = spec[1]
+        moving = counts["r"] < _MOVING
+        kinds.append(FIELD_INT if k == "d" else FIELD_MOVING if moving else FIELD_FIXED)
+        cols.append(counts[k] - (0 if k == "d" or moving else _MOVING))
+        counts[k] += 1
+    sizes = np.array([len(p) for p in pieces], dtype=np.int64)
+    return (np.array(kinds, dtype=np.int64), np.array(cols, dtype=np.int64),
+            np.frombuffer(b"".join(pieces) + bytes(SLACK), dtype=np.uint8).copy(),
+            np.concatenate([[0], np.cumsum(sizes[:-1])]).astype(np.int64), sizes)
+
+
+_MOVING = 16  # the step record's floats that change at every step
+_LAYOUT: list[tuple[np.ndarray, ...]] = []
+_SCRATCH: list[np.ndarray] = []  # the records' buffer, reused (no fresh pages per call)
+
+
+def _step_messages(approach: int, columns: Sequence[Any], stamps: np.ndarray, channel: int,
+                   seq: int) -> tuple[np.ndarray, np.ndarray]:
+    """The message records of one approach's step rows, as `write_step` formats them.
+
+    One buffer with every record (header and JSON), valid until the next
+    call, and where each record ends. The 16 moving numbers of all rows
+    become decimal text in one call (`_decimal_text`); the targets, which
+    change at a few steps only, once per run of equal rows; the compiled
+    `step_messages` writes the records.
+    """
+    from sbc_cli.logs.step_kernel import record_bound, step_messages
+
     t, tip, x, y, m, alpha, ci, ca, nid, nominal, tid, true = (np.asarray(c) for c in columns)
     n = len(t)
     if n == 0:
-        return []
-    moving = np.concatenate([t[:, None], tip, x, y, m, alpha[:, None], ci[:, None], ca[:, None]],
-                            axis=1).astype(np.float64, copy=False)
-    texts = _float_texts(moving.ravel())
-    fixed = np.concatenate([nid[:, None], nominal, tid[:, None], true], axis=1).astype(np.float64)
+        return np.zeros(0, dtype=np.uint8), np.zeros(0, dtype=np.int64)
+    moving = np.empty((n, _MOVING))
+    moving[:, 0], moving[:, 13], moving[:, 14], moving[:, 15] = t, alpha, ci, ca
+    for k, v in enumerate((tip, x, y, m)):
+        moving[:, 1 + 3 * k:4 + 3 * k] = v
+    fixed = np.concatenate([nominal, true], axis=1).astype(np.float64)
     # a new run where any target value or its sign bit changes (0.0 and -0.0 print apart)
     bits = fixed.view(np.uint64)
-    change = (np.flatnonzero(np.any(bits[1:] != bits[:-1], axis=1)) + 1).tolist()
-    row = _STEP_ROW_HEAD % approach + _STEP_ROW_MID
-    parts = []
-    for first, last in zip([0, *change], [*change, n], strict=True):
-        f = fixed[first].tolist()
-        tail = (_STEP_TAIL % (int(f[0]), *f[1:4], int(f[4]), *f[5:8])).encode()
-        parts.append((row + tail + _ROW_END) * (last - first))
-    out = (b"".join(parts) % tuple(texts)).split(_ROW_END)
-    out.pop()
-    return out
+    change = np.any(bits[1:] != bits[:-1], axis=1)
+    run = np.concatenate([[0], np.cumsum(change)]).astype(np.int64)
+    runs = np.ascontiguousarray(fixed[np.concatenate([[True], change])])
+    ints = np.empty((n, 3), dtype=np.int64)
+    ints[:, 0], ints[:, 1], ints[:, 2] = approach, nid, tid
+    if not _LAYOUT:
+        _LAYOUT.append(_step_layout())
+    kinds, cols, lits, lit_start, lit_size = _LAYOUT[0]
+    need = n * record_bound(int(lit_size.sum()), len(kinds), int((kinds != 0).sum()))
+    if not _SCRATCH or len(_SCRATCH[0]) < need:
+        _SCRATCH[:] = [np.empty(max(need, 1 << 20), dtype=np.uint8)]
+    out, ends = _SCRATCH[0], np.empty(n, dtype=np.int64)
+    used = step_messages(_decimal_text(moving.ravel()), moving, _decimal_text(runs.ravel()),
+                         runs, run, ints, kinds, cols, lits, lit_start, lit_size, stamps,
+                         channel, seq, out, ends)
+    return out[:used], ends
+
+
+def _decimal_text(values: np.ndarray) -> np.ndarray:
+    """"[a,b,...]": the values' shortest round-trip digits, as bytes (for `step_kernel`).
+
+    orjson writes them in C, with the same digits as repr (its notation
+    differs for small and large magnitudes and non-finite values, which the
+    kernel rewrites). Without orjson, or if a check at first use finds its
+    text differs from repr's, repr writes them. Followed by `SLACK` zeros.
+    """
+    from sbc_cli.logs.step_kernel import SLACK
+
+    if _orjson_agrees():
+        import orjson
+
+        text = orjson.dumps(values, option=orjson.OPT_SERIALIZE_NUMPY)
+    else:
+        text = b"[" + b",".join(repr(v).encode() for v in values.tolist()) + b"]"
+    return np.frombuffer(text + bytes(SLACK), dtype=np.uint8)
 
 
 def _float_texts(values: np.ndarray) -> list[bytes]:
-    """`repr(float(v))` of every value, as bytes: what json.dumps writes for a float.
+    """`repr(float(v))` of every value, as bytes, the way the step records write them."""
+    from sbc_cli.logs.step_kernel import number_texts
 
-    orjson formats doubles in C with the same shortest round-trip digits; it
-    writes the same text as repr wherever 1e-4 <= |v| < inf (a test checks it
-    on values of every magnitude) and for 0.0 and -0.0, so only smaller
-    magnitudes (repr writes 1e-05, orjson 0.00001) and non-finite values go
-    through repr. Without orjson, or if a check at first use finds it writing
-    other text, every value goes through repr.
-    """
-    if not _orjson_agrees():
-        return [repr(v).encode() for v in values.tolist()]
-    import orjson
-
-    texts = orjson.dumps(values, option=orjson.OPT_SERIALIZE_NUMPY)[1:-1].split(b",")
-    size = np.abs(values)
-    for i in np.flatnonzero(~(((size >= 1e-4) & (size < np.inf)) | (size == 0))).tolist():
-        texts[i] = repr(float(values[i])).encode()
-    return texts
+    values = np.ascontiguousarray(values, dtype=np.float64)
+    out, ends = number_texts(_decimal_text(values), values)
+    raw = out.tobytes()
+    return [raw[a:b] for a, b in zip([0, *ends[:-1].tolist()], ends.tolist(), strict=True)]
 
 
 _ORJSON: list[bool] = []
 # values whose repr is easy to get wrong: round-trip ties, 16- and 17-digit cases, the
-# fixed-to-scientific switch at 1e16, integers, the largest double
+# fixed-to-scientific switches at 1e-4 and 1e16, integers, the largest and smallest doubles
 _CHECK_VALUES = (0.0, 0.1, 0.2 + 0.1, 1.0, 123.0, 1e-4, 0.00012345678901234567, 1 / 3, 2 / 3,
                  9007199254740993.0, 1e15, 999999999999999.9, 1e16, 1.2345678901234567e16,
-                 5e22, 1.7976931348623157e308, 2.0 ** -13, 0.30000000000000004, 100.0 / 7)
+                 5e22, 1.7976931348623157e308, 2.0 ** -13, 0.30000000000000004, 100.0 / 7,
+                 9.999999999999999e-05, 1e-05, 1.2345e-07, 5e-324, 2.2250738585072014e-308)
 
 
 def _orjson_agrees() -> bool:
-    """Whether the installed orjson writes repr's text for doubles (checked once)."""
+    """Whether the installed orjson writes repr's digits for doubles (checked once)."""
     if not _ORJSON:
         try:
             import orjson
         except ImportError:
             _ORJSON.append(False)
         else:
+            from sbc_cli.logs.step_kernel import number_texts
+
             values = np.array([v * s for v in _CHECK_VALUES for s in (1.0, -1.0)])
-            got = orjson.dumps(values, option=orjson.OPT_SERIALIZE_NUMPY)[1:-1].split(b",")
-            _ORJSON.append(got == [repr(v).encode() for v in values.tolist()])
+            text = np.frombuffer(orjson.dumps(values, option=orjson.OPT_SERIALIZE_NUMPY),
+                                 dtype=np.uint8)
+            out, _ = number_texts(text, values)
+            want = b"".join(repr(v).encode() for v in values.tolist())
+            _ORJSON.append(out.tobytes() == want)
     return _ORJSON[0]
 
 

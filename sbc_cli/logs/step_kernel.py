@@ -1,0 +1,283 @@
+"""Compiled text of the step records (numba): MCAP message records of JSON steps, in bulk.
+
+`sbc_cli.logs.writer.SessionLogWriter.write_steps` hands this module the
+numbers of many steps; one compiled loop lays out every step's MCAP message
+record (the opcode, length, channel, sequence and times header, then the JSON
+record) into one byte buffer, with no Python object per step. The bytes are
+those of `json.dumps(record, separators=(",", ":"))`, whose text of a float is
+`repr`:
+
+- the digits of every float come from a decimal text of the values made
+  elsewhere in one call (orjson's shortest round-trip digits, the same as
+  repr's; the writer checks that at first use); this module reads each
+  number's sign, digits and decimal exponent from that text, whatever its
+  notation, and writes them as repr lays them out (`_repr_number`):
+  positional for decimal exponents -4 <= e < 16, else `d.ddde±XX` with at least
+  two exponent digits; `nan`, `inf` and `-inf` are written from the value;
+- integers are written in decimal; the literal text between the fields is
+  given as one byte string with its offsets.
+
+It knows the MCAP message record's layout and nothing else of the format
+(the field names come from the writer). Compiled once per machine and cached
+beside this file, like `sbc_cli.scene.kernels`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["FIELD_INT", "FIELD_MOVING", "FIELD_FIXED", "MESSAGE_HEADER", "SLACK", "step_messages",
+           "number_texts", "record_bound"]
+
+FIELD_INT, FIELD_MOVING, FIELD_FIXED = 0, 1, 2
+"""A record field's kind: an integer column, the next moving float, a float of the row's run."""
+MESSAGE_HEADER = 31  # opcode 1, record length 8, channel 2, sequence 4, log and publish times 8+8
+_LONGEST_NUMBER = 25  # "-1.2345678901234567e-308" and a spare
+_LONGEST_INT = 21
+SLACK = 32
+"""Bytes of room past the end that the texts and literals must have (copies of 16 and 24)."""
+
+_ZERO, _DOT, _MINUS, _PLUS, _E, _COMMA, _CLOSE = 48, 46, 45, 43, 101, 44, 93
+
+
+@njit(cache=True)
+def _put_uint(out, pos, value, width):
+    """`value` as `width` little-endian bytes at out[pos]; the position after them."""
+    for k in range(width):
+        out[pos + k] = (value >> (8 * k)) & 0xFF
+    return pos + width
+
+
+@njit(cache=True)
+def _put_int(out, pos, value):
+    """A decimal integer at out[pos]; the position after it."""
+    if value < 0:
+        out[pos] = _MINUS
+        pos += 1
+        value = -value
+    digits = 1
+    v = value
+    while v >= 10:
+        v //= 10
+        digits += 1
+    for k in range(digits - 1, -1, -1):
+        out[pos + k] = _ZERO + value % 10
+        value //= 10
+    return pos + digits
+
+
+@njit(cache=True)
+def _put_nonfinite(out, pos, value):
+    """repr's `nan`, `inf` or `-inf` at out[pos]; the position after it."""
+    if value != value:
+        out[pos], out[pos + 1], out[pos + 2] = 110, 97, 110  # nan
+        return pos + 3
+    if value < 0:
+        out[pos] = _MINUS
+        pos += 1
+    out[pos], out[pos + 1], out[pos + 2] = 105, 110, 102  # inf
+    return pos + 3
+
+
+@njit(cache=True)
+def _repr_number(out, pos, text, a, b, value):
+    """repr's text of the number written text[a:b] (any decimal notation) at out[pos].
+
+    The text gives the sign and the shortest round-trip digits; `value`
+    decides only whether the number is finite. Returns the position after it.
+    """
+    if not math.isfinite(value):
+        return _put_nonfinite(out, pos, value)
+    i = a
+    if text[i] == _MINUS:
+        out[pos] = _MINUS
+        pos += 1
+        i += 1
+    # the mantissa's digits, where its point is, then the exponent
+    j, dot = i, -1
+    while j < b and (text[j] == _DOT or _ZERO <= text[j] <= _ZERO + 9):
+        if text[j] == _DOT:
+            dot = j
+        j += 1
+    mant_end, exp = j, 0
+    if j < b and (text[j] == _E or text[j] == _E - 32):
+        j += 1
+        sign = 1
+        if text[j] == _MINUS or text[j] == _PLUS:
+            sign = -1 if text[j] == _MINUS else 1
+            j += 1
+        while j < b:
+            exp = exp * 10 + (text[j] - _ZERO)
+            j += 1
+        exp *= sign
+    int_digits = (dot if dot >= 0 else mant_end) - i
+    first, last, lead, k = -1, -1, 0, 0  # char positions of the first, last non-zero digit
+    for j in range(i, mant_end):
+        if text[j] == _DOT:
+            continue
+        if text[j] != _ZERO:
+            if first < 0:
+                first, lead = j, k
+            last = j
+        k += 1
+    if first < 0:  # zero of either sign
+        out[pos], out[pos + 1], out[pos + 2] = _ZERO, _DOT, _ZERO
+        return pos + 3
+    decpt = int_digits + exp - lead  # value = 0.d1d2... x 10**decpt
+    nd = 0
+    for j in range(first, last + 1):
+        if text[j] != _DOT:
+            nd += 1
+    if decpt <= -4 or decpt > 16:  # repr's exponential form
+        k = 0
+        for j in range(first, last + 1):
+            if text[j] == _DOT:
+                continue
+            out[pos] = text[j]
+            pos += 1
+            if k == 0 and nd > 1:
+                out[pos] = _DOT
+                pos += 1
+            k += 1
+        e = decpt - 1
+        out[pos] = _E
+        out[pos + 1] = _MINUS if e < 0 else _PLUS
+        pos += 2
+        e = -e if e < 0 else e
+        if e < 10:
+            out[pos] = _ZERO
+            pos += 1
+        return _put_int(out, pos, e)
+    if decpt <= 0:
+        out[pos], out[pos + 1] = _ZERO, _DOT
+        pos += 2
+        for _ in range(-decpt):
+            out[pos] = _ZERO
+            pos += 1
+    k = 0
+    for j in range(first, last + 1):
+        if text[j] == _DOT:
+            continue
+        if k == decpt and decpt > 0:
+            out[pos] = _DOT
+            pos += 1
+        out[pos] = text[j]
+        pos += 1
+        k += 1
+    if decpt >= nd:
+        for _ in range(decpt - nd):
+            out[pos] = _ZERO
+            pos += 1
+        out[pos], out[pos + 1] = _DOT, _ZERO
+        pos += 2
+    return pos
+
+
+@njit(cache=True, boundscheck=False)
+def _put_number(out, pos, text, a, value):
+    """The number written at text[a:] (up to ',' or ']') as repr writes it, at out[pos].
+
+    Returns (position after it in out, position after it in text). Where
+    1e-4 <= |value| < 1e16, and for zeros, orjson's and repr's text are the
+    same and the text is copied; elsewhere it is rewritten by `_repr_number`.
+    """
+    size = abs(value)
+    if (1e-4 <= size < 1e16) or size == 0.0:
+        while True:
+            c = text[a]
+            if c == _COMMA or c == _CLOSE:
+                return pos, a + 1
+            out[pos] = c
+            pos += 1
+            a += 1
+    b = a
+    while text[b] != _COMMA and text[b] != _CLOSE:
+        b += 1
+    return _repr_number(out, pos, text, a, b, value), b + 1
+
+
+@njit(cache=True, boundscheck=False)
+def _put_literal(out, pos, lits, start, size):
+    """The literal lits[start:start + size] at out[pos] (16 bytes copied: both have room)."""
+    for j in range(16):
+        out[pos + j] = lits[start + j]
+    return pos + size
+
+
+@njit(cache=True)
+def number_texts(text, values):
+    """repr's text of each value, from a "[a,b,...]" decimal text of them: (bytes, ends)."""
+    n = values.shape[0]
+    padded = np.zeros(text.shape[0] + SLACK, dtype=np.uint8)
+    padded[:text.shape[0]] = text
+    out = np.empty(n * _LONGEST_NUMBER + SLACK, dtype=np.uint8)
+    ends = np.empty(n, dtype=np.int64)
+    pos, p = 0, 1
+    for k in range(n):
+        pos, p = _put_number(out, pos, padded, p, values[k])
+        ends[k] = pos
+    return out[:pos], ends
+
+
+def record_bound(lits_size: int, fields: int, floats: int) -> int:
+    """Bytes a message record of `step_messages` takes at most."""
+    return (MESSAGE_HEADER + lits_size + floats * _LONGEST_NUMBER
+            + (fields - floats) * _LONGEST_INT + SLACK)
+
+
+@njit(cache=True, boundscheck=False)
+def step_messages(moving_text, moving, fixed_text, fixed, run, ints, kinds, cols, lits,
+                  lit_start, lit_size, stamps, channel, seq, out, ends):
+    """The MCAP message records of n steps into `out`, back to back; returns the bytes used.
+
+    Args:
+        moving_text: "[...]" decimal text of `moving` (n, M), row by row, followed
+            by at least SLACK bytes.
+        moving: the floats that change at every step, in field order.
+        fixed_text: the same of `fixed` (runs, F), row by row.
+        fixed: the floats of each run of equal rows (the targets).
+        run: each step's run (row of `fixed`).
+        ints: (n, I) integer columns.
+        kinds, cols: per field, its kind (FIELD_*) and column.
+        lits, lit_start, lit_size: the literal text before each field and after
+            the last (one more than the fields), concatenated and followed by
+            at least SLACK bytes.
+        stamps: log (and publish) time of each step, ns.
+        channel, seq: the messages' channel and the first one's sequence number.
+        out: room for n records (`record_bound` each).
+        ends: (n,) receives where each record ends in out.
+    """
+    n, nf, width = moving.shape[0], kinds.shape[0], fixed.shape[1]
+    fstart = np.empty(fixed.shape[0] * width, dtype=np.int64)
+    p = 1
+    for k in range(fstart.shape[0]):
+        fstart[k] = p
+        while fixed_text[p] != _COMMA and fixed_text[p] != _CLOSE:
+            p += 1
+        p += 1
+    pos, p = 0, 1
+    for r in range(n):
+        head = pos
+        pos += MESSAGE_HEADER
+        for f in range(nf):
+            pos = _put_literal(out, pos, lits, lit_start[f], lit_size[f])
+            kind, col = kinds[f], cols[f]
+            if kind == FIELD_INT:
+                pos = _put_int(out, pos, ints[r, col])
+            elif kind == FIELD_MOVING:
+                pos, p = _put_number(out, pos, moving_text, p, moving[r, col])
+            else:
+                k = run[r] * width + col
+                pos, _ = _put_number(out, pos, fixed_text, fstart[k], fixed[run[r], col])
+        pos = _put_literal(out, pos, lits, lit_start[nf], lit_size[nf])
+        out[head] = 0x05  # the message opcode
+        h = _put_uint(out, head + 1, pos - head - 9, 8)
+        h = _put_uint(out, h, channel, 2)
+        h = _put_uint(out, h, seq + r, 4)
+        h = _put_uint(out, h, stamps[r], 8)
+        _put_uint(out, h, stamps[r], 8)
+        ends[r] = pos
+    return pos
