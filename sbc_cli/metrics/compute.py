@@ -249,6 +249,10 @@ def session_metrics(session: Session, config: Config, per_step: bool = False
         F = nan
     dist = np.sqrt(np.einsum("ij,ij->i", v_cT, v_cT))
     inside = dist <= radius
+    still = None  # the friendliness's "both zero" steps, by the measures' own zero test
+    if "friendliness" not in session.unsupported:
+        _, x_zero, m_zero = cosine(session.x, session.m, mc.zero_speed)
+        still = x_zero & m_zero
     seg = segment_steps(session.segment, session.true, session.has_events,
                         session.target_change_tol)
     n_approaches = len(session.approaches) if session.has_events else \
@@ -271,6 +275,7 @@ def session_metrics(session: Session, config: Config, per_step: bool = False
             bolt = int(tid) if math.isfinite(tid) else None
             index, outcome = k, ""
         tip_success = bool(hit.size)
+        dt = _median_step(session.t[idx])
         success, ctime = _outcome(session, info, tip_success,
                                   float(session.t[hit[0]]) - t0 if tip_success else math.nan,
                                   float(session.t[idx[-1]]) - t0 if n else math.nan)
@@ -285,8 +290,8 @@ def session_metrics(session: Session, config: Config, per_step: bool = False
             "friendliness": float(F[idx].mean()) if n else math.nan,
             "sim_outcome": outcome,
             "outcome_agrees": (tip_success == (outcome == "success")) if outcome else None,
-            **_wrong_target(session, idx, t0, radius),
-            **_end_and_standstill(session, idx, mc.zero_speed),
+            **_wrong_target(session, idx, t0, radius, dt),
+            **_end_and_standstill(session, idx, still, dt),
         })
         if n == 0 and info is not None and info.summary:
             rows[-1].update(_from_summary(info.summary, base["derived"]))
@@ -361,7 +366,27 @@ def _outcome(session: Session, info: ApproachInfo | None, tip_success: bool, tip
     return True, ctime
 
 
-def _wrong_target(session: Session, idx: np.ndarray, t0: float, radius: float
+def _median_step(t: np.ndarray) -> float:
+    """`np.median(np.diff(t))` (0 with fewer than two steps), without np.median's overhead.
+
+    The same number: the middle difference, or the mean of the middle two
+    ((a + b) / 2, as np.mean of two values); np.median itself wherever a
+    difference is NaN.
+    """
+    n = t.size - 1
+    if n < 1:
+        return 0.0
+    d = np.diff(t)
+    half = n // 2
+    if n % 2:
+        mid = float(np.partition(d, half)[half])
+    else:
+        part = np.partition(d, (half - 1, half))
+        mid = float((part[half - 1] + part[half]) / 2.0)
+    return float(np.median(d)) if math.isnan(mid) or np.isnan(d).any() else mid
+
+
+def _wrong_target(session: Session, idx: np.ndarray, t0: float, radius: float, dt: float
                   ) -> dict[str, float]:
     """The wrong-target period of one approach: how long, how close the tip came, when it arrived.
 
@@ -369,7 +394,7 @@ def _wrong_target(session: Session, idx: np.ndarray, t0: float, radius: float
     record both ids); `wrong_reached_s` is the first of them with the tip
     within the success radius of the robot's target. All NaN when the log
     has no nominal ids; `wrong_target_s` = 0 and the others NaN when the
-    approach has no such step.
+    approach has no such step. `dt` is the approach's median step (`_median_step`).
     """
     nan = {"wrong_target_s": math.nan, "wrong_closest_m": math.nan, "wrong_reached_s": math.nan}
     if session.nominal_id is None or idx.size == 0 or (session.nominal_id[idx] < 0).any():
@@ -377,7 +402,6 @@ def _wrong_target(session: Session, idx: np.ndarray, t0: float, radius: float
     wrong = idx[session.nominal_id[idx] != session.true_id[idx]]
     if wrong.size == 0:
         return {**nan, "wrong_target_s": 0.0}
-    dt = float(np.median(np.diff(session.t[idx]))) if idx.size > 1 else 0.0
     gap = session.nominal[wrong] - session.tip[wrong]
     d = np.sqrt(np.einsum("ij,ij->i", gap, gap))
     near = wrong[d <= radius]
@@ -385,27 +409,25 @@ def _wrong_target(session: Session, idx: np.ndarray, t0: float, radius: float
             "wrong_reached_s": float(session.t[near[0]]) - t0 if near.size else math.nan}
 
 
-def _end_and_standstill(session: Session, idx: np.ndarray, zero_speed: float
-                        ) -> dict[str, float]:
+def _end_and_standstill(session: Session, idx: np.ndarray, still: np.ndarray | None,
+                        dt: float) -> dict[str, float]:
     """Where the approach ended relative to the robot's target, and how long nobody moved.
 
     `end_to_nominal_m` is the tip's distance to the nominal target at the last
     step (NaN when the log has no nominal target); `standstill_s` counts the
     steps with both |x_t| and |m_t| at most the zero speed (the friendliness's
     "both zero" case, F_t = 1) times the median step, NaN when the log cannot
-    give friendliness (no human input or command).
+    give friendliness (no human input or command). `still` marks the session's
+    steps with both speeds zero (None without friendliness); `dt` is the
+    approach's median step.
     """
     out = {"end_to_nominal_m": math.nan, "standstill_s": math.nan}
     if idx.size == 0:
         return out
     gap = session.nominal[idx[-1]] - session.tip[idx[-1]]
     out["end_to_nominal_m"] = float(np.sqrt(gap @ gap))
-    if "friendliness" not in session.unsupported:
-        # the measures' own zero test, so a standstill is exactly where F_t = 1 by it
-        _, x_zero, m_zero = cosine(session.x[idx], session.m[idx], zero_speed)
-        still = x_zero & m_zero
-        dt = float(np.median(np.diff(session.t[idx]))) if idx.size > 1 else 0.0
-        out["standstill_s"] = float(still.sum()) * dt
+    if still is not None:
+        out["standstill_s"] = float(still[idx].sum()) * dt
     return out
 
 
