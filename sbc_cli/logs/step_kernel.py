@@ -14,12 +14,13 @@ those of `json.dumps(record, separators=(",", ":"))`, whose text of a float is
   notation, and writes them as repr lays them out (`_repr_number`):
   positional for decimal exponents -4 <= e < 16, else `d.ddde±XX` with at least
   two exponent digits; `nan`, `inf` and `-inf` are written from the value;
-- integers are written in decimal; the literal text between the fields is
-  given as one byte string with its offsets.
+- the text around the moving numbers (the record's head, the literals
+  between them, the tail of each run of rows with the same targets) comes
+  from the writer, which knows the record's fields.
 
-It knows the MCAP message record's layout and nothing else of the format
-(the field names come from the writer). Compiled once per machine and cached
-beside this file, like `sbc_cli.scene.kernels`.
+It knows the MCAP message record's layout and nothing else of the format.
+Compiled once per machine and cached beside this file, like
+`sbc_cli.scene.kernels`.
 """
 
 from __future__ import annotations
@@ -29,16 +30,10 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["FIELD_INT", "FIELD_MOVING", "FIELD_FIXED", "MESSAGE_HEADER", "SLACK", "step_messages",
-           "number_texts", "record_bound"]
+__all__ = ["MESSAGE_HEADER", "step_messages", "number_texts", "record_bound"]
 
-FIELD_INT, FIELD_MOVING, FIELD_FIXED = 0, 1, 2
-"""A record field's kind: an integer column, the next moving float, a float of the row's run."""
 MESSAGE_HEADER = 31  # opcode 1, record length 8, channel 2, sequence 4, log and publish times 8+8
 _LONGEST_NUMBER = 25  # "-1.2345678901234567e-308" and a spare
-_LONGEST_INT = 21
-SLACK = 32
-"""Bytes of room past the end that the texts and literals must have (copies of 16 and 24)."""
 
 _ZERO, _DOT, _MINUS, _PLUS, _E, _COMMA, _CLOSE = 48, 46, 45, 43, 101, 44, 93
 
@@ -180,15 +175,15 @@ def _repr_number(out, pos, text, a, b, value):
 def _put_number(out, pos, text, a, value):
     """The number written at text[a:] (up to ',' or ']') as repr writes it, at out[pos].
 
-    Returns (position after it in out, position after it in text). Where
-    1e-4 <= |value| < 1e16, and for zeros, orjson's and repr's text are the
-    same and the text is copied; elsewhere it is rewritten by `_repr_number`.
+    Returns (position after it in out, position of the next number in text).
+    Where 1e-4 <= |value| < 1e16, and for zeros, orjson's and repr's text are
+    the same and the text is copied; elsewhere it is rewritten by `_repr_number`.
     """
     size = abs(value)
     if (1e-4 <= size < 1e16) or size == 0.0:
         while True:
             c = text[a]
-            if c == _COMMA or c == _CLOSE:
+            if c == _COMMA or c == _CLOSE:  # noqa: SIM109 (two compares compile simpler)
                 return pos, a + 1
             out[pos] = c
             pos += 1
@@ -199,82 +194,83 @@ def _put_number(out, pos, text, a, value):
     return _repr_number(out, pos, text, a, b, value), b + 1
 
 
-@njit(cache=True, boundscheck=False)
-def _put_literal(out, pos, lits, start, size):
-    """The literal lits[start:start + size] at out[pos] (16 bytes copied: both have room)."""
-    for j in range(16):
-        out[pos + j] = lits[start + j]
-    return pos + size
-
-
 @njit(cache=True)
 def number_texts(text, values):
     """repr's text of each value, from a "[a,b,...]" decimal text of them: (bytes, ends)."""
     n = values.shape[0]
-    padded = np.zeros(text.shape[0] + SLACK, dtype=np.uint8)
-    padded[:text.shape[0]] = text
-    out = np.empty(n * _LONGEST_NUMBER + SLACK, dtype=np.uint8)
+    out = np.empty(n * _LONGEST_NUMBER, dtype=np.uint8)
     ends = np.empty(n, dtype=np.int64)
     pos, p = 0, 1
     for k in range(n):
-        pos, p = _put_number(out, pos, padded, p, values[k])
+        pos, p = _put_number(out, pos, text, p, values[k])
         ends[k] = pos
     return out[:pos], ends
 
 
-def record_bound(lits_size: int, fields: int, floats: int) -> int:
-    """Bytes a message record of `step_messages` takes at most."""
-    return (MESSAGE_HEADER + lits_size + floats * _LONGEST_NUMBER
-            + (fields - floats) * _LONGEST_INT + SLACK)
+def record_bound(text_size: int, numbers: int) -> int:
+    """Bytes a message record of `step_messages` takes at most, with `text_size` bytes of
+    head, literals and tail and `numbers` moving numbers."""
+    return MESSAGE_HEADER + text_size + numbers * _LONGEST_NUMBER
 
 
 @njit(cache=True, boundscheck=False)
-def step_messages(moving_text, moving, fixed_text, fixed, run, ints, kinds, cols, lits,
-                  lit_start, lit_size, stamps, channel, seq, out, ends):
+def _copy(out, pos, src, a, b):
+    """src[a:b] at out[pos]; the position after it."""
+    for j in range(a, b):
+        out[pos] = src[j]
+        pos += 1
+    return pos
+
+
+@njit(cache=True, boundscheck=False)
+def step_messages(head, text, moving, lits, lit_ends, tails, tail_ends, run, stamps, channel,
+                  seq, out, ends):
     """The MCAP message records of n steps into `out`, back to back; returns the bytes used.
 
+    A record is `head`, the moving numbers with the literals between them, and
+    its run's tail.
+
     Args:
-        moving_text: "[...]" decimal text of `moving` (n, M), row by row, followed
-            by at least SLACK bytes.
-        moving: the floats that change at every step, in field order.
-        fixed_text: the same of `fixed` (runs, F), row by row.
-        fixed: the floats of each run of equal rows (the targets).
-        run: each step's run (row of `fixed`).
-        ints: (n, I) integer columns.
-        kinds, cols: per field, its kind (FIELD_*) and column.
-        lits, lit_start, lit_size: the literal text before each field and after
-            the last (one more than the fields), concatenated and followed by
-            at least SLACK bytes.
+        head: the record's text up to the first moving number.
+        text: "[...]" decimal text of `moving` (n, M), row by row.
+        moving: the numbers that change at every step, in field order.
+        lits, lit_ends: the M - 1 literals between the moving numbers,
+            concatenated, and where each ends.
+        tails, tail_ends: each run's text after the last moving number, and
+            where each ends.
+        run: each step's run.
         stamps: log (and publish) time of each step, ns.
         channel, seq: the messages' channel and the first one's sequence number.
         out: room for n records (`record_bound` each).
         ends: (n,) receives where each record ends in out.
     """
-    n, nf, width = moving.shape[0], kinds.shape[0], fixed.shape[1]
-    fstart = np.empty(fixed.shape[0] * width, dtype=np.int64)
-    p = 1
-    for k in range(fstart.shape[0]):
-        fstart[k] = p
-        while fixed_text[p] != _COMMA and fixed_text[p] != _CLOSE:
-            p += 1
-        p += 1
+    n, m = moving.shape[0], moving.shape[1]
     pos, p = 0, 1
     for r in range(n):
-        head = pos
-        pos += MESSAGE_HEADER
-        for f in range(nf):
-            pos = _put_literal(out, pos, lits, lit_start[f], lit_size[f])
-            kind, col = kinds[f], cols[f]
-            if kind == FIELD_INT:
-                pos = _put_int(out, pos, ints[r, col])
-            elif kind == FIELD_MOVING:
-                pos, p = _put_number(out, pos, moving_text, p, moving[r, col])
+        start = pos
+        pos = _copy(out, pos + MESSAGE_HEADER, head, 0, head.shape[0])
+        lit = 0
+        for c in range(m):
+            if c > 0:
+                pos = _copy(out, pos, lits, lit, lit_ends[c - 1])
+                lit = lit_ends[c - 1]
+            value = moving[r, c]
+            size = abs(value)
+            if (1e-4 <= size < 1e16) or size == 0.0:  # as `_put_number`, inline
+                while True:
+                    ch = text[p]
+                    if ch == _COMMA or ch == _CLOSE:  # noqa: SIM109
+                        break
+                    out[pos] = ch
+                    pos += 1
+                    p += 1
+                p += 1
             else:
-                k = run[r] * width + col
-                pos, _ = _put_number(out, pos, fixed_text, fstart[k], fixed[run[r], col])
-        pos = _put_literal(out, pos, lits, lit_start[nf], lit_size[nf])
-        out[head] = 0x05  # the message opcode
-        h = _put_uint(out, head + 1, pos - head - 9, 8)
+                pos, p = _put_number(out, pos, text, p, value)
+        k = run[r]
+        pos = _copy(out, pos, tails, tail_ends[k - 1] if k > 0 else 0, tail_ends[k])
+        out[start] = 0x05  # the message opcode
+        h = _put_uint(out, start + 1, pos - start - 9, 8)
         h = _put_uint(out, h, channel, 2)
         h = _put_uint(out, h, seq + r, 4)
         h = _put_uint(out, h, stamps[r], 8)

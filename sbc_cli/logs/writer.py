@@ -123,14 +123,32 @@ class SessionLogWriter:
         `columns` are, in the record's field order: t (n,), tip, x, y, m (n, 3),
         alpha, conf_in, conf_au (n,), nominal_id (n,) ints, nominal (n, 3),
         true_id (n,) ints, true (n, 3). The file's bytes equal those of
-        `write_step` called row by row (a test); the message records are laid
-        out in one compiled call (`_step_messages`) and go straight into the
-        open chunk (`_append_messages`), the engine's hot path.
+        `write_step` called row by row (a test).
+        """
+        t, tip, x, y, m, alpha, ci, ca, nid, nominal, tid, true = (np.asarray(c) for c in columns)
+        n = len(t)
+        moving = np.empty((n, _MOVING))
+        moving[:, 0], moving[:, 13], moving[:, 14], moving[:, 15] = t, alpha, ci, ca
+        for k, v in enumerate((tip, x, y, m)):
+            moving[:, 1 + 3 * k:4 + 3 * k] = v
+        ids = np.empty((n, 2), dtype=np.int64)
+        ids[:, 0], ids[:, 1] = nid, tid
+        self.write_step_rows(log_ns, approach, moving, np.concatenate([nominal, true], axis=1),
+                             ids)
+
+    def write_step_rows(self, log_ns: Sequence[int] | np.ndarray, approach: int,
+                        moving: np.ndarray, targets: np.ndarray, ids: np.ndarray) -> None:
+        """`write_steps` of an approach's rows as three blocks (the simulator's hot path).
+
+        `moving` (n, 16): t, tip, x, y, m, alpha, conf_in, conf_au; `targets`
+        (n, 6): nominal, true; `ids` (n, 2): nominal_id, true_id. The message
+        records are laid out in one compiled call (`_step_messages`) and go
+        straight into the open chunk (`_append_messages`).
         """
         stamps = np.asarray(log_ns, dtype=np.int64).reshape(-1)
-        buf, ends = _step_messages(approach, columns, stamps, self._step, self._seq)
-        if len(stamps) != len(ends):
-            raise ValueError(f"{len(stamps)} log times for {len(ends)} step rows")
+        if len(stamps) != len(moving):
+            raise ValueError(f"{len(stamps)} log times for {len(moving)} step rows")
+        buf, ends = _step_messages(approach, moving, targets, ids, stamps, self._step, self._seq)
         if not _append_messages(self._writer, self._step, stamps, buf, ends):
             starts = np.concatenate([[0], ends[:-1]]) + _MESSAGE_HEAD.size
             for i, (ns, a, b) in enumerate(zip(stamps.tolist(), starts.tolist(),
@@ -348,74 +366,68 @@ _STEP_FORMAT = (
 )
 
 
-def _step_layout() -> tuple[np.ndarray, ...]:
-    """`_STEP_FORMAT` for `step_kernel.step_messages`: field kinds and columns, literals.
+_MOVING = 16  # the step record's numbers that change at every step: t .. conf_au
 
-    The integer fields are the columns (approach, nominal_id, true_id), the
-    first 16 floats the moving columns (t, tip, x, y, m, alpha, conf_in,
-    conf_au), the rest the target columns (nominal, true). Returns kinds,
-    columns, the literals (padded), their starts and sizes.
+
+def _step_layout() -> tuple[str, np.ndarray, np.ndarray, str]:
+    """`_STEP_FORMAT` in the parts `step_kernel.step_messages` takes.
+
+    The head's format (up to t, the first moving number), the 15 literals
+    between the moving numbers and where each ends, and the tail's format
+    (after conf_au, the last: the bolt ids and targets, which repeat).
     """
-    from sbc_cli.logs.step_kernel import FIELD_FIXED, FIELD_INT, FIELD_MOVING, SLACK
-
     specs = re.findall(r"%[dr]", _STEP_FORMAT)
-    pieces = [p.encode() for p in re.split(r"%[dr]", _STEP_FORMAT)]
-    assert max(map(len, pieces)) <= 16  # the kernel copies 16 bytes a literal
-    kinds, cols, counts = [], [], {"d": 0, "r": 0}
-    for spec in specs:
-        k = spec[1]
-        moving = counts["r"] < _MOVING
-        kinds.append(FIELD_INT if k == "d" else FIELD_MOVING if moving else FIELD_FIXED)
-        cols.append(counts[k] - (0 if k == "d" or moving else _MOVING))
-        counts[k] += 1
-    sizes = np.array([len(p) for p in pieces], dtype=np.int64)
-    return (np.array(kinds, dtype=np.int64), np.array(cols, dtype=np.int64),
-            np.frombuffer(b"".join(pieces) + bytes(SLACK), dtype=np.uint8).copy(),
-            np.concatenate([[0], np.cumsum(sizes[:-1])]).astype(np.int64), sizes)
+    pieces = re.split(r"%[dr]", _STEP_FORMAT)
+    assert specs[0] == "%d" and all(s == "%r" for s in specs[1:1 + _MOVING])
+    head = pieces[0] + specs[0] + pieces[1]
+    lits = [p.encode() for p in pieces[2:1 + _MOVING]]
+    tail = pieces[1 + _MOVING] + "".join(s + p for s, p in zip(specs[1 + _MOVING:],
+                                                                  pieces[2 + _MOVING:],
+                                                                  strict=True))
+    return (head, np.frombuffer(b"".join(lits), dtype=np.uint8).copy(),
+            np.cumsum([len(p) for p in lits]).astype(np.int64), tail)
 
 
-_MOVING = 16  # the step record's floats that change at every step
-_LAYOUT: list[tuple[np.ndarray, ...]] = []
+_LAYOUT: list[tuple[str, np.ndarray, np.ndarray, str]] = []
 _SCRATCH: list[np.ndarray] = []  # the records' buffer, reused (no fresh pages per call)
 
 
-def _step_messages(approach: int, columns: Sequence[Any], stamps: np.ndarray, channel: int,
-                   seq: int) -> tuple[np.ndarray, np.ndarray]:
+def _step_messages(approach: int, moving: np.ndarray, targets: np.ndarray, ids: np.ndarray,
+                   stamps: np.ndarray, channel: int, seq: int) -> tuple[np.ndarray, np.ndarray]:
     """The message records of one approach's step rows, as `write_step` formats them.
 
     One buffer with every record (header and JSON), valid until the next
     call, and where each record ends. The 16 moving numbers of all rows
-    become decimal text in one call (`_decimal_text`); the targets, which
-    change at a few steps only, once per run of equal rows; the compiled
-    `step_messages` writes the records.
+    become decimal text in one call (`_decimal_text`); the ids and targets,
+    which change at a few steps only, are formatted once per run of equal
+    rows (repr); the compiled `step_messages` lays out the records.
     """
     from sbc_cli.logs.step_kernel import record_bound, step_messages
 
-    t, tip, x, y, m, alpha, ci, ca, nid, nominal, tid, true = (np.asarray(c) for c in columns)
-    n = len(t)
+    n = len(moving)
     if n == 0:
         return np.zeros(0, dtype=np.uint8), np.zeros(0, dtype=np.int64)
-    moving = np.empty((n, _MOVING))
-    moving[:, 0], moving[:, 13], moving[:, 14], moving[:, 15] = t, alpha, ci, ca
-    for k, v in enumerate((tip, x, y, m)):
-        moving[:, 1 + 3 * k:4 + 3 * k] = v
-    fixed = np.concatenate([nominal, true], axis=1).astype(np.float64)
-    # a new run where any target value or its sign bit changes (0.0 and -0.0 print apart)
+    if not _LAYOUT:
+        _LAYOUT.append(_step_layout())
+    head_format, lits, lit_ends, tail_format = _LAYOUT[0]
+    moving = np.ascontiguousarray(moving, dtype=np.float64)
+    fixed = np.concatenate([ids[:, :1], targets[:, :3], ids[:, 1:], targets[:, 3:]],
+                           axis=1).astype(np.float64)
+    # a new run where any id, target value or its sign bit changes (0.0 and -0.0 print apart)
     bits = fixed.view(np.uint64)
     change = np.any(bits[1:] != bits[:-1], axis=1)
     run = np.concatenate([[0], np.cumsum(change)]).astype(np.int64)
-    runs = np.ascontiguousarray(fixed[np.concatenate([[True], change])])
-    ints = np.empty((n, 3), dtype=np.int64)
-    ints[:, 0], ints[:, 1], ints[:, 2] = approach, nid, tid
-    if not _LAYOUT:
-        _LAYOUT.append(_step_layout())
-    kinds, cols, lits, lit_start, lit_size = _LAYOUT[0]
-    need = n * record_bound(int(lit_size.sum()), len(kinds), int((kinds != 0).sum()))
+    tails = []
+    for f in fixed[np.concatenate([[True], change])].tolist():
+        tails.append((tail_format % (int(f[0]), *f[1:4], int(f[4]), *f[5:8])).encode())
+    head = np.frombuffer((head_format % approach).encode(), dtype=np.uint8)
+    need = n * record_bound(len(head) + len(lits) + max(map(len, tails)), _MOVING)
     if not _SCRATCH or len(_SCRATCH[0]) < need:
         _SCRATCH[:] = [np.empty(max(need, 1 << 20), dtype=np.uint8)]
     out, ends = _SCRATCH[0], np.empty(n, dtype=np.int64)
-    used = step_messages(_decimal_text(moving.ravel()), moving, _decimal_text(runs.ravel()),
-                         runs, run, ints, kinds, cols, lits, lit_start, lit_size, stamps,
+    used = step_messages(head, _decimal_text(moving.ravel()), moving, lits, lit_ends,
+                         np.frombuffer(b"".join(tails), dtype=np.uint8),
+                         np.cumsum([len(t) for t in tails]).astype(np.int64), run, stamps,
                          channel, seq, out, ends)
     return out[:used], ends
 
@@ -426,17 +438,15 @@ def _decimal_text(values: np.ndarray) -> np.ndarray:
     orjson writes them in C, with the same digits as repr (its notation
     differs for small and large magnitudes and non-finite values, which the
     kernel rewrites). Without orjson, or if a check at first use finds its
-    text differs from repr's, repr writes them. Followed by `SLACK` zeros.
+    text differs from repr's, repr writes them.
     """
-    from sbc_cli.logs.step_kernel import SLACK
-
     if _orjson_agrees():
         import orjson
 
         text = orjson.dumps(values, option=orjson.OPT_SERIALIZE_NUMPY)
     else:
         text = b"[" + b",".join(repr(v).encode() for v in values.tolist()) + b"]"
-    return np.frombuffer(text + bytes(SLACK), dtype=np.uint8)
+    return np.frombuffer(text, dtype=np.uint8)
 
 
 def _float_texts(values: np.ndarray) -> list[bytes]:

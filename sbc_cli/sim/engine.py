@@ -33,7 +33,8 @@ from sbc_cli.sim.inputs import human_inputs, robot_inputs
 from sbc_cli.sim.tracking import TrackingStats
 
 __all__ = ["Kinematics", "PointKinematics", "MoverKinematics", "ApproachSpec", "StepBatch",
-           "StepSink", "Engine", "run_batch", "Outcome", "StepRecorder", "StepTable"]
+           "StepSink", "Engine", "run_batch", "Outcome", "StepRecorder", "StepTable",
+           "MOVING_FIELDS"]
 
 Arr = NDArray[np.float64]
 IntArr = NDArray[np.int64]
@@ -198,6 +199,7 @@ class Engine:
         self.outcomes: list[Outcome | None] = [None] * n
         self._track_idx: list[IntArr] = []
         self._track_err: list[Arr] = []
+        self._track_bounds: IntArr | None = None
         self.i = 0
 
     @property
@@ -341,15 +343,22 @@ class Engine:
         stats = TrackingStats()
         if not self._track_err:
             return stats
-        if len(self._track_err) > 1:  # join the steps once, not once per call
-            self._track_idx = [np.concatenate(self._track_idx)]
-            self._track_err = [np.concatenate(self._track_err)]
-        idx, err = self._track_idx[0], self._track_err[0]
-        if approaches is not None:
-            pick = np.zeros(len(self.specs), dtype=bool)
-            pick[np.asarray(approaches, dtype=np.int64)] = True
-            err = err[pick[idx]]
-        stats.add(err)
+        if len(self._track_err) > 1 or self._track_bounds is None:
+            # join the steps once, grouped by approach, not once per call
+            idx, err = np.concatenate(self._track_idx), np.concatenate(self._track_err)
+            order = np.argsort(idx, kind="stable")
+            self._track_idx, self._track_err = [idx[order]], [err[order]]
+            self._track_bounds = np.searchsorted(self._track_idx[0],
+                                                 np.arange(len(self.specs) + 1))
+        err, bounds = self._track_err[0], self._track_bounds
+        if approaches is None:
+            stats.add(err)
+            return stats
+        rows = np.asarray(approaches, dtype=np.int64)
+        if len(rows) and np.all(np.diff(rows) == 1):  # a trial's approaches: one range
+            stats.add(err[bounds[rows[0]]:bounds[rows[-1] + 1]])
+        elif len(rows):
+            stats.add(np.concatenate([err[bounds[r]:bounds[r + 1]] for r in rows.tolist()]))
         return stats
 
     def run(self, sink: StepSink | None = None) -> list[Outcome]:
@@ -365,8 +374,10 @@ def run_batch(config: Config, specs: Sequence[ApproachSpec], kinematics: Kinemat
     return Engine(config, specs, kinematics).run(sink)
 
 
-_VEC = ("tip", "x", "y", "m")
-_SCALAR = ("alpha", "conf_in", "conf_au")
+# The step record's numbers in its field order (docs/log-format.md), as StepTable keeps them.
+MOVING_FIELDS = ("t", "tip", "x", "y", "m", "alpha", "conf_in", "conf_au")
+"""The columns of `StepTable.moving`: t, then the 3-vectors and scalars, 16 numbers a step."""
+_WIDTH = {"t": 1, "tip": 3, "x": 3, "y": 3, "m": 3, "alpha": 1, "conf_in": 1, "conf_au": 1}
 
 
 class StepRecorder:
@@ -393,40 +404,70 @@ class StepRecorder:
 
 
 class StepTable:
-    """The steps of a batch as columns, the rows of each approach contiguous."""
+    """The steps of a batch in three blocks, the rows of each approach contiguous, in step order.
+
+    `moving` (N, 16) holds t and the numbers that change at every step
+    (`MOVING_FIELDS`), `targets` (N, 6) the nominal and true positions, `ids`
+    (N, 2) the nominal and true bolt ids: the step record's numbers in its
+    field order, so an approach's rows go to the log writer as they are
+    (`rows`). Each block is one concatenation and one reordering copy.
+    """
 
     def __init__(self, batches: list[StepBatch], joints: list[Arr]):
         cat = np.concatenate
+        sizes = [len(b.idx) for b in batches]
+        n = sum(sizes)
         idx = cat([b.idx for b in batches]) if batches else np.zeros(0, dtype=np.int64)
-        i = cat([np.full(len(b.idx), b.i) for b in batches]) if batches else idx
-        order = np.lexsort((i, idx))
+        i = np.repeat(np.array([b.i for b in batches], dtype=np.int64), sizes)
+        # the batches come in step order, so a stable sort by approach keeps it in each
+        order = np.argsort(idx, kind="stable")
         self.idx, self.i = idx[order], i[order]
-
-        def col(name: str) -> Arr:
-            return cat([getattr(b, name) for b in batches])[order]
-
-        self.t = cat([np.full(len(b.idx), b.t) for b in batches])[order] if batches else \
-            np.zeros(0)
-        self.cols = {name: col(name) for name in (*_VEC, *_SCALAR, "nominal_id", "nominal",
-                                                   "true_id", "true", "changed")} \
-            if batches else {}
+        moving, targets = np.empty((n, 16)), np.empty((n, 6))
+        ids = np.empty((n, 2), dtype=np.int64)
+        if batches:
+            moving[:, 0] = np.repeat(np.array([b.t for b in batches], dtype=float), sizes)
+            col = 1
+            for name in MOVING_FIELDS[1:]:
+                w = _WIDTH[name]
+                parts = [getattr(b, name) for b in batches]
+                cat([p.reshape(-1, w) for p in parts], out=moving[:, col:col + w])
+                col += w
+            cat([b.nominal for b in batches], out=targets[:, :3])
+            cat([b.true for b in batches], out=targets[:, 3:])
+            cat([b.nominal_id for b in batches], out=ids[:, 0])
+            cat([b.true_id for b in batches], out=ids[:, 1])
+        self.moving, self.targets, self.ids = moving[order], targets[order], ids[order]
+        self._changed = cat([b.changed for b in batches])[order] if batches else \
+            np.zeros(0, dtype=bool)
         self.q = cat(joints)[order] if joints else None
-        bounds = np.searchsorted(self.idx, np.arange(int(idx.max()) + 2)) if len(idx) else \
+        self._bounds = np.searchsorted(self.idx, np.arange(int(idx.max()) + 2)) if n else \
             np.zeros(1, dtype=np.int64)
-        self._bounds = bounds
+
+    def span(self, first: int, last: int) -> slice:
+        """The rows of approaches first..last (inclusive), one contiguous range."""
+        return slice(int(self._bounds[first]), int(self._bounds[last + 1]))
 
     def _rows(self, approach: int) -> slice:
-        return slice(int(self._bounds[approach]), int(self._bounds[approach + 1]))
+        return self.span(approach, approach)
+
+    def rows(self, approach: int) -> tuple[Arr, Arr, IntArr]:
+        """One approach's (moving, targets, ids) blocks, as `write_step_rows` takes them."""
+        r = self._rows(approach)
+        return self.moving[r], self.targets[r], self.ids[r]
+
+    def steps(self, approach: int) -> IntArr:
+        """The step indices of one approach's rows."""
+        return self.i[self._rows(approach)]
 
     def approach(self, approach: int) -> tuple[list[Arr], IntArr]:
         """One approach's record columns (in `write_steps` order) and its step indices."""
-        r = self._rows(approach)
-        names = (*_VEC, *_SCALAR, "nominal_id", "nominal", "true_id", "true")
-        return [self.t[r], *(self.cols[n][r] for n in names)], self.i[r]
+        m, g, ids = self.rows(approach)
+        return [m[:, 0], m[:, 1:4], m[:, 4:7], m[:, 7:10], m[:, 10:13], m[:, 13], m[:, 14],
+                m[:, 15], ids[:, 0], g[:, :3], ids[:, 1], g[:, 3:]], self.steps(approach)
 
     def changed(self, approach: int) -> NDArray[np.bool_]:
         """Where the nominal bolt changed (the first step counts as a change)."""
-        return np.asarray(self.cols["changed"][self._rows(approach)], dtype=bool)
+        return np.asarray(self._changed[self._rows(approach)], dtype=bool)
 
     def joints(self, approach: int) -> Arr:
         """Joint angles at each step of one approach (kept only with kinematics)."""

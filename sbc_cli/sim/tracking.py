@@ -55,7 +55,13 @@ class TrackingStats:
             return
         self.steps += int(e.size)
         self.max_m = max(self.max_m, float(e.max()))
-        bins, counts = np.unique(_bin(e), return_counts=True)
+        idx = _bin(e)
+        if idx.min() >= 0:  # the bins are small non-negative integers (NaN errors are not)
+            counts = np.bincount(idx)
+            bins = np.flatnonzero(counts)
+            counts = counts[bins]
+        else:
+            bins, counts = np.unique(idx, return_counts=True)
         for b, c in zip(bins.tolist(), counts.tolist(), strict=True):
             self.histogram[b] = self.histogram.get(b, 0) + c
 

@@ -302,15 +302,14 @@ def _write_trial(trial: _Trial, steps: StepTable, outcomes: list[Outcome], confi
             log.approach_event(clock, {"approach": k, "event": "start", "bolt": plan.bolt,
                                        "t": 0.0, "true": true, "outcome": None,
                                        "duration": None})
-            cols, i = steps.approach(row)
-            ns = (clock + i * dt_ns).tolist()
+            ns = clock + steps.steps(row) * dt_ns
             if not keep[k]:
                 pass
             elif unit.foxglove:
-                _write_foxglove_steps(log, k, ns, cols, steps.changed(row), steps.joints(row),
-                                      plan)
+                _write_foxglove_steps(log, k, ns.tolist(), steps.approach(row)[0],
+                                      steps.changed(row), steps.joints(row), plan)
             else:
-                log.write_steps(ns, k, cols)
+                log.write_step_rows(ns, k, *steps.rows(row))
             end = clock + (out.n_steps - 1) * dt_ns
             event = {"approach": k, "event": "end", "bolt": plan.bolt, "t": out.duration,
                      "true": true, "outcome": out.outcome, "duration": out.duration,
@@ -334,30 +333,31 @@ def _write_trial(trial: _Trial, steps: StepTable, outcomes: list[Outcome], confi
 def _metrics_rows(trial: _Trial, steps: StepTable, outcomes: list[Outcome], config: Config,
                   path: Path) -> tuple[dict[str, Any], ...]:
     """The log's metrics from the steps in memory: the very arrays the log's JSON holds
-    (repr round-trips), through the same `session_metrics` as `sbc metrics`."""
+    (repr round-trips), through the same `session_metrics` as `sbc metrics`.
+
+    A trial's approaches are consecutive rows of the batch, so its steps are
+    one contiguous range of the step table's blocks.
+    """
     from sbc_cli.logs.reader import ApproachInfo, Session
     from sbc_cli.metrics.compute import session_metrics
 
-    parts: dict[str, list[Any]] = {k: [] for k in ("t", "alpha", "true_id", "nominal_id",
-                                                   "tip", "x", "y", "m", "true", "nominal",
-                                                   "segment")}
-    infos = []
-    for k, (row, plan, out) in enumerate(zip(trial.rows, trial.plans, outcomes, strict=True)):
-        cols, _ = steps.approach(row)
-        t, tip, x, y, m, alpha, _ci, _ca, nid, nominal, tid, true = cols
-        for key, val in (("t", t), ("alpha", alpha), ("true_id", tid.astype(float)),
-                         ("nominal_id", nid.astype(float)),
-                         ("tip", tip), ("x", x), ("y", y), ("m", m), ("true", true),
-                         ("nominal", nominal), ("segment", np.full(len(t), k))):
-            parts[key].append(val)
-        infos.append(ApproachInfo(index=k, bolt=plan.bolt, outcome=out.outcome,
-                                  duration=out.duration))
-    arr = {k: np.concatenate(v) for k, v in parts.items()}
-    session = Session(path=path, metadata=session_metadata(trial.meta), t=arr["t"],
-                      tip=arr["tip"], x=arr["x"], y=arr["y"], m=arr["m"], alpha=arr["alpha"],
-                      true=arr["true"], nominal=arr["nominal"], true_id=arr["true_id"],
-                      segment=arr["segment"].astype(np.int64), approaches=infos,
-                      nominal_id=arr["nominal_id"])
+    r = steps.span(trial.rows[0], trial.rows[-1])
+    assert trial.rows == list(range(trial.rows[0], trial.rows[-1] + 1))
+    moving, targets, ids = steps.moving[r], steps.targets[r], steps.ids[r]
+    counts = [len(steps.steps(row)) for row in trial.rows]
+
+    def col(block: np.ndarray, a: int, b: int) -> np.ndarray:
+        return np.ascontiguousarray(block[:, a] if b == a + 1 else block[:, a:b])
+
+    infos = [ApproachInfo(index=k, bolt=plan.bolt, outcome=out.outcome, duration=out.duration)
+             for k, (plan, out) in enumerate(zip(trial.plans, outcomes, strict=True))]
+    session = Session(path=path, metadata=session_metadata(trial.meta), t=col(moving, 0, 1),
+                      tip=col(moving, 1, 4), x=col(moving, 4, 7), y=col(moving, 7, 10),
+                      m=col(moving, 10, 13), alpha=col(moving, 13, 14),
+                      true=col(targets, 3, 6), nominal=col(targets, 0, 3),
+                      true_id=ids[:, 1].astype(float),
+                      segment=np.repeat(np.arange(len(counts), dtype=np.int64), counts),
+                      approaches=infos, nominal_id=ids[:, 0].astype(float))
     rows, _ = session_metrics(session, config)
     return tuple(rows)
 
