@@ -9,11 +9,12 @@ those of `json.dumps(record, separators=(",", ":"))`, whose text of a float is
 
 - the digits of every float come from a decimal text of the values made
   elsewhere in one call (orjson's shortest round-trip digits, the same as
-  repr's; the writer checks that at first use); this module reads each
-  number's sign, digits and decimal exponent from that text, whatever its
-  notation, and writes them as repr lays them out (`_repr_number`):
-  positional for decimal exponents -4 <= e < 16, else `d.ddde±XX` with at least
-  two exponent digits; `nan`, `inf` and `-inf` are written from the value;
+  repr's; the writer checks that at first use). Where 1e-4 <= |v| < 1e16 and
+  for zeros, orjson writes repr's very text, which is copied; elsewhere this
+  module reads the number's sign, digits and decimal exponent from the text,
+  whatever its notation, and writes them as repr lays them out
+  (`_repr_number`): `d.ddde±XX` with at least two exponent digits (orjson
+  writes `0.000012345` and `1e-7`); `nan`, `inf` and `-inf` come from the value;
 - the text around the moving numbers (the record's head, the literals
   between them, the tail of each run of rows with the same targets) comes
   from the writer, which knows the record's fields.

@@ -12,6 +12,7 @@ simulator; the optional Foxglove 3D channels are built by
 
 from __future__ import annotations
 
+import hashlib
 import json
 import re
 import struct
@@ -70,8 +71,8 @@ class SessionLogWriter:
                  foxglove: FoxgloveScene | None = None):
         self.path = Path(path)
         self._file = AtomicFile(self.path, "wb")
-        self._stream: IO[bytes] = self._file.stream
-        self._writer = _Writer(self._stream, compression=CompressionType.ZSTD,
+        self._stream = _Hashed(self._file.stream)
+        self._writer = _Writer(self._stream, compression=CompressionType.ZSTD,  # type: ignore[arg-type]
                                enable_data_crcs=True)
         self._writer.start(profile="", library=f"sbc {__version__}")
         self._writer.add_metadata(SESSION_METADATA, session_metadata(metadata))
@@ -86,9 +87,10 @@ class SessionLogWriter:
             self._fox_write(ARM_TOPIC, 0, foxglove.arm(0))
 
     def _channel(self, topic: str, schema: dict[str, Any]) -> int:
-        sid = self._writer.register_schema(
-            name=schema["title"], encoding="jsonschema", data=schema_bytes(schema)
-        )
+        data = _SCHEMAS.get(schema["title"])
+        if data is None:  # the schemas are constants: encoded once per process
+            data = _SCHEMAS[schema["title"]] = schema_bytes(schema)
+        sid = self._writer.register_schema(name=schema["title"], encoding="jsonschema", data=data)
         return self._writer.register_channel(topic=topic, message_encoding="json", schema_id=sid)
 
     def _add(self, channel: int, log_ns: int, message: dict[str, Any]) -> None:
@@ -176,6 +178,15 @@ class SessionLogWriter:
         assert self.foxglove is not None
         self._fox_write(SCENE_TOPIC, log_ns, self.foxglove.targets(log_ns, nominal, true))
 
+    @property
+    def size(self) -> int:
+        """Bytes written so far (the file's size once closed)."""
+        return self._stream.size
+
+    def sha256(self) -> str:
+        """SHA-256 (hex) of the bytes written so far: the file's, once closed."""
+        return self._stream.hash.hexdigest()
+
     def close(self) -> None:
         """Finish the MCAP file and rename it into place."""
         if self._closed:
@@ -203,6 +214,31 @@ class SessionLogWriter:
 
 
 _MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, times
+_SCHEMAS: dict[str, bytes] = {}
+
+
+class _Hashed:
+    """A binary stream that hashes (SHA-256) and counts what is written through it.
+
+    mcap's writer only appends (write, tell, flush), so the hash is the file's.
+    """
+
+    def __init__(self, raw: IO[bytes]):
+        self.raw, self.hash, self.size = raw, hashlib.sha256(), 0
+
+    def write(self, data: Any) -> int:
+        self.hash.update(data)
+        self.size += len(data)
+        return self.raw.write(data)
+
+    def tell(self) -> int:
+        return self.raw.tell()
+
+    def flush(self) -> None:
+        self.raw.flush()
+
+    def close(self) -> None:
+        self.raw.close()
 
 
 # Our choice, measured (docs/engine.md): zstd level 1 compresses the step records'
@@ -322,7 +358,7 @@ def _append_messages(writer: Writer, channel: int, stamps: np.ndarray, buf: np.n
     if builder is None or n == 0:
         return builder is not None
     starts = np.concatenate([[0], ends[:-1]])
-    view = memoryview(buf)
+    view = buf.data  # a memoryview: the chunk takes slices of it without copies
     first = 0
     while first < n:
         out = builder.record_writer._buffer

@@ -459,7 +459,7 @@ class StepTable:
         """The step indices of one approach's rows."""
         return self.i[self._rows(approach)]
 
-    def approach(self, approach: int) -> tuple[list[Arr], IntArr]:
+    def approach(self, approach: int) -> tuple[list[np.ndarray], IntArr]:
         """One approach's record columns (in `write_steps` order) and its step indices."""
         m, g, ids = self.rows(approach)
         return [m[:, 0], m[:, 1:4], m[:, 4:7], m[:, 7:10], m[:, 10:13], m[:, 13], m[:, 14],

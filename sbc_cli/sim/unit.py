@@ -12,7 +12,6 @@ done here.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import re
 from collections.abc import Sequence
@@ -318,15 +317,14 @@ def _write_trial(trial: _Trial, steps: StepTable, outcomes: list[Outcome], confi
                 event["summary"] = approach_summary(rows[k])
             log.approach_event(end, event)
             clock = end + dt_ns
-    data = path.read_bytes()
     for k, kept in enumerate(keep):
         if not kept:  # as `sbc metrics` reads it back from the summary
             rows[k]["derived"] = ",".join(d for d in (rows[k]["derived"], "summary") if d)
     return TrialRecord(path=rel, policy=name, intent_level=cond.intent_level,
                        autonomy_level=cond.autonomy_level, set=unit.set_index,
                        outcomes=tuple(o.outcome for o in ended),
-                       n_steps=sum(o.n_steps for o in ended), size=len(data),
-                       sha256=hashlib.sha256(data).hexdigest(),
+                       n_steps=sum(o.n_steps for o in ended), size=log.size,
+                       sha256=log.sha256(),
                        metrics=rows if unit.metrics else (), tracking=tracking)
 
 
