@@ -138,8 +138,9 @@ def _timed(owner: Any, name: str, part: str, spent: dict[str, float]) -> None:
     setattr(owner, name, timed)
 
 
-def parts(config: Config, sets: int, every: int) -> tuple[dict[str, float], float, int]:
-    """CPU of each part of a full-log run, the run's total and its steps.
+def parts(config: Config, sets: int, every: int, keep: str = "all"
+          ) -> tuple[dict[str, float], float, int]:
+    """CPU of each part of a run (`keep`: its --keep-steps), the run's total and its steps.
 
     A part called inside another (`WRAPS`, indented) is also in that one's
     time; chunks are compressed where they close: in writing the steps, in
@@ -149,7 +150,7 @@ def parts(config: Config, sets: int, every: int) -> tuple[dict[str, float], floa
     for owner, name, part in WRAPS:
         _timed(_owner(owner), name, part, spent)
     with tempfile.TemporaryDirectory(prefix="sbc-parts-") as tmp:
-        chunks = plan(config, sets, every, tmp, "all")
+        chunks = plan(config, sets, every, tmp, keep)
         run_units(chunks[0][:1])
         spent.clear()
         total, steps = cpu(lambda: sum(r.n_steps for c in chunks for r in run_units(c)))
@@ -218,7 +219,8 @@ def main() -> None:
     ap.add_argument("--sets", type=int, default=12)
     ap.add_argument("--every", type=int, default=3, help="every N-th of the 36 conditions")
     ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--parts", action="store_true")
+    ap.add_argument("--parts", nargs="?", const="all", choices=("all", "none"),
+                    help="also time the parts of a full-log run (or of --keep-steps none)")
     ap.add_argument("--whole", type=int, nargs=2, metavar=("SETS_A", "SETS_B"))
     args = ap.parse_args()
     config = config_from_dict({})
@@ -233,8 +235,9 @@ def main() -> None:
           f"= {us['all'] / floor:4.2f}x the engine (goal <= 2x)")
     print(f"the step logs' own share (all - none)     {us['all'] - us['none']:6.2f} us")
     if args.parts:
-        spent, total, steps = parts(config, args.sets, args.every)
-        print(f"parts of one full-log run ({total / steps * 1e6:.2f} us per approach-step):")
+        spent, total, steps = parts(config, args.sets, args.every, args.parts)
+        print(f"parts of one --keep-steps {args.parts} run ({total / steps * 1e6:.2f} us per "
+              "approach-step):")
         top = 0.0
         for part in dict.fromkeys(p for _, _, p in WRAPS):
             if part in spent:

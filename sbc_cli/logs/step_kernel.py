@@ -224,15 +224,17 @@ def _copy(out, pos, src, a, b):
 
 
 @njit(cache=True, boundscheck=False)
-def step_messages(head, text, moving, lits, lit_ends, tails, tail_ends, run, stamps, channel,
-                  seq, out, ends):
+def step_messages(heads, head_ends, head_of_row, text, moving, lits, lit_ends, tails, tail_ends,
+                  run, stamps, channel, seq, out, ends):
     """The MCAP message records of n steps into `out`, back to back; returns the bytes used.
 
-    A record is `head`, the moving numbers with the literals between them, and
-    its run's tail.
+    A record is its head, the moving numbers with the literals between them,
+    and its run's tail.
 
     Args:
-        head: the record's text up to the first moving number.
+        heads, head_ends: the records' heads (the text up to the first moving
+            number), concatenated, and where each ends.
+        head_of_row: each step's head.
         text: "[...]" decimal text of `moving` (n, M), row by row.
         moving: the numbers that change at every step, in field order.
         lits, lit_ends: the M - 1 literals between the moving numbers,
@@ -249,7 +251,9 @@ def step_messages(head, text, moving, lits, lit_ends, tails, tail_ends, run, sta
     pos, p = 0, 1
     for r in range(n):
         start = pos
-        pos = _copy(out, pos + MESSAGE_HEADER, head, 0, head.shape[0])
+        h = head_of_row[r]
+        pos = _copy(out, pos + MESSAGE_HEADER, heads, head_ends[h - 1] if h > 0 else 0,
+                    head_ends[h])
         lit = 0
         for c in range(m):
             if c > 0:
@@ -271,10 +275,10 @@ def step_messages(head, text, moving, lits, lit_ends, tails, tail_ends, run, sta
         k = run[r]
         pos = _copy(out, pos, tails, tail_ends[k - 1] if k > 0 else 0, tail_ends[k])
         out[start] = 0x05  # the message opcode
-        h = _put_uint(out, start + 1, pos - start - 9, 8)
-        h = _put_uint(out, h, channel, 2)
-        h = _put_uint(out, h, seq + r, 4)
-        h = _put_uint(out, h, stamps[r], 8)
-        _put_uint(out, h, stamps[r], 8)
+        q = _put_uint(out, start + 1, pos - start - 9, 8)
+        q = _put_uint(out, q, channel, 2)
+        q = _put_uint(out, q, seq + r, 4)
+        q = _put_uint(out, q, stamps[r], 8)
+        _put_uint(out, q, stamps[r], 8)
         ends[r] = pos
     return pos

@@ -18,6 +18,7 @@ import re
 import struct
 import zlib
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
 from typing import IO, Any
@@ -42,7 +43,7 @@ from sbc_cli.logs.schema import (
     schema_bytes,
 )
 
-__all__ = ["SessionLogWriter", "session_metadata", "vec"]
+__all__ = ["SessionLogWriter", "StagedSteps", "session_metadata", "vec"]
 
 
 def vec(v: Any) -> dict[str, float]:
@@ -150,7 +151,43 @@ class SessionLogWriter:
         stamps = np.asarray(log_ns, dtype=np.int64).reshape(-1)
         if len(stamps) != len(moving):
             raise ValueError(f"{len(stamps)} log times for {len(moving)} step rows")
-        buf, ends = _step_messages(approach, moving, targets, ids, stamps, self._step, self._seq)
+        rows = np.full(len(moving), approach, dtype=np.int64)
+        buf, ends = _step_messages(rows, moving, targets, ids, stamps, self._step, self._seq)
+        self._add_records(stamps, buf, ends)
+
+    def stage_steps(self, approach: np.ndarray, log_ns: np.ndarray, moving: np.ndarray,
+                    targets: np.ndarray, ids: np.ndarray) -> StagedSteps:
+        """The step records of several approaches laid out at once, to add with `write_staged`.
+
+        `approach` (n,) is each row's approach index (each approach's rows
+        contiguous, in step order); the blocks are those of `write_step_rows`.
+        One orjson and one compiled call for a whole trial instead of one per
+        approach; the records' sequence numbers are set when they are added.
+        """
+        approach = np.asarray(approach, dtype=np.int64)
+        stamps = np.asarray(log_ns, dtype=np.int64).reshape(-1)
+        if not len(stamps) == len(moving) == len(approach):
+            raise ValueError(f"{len(stamps)} log times for {len(moving)} step rows")
+        buf, ends = _step_messages(approach, moving, targets, ids, stamps, self._step, 0,
+                                   own=True)
+        firsts = np.flatnonzero(np.diff(approach, prepend=-1) != 0)
+        lasts = [*firsts[1:].tolist(), len(approach)]
+        spans = {int(approach[a]): (int(a), b) for a, b in zip(firsts.tolist(), lasts,
+                                                                strict=True)}
+        return StagedSteps(buf, ends, stamps, spans)
+
+    def write_staged(self, staged: StagedSteps, approach: int) -> None:
+        """Add the staged step records of one approach, as `write_step_rows` would."""
+        a, b = staged.spans[approach]
+        base = int(staged.ends[a - 1]) if a else 0
+        buf, ends = staged.buf[base:int(staged.ends[b - 1])], staged.ends[a:b] - base
+        starts = np.concatenate([[0], ends[:-1]])
+        seq = (self._seq + np.arange(b - a, dtype=np.int64)).astype("<u4")
+        buf[(starts + _SEQ_AT)[:, None] + np.arange(4)] = seq.view(np.uint8).reshape(-1, 4)
+        self._add_records(staged.stamps[a:b], buf, ends)
+
+    def _add_records(self, stamps: np.ndarray, buf: np.ndarray, ends: np.ndarray) -> None:
+        """Add step message records laid out back to back in buf (`_step_messages`)."""
         if not _append_messages(self._writer, self._step, stamps, buf, ends):
             starts = np.concatenate([[0], ends[:-1]]) + _MESSAGE_HEAD.size
             for i, (ns, a, b) in enumerate(zip(stamps.tolist(), starts.tolist(),
@@ -214,6 +251,17 @@ class SessionLogWriter:
 
 
 _MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, times
+_SEQ_AT = 11  # where a message record's sequence number starts (after opcode, length, channel)
+
+
+@dataclass(frozen=True)
+class StagedSteps:
+    """Step records laid out ahead by `SessionLogWriter.stage_steps`."""
+
+    buf: np.ndarray  # the records, back to back
+    ends: np.ndarray  # where each row's record ends in buf
+    stamps: np.ndarray  # each row's log time, ns
+    spans: dict[int, tuple[int, int]]  # approach -> its rows [first, last)
 _SCHEMAS: dict[str, bytes] = {}
 
 
@@ -428,15 +476,17 @@ _LAYOUT: list[tuple[str, np.ndarray, np.ndarray, str]] = []
 _SCRATCH: list[np.ndarray] = []  # the records' buffer, reused (no fresh pages per call)
 
 
-def _step_messages(approach: int, moving: np.ndarray, targets: np.ndarray, ids: np.ndarray,
-                   stamps: np.ndarray, channel: int, seq: int) -> tuple[np.ndarray, np.ndarray]:
-    """The message records of one approach's step rows, as `write_step` formats them.
+def _step_messages(approach: np.ndarray, moving: np.ndarray, targets: np.ndarray,
+                   ids: np.ndarray, stamps: np.ndarray, channel: int, seq: int,
+                   own: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """The message records of step rows (`approach`: each row's), as `write_step` formats them.
 
-    One buffer with every record (header and JSON), valid until the next
-    call, and where each record ends. The 16 moving numbers of all rows
-    become decimal text in one call (`_decimal_text`); the ids and targets,
-    which change at a few steps only, are formatted once per run of equal
-    rows (repr); the compiled `step_messages` lays out the records.
+    One buffer with every record (header and JSON) and where each record
+    ends; the buffer is reused by the next call unless `own`. The 16 moving
+    numbers of all rows become decimal text in one call (`_decimal_text`); the
+    ids and targets, which change at a few steps only, are formatted once per
+    run of equal rows (repr), each approach's head once; the compiled
+    `step_messages` lays out the records.
     """
     from sbc_cli.logs.step_kernel import record_bound, step_messages
 
@@ -447,24 +497,31 @@ def _step_messages(approach: int, moving: np.ndarray, targets: np.ndarray, ids: 
         _LAYOUT.append(_step_layout())
     head_format, lits, lit_ends, tail_format = _LAYOUT[0]
     moving = np.ascontiguousarray(moving, dtype=np.float64)
-    fixed = np.concatenate([ids[:, :1], targets[:, :3], ids[:, 1:], targets[:, 3:]],
-                           axis=1).astype(np.float64)
-    # a new run where any id, target value or its sign bit changes (0.0 and -0.0 print apart)
-    bits = fixed.view(np.uint64)
-    change = np.any(bits[1:] != bits[:-1], axis=1)
-    run = np.concatenate([[0], np.cumsum(change)]).astype(np.int64)
-    tails = []
-    for f in fixed[np.concatenate([[True], change])].tolist():
-        tails.append((tail_format % (int(f[0]), *f[1:4], int(f[4]), *f[5:8])).encode())
-    head = np.frombuffer((head_format % approach).encode(), dtype=np.uint8)
-    need = n * record_bound(len(head) + len(lits) + max(map(len, tails)), _MOVING)
-    if not _SCRATCH or len(_SCRATCH[0]) < need:
-        _SCRATCH[:] = [np.empty(max(need, 1 << 20), dtype=np.uint8)]
-    out, ends = _SCRATCH[0], np.empty(n, dtype=np.int64)
-    used = step_messages(head, _decimal_text(moving.ravel()), moving, lits, lit_ends,
-                         np.frombuffer(b"".join(tails), dtype=np.uint8),
-                         np.cumsum([len(t) for t in tails]).astype(np.int64), run, stamps,
-                         channel, seq, out, ends)
+    ids = np.asarray(ids, dtype=np.int64)
+    # a new run where an id, a target value or its sign bit changes (0.0 and -0.0 print apart)
+    bits = np.ascontiguousarray(targets, dtype=np.float64).view(np.uint64)
+    change = (bits[1:] != bits[:-1]).any(axis=1) | (ids[1:] != ids[:-1]).any(axis=1)
+    run = np.zeros(n, dtype=np.int64)
+    np.cumsum(change, out=run[1:])
+    firsts = [0, *(np.flatnonzero(change) + 1).tolist()]
+    tails = [(tail_format % (i[0], *g[:3], i[1], *g[3:])).encode() for i, g in
+             zip(ids[firsts].tolist(), targets[firsts].astype(float).tolist(), strict=True)]
+    names, head_of_row = np.unique(approach, return_inverse=True)
+    heads = [(head_format % k).encode() for k in names.tolist()]
+    tail_ends = np.cumsum([len(t) for t in tails])
+    head_ends = np.cumsum([len(h) for h in heads])
+    need = n * record_bound(max(map(len, heads)) + len(lits) + int(tail_ends[-1]), _MOVING)
+    if own:
+        out = np.empty(need, dtype=np.uint8)
+    else:
+        if not _SCRATCH or len(_SCRATCH[0]) < need:
+            _SCRATCH[:] = [np.empty(max(need, 1 << 20), dtype=np.uint8)]
+        out = _SCRATCH[0]
+    ends = np.empty(n, dtype=np.int64)
+    used = step_messages(np.frombuffer(b"".join(heads), dtype=np.uint8), head_ends,
+                         head_of_row.astype(np.int64).reshape(-1), _decimal_text(moving.ravel()),
+                         moving, lits, lit_ends, np.frombuffer(b"".join(tails), dtype=np.uint8),
+                         tail_ends, run, stamps, channel, seq, out, ends)
     return out[:used], ends
 
 

@@ -23,7 +23,7 @@ import numpy as np
 
 from sbc_cli.config import Config, config_from_dict
 from sbc_cli.errors import ConfigError
-from sbc_cli.logs.writer import SessionLogWriter, session_metadata
+from sbc_cli.logs.writer import SessionLogWriter, StagedSteps, session_metadata
 from sbc_cli.metrics.compute import approach_summary
 from sbc_cli.model.policies import resolve_policy
 from sbc_cli.scene.kinematics import chain_for
@@ -295,20 +295,22 @@ def _write_trial(trial: _Trial, steps: StepTable, outcomes: list[Outcome], confi
     rows = (_metrics_rows(trial, steps, ended, config, path)
             if unit.metrics or not all(keep) else ())
     with SessionLogWriter(path, trial.meta, foxglove=fox) as log:
+        staged = (_stage_steps(log, trial, steps, keep, ended, dt_ns)
+                  if any(keep) and not unit.foxglove else None)
         for k, (row, plan) in enumerate(zip(trial.rows, trial.plans, strict=True)):
             out = outcomes[row]
             true = {"x": float(plan.true[0]), "y": float(plan.true[1]), "z": float(plan.true[2])}
             log.approach_event(clock, {"approach": k, "event": "start", "bolt": plan.bolt,
                                        "t": 0.0, "true": true, "outcome": None,
                                        "duration": None})
-            ns = clock + steps.steps(row) * dt_ns
             if not keep[k]:
                 pass
-            elif unit.foxglove:
+            elif staged is not None:
+                log.write_staged(staged, k)
+            else:
+                ns = clock + steps.steps(row) * dt_ns
                 _write_foxglove_steps(log, k, ns.tolist(), steps.approach(row)[0],
                                       steps.changed(row), steps.joints(row), plan)
-            else:
-                log.write_step_rows(ns, k, *steps.rows(row))
             end = clock + (out.n_steps - 1) * dt_ns
             event = {"approach": k, "event": "end", "bolt": plan.bolt, "t": out.duration,
                      "true": true, "outcome": out.outcome, "duration": out.duration,
@@ -326,6 +328,22 @@ def _write_trial(trial: _Trial, steps: StepTable, outcomes: list[Outcome], confi
                        n_steps=sum(o.n_steps for o in ended), size=log.size,
                        sha256=log.sha256(),
                        metrics=rows if unit.metrics else (), tracking=tracking)
+
+
+def _stage_steps(log: SessionLogWriter, trial: _Trial, steps: StepTable, keep: list[bool],
+                 ended: list[Outcome], dt_ns: int) -> StagedSteps:
+    """The step records of a trial's kept approaches, laid out at once (one contiguous range
+    of the step table), at the log times the trial's clock gives them."""
+    span = steps.span(trial.rows[0], trial.rows[-1])
+    counts = [len(steps.steps(row)) for row in trial.rows]
+    starts = np.cumsum([0, *(o.n_steps for o in ended[:-1])]) * dt_ns  # each approach's clock
+    which = np.repeat(np.arange(len(counts)), counts)
+    ns = starts[which] + steps.i[span] * dt_ns
+    blocks = [ns, steps.moving[span], steps.targets[span], steps.ids[span]]
+    if not all(keep):
+        pick = np.repeat(np.array(keep), counts)
+        which, blocks = which[pick], [b[pick] for b in blocks]
+    return log.stage_steps(which, *blocks)
 
 
 def _metrics_rows(trial: _Trial, steps: StepTable, outcomes: list[Outcome], config: Config,
