@@ -176,6 +176,8 @@ WRAPS = [(f"{_E}:Engine", "run", "engine (Engine.run, the step records' sink inc
          (f"{_W}:SessionLogWriter", "__init__", "log open (metadata, schemas)"),
          (f"{_W}:SessionLogWriter", "write_steps", "step records (write_steps)"),
          (f"{_W}:SessionLogWriter", "write_step_rows", "step records (write_steps)"),
+         (f"{_W}:SessionLogWriter", "stage_steps", "step records (write_steps)"),
+         (f"{_W}:SessionLogWriter", "write_staged", "step records (write_steps)"),
          (_W, "_step_records", "  of which record text"),
          (_W, "_step_messages", "  of which record text"),
          (_W, "_float_texts", "    of which orjson's digits"),

@@ -178,13 +178,61 @@ class SessionLogWriter:
 
     def write_staged(self, staged: StagedSteps, approach: int) -> None:
         """Add the staged step records of one approach, as `write_step_rows` would."""
-        a, b = staged.spans[approach]
-        base = int(staged.ends[a - 1]) if a else 0
-        buf, ends = staged.buf[base:int(staged.ends[b - 1])], staged.ends[a:b] - base
-        starts = np.concatenate([[0], ends[:-1]])
-        seq = (self._seq + np.arange(b - a, dtype=np.int64)).astype("<u4")
-        buf[(starts + _SEQ_AT)[:, None] + np.arange(4)] = seq.view(np.uint8).reshape(-1, 4)
-        self._add_records(staged.stamps[a:b], buf, ends)
+        buf, ends = staged.records(approach, self._seq)
+        self._add_records(staged.stamps[slice(*staged.spans[approach])], buf, ends)
+
+    def write_approaches(self, approaches: Sequence[tuple[int, dict[str, Any], int,
+                                                          dict[str, Any]]],
+                         staged: StagedSteps | None = None) -> None:
+        """Add each approach's start event, its staged steps (if any) and its end event.
+
+        `approaches` are (start log time, start event, end log time, end
+        event), their index the approach's. The same messages as
+        `approach_event`, `write_staged`, `approach_event` per approach, in
+        that order, added to the chunk as one block.
+        """
+        parts: list[Any] = []
+        stamps: list[Any] = []
+        channels: list[Any] = []
+        sizes: list[Any] = []
+        seq = self._seq
+        for k, (start_ns, start, end_ns, end) in enumerate(approaches):
+            parts.append(self._event_record(start_ns, start, seq))
+            stamps.append([start_ns])
+            channels.append([self._approach])
+            sizes.append([len(parts[-1])])
+            seq += 1
+            if staged is not None and k in staged.spans:
+                buf, ends = staged.records(k, seq)
+                parts.append(buf)
+                stamps.append(staged.stamps[slice(*staged.spans[k])])
+                channels.append(np.full(len(ends), self._step))
+                sizes.append(np.diff(ends, prepend=0))
+                seq += len(ends)
+            parts.append(self._event_record(end_ns, end, seq))
+            stamps.append([end_ns])
+            channels.append([self._approach])
+            sizes.append([len(parts[-1])])
+            seq += 1
+        block = np.frombuffer(b"".join(p if isinstance(p, bytes) else p.data for p in parts),
+                              dtype=np.uint8)
+        all_stamps = np.concatenate([np.asarray(x, dtype=np.int64) for x in stamps])
+        all_channels = np.concatenate([np.asarray(x, dtype=np.int64) for x in channels])
+        ends = np.cumsum(np.concatenate([np.asarray(x, dtype=np.int64) for x in sizes]))
+        if not _append_messages(self._writer, all_channels, all_stamps, block, ends):
+            starts = np.concatenate([[0], ends[:-1]]) + _MESSAGE_HEAD.size
+            for i, (ch, ns, a, b) in enumerate(zip(all_channels.tolist(), all_stamps.tolist(),
+                                                   starts.tolist(), ends.tolist(),
+                                                   strict=True)):
+                self._writer.add_message(ch, log_time=ns, data=block[a:b].tobytes(),
+                                         publish_time=ns, sequence=self._seq + i)
+        self._seq = seq
+
+    def _event_record(self, log_ns: int, record: dict[str, Any], seq: int) -> bytes:
+        """The message record (header and JSON) of one `/sbc/approach` event."""
+        data = json.dumps(record, separators=(",", ":")).encode()
+        return _MESSAGE_HEAD.pack(0x05, 22 + len(data), self._approach, seq, log_ns,
+                                  log_ns) + data
 
     def _add_records(self, stamps: np.ndarray, buf: np.ndarray, ends: np.ndarray) -> None:
         """Add step message records laid out back to back in buf (`_step_messages`)."""
@@ -262,6 +310,16 @@ class StagedSteps:
     ends: np.ndarray  # where each row's record ends in buf
     stamps: np.ndarray  # each row's log time, ns
     spans: dict[int, tuple[int, int]]  # approach -> its rows [first, last)
+
+    def records(self, approach: int, seq: int) -> tuple[np.ndarray, np.ndarray]:
+        """One approach's records (sequence numbers from `seq` on) and where each ends."""
+        a, b = self.spans[approach]
+        base = int(self.ends[a - 1]) if a else 0
+        buf, ends = self.buf[base:int(self.ends[b - 1])], self.ends[a:b] - base
+        starts = np.concatenate([[0], ends[:-1]])
+        numbers = (seq + np.arange(b - a, dtype=np.int64)).astype("<u4")
+        buf[(starts + _SEQ_AT)[:, None] + np.arange(4)] = numbers.view(np.uint8).reshape(-1, 4)
+        return buf, ends
 _SCHEMAS: dict[str, bytes] = {}
 
 
@@ -382,17 +440,18 @@ class _BulkMessageIndex(MessageIndex):
         stream.finish_record()
 
 
-def _append_messages(writer: Writer, channel: int, stamps: np.ndarray, buf: np.ndarray,
-                     ends: np.ndarray) -> bool:
+def _append_messages(writer: Writer, channel: int | np.ndarray, stamps: np.ndarray,
+                     buf: np.ndarray, ends: np.ndarray) -> bool:
     """Append message records exactly as `Writer.add_message` would, without its per-call cost.
 
     `buf` holds the records (header and data) back to back, `ends` where each
-    ends. Writes them into the open chunk, updates the chunk's message index
-    and times and the file statistics, and closes the chunk where
-    `add_message` would (after the message that takes it past the chunk
-    size). Uses the writer's private state (mcap 1.x); returns False, having
-    done nothing, when that state is not there, and the caller then uses
-    `add_message`.
+    ends; `channel` is their channel, or each one's. Writes them into the open
+    chunk, updates the chunk's message indexes and times and the file
+    statistics (channels in the order they first appear, as `add_message`
+    adds them), and closes the chunk where `add_message` would (after the
+    message that takes it past the chunk size). Uses the writer's private
+    state (mcap 1.x); returns False, having done nothing, when that state is
+    not there, and the caller then uses `add_message`.
     """
     try:
         stats = writer._Writer__statistics  # type: ignore[attr-defined]
@@ -405,6 +464,7 @@ def _append_messages(writer: Writer, channel: int, stamps: np.ndarray, buf: np.n
     n = len(ends)
     if builder is None or n == 0:
         return builder is not None
+    channels = np.broadcast_to(np.asarray(channel, dtype=np.int64), (n,))
     starts = np.concatenate([[0], ends[:-1]])
     view = buf.data  # a memoryview: the chunk takes slices of it without copies
     first = 0
@@ -419,17 +479,24 @@ def _append_messages(writer: Writer, channel: int, stamps: np.ndarray, buf: np.n
         stats.message_start_time = lo if stats.message_count == 0 else min(
             lo, stats.message_start_time)
         stats.message_end_time = max(hi, stats.message_end_time)
-        stats.channel_message_counts[channel] += count
         stats.message_count += count
         builder.message_start_time = lo if builder.num_messages == 0 else min(
             builder.message_start_time, lo)
         builder.message_end_time = max(builder.message_end_time, hi)
-        index = builder.message_indices.get(channel)
-        if not index:
-            index = builder.message_indices[channel] = _BulkMessageIndex(channel_id=channel,
-                                                                         records=[])
-        index.records.append(np.stack([part, starts[first:last] + at], axis=1).astype("<u8"))
         builder.num_messages += count
+        chans = channels[first:last]
+        offsets = starts[first:last] + at
+        for ch in dict.fromkeys(chans.tolist()):  # in order of first appearance
+            pick = chans == ch
+            stats.channel_message_counts[ch] += int(pick.sum())
+            index = builder.message_indices.get(ch)
+            if not isinstance(index, _BulkMessageIndex):  # none yet, or mcap's own
+                index = builder.message_indices[ch] = _BulkMessageIndex(
+                    channel_id=ch, records=list(index.records) if index else [])
+            pairs = np.stack([part, offsets], axis=1) if pick.all() else \
+                np.stack([part[pick], offsets[pick]], axis=1)
+            # (a block of (time, offset) pairs: _BulkMessageIndex.write takes both kinds)
+            index.records.append(pairs.astype("<u8"))  # type: ignore[arg-type]
         out.write(view[base:int(ends[last - 1])])
         if len(over):
             finalize()

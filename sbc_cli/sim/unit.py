@@ -287,38 +287,26 @@ def _write_trial(trial: _Trial, steps: StepTable, outcomes: list[Outcome], confi
     rel = log_relpath(cond, unit.set_index, name)
     path = Path(unit.out) / rel
     dt_ns = round(1e9 / config.trial.rate_hz)
-    clock = 0
     fox = _foxglove_scene(scene) if unit.foxglove else None
     rule = KeepSteps.parse(unit.keep_steps)
     keep = [rule.keeps(unit.set_index, outcomes[r].outcome) for r in trial.rows]
     ended = [outcomes[r] for r in trial.rows]
     rows = (_metrics_rows(trial, steps, ended, config, path)
             if unit.metrics or not all(keep) else ())
+    events = _events(trial, ended, keep, rows, dt_ns)
     with SessionLogWriter(path, trial.meta, foxglove=fox) as log:
-        staged = (_stage_steps(log, trial, steps, keep, ended, dt_ns)
-                  if any(keep) and not unit.foxglove else None)
-        for k, (row, plan) in enumerate(zip(trial.rows, trial.plans, strict=True)):
-            out = outcomes[row]
-            true = {"x": float(plan.true[0]), "y": float(plan.true[1]), "z": float(plan.true[2])}
-            log.approach_event(clock, {"approach": k, "event": "start", "bolt": plan.bolt,
-                                       "t": 0.0, "true": true, "outcome": None,
-                                       "duration": None})
-            if not keep[k]:
-                pass
-            elif staged is not None:
-                log.write_staged(staged, k)
-            else:
-                ns = clock + steps.steps(row) * dt_ns
-                _write_foxglove_steps(log, k, ns.tolist(), steps.approach(row)[0],
-                                      steps.changed(row), steps.joints(row), plan)
-            end = clock + (out.n_steps - 1) * dt_ns
-            event = {"approach": k, "event": "end", "bolt": plan.bolt, "t": out.duration,
-                     "true": true, "outcome": out.outcome, "duration": out.duration,
-                     **out.end_record()}
-            if not keep[k]:
-                event["summary"] = approach_summary(rows[k])
-            log.approach_event(end, event)
-            clock = end + dt_ns
+        if unit.foxglove:
+            for k, (row, plan) in enumerate(zip(trial.rows, trial.plans, strict=True)):
+                start_ns, start, end_ns, end = events[k]
+                log.approach_event(start_ns, start)
+                if keep[k]:
+                    ns = start_ns + steps.steps(row) * dt_ns
+                    _write_foxglove_steps(log, k, ns.tolist(), steps.approach(row)[0],
+                                          steps.changed(row), steps.joints(row), plan)
+                log.approach_event(end_ns, end)
+        else:  # every message of the trial laid out and added as one block
+            log.write_approaches(events, _stage_steps(log, trial, steps, keep, ended, dt_ns)
+                                 if any(keep) else None)
     for k, kept in enumerate(keep):
         if not kept:  # as `sbc metrics` reads it back from the summary
             rows[k]["derived"] = ",".join(d for d in (rows[k]["derived"], "summary") if d)
@@ -328,6 +316,31 @@ def _write_trial(trial: _Trial, steps: StepTable, outcomes: list[Outcome], confi
                        n_steps=sum(o.n_steps for o in ended), size=log.size,
                        sha256=log.sha256(),
                        metrics=rows if unit.metrics else (), tracking=tracking)
+
+
+def _events(trial: _Trial, ended: list[Outcome], keep: list[bool],
+            rows: tuple[dict[str, Any], ...], dt_ns: int
+            ) -> list[tuple[int, dict[str, Any], int, dict[str, Any]]]:
+    """Each approach's (start log time, start event, end log time, end event).
+
+    The trial's clock starts at 0 and runs on through its approaches, each
+    one control period after the previous one's last step; an approach
+    without its steps carries its measures in the end event (`summary`).
+    """
+    out = []
+    clock = 0
+    for k, (plan, o) in enumerate(zip(trial.plans, ended, strict=True)):
+        true = {"x": float(plan.true[0]), "y": float(plan.true[1]), "z": float(plan.true[2])}
+        start = {"approach": k, "event": "start", "bolt": plan.bolt, "t": 0.0, "true": true,
+                 "outcome": None, "duration": None}
+        end_ns = clock + (o.n_steps - 1) * dt_ns
+        end = {"approach": k, "event": "end", "bolt": plan.bolt, "t": o.duration, "true": true,
+               "outcome": o.outcome, "duration": o.duration, **o.end_record()}
+        if not keep[k]:
+            end["summary"] = approach_summary(rows[k])
+        out.append((clock, start, end_ns, end))
+        clock = end_ns + dt_ns
+    return out
 
 
 def _stage_steps(log: SessionLogWriter, trial: _Trial, steps: StepTable, keep: list[bool],
