@@ -178,6 +178,7 @@ WRAPS = [(f"{_E}:Engine", "run", "engine (Engine.run, the step records' sink inc
          (f"{_W}:SessionLogWriter", "write_step_rows", "step records (write_steps)"),
          (f"{_W}:SessionLogWriter", "stage_steps", "step records (write_steps)"),
          (f"{_W}:SessionLogWriter", "write_staged", "step records (write_steps)"),
+         (f"{_W}:SessionLogWriter", "write_approaches", "approach events and steps as a block"),
          (_W, "_step_records", "  of which record text"),
          (_W, "_step_messages", "  of which record text"),
          (_W, "_float_texts", "    of which orjson's digits"),

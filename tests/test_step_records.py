@@ -168,7 +168,8 @@ def test_tracking_per_trial_is_the_steps_of_its_approaches():
     assert eng.tracking().steps == len(err)
     # errors that are NaN fall outside the bins' range: still counted, as np.unique did
     stats = TrackingStats()
-    stats.add([1e-6, np.nan, 2e-6])
+    with np.errstate(invalid="ignore"):  # NaN has no bin (numpy says so when casting it)
+        stats.add([1e-6, np.nan, 2e-6])
     assert stats.steps == 3 and sum(stats.histogram.values()) == 3
 
 
