@@ -12,10 +12,13 @@ simulator; the optional Foxglove 3D channels are built by
 
 from __future__ import annotations
 
+import hashlib
 import json
+import re
 import struct
 import zlib
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
 from typing import IO, Any
@@ -40,7 +43,7 @@ from sbc_cli.logs.schema import (
     schema_bytes,
 )
 
-__all__ = ["SessionLogWriter", "session_metadata", "vec"]
+__all__ = ["SessionLogWriter", "StagedSteps", "session_metadata", "vec"]
 
 
 def vec(v: Any) -> dict[str, float]:
@@ -69,8 +72,8 @@ class SessionLogWriter:
                  foxglove: FoxgloveScene | None = None):
         self.path = Path(path)
         self._file = AtomicFile(self.path, "wb")
-        self._stream: IO[bytes] = self._file.stream
-        self._writer = _Writer(self._stream, compression=CompressionType.ZSTD,
+        self._stream = _Hashed(self._file.stream)
+        self._writer = _Writer(self._stream, compression=CompressionType.ZSTD,  # type: ignore[arg-type]
                                enable_data_crcs=True)
         self._writer.start(profile="", library=f"sbc {__version__}")
         self._writer.add_metadata(SESSION_METADATA, session_metadata(metadata))
@@ -85,9 +88,10 @@ class SessionLogWriter:
             self._fox_write(ARM_TOPIC, 0, foxglove.arm(0))
 
     def _channel(self, topic: str, schema: dict[str, Any]) -> int:
-        sid = self._writer.register_schema(
-            name=schema["title"], encoding="jsonschema", data=schema_bytes(schema)
-        )
+        data = _SCHEMAS.get(schema["title"])
+        if data is None:  # the schemas are constants: encoded once per process
+            data = _SCHEMAS[schema["title"]] = schema_bytes(schema)
+        sid = self._writer.register_schema(name=schema["title"], encoding="jsonschema", data=data)
         return self._writer.register_channel(topic=topic, message_encoding="json", schema_id=sid)
 
     def _add(self, channel: int, log_ns: int, message: dict[str, Any]) -> None:
@@ -115,25 +119,130 @@ class SessionLogWriter:
                                  publish_time=log_ns, sequence=self._seq)
         self._seq += 1
 
-    def write_steps(self, log_ns: Sequence[int], approach: int, columns: Sequence[Any]) -> None:
+    def write_steps(self, log_ns: Sequence[int] | np.ndarray, approach: int,
+                    columns: Sequence[Any]) -> None:
         """Add one `/sbc/step` message per row of the step columns of one approach.
 
         `columns` are, in the record's field order: t (n,), tip, x, y, m (n, 3),
         alpha, conf_in, conf_au (n,), nominal_id (n,) ints, nominal (n, 3),
         true_id (n,) ints, true (n, 3). The file's bytes equal those of
-        `write_step` called row by row (a test); the records are formatted in
-        bulk (`_step_records`) and go straight into the open chunk
-        (`_append_messages`), the engine's hot path.
+        `write_step` called row by row (a test).
         """
-        datas = _step_records(approach, columns)
-        stamps = list(log_ns)
-        if len(stamps) != len(datas):
-            raise ValueError(f"{len(stamps)} log times for {len(datas)} step rows")
-        if not _append_messages(self._writer, self._step, stamps, datas, self._seq):
-            for i, (ns, data) in enumerate(zip(stamps, datas, strict=True)):
-                self._writer.add_message(self._step, log_time=ns, data=data, publish_time=ns,
-                                         sequence=self._seq + i)
-        self._seq += len(datas)
+        t, tip, x, y, m, alpha, ci, ca, nid, nominal, tid, true = (np.asarray(c) for c in columns)
+        n = len(t)
+        moving = np.empty((n, _MOVING))
+        moving[:, 0], moving[:, 13], moving[:, 14], moving[:, 15] = t, alpha, ci, ca
+        for k, v in enumerate((tip, x, y, m)):
+            moving[:, 1 + 3 * k:4 + 3 * k] = v
+        ids = np.empty((n, 2), dtype=np.int64)
+        ids[:, 0], ids[:, 1] = nid, tid
+        self.write_step_rows(log_ns, approach, moving, np.concatenate([nominal, true], axis=1),
+                             ids)
+
+    def write_step_rows(self, log_ns: Sequence[int] | np.ndarray, approach: int,
+                        moving: np.ndarray, targets: np.ndarray, ids: np.ndarray) -> None:
+        """`write_steps` of an approach's rows as three blocks (the simulator's hot path).
+
+        `moving` (n, 16): t, tip, x, y, m, alpha, conf_in, conf_au; `targets`
+        (n, 6): nominal, true; `ids` (n, 2): nominal_id, true_id. The message
+        records are laid out in one compiled call (`_step_messages`) and go
+        straight into the open chunk (`_append_messages`).
+        """
+        stamps = np.asarray(log_ns, dtype=np.int64).reshape(-1)
+        if len(stamps) != len(moving):
+            raise ValueError(f"{len(stamps)} log times for {len(moving)} step rows")
+        rows = np.full(len(moving), approach, dtype=np.int64)
+        buf, ends = _step_messages(rows, moving, targets, ids, stamps, self._step, self._seq)
+        self._add_records(stamps, buf, ends)
+
+    def stage_steps(self, approach: np.ndarray, log_ns: np.ndarray, moving: np.ndarray,
+                    targets: np.ndarray, ids: np.ndarray) -> StagedSteps:
+        """The step records of several approaches laid out at once, to add with `write_staged`.
+
+        `approach` (n,) is each row's approach index (each approach's rows
+        contiguous, in step order); the blocks are those of `write_step_rows`.
+        One orjson and one compiled call for a whole trial instead of one per
+        approach; the records' sequence numbers are set when they are added.
+        """
+        approach = np.asarray(approach, dtype=np.int64)
+        stamps = np.asarray(log_ns, dtype=np.int64).reshape(-1)
+        if not len(stamps) == len(moving) == len(approach):
+            raise ValueError(f"{len(stamps)} log times for {len(moving)} step rows")
+        buf, ends = _step_messages(approach, moving, targets, ids, stamps, self._step, 0,
+                                   own=True)
+        firsts = np.flatnonzero(np.diff(approach, prepend=-1) != 0)
+        lasts = [*firsts[1:].tolist(), len(approach)]
+        spans = {int(approach[a]): (int(a), b) for a, b in zip(firsts.tolist(), lasts,
+                                                                strict=True)}
+        return StagedSteps(buf, ends, stamps, spans)
+
+    def write_staged(self, staged: StagedSteps, approach: int) -> None:
+        """Add the staged step records of one approach, as `write_step_rows` would."""
+        buf, ends = staged.records(approach, self._seq)
+        self._add_records(staged.stamps[slice(*staged.spans[approach])], buf, ends)
+
+    def write_approaches(self, approaches: Sequence[tuple[int, dict[str, Any], int,
+                                                          dict[str, Any]]],
+                         staged: StagedSteps | None = None) -> None:
+        """Add each approach's start event, its staged steps (if any) and its end event.
+
+        `approaches` are (start log time, start event, end log time, end
+        event), their index the approach's. The same messages as
+        `approach_event`, `write_staged`, `approach_event` per approach, in
+        that order, added to the chunk as one block.
+        """
+        parts: list[Any] = []
+        stamps: list[Any] = []
+        channels: list[Any] = []
+        sizes: list[Any] = []
+        seq = self._seq
+        for k, (start_ns, start, end_ns, end) in enumerate(approaches):
+            parts.append(self._event_record(start_ns, start, seq))
+            stamps.append([start_ns])
+            channels.append([self._approach])
+            sizes.append([len(parts[-1])])
+            seq += 1
+            if staged is not None and k in staged.spans:
+                buf, ends = staged.records(k, seq)
+                parts.append(buf)
+                stamps.append(staged.stamps[slice(*staged.spans[k])])
+                channels.append(np.full(len(ends), self._step))
+                sizes.append(np.diff(ends, prepend=0))
+                seq += len(ends)
+            parts.append(self._event_record(end_ns, end, seq))
+            stamps.append([end_ns])
+            channels.append([self._approach])
+            sizes.append([len(parts[-1])])
+            seq += 1
+        block = np.frombuffer(b"".join(p if isinstance(p, bytes) else p.data for p in parts),
+                              dtype=np.uint8)
+        all_stamps = np.concatenate([np.asarray(x, dtype=np.int64) for x in stamps])
+        all_channels = np.concatenate([np.asarray(x, dtype=np.int64) for x in channels])
+        ends = np.cumsum(np.concatenate([np.asarray(x, dtype=np.int64) for x in sizes]))
+        if not _append_messages(self._writer, all_channels, all_stamps, block, ends):
+            starts = np.concatenate([[0], ends[:-1]]) + _MESSAGE_HEAD.size
+            for i, (ch, ns, a, b) in enumerate(zip(all_channels.tolist(), all_stamps.tolist(),
+                                                   starts.tolist(), ends.tolist(),
+                                                   strict=True)):
+                self._writer.add_message(ch, log_time=ns, data=block[a:b].tobytes(),
+                                         publish_time=ns, sequence=self._seq + i)
+        self._seq = seq
+
+    def _event_record(self, log_ns: int, record: dict[str, Any], seq: int) -> bytes:
+        """The message record (header and JSON) of one `/sbc/approach` event."""
+        data = json.dumps(record, separators=(",", ":")).encode()
+        return _MESSAGE_HEAD.pack(0x05, 22 + len(data), self._approach, seq, log_ns,
+                                  log_ns) + data
+
+    def _add_records(self, stamps: np.ndarray, buf: np.ndarray, ends: np.ndarray) -> None:
+        """Add step message records laid out back to back in buf (`_step_messages`)."""
+        if not _append_messages(self._writer, self._step, stamps, buf, ends):
+            starts = np.concatenate([[0], ends[:-1]]) + _MESSAGE_HEAD.size
+            for i, (ns, a, b) in enumerate(zip(stamps.tolist(), starts.tolist(),
+                                               ends.tolist(), strict=True)):
+                self._writer.add_message(self._step, log_time=ns, data=buf[a:b].tobytes(),
+                                         publish_time=ns, sequence=self._seq + i)
+        self._seq += len(ends)
 
     def approach_event(self, log_ns: int, record: dict[str, Any]) -> None:
         """Add one `/sbc/approach` start or end event."""
@@ -153,6 +262,15 @@ class SessionLogWriter:
         """Add the nominal (orange) and true (green) targets."""
         assert self.foxglove is not None
         self._fox_write(SCENE_TOPIC, log_ns, self.foxglove.targets(log_ns, nominal, true))
+
+    @property
+    def size(self) -> int:
+        """Bytes written so far (the file's size once closed)."""
+        return self._stream.size
+
+    def sha256(self) -> str:
+        """SHA-256 (hex) of the bytes written so far: the file's, once closed."""
+        return self._stream.hash.hexdigest()
 
     def close(self) -> None:
         """Finish the MCAP file and rename it into place."""
@@ -181,8 +299,52 @@ class SessionLogWriter:
 
 
 _MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, times
-_MESSAGE_OPCODE = 0x05
-_MESSAGE_FIELDS = 22  # channel id, sequence, log time, publish time
+_SEQ_AT = 11  # where a message record's sequence number starts (after opcode, length, channel)
+
+
+@dataclass(frozen=True)
+class StagedSteps:
+    """Step records laid out ahead by `SessionLogWriter.stage_steps`."""
+
+    buf: np.ndarray  # the records, back to back
+    ends: np.ndarray  # where each row's record ends in buf
+    stamps: np.ndarray  # each row's log time, ns
+    spans: dict[int, tuple[int, int]]  # approach -> its rows [first, last)
+
+    def records(self, approach: int, seq: int) -> tuple[np.ndarray, np.ndarray]:
+        """One approach's records (sequence numbers from `seq` on) and where each ends."""
+        a, b = self.spans[approach]
+        base = int(self.ends[a - 1]) if a else 0
+        buf, ends = self.buf[base:int(self.ends[b - 1])], self.ends[a:b] - base
+        starts = np.concatenate([[0], ends[:-1]])
+        numbers = (seq + np.arange(b - a, dtype=np.int64)).astype("<u4")
+        buf[(starts + _SEQ_AT)[:, None] + np.arange(4)] = numbers.view(np.uint8).reshape(-1, 4)
+        return buf, ends
+_SCHEMAS: dict[str, bytes] = {}
+
+
+class _Hashed:
+    """A binary stream that hashes (SHA-256) and counts what is written through it.
+
+    mcap's writer only appends (write, tell, flush), so the hash is the file's.
+    """
+
+    def __init__(self, raw: IO[bytes]):
+        self.raw, self.hash, self.size = raw, hashlib.sha256(), 0
+
+    def write(self, data: Any) -> int:
+        self.hash.update(data)
+        self.size += len(data)
+        return self.raw.write(data)
+
+    def tell(self) -> int:
+        return self.raw.tell()
+
+    def flush(self) -> None:
+        self.raw.flush()
+
+    def close(self) -> None:
+        self.raw.close()
 
 
 # Our choice, measured (docs/engine.md): zstd level 1 compresses the step records'
@@ -248,32 +410,48 @@ class _Writer(Writer):
         builder.reset()
 
 
-_HEAD_DTYPE = np.dtype([("op", "u1"), ("length", "<u8"), ("channel", "<u2"), ("seq", "<u4"),
-                        ("log", "<u8"), ("publish", "<u8")])
-assert _HEAD_DTYPE.itemsize == _MESSAGE_HEAD.size
-
-
 class _BulkMessageIndex(MessageIndex):
-    """mcap's MessageIndex record, its (time, offset) pairs packed in one call (same bytes)."""
+    """mcap's MessageIndex record with its (time, offset) pairs kept in blocks (same bytes).
+
+    `records` holds (n, 2) arrays appended by `_append_messages` and, should
+    mcap's own `add_message` add to the same channel, its (time, offset)
+    tuples, in the order they were added.
+    """
 
     def write(self, stream: Any) -> None:
+        blocks: list[np.ndarray] = []
+        loose: list[tuple[int, int]] = []
+        for r in self.records:
+            if isinstance(r, np.ndarray):
+                if loose:
+                    blocks.append(np.array(loose, dtype="<u8"))
+                    loose = []
+                blocks.append(r)
+            else:
+                loose.append(r)
+        if loose:
+            blocks.append(np.array(loose, dtype="<u8"))
+        pairs = np.concatenate([b.reshape(-1, 2) for b in blocks]) if blocks else \
+            np.zeros((0, 2))
         stream.start_record(Opcode.MESSAGE_INDEX)
         stream.write2(self.channel_id)
-        stream.write4(len(self.records) * 16)
-        stream.write(np.array(self.records, dtype="<u8").reshape(-1).tobytes())
+        stream.write4(len(pairs) * 16)
+        stream.write(pairs.astype("<u8").tobytes())
         stream.finish_record()
 
 
-def _append_messages(writer: Writer, channel: int, stamps: list[int], datas: list[bytes],
-                     seq: int) -> bool:
+def _append_messages(writer: Writer, channel: int | np.ndarray, stamps: np.ndarray,
+                     buf: np.ndarray, ends: np.ndarray) -> bool:
     """Append message records exactly as `Writer.add_message` would, without its per-call cost.
 
-    Writes the records' bytes into the open chunk (headers packed in bulk),
-    updates the chunk's message index and times and the file statistics, and
-    closes the chunk where `add_message` would (after the message that takes
-    it past the chunk size). Uses the writer's private state (mcap 1.x);
-    returns False, having done nothing, when that state is not there, and the
-    caller then uses `add_message`.
+    `buf` holds the records (header and data) back to back, `ends` where each
+    ends; `channel` is their channel, or each one's. Writes them into the open
+    chunk, updates the chunk's message indexes and times and the file
+    statistics (channels in the order they first appear, as `add_message`
+    adds them), and closes the chunk where `add_message` would (after the
+    message that takes it past the chunk size). Uses the writer's private
+    state (mcap 1.x); returns False, having done nothing, when that state is
+    not there, and the caller then uses `add_message`.
     """
     try:
         stats = writer._Writer__statistics  # type: ignore[attr-defined]
@@ -283,46 +461,43 @@ def _append_messages(writer: Writer, channel: int, stamps: list[int], datas: lis
         builder.record_writer._buffer  # noqa: B018 (the state this relies on)
     except AttributeError:
         return False
-    if builder is None or not datas:
+    n = len(ends)
+    if builder is None or n == 0:
         return builder is not None
-    n = len(datas)
-    sizes = np.fromiter(map(len, datas), dtype=np.int64, count=n)
-    heads = np.empty(n, dtype=_HEAD_DTYPE)
-    heads["op"], heads["channel"] = _MESSAGE_OPCODE, channel
-    heads["length"] = _MESSAGE_FIELDS + sizes
-    heads["seq"] = np.arange(seq, seq + n, dtype=np.int64)
-    heads["log"] = heads["publish"] = stamps
-    raw, width = heads.tobytes(), _HEAD_DTYPE.itemsize
-    records = np.cumsum(sizes + width)
+    channels = np.broadcast_to(np.asarray(channel, dtype=np.int64), (n,))
+    starts = np.concatenate([[0], ends[:-1]])
+    view = buf.data  # a memoryview: the chunk takes slices of it without copies
     first = 0
     while first < n:
-        buf = builder.record_writer._buffer
-        start = buf.tell()
-        ends = start + records[first:] - (records[first - 1] if first else 0)
-        over = np.flatnonzero(ends > limit)
+        out = builder.record_writer._buffer
+        base = int(starts[first])
+        at = out.tell() - base  # a record's offset in the chunk is at + its start in buf
+        over = np.flatnonzero(ends[first:] + at > limit)
         last = first + (int(over[0]) + 1 if len(over) else n - first)
         part = stamps[first:last]
-        lo, hi = min(part), max(part)
+        lo, hi, count = int(part.min()), int(part.max()), last - first
         stats.message_start_time = lo if stats.message_count == 0 else min(
             lo, stats.message_start_time)
         stats.message_end_time = max(hi, stats.message_end_time)
-        stats.channel_message_counts[channel] += last - first
-        stats.message_count += last - first
+        stats.message_count += count
         builder.message_start_time = lo if builder.num_messages == 0 else min(
             builder.message_start_time, lo)
         builder.message_end_time = max(builder.message_end_time, hi)
-        index = builder.message_indices.get(channel)
-        if not index:
-            index = builder.message_indices[channel] = _BulkMessageIndex(channel_id=channel,
-                                                                         records=[])
-        offsets = np.concatenate([[start], ends[:last - first - 1]]).tolist()
-        index.records.extend(zip(part, offsets, strict=True))
-        builder.num_messages += last - first
-        pieces: list[bytes] = []
-        for i in range(first, last):
-            pieces.append(raw[i * width:(i + 1) * width])
-            pieces.append(datas[i])
-        buf.write(b"".join(pieces))
+        builder.num_messages += count
+        chans = channels[first:last]
+        offsets = starts[first:last] + at
+        for ch in dict.fromkeys(chans.tolist()):  # in order of first appearance
+            pick = chans == ch
+            stats.channel_message_counts[ch] += int(pick.sum())
+            index = builder.message_indices.get(ch)
+            if not isinstance(index, _BulkMessageIndex):  # none yet, or mcap's own
+                index = builder.message_indices[ch] = _BulkMessageIndex(
+                    channel_id=ch, records=list(index.records) if index else [])
+            pairs = np.stack([part, offsets], axis=1) if pick.all() else \
+                np.stack([part[pick], offsets[pick]], axis=1)
+            # (a block of (time, offset) pairs: _BulkMessageIndex.write takes both kinds)
+            index.records.append(pairs.astype("<u8"))  # type: ignore[arg-type]
+        out.write(view[base:int(ends[last - 1])])
         if len(over):
             finalize()
         first = last
@@ -342,92 +517,133 @@ _STEP_FORMAT = (
 )
 
 
-# The same record in three parts: what changes at every step (MID) between the
-# approach and time (HEAD) and the targets (TAIL), which repeat.
-_STEP_HEAD = '{"approach":%d,"t":%r,'
-_STEP_MID = (_vec_format("tip") + "," + _vec_format("x") + "," + _vec_format("y") + ","
-             + _vec_format("m") + ',"alpha":%r,"conf_in":%r,"conf_au":%r,')
-_STEP_TAIL = ('"nominal_id":%d,' + _vec_format("nominal") + ',"true_id":%d,'
-              + _vec_format("true") + "}")
-assert _STEP_HEAD + _STEP_MID + _STEP_TAIL == _STEP_FORMAT
+_MOVING = 16  # the step record's numbers that change at every step: t .. conf_au
 
 
-# The moving part of a step record with bytes placeholders, for `_step_records`.
-_STEP_ROW_HEAD = b'{"approach":%d,"t":%%s,'
-_STEP_ROW_MID = _STEP_MID.replace("%r", "%s").encode()
-_ROW_END = b"\x00"  # never inside a JSON record of numbers
+def _step_layout() -> tuple[str, np.ndarray, np.ndarray, str]:
+    """`_STEP_FORMAT` in the parts `step_kernel.step_messages` takes.
 
-
-def _step_records(approach: int, columns: Sequence[Any]) -> list[bytes]:
-    """The JSON step records of one approach's columns, as `write_step` formats them.
-
-    The time and the 15 moving numbers of every row are turned into text at
-    once (`_float_texts`); the targets, which change at a few steps only, are
-    formatted once per run of equal rows; one bytes `%` then lays them into
-    the records.
+    The head's format (up to t, the first moving number), the 15 literals
+    between the moving numbers and where each ends, and the tail's format
+    (after conf_au, the last: the bolt ids and targets, which repeat).
     """
-    t, tip, x, y, m, alpha, ci, ca, nid, nominal, tid, true = (np.asarray(c) for c in columns)
-    n = len(t)
+    specs = re.findall(r"%[dr]", _STEP_FORMAT)
+    pieces = re.split(r"%[dr]", _STEP_FORMAT)
+    assert specs[0] == "%d" and all(s == "%r" for s in specs[1:1 + _MOVING])
+    head = pieces[0] + specs[0] + pieces[1]
+    lits = [p.encode() for p in pieces[2:1 + _MOVING]]
+    tail = pieces[1 + _MOVING] + "".join(s + p for s, p in zip(specs[1 + _MOVING:],
+                                                                  pieces[2 + _MOVING:],
+                                                                  strict=True))
+    return (head, np.frombuffer(b"".join(lits), dtype=np.uint8).copy(),
+            np.cumsum([len(p) for p in lits]).astype(np.int64), tail)
+
+
+_LAYOUT: list[tuple[str, np.ndarray, np.ndarray, str]] = []
+_SCRATCH: list[np.ndarray] = []  # the records' buffer, reused (no fresh pages per call)
+
+
+def _step_messages(approach: np.ndarray, moving: np.ndarray, targets: np.ndarray,
+                   ids: np.ndarray, stamps: np.ndarray, channel: int, seq: int,
+                   own: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """The message records of step rows (`approach`: each row's), as `write_step` formats them.
+
+    One buffer with every record (header and JSON) and where each record
+    ends; the buffer is reused by the next call unless `own`. The 16 moving
+    numbers of all rows become decimal text in one call (`_decimal_text`); the
+    ids and targets, which change at a few steps only, are formatted once per
+    run of equal rows (repr), each approach's head once; the compiled
+    `step_messages` lays out the records.
+    """
+    from sbc_cli.logs.step_kernel import record_bound, step_messages
+
+    n = len(moving)
     if n == 0:
-        return []
-    moving = np.concatenate([t[:, None], tip, x, y, m, alpha[:, None], ci[:, None], ca[:, None]],
-                            axis=1).astype(np.float64, copy=False)
-    texts = _float_texts(moving.ravel())
-    fixed = np.concatenate([nid[:, None], nominal, tid[:, None], true], axis=1).astype(np.float64)
-    # a new run where any target value or its sign bit changes (0.0 and -0.0 print apart)
-    bits = fixed.view(np.uint64)
-    change = (np.flatnonzero(np.any(bits[1:] != bits[:-1], axis=1)) + 1).tolist()
-    row = _STEP_ROW_HEAD % approach + _STEP_ROW_MID
-    parts = []
-    for first, last in zip([0, *change], [*change, n], strict=True):
-        f = fixed[first].tolist()
-        tail = (_STEP_TAIL % (int(f[0]), *f[1:4], int(f[4]), *f[5:8])).encode()
-        parts.append((row + tail + _ROW_END) * (last - first))
-    out = (b"".join(parts) % tuple(texts)).split(_ROW_END)
-    out.pop()
-    return out
+        return np.zeros(0, dtype=np.uint8), np.zeros(0, dtype=np.int64)
+    if not _LAYOUT:
+        _LAYOUT.append(_step_layout())
+    head_format, lits, lit_ends, tail_format = _LAYOUT[0]
+    moving = np.ascontiguousarray(moving, dtype=np.float64)
+    ids = np.asarray(ids, dtype=np.int64)
+    # a new run where an id, a target value or its sign bit changes (0.0 and -0.0 print apart)
+    bits = np.ascontiguousarray(targets, dtype=np.float64).view(np.uint64)
+    change = (bits[1:] != bits[:-1]).any(axis=1) | (ids[1:] != ids[:-1]).any(axis=1)
+    run = np.zeros(n, dtype=np.int64)
+    np.cumsum(change, out=run[1:])
+    firsts = [0, *(np.flatnonzero(change) + 1).tolist()]
+    tails = [(tail_format % (i[0], *g[:3], i[1], *g[3:])).encode() for i, g in
+             zip(ids[firsts].tolist(), targets[firsts].astype(float).tolist(), strict=True)]
+    names, head_of_row = np.unique(approach, return_inverse=True)
+    heads = [(head_format % k).encode() for k in names.tolist()]
+    tail_ends = np.cumsum([len(t) for t in tails])
+    head_ends = np.cumsum([len(h) for h in heads])
+    need = n * record_bound(max(map(len, heads)) + len(lits) + int(tail_ends[-1]), _MOVING)
+    if own:
+        out = np.empty(need, dtype=np.uint8)
+    else:
+        if not _SCRATCH or len(_SCRATCH[0]) < need:
+            _SCRATCH[:] = [np.empty(max(need, 1 << 20), dtype=np.uint8)]
+        out = _SCRATCH[0]
+    ends = np.empty(n, dtype=np.int64)
+    used = step_messages(np.frombuffer(b"".join(heads), dtype=np.uint8), head_ends,
+                         head_of_row.astype(np.int64).reshape(-1), _decimal_text(moving.ravel()),
+                         moving, lits, lit_ends, np.frombuffer(b"".join(tails), dtype=np.uint8),
+                         tail_ends, run, stamps, channel, seq, out, ends)
+    return out[:used], ends
+
+
+def _decimal_text(values: np.ndarray) -> np.ndarray:
+    """"[a,b,...]": the values' shortest round-trip digits, as bytes (for `step_kernel`).
+
+    orjson writes them in C, with the same digits as repr (its notation
+    differs for small and large magnitudes and non-finite values, which the
+    kernel rewrites). Without orjson, or if a check at first use finds its
+    text differs from repr's, repr writes them.
+    """
+    if _orjson_agrees():
+        import orjson
+
+        text = orjson.dumps(values, option=orjson.OPT_SERIALIZE_NUMPY)
+    else:
+        text = b"[" + b",".join(repr(v).encode() for v in values.tolist()) + b"]"
+    return np.frombuffer(text, dtype=np.uint8)
 
 
 def _float_texts(values: np.ndarray) -> list[bytes]:
-    """`repr(float(v))` of every value, as bytes: what json.dumps writes for a float.
+    """`repr(float(v))` of every value, as bytes, the way the step records write them."""
+    from sbc_cli.logs.step_kernel import number_texts
 
-    orjson formats doubles in C with the same shortest round-trip digits; it
-    writes the same text as repr wherever 1e-4 <= |v| < inf (a test checks it
-    on values of every magnitude) and for 0.0 and -0.0, so only smaller
-    magnitudes (repr writes 1e-05, orjson 0.00001) and non-finite values go
-    through repr. Without orjson, or if a check at first use finds it writing
-    other text, every value goes through repr.
-    """
-    if not _orjson_agrees():
-        return [repr(v).encode() for v in values.tolist()]
-    import orjson
-
-    texts = orjson.dumps(values, option=orjson.OPT_SERIALIZE_NUMPY)[1:-1].split(b",")
-    size = np.abs(values)
-    for i in np.flatnonzero(~(((size >= 1e-4) & (size < np.inf)) | (size == 0))).tolist():
-        texts[i] = repr(float(values[i])).encode()
-    return texts
+    values = np.ascontiguousarray(values, dtype=np.float64)
+    out, ends = number_texts(_decimal_text(values), values)
+    raw = out.tobytes()
+    return [raw[a:b] for a, b in zip([0, *ends[:-1].tolist()], ends.tolist(), strict=True)]
 
 
 _ORJSON: list[bool] = []
 # values whose repr is easy to get wrong: round-trip ties, 16- and 17-digit cases, the
-# fixed-to-scientific switch at 1e16, integers, the largest double
+# fixed-to-scientific switches at 1e-4 and 1e16, integers, the largest and smallest doubles
 _CHECK_VALUES = (0.0, 0.1, 0.2 + 0.1, 1.0, 123.0, 1e-4, 0.00012345678901234567, 1 / 3, 2 / 3,
                  9007199254740993.0, 1e15, 999999999999999.9, 1e16, 1.2345678901234567e16,
-                 5e22, 1.7976931348623157e308, 2.0 ** -13, 0.30000000000000004, 100.0 / 7)
+                 5e22, 1.7976931348623157e308, 2.0 ** -13, 0.30000000000000004, 100.0 / 7,
+                 9.999999999999999e-05, 1e-05, 1.2345e-07, 5e-324, 2.2250738585072014e-308)
 
 
 def _orjson_agrees() -> bool:
-    """Whether the installed orjson writes repr's text for doubles (checked once)."""
+    """Whether the installed orjson writes repr's digits for doubles (checked once)."""
     if not _ORJSON:
         try:
             import orjson
         except ImportError:
             _ORJSON.append(False)
         else:
+            from sbc_cli.logs.step_kernel import number_texts
+
             values = np.array([v * s for v in _CHECK_VALUES for s in (1.0, -1.0)])
-            got = orjson.dumps(values, option=orjson.OPT_SERIALIZE_NUMPY)[1:-1].split(b",")
-            _ORJSON.append(got == [repr(v).encode() for v in values.tolist()])
+            text = np.frombuffer(orjson.dumps(values, option=orjson.OPT_SERIALIZE_NUMPY),
+                                 dtype=np.uint8)
+            out, _ = number_texts(text, values)
+            want = b"".join(repr(v).encode() for v in values.tolist())
+            _ORJSON.append(out.tobytes() == want)
     return _ORJSON[0]
 
 

@@ -12,7 +12,6 @@ done here.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import re
 from collections.abc import Sequence
@@ -24,7 +23,7 @@ import numpy as np
 
 from sbc_cli.config import Config, config_from_dict
 from sbc_cli.errors import ConfigError
-from sbc_cli.logs.writer import SessionLogWriter, session_metadata
+from sbc_cli.logs.writer import SessionLogWriter, StagedSteps, session_metadata
 from sbc_cli.metrics.compute import approach_summary
 from sbc_cli.model.policies import resolve_policy
 from sbc_cli.scene.kinematics import chain_for
@@ -288,76 +287,106 @@ def _write_trial(trial: _Trial, steps: StepTable, outcomes: list[Outcome], confi
     rel = log_relpath(cond, unit.set_index, name)
     path = Path(unit.out) / rel
     dt_ns = round(1e9 / config.trial.rate_hz)
-    clock = 0
     fox = _foxglove_scene(scene) if unit.foxglove else None
     rule = KeepSteps.parse(unit.keep_steps)
     keep = [rule.keeps(unit.set_index, outcomes[r].outcome) for r in trial.rows]
     ended = [outcomes[r] for r in trial.rows]
     rows = (_metrics_rows(trial, steps, ended, config, path)
             if unit.metrics or not all(keep) else ())
+    events = _events(trial, ended, keep, rows, dt_ns)
     with SessionLogWriter(path, trial.meta, foxglove=fox) as log:
-        for k, (row, plan) in enumerate(zip(trial.rows, trial.plans, strict=True)):
-            out = outcomes[row]
-            true = {"x": float(plan.true[0]), "y": float(plan.true[1]), "z": float(plan.true[2])}
-            log.approach_event(clock, {"approach": k, "event": "start", "bolt": plan.bolt,
-                                       "t": 0.0, "true": true, "outcome": None,
-                                       "duration": None})
-            cols, i = steps.approach(row)
-            ns = (clock + i * dt_ns).tolist()
-            if not keep[k]:
-                pass
-            elif unit.foxglove:
-                _write_foxglove_steps(log, k, ns, cols, steps.changed(row), steps.joints(row),
-                                      plan)
-            else:
-                log.write_steps(ns, k, cols)
-            end = clock + (out.n_steps - 1) * dt_ns
-            event = {"approach": k, "event": "end", "bolt": plan.bolt, "t": out.duration,
-                     "true": true, "outcome": out.outcome, "duration": out.duration,
-                     **out.end_record()}
-            if not keep[k]:
-                event["summary"] = approach_summary(rows[k])
-            log.approach_event(end, event)
-            clock = end + dt_ns
-    data = path.read_bytes()
+        if unit.foxglove:
+            for k, (row, plan) in enumerate(zip(trial.rows, trial.plans, strict=True)):
+                start_ns, start, end_ns, end = events[k]
+                log.approach_event(start_ns, start)
+                if keep[k]:
+                    ns = start_ns + steps.steps(row) * dt_ns
+                    _write_foxglove_steps(log, k, ns.tolist(), steps.approach(row)[0],
+                                          steps.changed(row), steps.joints(row), plan)
+                log.approach_event(end_ns, end)
+        else:  # every message of the trial laid out and added as one block
+            log.write_approaches(events, _stage_steps(log, trial, steps, keep, ended, dt_ns)
+                                 if any(keep) else None)
     for k, kept in enumerate(keep):
         if not kept:  # as `sbc metrics` reads it back from the summary
             rows[k]["derived"] = ",".join(d for d in (rows[k]["derived"], "summary") if d)
     return TrialRecord(path=rel, policy=name, intent_level=cond.intent_level,
                        autonomy_level=cond.autonomy_level, set=unit.set_index,
                        outcomes=tuple(o.outcome for o in ended),
-                       n_steps=sum(o.n_steps for o in ended), size=len(data),
-                       sha256=hashlib.sha256(data).hexdigest(),
+                       n_steps=sum(o.n_steps for o in ended), size=log.size,
+                       sha256=log.sha256(),
                        metrics=rows if unit.metrics else (), tracking=tracking)
+
+
+def _events(trial: _Trial, ended: list[Outcome], keep: list[bool],
+            rows: tuple[dict[str, Any], ...], dt_ns: int
+            ) -> list[tuple[int, dict[str, Any], int, dict[str, Any]]]:
+    """Each approach's (start log time, start event, end log time, end event).
+
+    The trial's clock starts at 0 and runs on through its approaches, each
+    one control period after the previous one's last step; an approach
+    without its steps carries its measures in the end event (`summary`).
+    """
+    out = []
+    clock = 0
+    for k, (plan, o) in enumerate(zip(trial.plans, ended, strict=True)):
+        true = {"x": float(plan.true[0]), "y": float(plan.true[1]), "z": float(plan.true[2])}
+        start = {"approach": k, "event": "start", "bolt": plan.bolt, "t": 0.0, "true": true,
+                 "outcome": None, "duration": None}
+        end_ns = clock + (o.n_steps - 1) * dt_ns
+        end = {"approach": k, "event": "end", "bolt": plan.bolt, "t": o.duration, "true": true,
+               "outcome": o.outcome, "duration": o.duration, **o.end_record()}
+        if not keep[k]:
+            end["summary"] = approach_summary(rows[k])
+        out.append((clock, start, end_ns, end))
+        clock = end_ns + dt_ns
+    return out
+
+
+def _stage_steps(log: SessionLogWriter, trial: _Trial, steps: StepTable, keep: list[bool],
+                 ended: list[Outcome], dt_ns: int) -> StagedSteps:
+    """The step records of a trial's kept approaches, laid out at once (one contiguous range
+    of the step table), at the log times the trial's clock gives them."""
+    span = steps.span(trial.rows[0], trial.rows[-1])
+    counts = [len(steps.steps(row)) for row in trial.rows]
+    starts = np.cumsum([0, *(o.n_steps for o in ended[:-1])]) * dt_ns  # each approach's clock
+    which = np.repeat(np.arange(len(counts)), counts)
+    ns = starts[which] + steps.i[span] * dt_ns
+    blocks = [ns, steps.moving[span], steps.targets[span], steps.ids[span]]
+    if not all(keep):
+        pick = np.repeat(np.array(keep), counts)
+        which, blocks = which[pick], [b[pick] for b in blocks]
+    return log.stage_steps(which, *blocks)
 
 
 def _metrics_rows(trial: _Trial, steps: StepTable, outcomes: list[Outcome], config: Config,
                   path: Path) -> tuple[dict[str, Any], ...]:
     """The log's metrics from the steps in memory: the very arrays the log's JSON holds
-    (repr round-trips), through the same `session_metrics` as `sbc metrics`."""
+    (repr round-trips), through the same `session_metrics` as `sbc metrics`.
+
+    A trial's approaches are consecutive rows of the batch, so its steps are
+    one contiguous range of the step table's blocks.
+    """
     from sbc_cli.logs.reader import ApproachInfo, Session
     from sbc_cli.metrics.compute import session_metrics
 
-    parts: dict[str, list[Any]] = {k: [] for k in ("t", "alpha", "true_id", "nominal_id",
-                                                   "tip", "x", "y", "m", "true", "nominal",
-                                                   "segment")}
-    infos = []
-    for k, (row, plan, out) in enumerate(zip(trial.rows, trial.plans, outcomes, strict=True)):
-        cols, _ = steps.approach(row)
-        t, tip, x, y, m, alpha, _ci, _ca, nid, nominal, tid, true = cols
-        for key, val in (("t", t), ("alpha", alpha), ("true_id", tid.astype(float)),
-                         ("nominal_id", nid.astype(float)),
-                         ("tip", tip), ("x", x), ("y", y), ("m", m), ("true", true),
-                         ("nominal", nominal), ("segment", np.full(len(t), k))):
-            parts[key].append(val)
-        infos.append(ApproachInfo(index=k, bolt=plan.bolt, outcome=out.outcome,
-                                  duration=out.duration))
-    arr = {k: np.concatenate(v) for k, v in parts.items()}
-    session = Session(path=path, metadata=session_metadata(trial.meta), t=arr["t"],
-                      tip=arr["tip"], x=arr["x"], y=arr["y"], m=arr["m"], alpha=arr["alpha"],
-                      true=arr["true"], nominal=arr["nominal"], true_id=arr["true_id"],
-                      segment=arr["segment"].astype(np.int64), approaches=infos,
-                      nominal_id=arr["nominal_id"])
+    r = steps.span(trial.rows[0], trial.rows[-1])
+    assert trial.rows == list(range(trial.rows[0], trial.rows[-1] + 1))
+    moving, targets, ids = steps.moving[r], steps.targets[r], steps.ids[r]
+    counts = [len(steps.steps(row)) for row in trial.rows]
+
+    def col(block: np.ndarray, a: int, b: int) -> np.ndarray:
+        return np.ascontiguousarray(block[:, a] if b == a + 1 else block[:, a:b])
+
+    infos = [ApproachInfo(index=k, bolt=plan.bolt, outcome=out.outcome, duration=out.duration)
+             for k, (plan, out) in enumerate(zip(trial.plans, outcomes, strict=True))]
+    session = Session(path=path, metadata=session_metadata(trial.meta), t=col(moving, 0, 1),
+                      tip=col(moving, 1, 4), x=col(moving, 4, 7), y=col(moving, 7, 10),
+                      m=col(moving, 10, 13), alpha=col(moving, 13, 14),
+                      true=col(targets, 3, 6), nominal=col(targets, 0, 3),
+                      true_id=ids[:, 1].astype(float),
+                      segment=np.repeat(np.arange(len(counts), dtype=np.int64), counts),
+                      approaches=infos, nominal_id=ids[:, 0].astype(float))
     rows, _ = session_metrics(session, config)
     return tuple(rows)
 
