@@ -22,7 +22,9 @@ run folder per variant under `variants/`), `sbc experiment` a session
   or one that cannot be read refuse the folder even with `force`.
 
 The `OutputFolder` returned knows its manifest and writes it; every
-manifest of an output goes through it (`files.manifest` is the format).
+manifest of an output goes through it (`files.manifest` is the format),
+including a sweep's record beside the header (`manifest.jsonl`, appended as
+units finish, removed with the manifest by `force`).
 This module owns those decisions; it reads no log and computes nothing.
 """
 
@@ -40,12 +42,16 @@ from sbc_cli.files.atomic import clean_temp_files
 from sbc_cli.files.formats import MANIFEST_NAME, QUESTIONNAIRE_NAME
 from sbc_cli.files.manifest import (
     MANIFEST_FORMAT,
+    RECORD_NAME,
     SESSION_FORMAT,
     Manifest,
     ManifestError,
+    append_record,
+    compact_record,
     read_manifest,
     run_logs_on_disk,
     write_manifest,
+    write_record,
 )
 
 __all__ = [
@@ -91,7 +97,7 @@ class FolderKind:
     subruns: str | None = None
 
 
-RUN = FolderKind("run", "a sweep", MANIFEST_FORMAT, DERIVED_OUTPUTS)
+RUN = FolderKind("run", "a sweep", MANIFEST_FORMAT, (RECORD_NAME, *DERIVED_OUTPUTS))
 """A run folder: `sbc simulate`, `sbc merge`, `sbc reproduce`, `sbc evaluate`."""
 SESSION = FolderKind("session", "an experiment session", SESSION_FORMAT,
                      (QUESTIONNAIRE_NAME, *DERIVED_OUTPUTS))
@@ -134,9 +140,30 @@ class OutputFolder:
         except OSError as e:
             raise OutputError(self.path, e.strerror or str(e)) from None
 
+    @property
+    def record_path(self) -> Path:
+        """The record beside a sweep's manifest (`manifest.jsonl`)."""
+        return self.path / RECORD_NAME
+
     def write_manifest(self, doc: dict[str, Any]) -> Path:
-        """Write the folder's manifest atomically (the whole document)."""
+        """Write the folder's manifest atomically (the whole document: a sweep's header)."""
         return write_manifest(self.manifest_path, doc)
+
+    def write_record(self, planned: Iterable[dict[str, Any]],
+                     written: Iterable[dict[str, Any]] = ()) -> Path:
+        """Write a sweep's record atomically: its planned logs and those already written."""
+        return write_record(self.record_path, planned, written)
+
+    def append_record(self, written: list[dict[str, Any]]) -> None:
+        """Append the entries of logs just written to the sweep's record (synced)."""
+        append_record(self.record_path, written)
+
+    def compact_record(self) -> int:
+        """Sort the record's written entries by path (the run ended or stopped)."""
+        try:
+            return compact_record(self.record_path)
+        except OSError as e:
+            raise OutputError(self.record_path, e.strerror or str(e)) from None
 
     def clean_temp(self, include_own: bool = False) -> list[Path]:
         """Remove sbc's temporary files whose writer is gone (and this process's, if asked)."""
@@ -166,7 +193,7 @@ class _Found:
     @property
     def files(self) -> list[Path]:
         """Every own file, manifests first (a half-cleared folder is then never a run)."""
-        return [*self.manifests, *self.own]
+        return list(dict.fromkeys([*self.manifests, *self.own]))
 
 
 def _read(mpath: Path, kind: FolderKind) -> Manifest:
@@ -228,6 +255,8 @@ def _present(p: Path) -> bool:
 def _run_files(m: Manifest, kind: FolderKind, found: _Found) -> None:
     """A run's (or session's) own files: its manifest, planned and recorded logs, outputs."""
     found.manifests.append(m.path)
+    if m.record is not None and _present(m.record):
+        found.manifests.append(m.record)
     for rel in dict.fromkeys([*m.planned, *m.written]):
         if _present(m.folder / rel):
             found.own.append(m.folder / rel)

@@ -5,7 +5,10 @@ checks it (a policy column, `success` as booleans, numeric measures in
 range); `table_is_current` says whether a folder's table can stand in for
 the folder's logs; `duplicate_sources` finds the same trial given twice;
 `write_table` and `StepTableWriter` write tables through the one atomic
-writer. This module owns table files; it computes no measure.
+writer; `read_columns` reads only some columns of a large CSV table sbc
+wrote, in chunks, into compact dtypes (categoricals for text, the smallest
+integer type), holding no value as a Python object. This module owns table
+files; it computes no measure.
 """
 
 from __future__ import annotations
@@ -29,8 +32,10 @@ __all__ = [
     "MAX_TABLE_BYTES",
     "StepTableWriter",
     "TEXT_COLUMNS",
+    "ANALYSIS_COLUMNS",
     "TableError",
     "as_bool",
+    "read_columns",
     "duplicate_sources",
     "read_table",
     "table_is_current",
@@ -41,6 +46,16 @@ TEXT_COLUMNS = ("source", "policy", "participant", "condition", "session_kind", 
                 "sim_outcome",
                 "derived", "measures", "measures_note", "config_digest")
 """Columns always read as text (a policy named "1" stays "1")."""
+
+ANALYSIS_COLUMNS = ("policy", "intent_level", "autonomy_level", "intent_tau_s",
+                    "autonomy_offset_m", "set", "participant", "condition", "trial",
+                    "trial_order", "session_kind", "synthetic", "success", "completion_time",
+                    "helpfulness", "friendliness", "sim_outcome", "seed", "config_digest",
+                    "wrong_closest_m", "wrong_reached_s", "end_to_nominal_m", "standstill_s",
+                    "sigma_n", "sigma_a")
+"""The per-approach columns compare, check and the report read (docs/metrics.md); the
+others (`source`, `bolt`, `approach`, `n_steps`, `outcome_agrees`, `derived`, `measures`,
+`measures_note`, `wrong_target_s`) say where a row came from and how it was made."""
 
 MAX_TABLE_BYTES = 4 * 2**30
 """A table file larger than this is refused (a 100-set sweep's metrics.csv is ~15 MB)."""
@@ -158,6 +173,67 @@ def read_table(path: str | Path) -> pd.DataFrame:
         first = str(e).splitlines()[0] if str(e) else ""
         raise TableError(f"not a readable {kind} table ({type(e).__name__}: {first[:200]})"
                          ) from None
+
+
+def _small_int(values: np.ndarray) -> np.ndarray:
+    """Integers in the smallest signed dtype that holds them all."""
+    if not values.size:
+        return values
+    lo, hi = int(values.min()), int(values.max())
+    for dt in (np.int8, np.int16, np.int32):
+        if np.iinfo(dt).min <= lo and hi <= np.iinfo(dt).max:
+            return values.astype(dt)
+    return values
+
+
+def _joined(c: str, parts: list[Any]) -> Any:
+    """One column from its chunks, compact."""
+    from pandas.api.types import union_categoricals
+
+    if c in TEXT_COLUMNS:
+        return union_categoricals(parts, sort_categories=True) if parts else \
+            pd.Categorical([], categories=pd.Index([], dtype=object))
+    values = np.concatenate(parts) if parts else np.empty(0)
+    if c == "success":
+        return as_bool(pd.Series(values, name=c)).array
+    if values.dtype.kind in "iu":
+        return _small_int(values)
+    return values
+
+
+def read_columns(path: str | Path, columns: Sequence[str] = ANALYSIS_COLUMNS,
+                 chunk_rows: int = 100_000) -> pd.DataFrame:
+    """The given columns of a per-approach CSV table sbc wrote, read `chunk_rows` at a time.
+
+    The values are `read_table`'s (text "" where empty, integers, numbers, `success` as
+    booleans; an integer column with an empty cell is float64 there and here), in
+    compact dtypes: text columns are categoricals with sorted categories, integer
+    columns the smallest integer dtype that holds them. Columns the table lacks are
+    left out. It does not check ranges: read inputs with `read_table`.
+
+    Raises:
+        TableError: the file cannot be read as CSV.
+    """
+    try:
+        header = list(pd.read_csv(path, nrows=0).columns)
+        use = [c for c in columns if c in header]
+        dtype = {c: str for c in TEXT_COLUMNS if c in use}
+        parts: dict[str, list[Any]] = {c: [] for c in use}
+        for chunk in pd.read_csv(path, usecols=use, dtype=dtype,  # type: ignore[call-overload]
+                                 chunksize=chunk_rows):
+            for c in use:
+                col = chunk[c]
+                parts[c].append(pd.Categorical(col.fillna("").astype(str))
+                                if c in TEXT_COLUMNS else col.to_numpy())
+    except OSError as e:
+        raise TableError(f"cannot be read ({e.strerror or e})") from None
+    except (ValueError, pd.errors.ParserError) as e:
+        raise TableError(f"not a readable csv table ({e})") from None
+    kinds = {c: {p.dtype.kind for p in parts[c]} for c in use if c not in TEXT_COLUMNS}
+    for c, k in kinds.items():  # a chunk with an empty cell: float64 for the whole column
+        if "f" in k and len(k) > 1:
+            parts[c] = [p.astype(float) for p in parts[c]]
+    return pd.DataFrame({c: _joined(c, parts[c]) for c in use}, columns=use)
 
 
 def _tails(sources: Sequence[str]) -> dict[str, set[str]]:

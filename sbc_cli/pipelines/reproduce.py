@@ -20,7 +20,7 @@ from __future__ import annotations
 import json
 import os
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -31,16 +31,19 @@ from sbc_cli import __version__
 from sbc_cli.check.evaluate import CheckError, CheckResult, check
 from sbc_cli.config import Config
 from sbc_cli.errors import ConfigError
-from sbc_cli.files.atomic import write_text
+from sbc_cli.files.atomic import AtomicFile, write_text
 from sbc_cli.files.discover import find_logs
+from sbc_cli.files.manifest import read_manifest
+from sbc_cli.files.tables import ANALYSIS_COLUMNS, read_columns
 from sbc_cli.metrics.compute import APPROACH_COLUMNS, compute_metrics
 from sbc_cli.sim.design import Condition
 from sbc_cli.sim.sweep import SweepResult, simulate
 from sbc_cli.stats.compare import CompareResult
 from sbc_cli.stats.comparisons import comparisons
 
-__all__ = ["QUICK_SETS", "PAPER_SETS", "OUTPUT_FILES", "ReproduceResult", "reproduce",
-           "parallel_metrics", "sweep_metrics", "sweep_options"]
+__all__ = ["QUICK_SETS", "PAPER_SETS", "OUTPUT_FILES", "CSV_CHUNK_ROWS", "ReproduceResult",
+           "reproduce", "parallel_metrics", "sweep_metrics", "sweep_options",
+           "write_sweep_metrics"]
 
 PAPER_SETS = 100
 """The paper's sets per condition (600 approaches per policy and condition)."""
@@ -52,6 +55,9 @@ OUTPUT_FILES: tuple[str, ...] = ("manifest.json", "metrics.csv", "compare.json",
                                  "findings.json", "findings.txt", "report.html",
                                  "reproduce.json")
 """The files `reproduce` writes at the top of the run folder (the logs go to logs/)."""
+
+CSV_CHUNK_ROWS = 20_000
+"""Rows of metrics.csv made and written at a time (a few MB, whatever the number of sets)."""
 
 Log = Callable[[str], None]
 
@@ -138,23 +144,68 @@ def parallel_metrics(folder: Path, config: Config, jobs: int = 1
     return table, skipped
 
 
+def _sweep_rows(sweep: SweepResult, config: Config | None) -> Iterator[dict[str, Any]]:
+    """Every approach's row of a sweep run with `metrics=True`, in `compute_metrics` order.
+
+    The rows were reduced in the simulating processes by `session_metrics` from the
+    steps each log holds (kept on disk by the sweep, `RowSpool`); logs kept from an
+    interrupted run (`resume`) are read back, with the same code. One log's rows at a
+    time: only the logs' paths are held.
+    """
+    spool = sweep.rows
+    places = spool.places() if spool is not None else {}
+    # compute_metrics order: find_logs sorts by the path's parts below the run folder
+    paths = sorted((e["path"] for e in read_manifest(sweep.manifest).iter_written()),
+                   key=lambda rel: rel.split("/")[1:])
+    for rel in paths:
+        k = places.get(rel)
+        yield from (spool.rows(k) if spool is not None and k is not None
+                    else _read_back(sweep.out / rel, config))
+
+
 def sweep_metrics(sweep: SweepResult, config: Config | None = None) -> pd.DataFrame:
     """The metrics table of a sweep run with `metrics=True`, rows in `compute_metrics` order.
 
-    The rows were reduced in the simulating processes by `session_metrics`
-    from the steps each log holds; the table equals `compute_metrics` over
-    the sweep's logs folder (a test), without reading the logs back. Logs
-    kept from an interrupted run (`resume`) are read back, with the same code.
+    It equals `compute_metrics` over the sweep's logs folder (a test), without reading
+    the logs back (`_sweep_rows`). The whole table in memory: `write_sweep_metrics`
+    writes it to a file in chunks instead.
     """
     from sbc_cli.metrics.compute import approaches_frame
 
-    trials = sorted(sweep.trials, key=lambda r: Path(r.path).parts[1:])
-    rows = [row for r in trials for row in (r.metrics or _read_back(sweep.out / r.path,
-                                                                     config))]
+    rows = list(_sweep_rows(sweep, config))
     return approaches_frame(rows) if rows else pd.DataFrame(columns=list(APPROACH_COLUMNS))
 
 
+def write_sweep_metrics(sweep: SweepResult, path: Path, config: Config | None = None,
+                        chunk_rows: int = CSV_CHUNK_ROWS) -> int:
+    """Write `sweep_metrics(sweep)` as CSV to `path` (atomically), `chunk_rows` rows at a
+    time; returns the number of rows.
+
+    The bytes are those of `sweep_metrics(sweep).to_csv(index=False)`: each chunk is
+    made by the same `approaches_frame`, whose column dtypes do not depend on the rows,
+    and pandas writes a value's text from the value alone (a test compares the two).
+    """
+    from sbc_cli.metrics.compute import approaches_frame
+
+    n = 0
+    with AtomicFile(path, "w") as f:
+        chunk: list[dict[str, Any]] = []
+        for row in _sweep_rows(sweep, config):
+            chunk.append(row)
+            if len(chunk) >= chunk_rows:
+                approaches_frame(chunk).to_csv(f.stream, index=False, header=n == 0)
+                n += len(chunk)
+                chunk = []
+        if chunk or n == 0:
+            frame = approaches_frame(chunk) if chunk else \
+                pd.DataFrame(columns=list(APPROACH_COLUMNS))
+            frame.to_csv(f.stream, index=False, header=n == 0)
+            n += len(chunk)
+    return n
+
+
 def _read_back(path: Path, config: Config | None) -> list[dict[str, Any]]:
+    """One log's rows computed from the log (a log kept from an interrupted run)."""
     res = compute_metrics([path], config)
     # pd.NA (nullable ints and booleans) does not survive approaches_frame's int(); None does.
     return [{k: None if v is pd.NA else v for k, v in r.items()}
@@ -215,11 +266,14 @@ def _options(config: Config | None, sets: int | None, quick: bool, jobs: int | N
 
 
 def _metrics_stage(p: _Pipeline, sweep: SweepResult) -> pd.DataFrame:
-    """metrics.csv from the rows the workers reduced while simulating."""
-    table = sweep_metrics(sweep, p.config)
+    """metrics.csv from the rows the workers reduced while simulating, written in chunks;
+    then the columns the later stages read, from the file, in compact dtypes (the values
+    `sbc check` and `sbc report` would read from it)."""
     p.files["metrics"] = p.out / "metrics.csv"
-    _write_csv(table, p.files["metrics"])
-    return table
+    write_sweep_metrics(sweep, p.files["metrics"], p.config)
+    if sweep.rows is not None:
+        sweep.rows.close()
+    return read_columns(p.files["metrics"], ANALYSIS_COLUMNS)
 
 
 def _compare_stage(p: _Pipeline, table: pd.DataFrame) -> CompareResult:
@@ -236,9 +290,9 @@ def _compare_stage(p: _Pipeline, table: pd.DataFrame) -> CompareResult:
     return cmp
 
 
-def _check_stage(p: _Pipeline, cmp: CompareResult) -> CheckResult:
+def _check_stage(p: _Pipeline, table: pd.DataFrame, cmp: CompareResult) -> CheckResult:
     """findings.json and findings.txt: the paper's findings on the run."""
-    result = check([p.out / "manifest.json", p.files["metrics"]], config=p.config,
+    result = check([p.out / "manifest.json"], table=table, config=p.config,
                    compare_result=cmp)
     result.inputs = [str(p.out)]
     result.config_source = "the reproduce run's config, as in manifest.json"
@@ -249,12 +303,14 @@ def _check_stage(p: _Pipeline, cmp: CompareResult) -> CheckResult:
     return result
 
 
-def _report_stage(p: _Pipeline, result: CheckResult) -> Any:
-    """report.html with the findings as an extra section."""
+def _report_stage(p: _Pipeline, table: pd.DataFrame, cmp: CompareResult,
+                  result: CheckResult) -> Any:
+    """report.html with the findings as an extra section, from the table of the metrics
+    stage and the comparison of the compare stage (read and computed once)."""
     from sbc_cli.report.render import render_report
 
     report = render_report([p.out / "manifest.json", p.files["metrics"]], p.out / "report.html",
-                           config=p.config, force=True,
+                           config=p.config, force=True, table=table, compare=cmp,
                            title=f"sbc reproduce: {p.out} ({p.sets} set(s) per condition, seed "
                                  f"{p.seed})",
                            sections=[result.report_section()])
@@ -300,13 +356,13 @@ def reproduce(out: str | Path, config: Config | None = None, sets: int | None = 
                                      jobs=jobs, force=force, progress=progress, metrics=True,
                                      keep_steps=keep_steps, resume=resume))
     p.files["manifest"] = sweep.manifest
-    table = p.stage("metrics", f"metrics: {len(sweep.trials)} log(s), computed while "
+    table = p.stage("metrics", f"metrics: {sweep.written} log(s), computed while "
                                "simulating", lambda: _metrics_stage(p, sweep))
     cmp = p.stage("compare", "compare: Mann-Whitney U per condition against the bell-shaped "
                              "policy", lambda: _compare_stage(p, table))
-    result = p.stage("check", "check: the paper's findings", lambda: _check_stage(p, cmp))
+    result = p.stage("check", "check: the paper's findings", lambda: _check_stage(p, table, cmp))
     report = p.stage("report", "report: report.html with the findings section",
-                     lambda: _report_stage(p, result))
+                     lambda: _report_stage(p, table, cmp, result))
     res = ReproduceResult(out=p.out, sets=sets, seed=seed, quick=quick, sweep=sweep,
                           table=table, compare=cmp, check=result, report=report.out,
                           files=p.files, timings=p.timings, skipped=list(report.skipped))

@@ -156,10 +156,12 @@ def _digests(table: pd.DataFrame, config: Config, source: str, warnings: list[st
     return data_digests
 
 
-def _statistics(d: ReportData, questionnaires: Sequence[Path]) -> None:
-    """The comparisons of both parts (`comparisons`, as sbc compare and check make them)."""
+def _statistics(d: ReportData, questionnaires: Sequence[Path],
+                simulation: CompareResult | None = None) -> None:
+    """The comparisons of both parts (`comparisons`, as sbc compare and check make them;
+    `simulation`: the simulation part, made already)."""
     try:
-        found = comparisons(d.table, d.config, questionnaires)
+        found = comparisons(d.table, d.config, questionnaires, simulation=simulation)
         d.cmp, exp = found.simulation, found.experiment
         d.warnings.extend(found.warnings)
     except SbcError as e:  # a bad column must not lose the rest of the report
@@ -214,8 +216,9 @@ def _runs(d: ReportData) -> None:
 
 
 def compute_report(run: Gathered, config: Config, config_source: str,
-                   inputs: Sequence[Path]) -> ReportData:
-    """Everything the report shows, from the gathered inputs and the config."""
+                   inputs: Sequence[Path], compare: CompareResult | None = None) -> ReportData:
+    """Everything the report shows, from the gathered inputs and the config (and the
+    simulation comparison of exactly `run.table`'s simulated rows, when made already)."""
     table = run.table
     placed = simulated_rows(table)
     conds = sorted({(int(i), int(a)) for i, a in
@@ -232,7 +235,7 @@ def compute_report(run: Gathered, config: Config, config_source: str,
                    rng_seed=rng_seed, data_digests=_digests(table, config, config_source,
                                                             warnings),
                    warnings=warnings)
-    _statistics(d, find_questionnaires(inputs))
+    _statistics(d, find_questionnaires(inputs), compare)
     _sigmas(d)
     _runs(d)
     return d

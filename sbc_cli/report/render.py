@@ -31,16 +31,18 @@ from pathlib import Path
 from typing import Any
 
 import jinja2
+import pandas as pd
 
 from sbc_cli import __version__
 from sbc_cli.config import Config
 from sbc_cli.files.atomic import check_outputs, refuse_inputs, write_text
-from sbc_cli.files.formats import output_format
+from sbc_cli.files.formats import input_kind, output_format
 from sbc_cli.files.questionnaire import is_questionnaire
-from sbc_cli.metrics.gather import gather
+from sbc_cli.metrics.gather import Gathered, gather
 from sbc_cli.report.content import ReportError, ReportFigure, ReportSection, ReportTable
 from sbc_cli.report.data import ReportData, compute_report, condition_label, policy_label
 from sbc_cli.report.sections import build_sections
+from sbc_cli.stats.compare import CompareResult
 from sbc_cli.stats.comparisons import describe
 from sbc_cli.stats.experiment import ExperimentData
 
@@ -154,7 +156,8 @@ def _environment() -> jinja2.Environment:
 
 def render_report(inputs: list[Path], out: Path, config: Config | None = None,
                   force: bool = False, title: str | None = None, *,
-                  sections: Sequence[ReportSection] = ()) -> ReportResult:
+                  sections: Sequence[ReportSection] = (), table: pd.DataFrame | None = None,
+                  compare: CompareResult | None = None) -> ReportResult:
     """Render the HTML report of runs, logs, metrics tables and experiment sessions.
 
     A pipeline: gather the inputs (`sbc_cli.metrics.gather`), compute what is shown
@@ -172,6 +175,11 @@ def render_report(inputs: list[Path], out: Path, config: Config | None = None,
         title: the report title; default names the inputs.
         sections: extra sections (the extension point, e.g. `sbc check` findings),
             placed after the results and before the configuration.
+        table: the rows of the per-approach table file among the inputs, read already
+            (any columns the report reads, any dtypes: `sbc reproduce` gives the compact
+            columns of `sbc_cli.files.tables.read_columns`); the file is then not read.
+        compare: the simulation comparison of exactly those rows (`comparisons`), to use
+            instead of computing it again.
 
     Returns:
         A ReportResult; `skipped` lists the inputs that could not be used.
@@ -189,10 +197,10 @@ def render_report(inputs: list[Path], out: Path, config: Config | None = None,
     if not inputs:
         raise ReportError("no inputs given")
     paths = [Path(p) for p in inputs]
-    run = gather([p for p in paths if not is_questionnaire(p)] or paths, config)
+    run = _gathered(paths, config, table)
     refuse_inputs([out], run.files)
     config, config_source = run.config, run.config_source
-    data = compute_report(run, config, config_source, paths)
+    data = compute_report(run, config, config_source, paths, compare)
     if run.table.empty and data.experiment is None:
         reasons = "; ".join(f"{p}: {r}" for p, r in run.skipped[:5]) or "nothing found"
         raise ReportError(f"no approach could be read from the inputs ({reasons})")
@@ -215,6 +223,23 @@ def render_report(inputs: list[Path], out: Path, config: Config | None = None,
                         dropped=ed.dropped if ed else [],
                         described=describe(data.placed, ed, len(data.table) - len(data.placed)
                                            - (len(ed.rows) if ed else 0)))
+
+
+def _gathered(paths: list[Path], config: Config | None, table: pd.DataFrame | None
+              ) -> Gathered:
+    """The inputs gathered (`gather`); with `table`, the table file among them is not read
+    again but stands for it as `gather` would have recorded it."""
+    readable = [p for p in paths if not is_questionnaire(p)] or paths
+    if table is None:
+        return gather(readable, config)
+    tables = [p for p in readable if input_kind(p) == "table"]
+    if len(tables) != 1:
+        raise ReportError("render_report(table=...) needs exactly one table among the inputs")
+    run = gather([p for p in readable if p not in tables], config)
+    run.table = table
+    run.files.extend(tables)
+    run.used.append((str(tables[0]), "metrics table", len(table)))
+    return run
 
 
 def _facts(d: ReportData) -> list[tuple[str, str]]:

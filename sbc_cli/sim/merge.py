@@ -7,7 +7,7 @@ systems) into the new run folder and checked against their SHA-256 again;
 the one manifest plans the logs in the unsharded order and records them as
 an unsharded run would, so the merged folder is identical to running the
 plan in one go (only `elapsed_s` differs, and `merged_from` names the
-shards). The output folder is prepared by `sbc_cli.files.lifecycle` (an
+shards; the record, `manifest.jsonl`, is the same bytes). The output folder is prepared by `sbc_cli.files.lifecycle` (an
 existing run is refused without `force`, which replaces only sbc's own
 files), each log is placed atomically (`sbc_cli.files.atomic.place_file`),
 and a failed merge leaves no half-merged folder it created. This module owns
@@ -28,6 +28,7 @@ from sbc_cli.files.formats import MANIFEST_NAME
 from sbc_cli.files.lifecycle import RUN, prepare_output
 from sbc_cli.files.manifest import (
     MANIFEST_FORMAT,
+    MANIFEST_VERSION,
     Manifest,
     ManifestError,
     read_manifest,
@@ -111,8 +112,8 @@ def _check_shards(shards: list[Manifest]) -> list[Manifest]:
 def _unsharded_plan(shards: list[Manifest]) -> list[dict[str, Any]]:
     """The planned logs in the order an unsharded run lists them (shard i holds units i::N)."""
     per_unit = len(shards[0].data["policies"])
-    groups = [[m.data["planned"][k:k + per_unit]
-               for k in range(0, len(m.data["planned"]), per_unit)] for m in shards]
+    plans = [list(m.iter_planned()) for m in shards]
+    groups = [[plan[k:k + per_unit] for k in range(0, len(plan), per_unit)] for plan in plans]
     out: list[dict[str, Any]] = []
     for k in range(sum(len(g) for g in groups)):
         out.extend(groups[k % len(shards)][k // len(shards)])
@@ -153,6 +154,7 @@ def merge_runs(runs: Sequence[str | Path], out: str | Path, force: bool = False
     try:
         folder.make()
         written = _copy_logs(shards, out_dir, result, placed)
+        folder.write_record(_unsharded_plan(shards), written)
         folder.write_manifest(_manifest(shards, written))
     except BaseException:
         folder.discard(placed)
@@ -177,12 +179,15 @@ def _copy_logs(shards: list[Manifest], out_dir: Path, result: MergeResult,
 
 
 def _manifest(shards: list[Manifest], written: list[dict[str, Any]]) -> dict[str, Any]:
-    doc = dict(shards[0].data)
+    """The merged run's header (its record holds the plan and `written`)."""
+    doc = {k: v for k, v in shards[0].data.items() if k not in ("planned", "written")}
     tracking = TrackingStats.combine(TrackingStats.from_dict(e["tracking"]) for e in written
                                      if e.get("tracking"))
-    doc.update(shard=None, planned=_unsharded_plan(shards), written=written,
-               complete=True, tracking={"mode": doc.get("config", {}).get("trial", {})
-                                        .get("mode"), **tracking.to_dict()},
+    planned = sum(1 for m in shards for _ in m.iter_planned())
+    doc.update(format_version=MANIFEST_VERSION, shard=None, complete=True,
+               planned_logs=planned, written_logs=len(written),
+               tracking={"mode": doc.get("config", {}).get("trial", {})
+                         .get("mode"), **tracking.to_dict()},
                elapsed_s=round(sum(float(m.data.get("elapsed_s", 0)) for m in shards), 3),
                merged_from=[str(m.folder) for m in shards])
     doc.pop("error", None)

@@ -6,12 +6,17 @@ policy (`sbc_cli.sim.unit`). Units run through an `Executor`
 (`sbc_cli.sim.executors`: this process, worker processes or a Dask
 cluster) and depend only on (seed, condition, set), so the result is the
 same for any subset, shard and number of workers. This module owns the
-orchestration around the units: the plan, the manifest (written atomically
-through the run folder when the run starts and again as units finish),
-resuming (finished logs verified by SHA-256, only the rest run), shards of
-a plan (`--shard I/N`), and stopping (SIGINT or SIGTERM keep the finished
-units and name the resume command; temporary files are removed). What an
-existing run folder means (refused, `--force`, `--resume`) is decided by
+orchestration around the units: the plan, the manifest (its header written
+atomically through the run folder when the run starts and when it ends; its
+record of written logs appended to as each batch of units finishes and
+compacted at the end, docs/log-format.md), resuming (finished logs verified
+by SHA-256, only the rest run), shards of a plan (`--shard I/N`), and
+stopping (SIGINT or SIGTERM keep the finished units and name the resume
+command; temporary files are removed). The parent holds no finished log as a
+Python object: `SweepResult` keeps counts, the tracking summary and, with
+`metrics=True`, the logs' metrics rows in a `RowSpool` on disk;
+`SweepResult.trials` reads the records back when asked. What an existing
+run folder means (refused, `--force`, `--resume`) is decided by
 `sbc_cli.files.lifecycle`. It must not compute a unit itself.
 """
 
@@ -23,7 +28,7 @@ import hashlib
 import signal
 import threading
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -40,7 +45,7 @@ from sbc_cli.files.lifecycle import (
     prepare_output,
     resumable_manifest,
 )
-from sbc_cli.files.manifest import MANIFEST_FORMAT, verify_run
+from sbc_cli.files.manifest import MANIFEST_FORMAT, MANIFEST_VERSION, read_manifest, verify_run
 from sbc_cli.model.names import INTENT_MODELS
 from sbc_cli.model.policies import canonical_policy_name
 from sbc_cli.sim.approach import IntentSource
@@ -53,6 +58,7 @@ from sbc_cli.sim.executors import (
     SerialExecutor,
     make_executor,
 )
+from sbc_cli.sim.rows import RowSpool
 from sbc_cli.sim.tracking import TrackingStats
 from sbc_cli.sim.unit import (
     KeepSteps,
@@ -89,9 +95,6 @@ RUN_OUTPUTS = DERIVED_OUTPUTS
 """Files other commands write at the top of a run folder; --force removes them with the run
 (`sbc_cli.files.lifecycle.DERIVED_OUTPUTS`)."""
 
-SAVE_EVERY_S = 2.0
-"""The manifest is rewritten at most this often while units finish (and always at the end)."""
-
 # What must be the same for --resume to continue a run (and for sbc merge to join shards).
 _SAME_KEYS = ("seed", "sets", "policies", "conditions", "intent_model", "config_digest",
               "keep_steps", "foxglove", "shard", "plan_digest")
@@ -121,58 +124,86 @@ class Shard:
 
 @dataclass
 class SweepResult:
-    """What `simulate()` did."""
+    """What `simulate()` did: counts and summaries, not a record per log (see `trials`)."""
 
     out: Path
     manifest: Path
     calibration: Calibration
-    trials: list[TrialRecord] = field(default_factory=list)
     elapsed_s: float = 0.0
     resumed: int = 0
     """Logs kept from an earlier, interrupted run of the same plan (verified by SHA-256)."""
     planned: int = 0
     """Logs the plan (or this shard of it) holds."""
+    written: int = 0
+    """Logs written, kept ones included."""
+    n_approaches: int = 0
+    n_steps: int = 0
+    bytes: int = 0
+    """Bytes of the written logs."""
+    successes: dict[str, list[int]] = field(default_factory=dict)
+    """Policy -> [successful approaches, approaches]."""
+    tracking_stats: TrackingStats = field(default_factory=TrackingStats)
+    rows: RowSpool | None = field(default=None, repr=False)
+    """With `metrics=True`: each new log's metrics rows (`TrialRecord.metrics`), on disk."""
     units: list[WorkUnit] = field(default_factory=list, repr=False)
     run: Any = field(default=None, repr=False)
+
+    def count(self, records: Sequence[TrialRecord]) -> None:
+        """Add finished logs to the counts (and their metrics rows to `rows`)."""
+        for t in records:
+            self.written += 1
+            self.n_approaches += len(t.outcomes)
+            self.n_steps += t.n_steps
+            self.bytes += t.size
+            tally = self.successes.setdefault(t.policy, [0, 0])
+            tally[0] += sum(o == "success" for o in t.outcomes)
+            tally[1] += len(t.outcomes)
+            if t.tracking:
+                self.tracking_stats.merge(TrackingStats.from_dict(t.tracking))
+            if self.rows is not None and t.metrics:
+                self.rows.add(t.path, t.metrics)
+
+    @property
+    def trials(self) -> list[TrialRecord]:
+        """Every written log's record, sorted by path, read back from the manifest's record,
+        with its metrics rows when this call computed them (one object per log: for a
+        large sweep prefer the counts)."""
+        places = self.rows.places() if self.rows is not None else {}
+        out = []
+        for entry in read_manifest(self.manifest).iter_written():
+            rec = record_from_entry(entry)
+            if rec.path in places and self.rows is not None:
+                rec = dataclasses.replace(rec, metrics=self.rows.rows(places[rec.path]))
+            out.append(rec)
+        return sorted(out, key=lambda t: t.path)
 
     @property
     def complete(self) -> bool:
         """True when every planned log is written."""
-        return len(self.trials) == self.planned
-
-    @property
-    def n_approaches(self) -> int:
-        return sum(len(t.outcomes) for t in self.trials)
-
-    @property
-    def n_steps(self) -> int:
-        return sum(t.n_steps for t in self.trials)
+        return self.written == self.planned
 
     def success_rates(self) -> dict[str, float]:
-        """Fraction of successful approaches per policy."""
-        rates: dict[str, list[int]] = {}
-        for t in self.trials:
-            rates.setdefault(t.policy, []).extend(int(o == "success") for o in t.outcomes)
-        return {p: float(np.mean(v)) for p, v in rates.items()}
+        """Fraction of successful approaches per policy (in the order of their log names)."""
+        order = sorted(self.successes, key=lambda p: log_relpath(Condition(0, 0), 0, p))
+        return {p: self.successes[p][0] / self.successes[p][1] for p in order}
 
     @property
     def bytes_per_approach(self) -> float:
         """Log bytes written per approach (0 when nothing was written)."""
-        return sum(t.size for t in self.trials) / self.n_approaches if self.n_approaches else 0.0
+        return self.bytes / self.n_approaches if self.n_approaches else 0.0
+
     def tracking(self) -> TrackingStats:
         """How closely the tip followed its commands over every written trial."""
-        return TrackingStats.combine(TrackingStats.from_dict(t.tracking) for t in self.trials
-                                     if t.tracking)
+        return TrackingStats.combine([self.tracking_stats])
 
     def summary(self) -> dict[str, Any]:
-        return {"out": str(self.out), "trials": len(self.trials), "planned": self.planned,
+        return {"out": str(self.out), "trials": self.written, "planned": self.planned,
                 "resumed": self.resumed,
                 "approaches": self.n_approaches, "steps": self.n_steps,
                 "bytes_per_approach": round(self.bytes_per_approach, 1),
                 "elapsed_s": round(self.elapsed_s, 3), "success_rate": self.success_rates(),
                 "tracking": self.tracking().summary(),
                 "calibration": self.calibration.to_dict()}
-
 
 
 @dataclass
@@ -246,18 +277,21 @@ def _units(plan: _Plan, out_dir: Path, cal: Calibration) -> tuple[list[WorkUnit]
                       intent_model=plan.intent_model, metrics=plan.metrics,
                       keep_steps=plan.keep_steps)
              for c in plan.conds for s in range(plan.sets)]
-    paths = [log_relpath(u.condition, u.set_index, p) for u in units for p in u.policies]
-    digest = hashlib.sha256("\n".join(paths).encode()).hexdigest()[:16]
+    h = hashlib.sha256()  # of "\n".join(every planned path), without holding the list
+    for k, (unit, p) in enumerate((u, p) for u in units for p in u.policies):
+        h.update((("\n" if k else "") + log_relpath(unit.condition, unit.set_index, p)).encode())
+    digest = h.hexdigest()[:16]
     if plan.shard is not None:
         units = units[plan.shard.index::plan.shard.count]
     return units, digest
 
 
-def _planned(units: Sequence[WorkUnit]) -> list[dict[str, Any]]:
-    return [{"path": log_relpath(u.condition, u.set_index, p), "policy": p,
-             "intent_level": u.condition.intent_level,
-             "autonomy_level": u.condition.autonomy_level, "set": u.set_index}
-            for u in units for p in u.policies]
+def _planned(units: Sequence[WorkUnit]) -> Iterator[dict[str, Any]]:
+    for u in units:
+        for p in u.policies:
+            yield {"path": log_relpath(u.condition, u.set_index, p), "policy": p,
+                   "intent_level": u.condition.intent_level,
+                   "autonomy_level": u.condition.autonomy_level, "set": u.set_index}
 
 
 def record_from_entry(entry: dict[str, Any]) -> TrialRecord:
@@ -323,24 +357,32 @@ def _run_chunk(units: list[WorkUnit]) -> list[TrialRecord]:
 
 
 class _Run:
-    """The manifest of a running sweep, saved through its run folder as units finish."""
+    """A running sweep's manifest: its header, and its record appended to as units finish."""
 
     def __init__(self, folder: OutputFolder, doc: dict[str, Any], result: SweepResult,
                  config: Config, t_start: float):
         self.folder, self.doc, self.result, self.config = folder, doc, result, config
         self.t_start = t_start
-        self.saved = float("-inf")  # when a finished batch was last saved
 
-    def save(self, error: str | None = None, force: bool = True) -> None:
-        if not force:  # the throttle spaces the saves of finished batches only
-            now = time.monotonic()
-            if now - self.saved < SAVE_EVERY_S:
-                return
-            self.saved = now
+    def start(self, planned: Iterable[dict[str, Any]], kept: Sequence[TrialRecord]) -> None:
+        """The record (the plan and the logs kept), then the header that points to it."""
+        self.folder.write_record(planned, [t.manifest_entry() for t in kept])
+        self._header()
+
+    def add(self, records: list[TrialRecord]) -> None:
+        """Record a finished batch's logs (one append to the record) and count them."""
+        self.folder.append_record([t.manifest_entry() for t in records])
+        self.result.count(records)
+
+    def save(self, error: str | None = None) -> None:
+        """The run ended or stopped: compact the record and write the header's summary."""
+        self.folder.compact_record()
+        self._header(error)
+
+    def _header(self, error: str | None = None) -> None:
         r = self.result
-        r.trials.sort(key=lambda t: t.path)
         r.elapsed_s = time.perf_counter() - self.t_start
-        self.doc.update(written=[t.manifest_entry() for t in r.trials], complete=r.complete,
+        self.doc.update(complete=r.complete, planned_logs=r.planned, written_logs=r.written,
                         tracking={"mode": self.config.trial.mode, **r.tracking().to_dict()},
                         elapsed_s=round(r.elapsed_s, 3))
         if error is None:
@@ -353,19 +395,18 @@ class _Run:
 def _execute(run: _Run, executor: Executor, chunks: list[list[WorkUnit]], n_policies: int,
              progress: Callable[[int, int], None] | None, total: int) -> None:
     out = run.result.out
-    done = len(run.result.trials) // n_policies
+    done = run.result.written // n_policies
     resume = f"sbc simulate --resume --out {out}"
     try:
         with _sigterm_stops():
             for records in executor.map_unordered(_run_chunk, chunks):
-                run.result.trials.extend(records)
+                run.add(records)
                 done += len(records) // n_policies
                 if progress is not None:
                     progress(done, total)
-                run.save(force=False)
     except KeyboardInterrupt:
         run.save(error="interrupted")
-        raise RunInterruptedError(f"{out}: interrupted; {len(run.result.trials)} of "
+        raise RunInterruptedError(f"{out}: interrupted; {run.result.written} of "
                                   f"{run.result.planned} logs are written and kept; "
                                   f"`{resume}` finishes the run") from None
     except OSError as e:
@@ -443,7 +484,9 @@ def _sweep(folder: OutputFolder, plan: _Plan, executor: Executor,
     except (RunInterruptedError, OutputError):
         raise
     except BaseException:
-        if result is None or not result.trials:
+        if result is None or not result.written:
+            if result is not None and result.rows is not None:
+                result.rows.close()
             folder.discard()
         raise
     return result
@@ -455,29 +498,34 @@ def _start(plan: _Plan, folder: OutputFolder, t_start: float) -> SweepResult:
     cal, bolts, home_tip = _calibration(plan, old)
     units, digest = _units(plan, out_dir, cal)
     doc: dict[str, Any] = {
-        "format": MANIFEST_FORMAT, "format_version": "1", "tool_version": __version__,
-        "complete": False, **plan.fields(), "plan_digest": digest,
+        "format": MANIFEST_FORMAT, "format_version": MANIFEST_VERSION,
+        "tool_version": __version__, "complete": False, **plan.fields(), "plan_digest": digest,
         "config": plan.config.to_dict(), "calibration": cal.to_dict(), "bolts": bolts.tolist(),
-        "home_tip": home_tip.tolist(), "planned": _planned(units), "written": [],
+        "home_tip": home_tip.tolist(),
     }
     kept = _kept(old, doc, units) if old is not None else []
     result = SweepResult(out=out_dir, manifest=folder.manifest_path, calibration=cal,
-                         trials=kept, resumed=len(kept), planned=len(doc["planned"]))
+                         resumed=len(kept), planned=sum(len(u.policies) for u in units),
+                         rows=RowSpool() if plan.metrics else None)
+    result.count(kept)
     result.units = units
     result.run = _Run(folder, doc, result, plan.config, t_start)
-    result.run.save()
+    result.run.start(_planned(units), kept)
     return result
 
 
 def _run_plan(result: SweepResult, plan: _Plan, executor: Executor,
               progress: Callable[[int, int], None] | None) -> None:
-    done = {t.path for t in result.trials}
+    done = {e["path"] for e in read_manifest(result.manifest).iter_written()}
     todo = [u for u in result.units
             if log_relpath(u.condition, u.set_index, u.policies[0]) not in done]
+    del done
     # At least four batches per worker, so that the workers share the load evenly.
     parts = 4 * int(getattr(executor, "jobs", 1))
-    _execute(result.run, executor, chunk_units(todo, parts), len(plan.policies), progress,
-             len(result.units))
+    chunks = chunk_units(todo, parts)
+    del todo
+    total, result.units = len(result.units), []  # what is left to run is in the chunks
+    _execute(result.run, executor, chunks, len(plan.policies), progress, total)
 
 
 def resume_options(out: str | Path) -> dict[str, Any]:
