@@ -31,7 +31,8 @@ def _hashes(run: Path) -> dict[str, str]:
 
 def _manifest(run: Path) -> dict:
     doc = json.loads((run / "manifest.json").read_text())
-    return {k: v for k, v in doc.items() if k not in _TIMING}
+    header = {k: v for k, v in doc.items() if k not in _TIMING}
+    return {"header": header, "record": (run / "manifest.jsonl").read_bytes()}
 
 
 @pytest.fixture(scope="module")

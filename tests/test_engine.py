@@ -271,9 +271,10 @@ def test_metrics_in_the_simulating_process_equal_sbc_metrics(tmp_path):
     read = compute_metrics([tmp_path / "run" / "logs"], cfg).approaches
     assert len(inline) == 3 * 2 * 3 * 6
     pd.testing.assert_frame_equal(inline, read)
-    import json
 
-    written = json.loads((tmp_path / "run" / "manifest.json").read_text())["written"]
+    from sbc_cli.files.manifest import read_manifest
+
+    written = list(read_manifest(tmp_path / "run" / "manifest.json").written.values())
     assert len(written) == 18 and all("metrics" not in w for w in written)
 
 

@@ -90,9 +90,11 @@ def _start(out: Path) -> subprocess.Popen:
 
 
 def _recorded(out: Path) -> int:
+    """Logs the manifest's record holds as written (appended as each batch finishes)."""
     try:
-        return len(json.loads((out / "manifest.json").read_text())["written"])
-    except (OSError, ValueError, KeyError):
+        with open(out / "manifest.jsonl", "rb") as f:
+            return sum(1 for line in f if line.startswith(b'{"written":'))
+    except OSError:
         return 0
 
 
@@ -230,9 +232,11 @@ def test_reproduce_metrics_after_resume_read_back_the_kept_logs(tmp_path):
     out, cfg = tmp_path / "run", Config()
     conds = [Condition(0, 0), Condition(5, 5)]
     simulate(out, cfg, sets=2, conditions=conds, metrics=True)
-    doc = json.loads((out / "manifest.json").read_text())
-    doc["written"] = doc["written"][:6]  # as if stopped after two units
-    (out / "manifest.json").write_text(json.dumps(doc))
+    record = (out / "manifest.jsonl").read_text().splitlines(keepends=True)
+    planned = [line for line in record if line.startswith('{"planned":')]
+    written = [line for line in record if line.startswith('{"written":')]
+    # as if killed after two units: the record as appended so far, the header not updated
+    (out / "manifest.jsonl").write_text("".join(planned + written[:6]))
     resumed = simulate(out, cfg, sets=2, conditions=conds, metrics=True, resume=True)
     assert resumed.resumed == 6 and len(resumed.trials) == 12
     table = sweep_metrics(resumed, cfg)

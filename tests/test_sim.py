@@ -13,6 +13,7 @@ from mcap.reader import make_reader
 from sbc_cli.cli import main
 from sbc_cli.config import Config, config_from_dict
 from sbc_cli.errors import ConfigError, OutputExistsError
+from sbc_cli.files.manifest import read_manifest
 from sbc_cli.model.policies import BUILTIN_POLICIES, Estimates
 from sbc_cli.sim.approach import ApproachPlan, InjectedIntent, PointMover, run_approach
 from sbc_cli.sim.calibration import calibrate
@@ -138,8 +139,9 @@ def serial_run(tmp_path_factory):
 def test_sweep_writes_logs_and_manifest(serial_run):
     manifest = json.loads(serial_run.manifest.read_text())
     assert manifest["complete"] is True
-    assert len(manifest["planned"]) == len(manifest["written"]) == 2 * 3
-    for rec in manifest["written"]:
+    m = read_manifest(serial_run.manifest)
+    assert len(m.planned) == len(m.written) == manifest["written_logs"] == 2 * 3
+    for rec in m.written.values():
         path = serial_run.out / rec["path"]
         with open(path, "rb") as f:
             reader = make_reader(f, validate_crcs=True)

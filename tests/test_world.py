@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from sbc_cli.config import Config
+from sbc_cli.files.manifest import read_manifest
 from sbc_cli.logs.reader import read_session
 from sbc_cli.model.arbitration import conf_au, conf_in
 from sbc_cli.scene.mico import MicoScene
@@ -125,7 +126,7 @@ def test_a_small_sweep_tracks_its_commands_and_records_stalls(tmp_path) -> None:
     assert res.summary()["tracking"]["max_m"] == tr["max_m"]
     # the same figures from the logs alone: |tip_{i+1} - tip_i - m_i dt|
     worst, stalls = 0.0, 0
-    for rec in manifest["written"]:
+    for rec in read_manifest(run / "manifest.json").written.values():
         s = read_session(run / rec["path"])
         ends = [e for e in _events(run / rec["path"]) if e["event"] == "end"]
         for k in range(len(s.approaches)):

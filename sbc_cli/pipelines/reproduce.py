@@ -37,6 +37,7 @@ from sbc_cli.files.manifest import read_manifest
 from sbc_cli.files.tables import ANALYSIS_COLUMNS, read_columns
 from sbc_cli.metrics.compute import APPROACH_COLUMNS, compute_metrics
 from sbc_cli.sim.design import Condition
+from sbc_cli.sim.executors import Executor
 from sbc_cli.sim.sweep import SweepResult, simulate
 from sbc_cli.stats.compare import CompareResult
 from sbc_cli.stats.comparisons import comparisons
@@ -323,7 +324,7 @@ def reproduce(out: str | Path, config: Config | None = None, sets: int | None = 
               force: bool = False, conditions: Sequence[Condition] | None = None,
               progress: Callable[[int, int], None] | None = None,
               log: Log | None = None, keep_steps: str = "all",
-              resume: bool = False) -> ReproduceResult:
+              resume: bool = False, executor: Executor | None = None) -> ReproduceResult:
     """Run simulate -> metrics -> compare -> check -> report into one run folder.
 
     Args:
@@ -342,6 +343,9 @@ def reproduce(out: str | Path, config: Config | None = None, sets: int | None = 
             the metrics do not depend on it.
         resume: finish the interrupted run in `out` (`simulate(resume=True)`); every
             stage after the sweep reruns on the whole run.
+        executor: where the sweep's units run (`sbc_cli.sim.executors`, e.g. a
+            `DaskExecutor`; default `jobs` worker processes); the outputs do not depend
+            on it.
 
     Raises:
         OutputExistsError: `out` holds a run and neither force nor resume.
@@ -354,7 +358,8 @@ def reproduce(out: str | Path, config: Config | None = None, sets: int | None = 
                     lambda: simulate(p.out, config, sets=sets, seed=seed,
                                      conditions=list(conditions) if conditions else None,
                                      jobs=jobs, force=force, progress=progress, metrics=True,
-                                     keep_steps=keep_steps, resume=resume))
+                                     keep_steps=keep_steps, resume=resume,
+                                     executor=executor))
     p.files["manifest"] = sweep.manifest
     table = p.stage("metrics", f"metrics: {sweep.written} log(s), computed while "
                                "simulating", lambda: _metrics_stage(p, sweep))

@@ -7,11 +7,12 @@ systems) into the new run folder and checked against their SHA-256 again;
 the one manifest plans the logs in the unsharded order and records them as
 an unsharded run would, so the merged folder is identical to running the
 plan in one go (only `elapsed_s` differs, and `merged_from` names the
-shards; the record, `manifest.jsonl`, is the same bytes). The output folder is prepared by `sbc_cli.files.lifecycle` (an
-existing run is refused without `force`, which replaces only sbc's own
-files), each log is placed atomically (`sbc_cli.files.atomic.place_file`),
-and a failed merge leaves no half-merged folder it created. This module owns
-the joining; it runs no unit.
+shards; the record, `manifest.jsonl`, is the same bytes). The output
+folder is prepared by `sbc_cli.files.lifecycle` (an existing run is
+refused without `force`, which replaces only sbc's own files), each log
+is placed atomically (`sbc_cli.files.atomic.place_file`), and a failed
+merge leaves no half-merged folder it created. This module owns the
+joining; it runs no unit.
 """
 
 from __future__ import annotations
