@@ -51,6 +51,8 @@ class Peak:
     process_mb: float
     tree_mb: float
     code: int
+    stages: list[str]
+    """Each line the run printed (its stages), with the parent's resident set then."""
 
 
 def _status(pid: int) -> tuple[float, float]:
@@ -88,7 +90,8 @@ def _tree(root: int) -> list[int]:
 def measure(cmd: list[str], log: Path) -> Peak:
     """Run `cmd`, sampling its process tree until it exits."""
     t0 = time.perf_counter()
-    with open(log, "w") as err:
+    stages: list[str] = []
+    with open(log, "w") as err, open(log) as seen:
         proc = subprocess.Popen(cmd, stdout=err, stderr=subprocess.STDOUT)
         hwm: dict[int, float] = {}
         tree = 0.0
@@ -99,10 +102,14 @@ def measure(cmd: list[str], log: Path) -> Peak:
                 hwm[pid] = max(hwm.get(pid, 0.0), peak)
                 total += rss
             tree = max(tree, total)
+            parent = _status(proc.pid)
+            stages.extend(f"{time.perf_counter() - t0:7.1f} s  parent {parent[0]:4.0f} MB "
+                          f"(peak {parent[1]:4.0f})  {line.rstrip()}"
+                          for line in seen.readlines() if "units," not in line)
             time.sleep(0.1)
     wall = time.perf_counter() - t0
     return Peak(wall, hwm.get(proc.pid, 0.0), max(hwm.values(), default=0.0), tree,
-                proc.returncode)
+                proc.returncode, stages)
 
 
 def sbc() -> str:
@@ -115,6 +122,8 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--executor", choices=("local", "dask"), default="local")
     ap.add_argument("--keep", type=Path, default=None)
+    ap.add_argument("--stages", action="store_true",
+                    help="also print the parent's resident set at each stage line")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="sbc-mem-") as tmp:
         root = args.keep or Path(tmp)
@@ -144,6 +153,8 @@ def main() -> None:
                   f"{p.parent_mb / floor_sweep.parent_mb:.2f}x the 1-set sweep, "
                   f"{p.parent_mb / first.parent_mb:.2f}x the first row); largest process "
                   f"{p.process_mb:.0f} MB; whole tree {p.tree_mb:.0f} MB", flush=True)
+            if args.stages:
+                print("\n".join(f"    {line}" for line in p.stages), flush=True)
 
 
 if __name__ == "__main__":

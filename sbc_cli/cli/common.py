@@ -39,6 +39,7 @@ __all__ = [
     "parse_levels",
     "resumed",
     "Progress",
+    "sweep_executor",
 ]
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -182,6 +183,22 @@ def resumed(out: Path, **values: Any) -> dict[str, Any]:
     run = resume_options(out)
     return {key: value if any(explicit(p) for p in _GIVEN_BY.get(key, (key,))) else run[key]
             for key, value in values.items()}
+
+
+@contextlib.contextmanager
+def sweep_executor(executor: str, jobs: int | None, scheduler: str | None) -> Iterator[Any]:
+    """The executor --executor/--jobs/--scheduler name (`make_executor`), closed after use
+    (a Dask client the command opened)."""
+    import os
+
+    from sbc_cli.sim.executors import DaskExecutor, make_executor
+
+    runner = make_executor(executor, jobs or os.cpu_count() or 1, scheduler)
+    try:
+        yield runner
+    finally:
+        if isinstance(runner, DaskExecutor):
+            runner.close()
 
 
 class Progress:

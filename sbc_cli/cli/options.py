@@ -1,5 +1,5 @@
 """The options every command shares, each defined once: --out, --format, --seed, --jobs,
---force and --config.
+--executor/--scheduler, --force and --config.
 
 A command takes the shared option it needs from here and adds only its own.
 What differs between commands is a parameter of the one definition (what
@@ -17,8 +17,8 @@ from typing import Any, TypeVar
 
 import click
 
-__all__ = ["SEED", "config_option", "force_option", "format_option", "jobs_option",
-           "out_option", "seed_option"]
+__all__ = ["SEED", "config_option", "executor_options", "force_option", "format_option",
+           "jobs_option", "out_option", "seed_option"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -52,6 +52,22 @@ def format_option(*choices: str, help: str = "Summary format on stdout.") -> Cal
 def seed_option(help: str = "Sweep seed.") -> Callable[[F], F]:
     """--seed in `SEED`, default 0."""
     return click.option("--seed", type=SEED, default=0, show_default=True, help=help)
+
+
+def executor_options(choices: tuple[str, ...]) -> Callable[[F], F]:
+    """--executor (`choices`, the first the default: `sbc_cli.sim.executors.EXECUTORS`) and
+    --scheduler ADDRESS, where a sweep's units run."""
+    executor = click.option(
+        "--executor", type=click.Choice(choices), default=choices[0], show_default=True,
+        help="local: this process or --jobs workers; dask: a dask.distributed cluster.")
+    scheduler = click.option(
+        "--scheduler", default=None, metavar="ADDRESS",
+        help="Dask scheduler address for --executor dask, e.g. tcp://head:8786.")
+
+    def both(f: F) -> F:
+        return executor(scheduler(f))
+
+    return both
 
 
 def jobs_option(help: str = "Worker processes [default: os.cpu_count()]; results do not "

@@ -20,11 +20,13 @@ from sbc_cli.cli.common import (
     naming_config,
     parse_levels,
     resumed,
+    sweep_executor,
     warn,
     warn_skipped,
 )
 from sbc_cli.cli.options import (
     config_option,
+    executor_options,
     force_option,
     jobs_option,
     out_option,
@@ -32,6 +34,7 @@ from sbc_cli.cli.options import (
 )
 from sbc_cli.config import load_config
 from sbc_cli.errors import EXIT_OK, EXIT_PARTIAL
+from sbc_cli.sim.executors import EXECUTORS
 
 __all__ = ["reproduce_command"]
 
@@ -53,6 +56,7 @@ __all__ = ["reproduce_command"]
               help="Which approaches keep their per-step records in the logs: all, none, "
                    "failures, sample:N or failures+sample:N (docs/log-format.md); the "
                    "metrics are the same either way.")
+@executor_options(EXECUTORS)
 @click.option("--intent-levels", default=None, hidden=True,
               help="Intent levels to run (a partial look; tests).")
 @click.option("--autonomy-levels", default=None, hidden=True,
@@ -61,9 +65,9 @@ __all__ = ["reproduce_command"]
 @force_option
 @handle_errors
 def reproduce_command(out: Path, sets: int | None, quick: bool, jobs: int | None, seed: int,
-                      resume: bool, keep_steps: str, intent_levels: str | None,
-                      autonomy_levels: str | None, config_path: Path | None,
-                      force: bool) -> None:
+                      resume: bool, keep_steps: str, executor: str, scheduler: str | None,
+                      intent_levels: str | None, autonomy_levels: str | None,
+                      config_path: Path | None, force: bool) -> None:
     """Reproduce the paper's simulation results and say which findings hold.
 
     Runs the sweep (all 36 conditions, three policies), computes the metrics,
@@ -80,6 +84,7 @@ def reproduce_command(out: Path, sets: int | None, quick: bool, jobs: int | None
       sbc reproduce --quick --out runs/quick
       sbc reproduce --out runs/full --jobs 2
       sbc reproduce --resume --out runs/full
+      sbc reproduce --executor dask --scheduler tcp://head:8786 --out runs/full
     """
     from sbc_cli.pipelines.reproduce import reproduce
     from sbc_cli.sim.design import Condition
@@ -94,12 +99,12 @@ def reproduce_command(out: Path, sets: int | None, quick: bool, jobs: int | None
         il = parse_levels(intent_levels, len(config.trial.intent_levels_s), "intent")
         al = parse_levels(autonomy_levels, len(config.trial.autonomy_levels_m), "autonomy")
         conditions = [Condition(i, a) for i in il for a in al]
-    with naming_config(config_path):
-        result = reproduce(out, config, sets=sets, quick=quick,
-                           jobs=jobs if jobs is not None else (os.cpu_count() or 1),
+    jobs = jobs if jobs is not None else (os.cpu_count() or 1)
+    with naming_config(config_path), sweep_executor(executor, jobs, scheduler) as runner:
+        result = reproduce(out, config, sets=sets, quick=quick, jobs=jobs,
                            seed=seed, force=force, conditions=conditions,
                            progress=Progress("simulate"), log=lambda msg: warn(msg),
-                           keep_steps=keep_steps, resume=resume)
+                           keep_steps=keep_steps, resume=resume, executor=runner)
     warn_skipped(result.skipped)
     click.echo(f"reproduced into {out} in {result.elapsed_s:.0f} s: {len(result.table)} "
                f"approaches, {len(result.check.conditions)} conditions, {result.sets} set(s)")

@@ -4,15 +4,22 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import click
 
-from sbc_cli.cli.common import Progress, handle_errors, naming_config, parse_levels, resumed
+from sbc_cli.cli.common import (
+    Progress,
+    handle_errors,
+    naming_config,
+    parse_levels,
+    resumed,
+    sweep_executor,
+)
 from sbc_cli.cli.options import (
     config_option,
+    executor_options,
     force_option,
     format_option,
     jobs_option,
@@ -75,16 +82,12 @@ def summary_lines(summary: dict[str, Any], out: Path, mode: str) -> list[str]:
 
 def _run(out: Path, args: dict[str, Any], executor: str, jobs: int | None,
          scheduler: str | None, force: bool, resume: bool) -> SweepResult:
-    from sbc_cli.sim.executors import DaskExecutor, make_executor
     from sbc_cli.sim.sweep import simulate
 
-    runner = make_executor(executor, jobs or os.cpu_count() or 1, scheduler)
-    try:
-        return simulate(out, force=force, resume=resume, executor=runner,
-                        progress=Progress("simulate"), **args)
-    finally:
-        if isinstance(runner, DaskExecutor):
-            runner.close()
+    with sweep_executor(executor, jobs, scheduler) as runner:
+        result: SweepResult = simulate(out, force=force, resume=resume, executor=runner,
+                                       progress=Progress("simulate"), **args)
+    return result
 
 
 @click.command("simulate")
@@ -113,11 +116,7 @@ def _run(out: Path, args: dict[str, Any], executor: str, jobs: int | None,
                    "only the missing ones run; the run's own options are used.")
 @click.option("--shard", default=None, metavar="I/N",
               help="Run only part I of N of the plan (array jobs); `sbc merge` joins them.")
-@click.option("--executor", type=click.Choice(EXECUTORS), default=EXECUTORS[0],
-              show_default=True,
-              help="local: this process or --jobs workers; dask: a dask.distributed cluster.")
-@click.option("--scheduler", default=None, metavar="ADDRESS",
-              help="Dask scheduler address for --executor dask, e.g. tcp://head:8786.")
+@executor_options(EXECUTORS)
 @format_option("text", "json")
 @config_option
 @force_option

@@ -202,7 +202,7 @@ def _joined(c: str, parts: list[Any]) -> Any:
 
 
 def read_columns(path: str | Path, columns: Sequence[str] = ANALYSIS_COLUMNS,
-                 chunk_rows: int = 100_000) -> pd.DataFrame:
+                 chunk_rows: int = 16_384) -> pd.DataFrame:
     """The given columns of a per-approach CSV table sbc wrote, read `chunk_rows` at a time.
 
     The values are `read_table`'s (text "" where empty, integers, numbers, `success` as

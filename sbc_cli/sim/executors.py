@@ -11,9 +11,11 @@ while they start, so a library call in a script without an
 `if __name__ == "__main__":` guard works. `DaskExecutor` submits to a
 dask.distributed scheduler. Every process pool of sbc is one of these (the
 sweep's units, `sbc reproduce`'s metrics split, `sbc sensitivity`'s
-variants); `enumerate_unordered` says which item each result is of. This
-module owns processes and clusters; it knows nothing of units, logs or
-manifests.
+variants); `enumerate_unordered` says which item each result is of. A
+result is held only until the caller has taken it (no list of finished
+futures), so a long map's results never pile up in the caller or, with
+Dask, on the workers. This module owns processes and clusters; it knows
+nothing of units, logs or manifests.
 """
 
 from __future__ import annotations
@@ -94,9 +96,13 @@ class ProcessExecutor:
             pool = cf.ProcessPoolExecutor(max_workers=self.jobs, mp_context=ctx,
                                           initializer=_worker_init, initargs=(os.getpid(),))
             try:
-                futures = [pool.submit(fn, item) for item in items]
-                for fut in cf.as_completed(futures):
-                    yield fut.result()
+                # as_completed drops each future it yields; holding the list would keep
+                # every result (a sweep's finished units) until the last one is done
+                done = cf.as_completed([pool.submit(fn, item) for item in items])
+                for fut in done:
+                    result = fut.result()
+                    del fut
+                    yield result
             except BaseException:
                 _stop(pool)
                 raise
@@ -143,12 +149,14 @@ class DaskExecutor:
     def map_unordered(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
         from distributed import as_completed
 
-        futures = self.client.map(fn, list(items), pure=False)
+        done = as_completed(self.client.map(fn, list(items), pure=False))
         try:
-            for fut in as_completed(futures):
-                yield fut.result()
+            for fut in done:  # a future released as soon as it is read: the worker drops it
+                result = fut.result()
+                del fut
+                yield result
         except BaseException:
-            self.client.cancel(futures)
+            self.client.cancel(list(done.futures))
             raise
 
     def close(self) -> None:
