@@ -7,8 +7,8 @@
         peak RSS of a fresh process running `simulate` (2 conditions, --jobs 1) per
         number of sets; prints each against the smallest (goal: flat).
     .venv/bin/python benchmarks/bench_scale.py reproduce [--jobs 2]
-        wall time of the whole 100-set `sbc reproduce` (goal <= 4 min on 2 cores;
-        1 min 59 s measured on 2026-12-16, docs/engine.md).
+        wall time of the whole 100-set `sbc reproduce` with full step logs (goal
+        <= 60 s on 2 cores, issue 18), against the same run with --keep-steps none.
 
 The machine is shared, so figures are noisy: repeat and read ratios.
 """
@@ -98,16 +98,29 @@ def memory(sets_list: list[int]) -> None:
         print(f"sets {sets:3d}: peak RSS {mib:7.1f} MiB  ratio {mib / base:.2f} (goal: flat)")
 
 
-def reproduce(jobs: int) -> None:
+def _reproduce_once(jobs: int, keep_steps: str) -> tuple[float, dict[str, float]]:
     from sbc_cli.pipelines.reproduce import reproduce as run
 
     with tempfile.TemporaryDirectory(prefix="sbc-rep-") as tmp:
         t = time.perf_counter()
-        res = run(Path(tmp) / "run", jobs=jobs)
-        wall = time.perf_counter() - t
-    print(f"100-set reproduce: {wall / 60:.1f} min wall (goal <= 4 min); stages "
-          f"{ {k: round(v, 1) for k, v in res.timings.items()} }; "
-          f"own CPU {resource.getrusage(resource.RUSAGE_SELF).ru_utime / 60:.1f} min")
+        res = run(Path(tmp) / "run", jobs=jobs, keep_steps=keep_steps)
+        return time.perf_counter() - t, {k: round(v, 1) for k, v in res.timings.items()}
+
+
+def reproduce(jobs: int) -> None:
+    """The 100-set reproduce with full step logs (goal, issue 18: <= 60 s on 2 cores).
+
+    Its floor, measured in the same run: the same reproduce with
+    `--keep-steps none` (the engine, metrics, check and report without a
+    step record), and the machine's parallel capacity now.
+    """
+    floor, floor_stages = _reproduce_once(jobs, "none")
+    wall, stages = _reproduce_once(jobs, "all")
+    cap = capacity()
+    print(f"100-set reproduce, all steps: {wall:.1f} s wall (goal <= 60 s: "
+          f"{'met' if wall <= 60 else 'missed'}); stages {stages}")
+    print(f"floor: --keep-steps none {floor:.1f} s (stages {floor_stages}); "
+          f"ratio {wall / floor:.2f}x; parallel capacity now {cap:.2f}x of 2")
 
 
 def main() -> None:

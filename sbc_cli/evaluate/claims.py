@@ -18,9 +18,9 @@ from dataclasses import dataclass
 from typing import Any
 
 import pandas as pd
-from scipy.stats import mannwhitneyu
 
 from sbc_cli.stats.paired import BETTER, SetTable, paired_tests
+from sbc_cli.stats.ranks import mann_whitney
 
 __all__ = ["CLAIMS", "Claim", "ClaimResult", "ask_claims"]
 
@@ -101,7 +101,7 @@ def _most_friendly(p: str, cells: _Cells, others: list[str],
             if not (len(x) and len(y)):
                 ok = False
                 continue
-            pv = float(mannwhitneyu(x, y, alternative="two-sided").pvalue)
+            pv = mann_whitney(x, y).p
             ok &= bool(x.median() > y.median() and pv < alpha)
         holds.append(ok)
         if not ok:
