@@ -95,3 +95,16 @@ def test_the_walk_sees_function_level_imports():
     """A lazy import inside a function is an arrow too (the CLI imports lazily)."""
     edges = _edges()
     assert ("cli", "pipelines") in edges and ("cli", "evaluate") in edges
+
+
+def test_no_library_function_is_over_80_lines():
+    """Issue 17's size rule, for the whole library (numba kernels included)."""
+    long = []
+    for path in sorted(ROOT.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                n = (node.end_lineno or node.lineno) - node.lineno + 1
+                if n > 80:
+                    where = path.relative_to(ROOT.parent)
+                    long.append(f"{where}:{node.lineno} {node.name} ({n} lines)")
+    assert not long, long

@@ -7,8 +7,8 @@ character, on tables small enough that every number is checked by hand (5
 fully separated values against 5 give the exact two-sided Mann-Whitney
 p = 2 / C(10, 5) = 0.0079, 4 against 4 give 2 / C(8, 4) = 0.029, identical
 samples p = 1). They also hold the engine to its own rules: every
-statistical test goes through `sbc_cli.stats`, and no function of `check/`
-grows past 80 lines.
+statistical test goes through `sbc_cli.stats` (the size rule of every
+library function is in tests/test_layers.py).
 """
 
 from __future__ import annotations
@@ -65,17 +65,6 @@ def test_check_runs_no_test_of_its_own():
                 assert not node.module.startswith("scipy"), (path.name, node.module)
             elif isinstance(node, ast.Import):
                 assert not any(a.name.startswith("scipy") for a in node.names), path.name
-
-
-def test_no_function_of_check_is_over_80_lines():
-    long = []
-    for path in (ROOT / "sbc_cli" / "check").glob("*.py"):
-        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
-                n = (node.end_lineno or node.lineno) - node.lineno + 1
-                if n > 80:
-                    long.append(f"{path.name}:{node.lineno} {node.name} ({n} lines)")
-    assert not long
 
 
 # ---- the predicates on a stub view -----------------------------------------------------

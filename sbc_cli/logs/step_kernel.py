@@ -79,6 +79,58 @@ def _put_nonfinite(out, pos, value):
 
 
 @njit(cache=True)
+def _put_exponential(out, pos, text, first, last, nd, decpt):
+    """repr's `d.ddde±XX` of the digits text[first:last + 1], worth 0.d1d2... x 10**decpt."""
+    k = 0
+    for j in range(first, last + 1):
+        if text[j] == _DOT:
+            continue
+        out[pos] = text[j]
+        pos += 1
+        if k == 0 and nd > 1:
+            out[pos] = _DOT
+            pos += 1
+        k += 1
+    e = decpt - 1
+    out[pos] = _E
+    out[pos + 1] = _MINUS if e < 0 else _PLUS
+    pos += 2
+    e = -e if e < 0 else e
+    if e < 10:
+        out[pos] = _ZERO
+        pos += 1
+    return _put_int(out, pos, e)
+
+
+@njit(cache=True)
+def _put_fixed(out, pos, text, first, last, nd, decpt):
+    """repr's positional text of the digits text[first:last + 1], worth 0.d1d2... x 10**decpt."""
+    if decpt <= 0:
+        out[pos], out[pos + 1] = _ZERO, _DOT
+        pos += 2
+        for _ in range(-decpt):
+            out[pos] = _ZERO
+            pos += 1
+    k = 0
+    for j in range(first, last + 1):
+        if text[j] == _DOT:
+            continue
+        if k == decpt and decpt > 0:
+            out[pos] = _DOT
+            pos += 1
+        out[pos] = text[j]
+        pos += 1
+        k += 1
+    if decpt >= nd:
+        for _ in range(decpt - nd):
+            out[pos] = _ZERO
+            pos += 1
+        out[pos], out[pos + 1] = _DOT, _ZERO
+        pos += 2
+    return pos
+
+
+@njit(cache=True)
 def _repr_number(out, pos, text, a, b, value):
     """repr's text of the number written text[a:b] (any decimal notation) at out[pos].
 
@@ -128,48 +180,8 @@ def _repr_number(out, pos, text, a, b, value):
         if text[j] != _DOT:
             nd += 1
     if decpt <= -4 or decpt > 16:  # repr's exponential form
-        k = 0
-        for j in range(first, last + 1):
-            if text[j] == _DOT:
-                continue
-            out[pos] = text[j]
-            pos += 1
-            if k == 0 and nd > 1:
-                out[pos] = _DOT
-                pos += 1
-            k += 1
-        e = decpt - 1
-        out[pos] = _E
-        out[pos + 1] = _MINUS if e < 0 else _PLUS
-        pos += 2
-        e = -e if e < 0 else e
-        if e < 10:
-            out[pos] = _ZERO
-            pos += 1
-        return _put_int(out, pos, e)
-    if decpt <= 0:
-        out[pos], out[pos + 1] = _ZERO, _DOT
-        pos += 2
-        for _ in range(-decpt):
-            out[pos] = _ZERO
-            pos += 1
-    k = 0
-    for j in range(first, last + 1):
-        if text[j] == _DOT:
-            continue
-        if k == decpt and decpt > 0:
-            out[pos] = _DOT
-            pos += 1
-        out[pos] = text[j]
-        pos += 1
-        k += 1
-    if decpt >= nd:
-        for _ in range(decpt - nd):
-            out[pos] = _ZERO
-            pos += 1
-        out[pos], out[pos + 1] = _DOT, _ZERO
-        pos += 2
-    return pos
+        return _put_exponential(out, pos, text, first, last, nd, decpt)
+    return _put_fixed(out, pos, text, first, last, nd, decpt)
 
 
 @njit(cache=True, boundscheck=False)
