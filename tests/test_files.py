@@ -43,6 +43,27 @@ def invoke(*args: str):
     return CliRunner().invoke(main, [str(a) for a in args])
 
 
+def test_checking_a_run_keeps_only_the_compact_index_of_its_logs(tmp_path: Path):
+    """verify_run and the table check read the record's entries once into the index
+    (size, SHA-256, outcome count), never the whole entries (issue 18: a 1,000-set
+    record would take ~700 MB as Python objects)."""
+    from sbc_cli.sim.design import Condition
+    from sbc_cli.sim.sweep import simulate
+
+    simulate(tmp_path / "run", small_config(), sets=1, conditions=[Condition(0, 0)], jobs=1)
+    m = read_manifest(tmp_path / "run" / "manifest.json")
+    assert m.record is not None  # a version-2 sweep manifest and its record
+    check = verify_run(m)
+    assert check.ok and len(check.usable) == 3
+    assert m._written is None  # the full entries were never materialised
+    full = {e["path"]: e for e in m.iter_written()}
+    assert set(m.written_index) == set(full)
+    for rel, entry in full.items():
+        small = m.written_index[rel]
+        assert (small.size, small.sha256, small.outcomes) == \
+            (entry["size"], entry["sha256"], len(entry["outcomes"]))
+
+
 def test_verify_names_changed_unplanned_and_missing_logs(run_one: Path, tmp_path: Path):
     run = _copy(run_one, tmp_path)
     logs = sorted(run.rglob("*.mcap"))

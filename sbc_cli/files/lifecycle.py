@@ -257,7 +257,7 @@ def _run_files(m: Manifest, kind: FolderKind, found: _Found) -> None:
     found.manifests.append(m.path)
     if m.record is not None and _present(m.record):
         found.manifests.append(m.record)
-    for rel in dict.fromkeys([*m.planned, *m.written]):
+    for rel in dict.fromkeys([*m.planned, *m.written_index]):
         if _present(m.folder / rel):
             found.own.append(m.folder / rel)
     found.own.extend(m.folder / n for n in kind.outputs if _present(m.folder / n))

@@ -33,7 +33,7 @@ import re
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path, PurePosixPath
-from typing import Any
+from typing import Any, NamedTuple
 
 from sbc_cli.errors import LogError, OutputError
 from sbc_cli.files.atomic import AtomicFile, write_json
@@ -46,6 +46,7 @@ __all__ = [
     "RECORD_NAME",
     "SESSION_FORMAT",
     "Manifest",
+    "WrittenLog",
     "ManifestError",
     "RunCheck",
     "append_record",
@@ -122,6 +123,22 @@ def _safe_rel(rel: Any) -> str | None:
     return str(pp)
 
 
+class WrittenLog(NamedTuple):
+    """What a manifest records of one written log that checking the folder needs."""
+
+    size: int
+    sha256: str
+    outcomes: int | None
+    """The number of approaches (outcomes) recorded for the log; None when not recorded."""
+
+    @classmethod
+    def of(cls, entry: dict[str, Any]) -> WrittenLog:
+        """The compact form of one `written` entry (already checked by `read_manifest`)."""
+        outcomes = entry.get("outcomes")
+        return cls(int(entry["size"]), str(entry["sha256"]),
+                   len(outcomes) if isinstance(outcomes, list) else None)
+
+
 class Manifest:
     """A read manifest: the header document, and the plan and record of written logs.
 
@@ -134,6 +151,7 @@ class Manifest:
                  written: dict[str, dict[str, Any]] | None = None):
         self.path, self.data = path, data
         self._planned, self._written = planned, written
+        self._index: dict[str, WrittenLog] | None = None
 
     @property
     def folder(self) -> Path:
@@ -158,6 +176,18 @@ class Manifest:
         if self._written is None:
             self._written = {e["path"]: e for e in self.iter_written()}
         return self._written
+
+    @property
+    def written_index(self) -> dict[str, WrittenLog]:
+        """Relative path -> size, SHA-256 and outcome count of every log recorded as written.
+
+        What checking a run folder needs, kept in a few hundred bytes per log: a
+        1,000-set sweep records 108,000 logs, whose whole `written` entries (tracking
+        summaries, outcomes) would take about 700 MB as Python objects.
+        """
+        if self._index is None:
+            self._index = {e["path"]: WrittenLog.of(e) for e in self.iter_written()}
+        return self._index
 
     def iter_planned(self) -> Iterator[dict[str, Any]]:
         """The planned entries in plan order (read from the record, not kept)."""
@@ -417,10 +447,11 @@ def verify_run(manifest: Manifest, logs: Iterable[Path] | None = None) -> RunChe
     planned = set(manifest.planned)
     check = RunCheck(manifest)
     seen: set[str] = set()
+    written = manifest.written_index
     for f in on_disk:
         rel = f.relative_to(folder).as_posix()
         seen.add(rel)
-        entry = manifest.written.get(rel)
+        entry = written.get(rel)
         if not f.exists():
             check.problems.append((f, "dangling symbolic link"))
         elif entry is not None:
@@ -435,21 +466,21 @@ def verify_run(manifest: Manifest, logs: Iterable[Path] | None = None) -> RunChe
         else:
             check.problems.append((f, f"not planned by {MANIFEST_NAME} (a stray or older "
                                       "log)"))
-    for rel in manifest.written:
+    for rel in written:
         if rel not in seen:
             check.problems.append((folder / rel, f"recorded in {MANIFEST_NAME} but not on "
                                                  "disk"))
     check.unwritten = [rel for rel in manifest.planned
-                       if rel not in manifest.written and rel not in seen]
+                       if rel not in written and rel not in seen]
     return check
 
 
-def _changed(f: Path, entry: dict[str, Any]) -> str | None:
+def _changed(f: Path, entry: WrittenLog) -> str | None:
     try:
-        if f.stat().st_size != entry["size"]:
+        if f.stat().st_size != entry.size:
             return (f"changed since the run ({f.stat().st_size} bytes, {MANIFEST_NAME} "
-                    f"records {entry['size']})")
-        if sha256_file(f) != entry["sha256"]:
+                    f"records {entry.size})")
+        if sha256_file(f) != entry.sha256:
             return f"changed since the run (SHA-256 differs from {MANIFEST_NAME})"
     except OSError as e:
         return f"cannot be read ({e.strerror or e})"

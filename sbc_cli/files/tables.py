@@ -297,10 +297,11 @@ def _agrees_with_run(table: pd.DataFrame, check: RunCheck, rels: dict[Path, str]
     sources = table["source"].astype(str)
     counts = sources.value_counts()
     for f, rel in rels.items():
-        want = run.written.get(f.relative_to(run.folder).as_posix(), {}).get("outcomes")
+        entry = run.written_index.get(f.relative_to(run.folder).as_posix())
+        want = entry.outcomes if entry is not None else None
         have = sum(int(counts[s]) for s in index[rel])
-        if isinstance(want, list) and have != len(want):
-            return f"it has {have} row(s) of {rel}, the manifest records {len(want)}"
+        if want is not None and have != want:
+            return f"it has {have} row(s) of {rel}, the manifest records {want}"
     mine = sources.isin(set().union(*(index[r] for r in rels.values())))
     for col, key in (("seed", "seed"), ("config_digest", "config_digest")):
         want = run.data.get(key)
