@@ -360,15 +360,10 @@ def fig4_alpha(config: Config) -> Figure:
     est = fig4_estimates(config)
     fig = Figure(figsize=(13.0, 4.0), layout="constrained")
     axs = fig.subplots(1, 3, sharey=True)
-    for ax, key, title in ((axs[0], ("low", "low"), "(a) low int. and low auto. confidence"),
-                           (axs[1], ("high", "high"), "(b) high int. and high auto. confidence")):
-        e = est[key]
-        for name, policy in BUILTIN_POLICIES.items():
-            alpha = np.asarray(policy(d, e, config.model), dtype=float)
-            ax.plot(d * 100, alpha, color=POLICY_COLORS[name], lw=2, label=POLICY_LABELS[name])
-        ax.set_title(title, fontsize=10)
-        ax.legend(fontsize=8, loc="upper right", title_fontsize=8,
-                  title=f"$\\sigma_n$ = {_cm(e.sigma_n)}, $\\sigma_a$ = {_cm(e.sigma_a)}")
+    _alpha_panels(axs, config, [
+        (POLICY_LABELS[name], POLICY_COLORS[name], "-",
+         lambda d, e, policy=policy: np.asarray(policy(d, e, config.model), dtype=float))
+        for name, policy in BUILTIN_POLICIES.items()])
     combos = ((("low", "low"), "#2ca02c", "-", "low int., low auto."),
               (("high", "high"), "#1f77b4", "-", "high int., high auto."),
               (("high", "low"), "#8c8c8c", "--", "high int., low auto."),
@@ -379,6 +374,33 @@ def fig4_alpha(config: Config) -> Figure:
         axs[2].plot(d * 100, bell_alpha, color=color, ls=ls, lw=2, label=label)
     axs[2].set_title("(c) bell-shaped alpha, four combinations", fontsize=10)
     axs[2].legend(fontsize=8, loc="upper right")
+    _alpha_axes(axs, D)
+    axs[0].annotate("robot dominant above 0.5", (0.5, 0.51), fontsize=7, color="#777777")
+    return fig
+
+
+_CONFIDENCE_PANELS = ((("low", "low"), "(a) low int. and low auto. confidence"),
+                      (("high", "high"), "(b) high int. and high auto. confidence"))
+"""Fig. 4's panels (a) and (b): the estimates' key in `fig4_estimates` and the title."""
+
+
+def _alpha_panels(axs: Sequence[Axes], config: Config,
+                  curves: Sequence[tuple[str, str, str, Any]]) -> None:
+    """Fig. 4 (a) and (b) on the first two axes: each curve (label, colour, line style,
+    alpha(d, estimates)) over distance at both-low and both-high confidence."""
+    d = _distances(config.model.D)
+    est = fig4_estimates(config)
+    for ax, (key, title) in zip(axs, _CONFIDENCE_PANELS, strict=False):
+        e = est[key]
+        for label, color, ls, alpha in curves:
+            ax.plot(d * 100, alpha(d, e), color=color, ls=ls, lw=2, label=label)
+        ax.set_title(title, fontsize=10)
+        ax.legend(fontsize=8, loc="upper right", title_fontsize=8,
+                  title=f"$\\sigma_n$ = {_cm(e.sigma_n)}, $\\sigma_a$ = {_cm(e.sigma_a)}")
+
+
+def _alpha_axes(axs: Sequence[Axes], D: float) -> None:
+    """The alpha figures' axes: the range D marked, alpha = 0.5, labels and limits."""
     for ax in axs:
         ax.axvline(D * 100, color="#555555", lw=0.8, ls=":")
         ax.axhline(0.5, color="#bbbbbb", lw=0.8)
@@ -387,8 +409,6 @@ def fig4_alpha(config: Config) -> Figure:
         ax.grid(alpha=0.3)
     axs[0].set_ylabel(r"robot's weight $\alpha$")
     axs[0].set_ylim(-0.03, 1.08)
-    axs[0].annotate("robot dominant above 0.5", (0.5, 0.51), fontsize=7, color="#777777")
-    return fig
 
 
 # --------------------------------------------------------------------------- Fig. 6
@@ -851,30 +871,15 @@ def alpha_profiles(config: Config, policies: Sequence[str]) -> Figure:
     """
     from sbc_cli.model.policies import evaluate_policy, resolve_policy
 
-    D = config.model.D
-    d = _distances(D)
-    est = fig4_estimates(config)
     names = policy_order(policies)
     fig = Figure(figsize=(10.0, 3.8), layout="constrained")
     axs = fig.subplots(1, 2, sharey=True)
-    for ax, key, title in ((axs[0], ("low", "low"), "(a) low int. and low auto. confidence"),
-                           (axs[1], ("high", "high"), "(b) high int. and high auto. confidence")):
-        e = est[key]
-        for k, name in enumerate(names):
-            alpha = evaluate_policy(resolve_policy(name), d, e, config.model, name)
-            ax.plot(d * 100, alpha, color=policy_color(name, names), lw=2,
-                    ls=("-", "--", "-.", ":")[k // len(_EXTRA_COLORS) % 4] if
-                    name not in POLICY_COLORS else "-", label=policy_label(name))
-        ax.set_title(title, fontsize=10)
-        ax.legend(fontsize=8, loc="upper right", title_fontsize=8,
-                  title=f"$\\sigma_n$ = {_cm(e.sigma_n)}, $\\sigma_a$ = {_cm(e.sigma_a)}")
-        ax.axvline(D * 100, color="#555555", lw=0.8, ls=":")
-        ax.axhline(0.5, color="#bbbbbb", lw=0.8)
-        ax.set_xlabel("distance d to the nominal target (cm)")
-        ax.set_xlim(0, 1.2 * D * 100)
-        ax.grid(alpha=0.3)
-    axs[0].set_ylabel(r"robot's weight $\alpha$")
-    axs[0].set_ylim(-0.03, 1.08)
+    _alpha_panels(axs, config, [
+        (policy_label(name), policy_color(name, names),
+         "-" if name in POLICY_COLORS else ("-", "--", "-.", ":")[k // len(_EXTRA_COLORS) % 4],
+         lambda d, e, name=name: evaluate_policy(resolve_policy(name), d, e, config.model, name))
+        for k, name in enumerate(names)])
+    _alpha_axes(axs, config.model.D)
     return fig
 
 
