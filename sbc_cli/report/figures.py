@@ -593,7 +593,9 @@ def _grid_data(table: pd.DataFrame, measure: str, success: bool
                ) -> tuple[dict[tuple[int, int, str], FloatArray],
                           dict[tuple[int, int, str], float]]:
     """Per (intent level, autonomy level, policy): the values to box and the success rate."""
-    have = table.copy()
+    # Only the columns used: a copy of the whole table was 170 MB at 1,000 sets.
+    have = table[[c for c in dict.fromkeys(("intent_level", "autonomy_level", "policy",
+                                            "success", measure)) if c in table]].copy()
     for col in ("intent_level", "autonomy_level"):
         have[col] = pd.to_numeric(have[col], errors="coerce") if col in have else np.nan
     have = have.dropna(subset=["intent_level", "autonomy_level"])
