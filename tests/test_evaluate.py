@@ -139,6 +139,9 @@ def test_quick_evaluate_writes_the_scorecard_and_it_opens_in_chromium(tmp_path):
     assert {b["name"] for b in doc["blocks"]} == {"all", "LL", "LH", "HL", "HH"}
     assert {c["claim"] for c in doc["claims"]} >= {"most-successful-every-condition",
                                                     "never-worse"}
+    own = [c for c in doc["claims"] if c["claim"] == "less-helpful-more-friendly"
+           and c["policy"] == "negative"]
+    assert own and own[0]["verdict"] == "n/a" and "not with itself" in own[0]["evidence"]
     html = (out / "scorecard.html").read_text()
     # captions name the policies of the run
     assert "sigmoid_policy:sigmoid (orange)" in html and "bell-shaped (red)" in html

@@ -147,6 +147,8 @@ def _never_worse(p: str, cells: _Cells, others: list[str],
 
 def _less_helpful_more_friendly(p: str, cells: _Cells, others: list[str],
                                 alpha: float) -> tuple[list[bool], str]:
+    if p == "negative":
+        return [], "the claim compares a policy with the negative one, not with itself"
     if "negative" not in others:
         return [], "the negative policy is not in the run"
     holds = []

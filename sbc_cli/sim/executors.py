@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import contextlib
+import itertools
 import multiprocessing as mp
 import os
 import signal
@@ -123,6 +124,11 @@ def _stop(pool: cf.ProcessPoolExecutor) -> None:
             p.join(5)
 
 
+IN_FLIGHT_PER_JOB = 4
+"""Items a Dask executor keeps submitted per worker thread: enough that no worker waits
+for the next (the sweep's batches take seconds, a round trip milliseconds)."""
+
+
 class DaskExecutor:
     """Runs items on a dask.distributed cluster (`--executor dask --scheduler ADDRESS`).
 
@@ -147,13 +153,21 @@ class DaskExecutor:
         self.jobs = max(1, sum(int(w.get("nthreads", 1)) for w in workers.values()))
 
     def map_unordered(self, fn: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[Any]:
+        """fn(item) for every item as the results finish, at most `IN_FLIGHT_PER_JOB` x
+        jobs items submitted at a time: the scheduler and this process hold a window of
+        items, not the whole plan (a 1,000-set sweep's was an 82 MB graph)."""
         from distributed import as_completed
 
-        done = as_completed(self.client.map(fn, list(items), pure=False))
+        pending = iter(items)
+        window = IN_FLIGHT_PER_JOB * self.jobs
+        done = as_completed([self.client.submit(fn, item, pure=False)
+                             for item in itertools.islice(pending, window)])
         try:
             for fut in done:  # a future released as soon as it is read: the worker drops it
                 result = fut.result()
                 del fut
+                for item in itertools.islice(pending, 1):
+                    done.add(self.client.submit(fn, item, pure=False))
                 yield result
         except BaseException:
             self.client.cancel(list(done.futures))
