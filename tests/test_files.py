@@ -64,6 +64,30 @@ def test_checking_a_run_keeps_only_the_compact_index_of_its_logs(tmp_path: Path)
             (entry["size"], entry["sha256"], len(entry["outcomes"]))
 
 
+def test_read_columns_gives_read_tables_values_across_chunks(tmp_path: Path):
+    """The compact column reader (compare, check and the report of a sweep) against the
+    table reader, on simulated and experiment rows, with chunks smaller than the table."""
+    import numpy as np
+
+    from sbc_cli.files.tables import TEXT_COLUMNS, read_columns, read_table
+
+    root = Path(__file__).resolve().parents[1] / "sample_logs"
+    res = invoke("metrics", root, "--out", tmp_path / "m.csv")
+    assert res.exit_code in (0, 3), res.output
+    full = read_table(tmp_path / "m.csv")
+    assert len(full) > 100 and set(full["session_kind"]) > {""}
+    for chunk_rows in (7, 16_384):
+        compact = read_columns(tmp_path / "m.csv", chunk_rows=chunk_rows)
+        assert len(compact) == len(full) and len(compact.columns) >= 20
+        for c in compact.columns:
+            if c in TEXT_COLUMNS:
+                assert compact[c].dtype == "category", c
+                assert compact[c].astype(str).tolist() == full[c].astype(str).tolist(), c
+            else:
+                assert np.array_equal(np.asarray(compact[c], dtype=float),
+                                      np.asarray(full[c], dtype=float), equal_nan=True), c
+
+
 def test_verify_names_changed_unplanned_and_missing_logs(run_one: Path, tmp_path: Path):
     run = _copy(run_one, tmp_path)
     logs = sorted(run.rglob("*.mcap"))
