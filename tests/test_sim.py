@@ -290,3 +290,20 @@ def test_bad_user_policy_is_refused_in_the_loop():
     with pytest.raises(PolicyError, match="alpha = 1.5"):
         run_approach(PointMover(np.zeros(3)), _plan(np.zeros(3)), too_big, Estimates(0, 0),
                      Config(), InjectedIntent(), policy_name="too_big")
+
+
+def test_a_plans_units_share_one_config_text_and_calibration(tmp_path):
+    """The parent holds every unit of the plan: the config text and the calibration are
+    one object shared by all of them, not a copy each (issue 18: 90 MB at 1,000 sets)."""
+    from sbc_cli.sim.calibration import Calibration
+    from sbc_cli.sim.sweep import _Plan, _units
+
+    cfg = config_from_dict({})
+    plan = _Plan(cfg, 3, 0, [Condition(0, 0), Condition(1, 2)], ("positive", "bell"),
+                 "injected", "all", False, False, None)
+    cal = Calibration(reading="distance", sigma_n=(0.0,) * 6, sigma_a=(0.0,) * 6, sets=1)
+    units, _digest = _units(plan, tmp_path, cal)
+    assert len(units) == 6
+    assert len({id(u.config_json) for u in units}) == 1
+    assert len({id(u.calibration) for u in units}) == 1
+    assert json.loads(units[0].config_json) == json.loads(cfg.to_json())

@@ -271,9 +271,12 @@ def _calibration(plan: _Plan, old: Any) -> tuple[Calibration, np.ndarray, np.nda
 
 def _units(plan: _Plan, out_dir: Path, cal: Calibration) -> tuple[list[WorkUnit], str]:
     """The shard's units, and a digest of the whole plan's log paths (the same in every shard)."""
+    # One config text and one calibration shared by every unit (read-only): a copy per
+    # unit was 2.5 KB, 90 MB of the parent's memory at 1,000 sets.
+    config_json, calibration, out = plan.config.to_json(), cal.to_dict(), str(out_dir)
     units = [WorkUnit(condition=c, set_index=s, policies=plan.policies,
-                      config_json=plan.config.to_json(), seed=plan.seed, out=str(out_dir),
-                      calibration=cal.to_dict(), foxglove=plan.foxglove,
+                      config_json=config_json, seed=plan.seed, out=out,
+                      calibration=calibration, foxglove=plan.foxglove,
                       intent_model=plan.intent_model, metrics=plan.metrics,
                       keep_steps=plan.keep_steps)
              for c in plan.conds for s in range(plan.sets)]
