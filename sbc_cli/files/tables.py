@@ -233,7 +233,10 @@ def read_columns(path: str | Path, columns: Sequence[str] = ANALYSIS_COLUMNS,
     for c, k in kinds.items():  # a chunk with an empty cell: float64 for the whole column
         if "f" in k and len(k) > 1:
             parts[c] = [p.astype(float) for p in parts[c]]
-    return pd.DataFrame({c: _joined(c, parts[c]) for c in use}, columns=use)
+    # Each column joined as its chunks are let go, and the frame made without a copy: the
+    # chunks, the joined columns and a consolidated copy of them were 3x the table at once.
+    joined = {c: _joined(c, parts.pop(c)) for c in use}
+    return pd.DataFrame(joined, columns=use, copy=False)
 
 
 def _tails(sources: Sequence[str]) -> dict[str, set[str]]:
