@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 from sbc_cli.check.levels import LevelsRun
-from sbc_cli.check.rules import Outcome, View
+from sbc_cli.check.rules import TESTED, Outcome, View
 from sbc_cli.check.tolerances import PAPER_POLICIES
 from sbc_cli.config import Config
 from sbc_cli.files.tables import as_bool
@@ -34,7 +34,6 @@ __all__ = ["CELL_MEASURES", "ExpCell", "ExpView"]
 
 CELL_MEASURES = ("rate", "time", "help", "friend")
 """The measures an `ExpCell` holds; any other is the median of the samples."""
-_TESTED = {"time": "completion_time", "help": "helpfulness", "friend": "friendliness"}
 
 
 @dataclass(frozen=True)
@@ -126,7 +125,7 @@ class ExpView(View):
     def pair_p(self, cond: Any, measure: str, x: str, y: str) -> float:
         """The analysis's p where one of the two is the bell-shaped policy, else NaN (the
         experiment findings make no extra test)."""
-        m = _TESTED.get(measure, measure)
+        m = TESTED.get(measure, measure)
         if y == "bell":
             return self.p(cond, m, x)
         return self.p(cond, m, y) if x == "bell" else math.nan

@@ -28,6 +28,7 @@ from sbc_cli.config import Config
 
 __all__ = [
     "NOT_REPRODUCED",
+    "TESTED",
     "VERDICTS",
     "Finding",
     "FindingResult",
@@ -201,6 +202,10 @@ class Outcome:
     details: dict[str, Any] = field(default_factory=dict)
     by_construction: bool = False
     construction: tuple[str, ...] = ()
+
+
+TESTED = {"time": "completion_time", "help": "helpfulness", "friend": "friendliness"}
+"""A view's cell attribute -> the per-approach measure its significance test compares."""
 
 
 class View:

@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 from sbc_cli.check.construction import World, within, world_for
-from sbc_cli.check.rules import Outcome, View, cond_label, template_rule
+from sbc_cli.check.rules import TESTED, Outcome, View, cond_label, template_rule
 from sbc_cli.check.tolerances import PAPER_MIN_SUCCESS, PAPER_POLICIES
 from sbc_cli.config import Config
 from sbc_cli.files.tables import as_bool
@@ -35,8 +35,6 @@ __all__ = ["MEASURES", "SimCell", "SimData", "levels"]
 
 MEASURES = ("completion_time", "helpfulness", "friendliness")
 """The measures compared per condition."""
-TESTED = {"time": "completion_time", "help": "helpfulness", "friend": "friendliness"}
-"""The cell attribute a comparison reads -> the measure its test compares."""
 
 
 @dataclass(frozen=True)
