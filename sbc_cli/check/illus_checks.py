@@ -31,17 +31,22 @@ from sbc_cli.check.tolerances import (
     PAPER_TIMES,
     TIME_TOLERANCE,
 )
-from sbc_cli.sim.illustration import IllustrationRun
+from sbc_cli.sim.illustration import Illustration, IllustrationRun
 
 __all__ = ["illus_110mm", "illus_50mm", "illus_friendliness_gap", "illus_positive_stuck",
            "illus_start", "illus_stuck_trail", "illus_times"]
 
 
 
-def illus_positive_stuck(data: SimData) -> Outcome:
+def _positive_run(data: SimData) -> tuple[Illustration, IllustrationRun | None]:
+    """The illustration and its positive policy's run (None when it was not run)."""
     illus = data.illus
     assert illus is not None
-    run = illus.runs.get("positive")
+    return illus, illus.runs.get("positive")
+
+
+def illus_positive_stuck(data: SimData) -> Outcome:
+    illus, run = _positive_run(data)
     if run is None:
         return data.na("the positive policy in the illustration")
     end = np.asarray(run.steps["tip"])[-1]
@@ -161,9 +166,7 @@ def illus_50mm(data: SimData) -> Outcome:
 
 
 def illus_stuck_trail(data: SimData) -> Outcome:
-    illus = data.illus
-    assert illus is not None
-    run = illus.runs.get("positive")
+    illus, run = _positive_run(data)
     if run is None:
         return data.na("the positive policy in the illustration")
     if run.outcome != "stuck":

@@ -191,25 +191,22 @@ class Manifest:
 
     def iter_planned(self) -> Iterator[dict[str, Any]]:
         """The planned entries in plan order (read from the record, not kept)."""
-        keys = FORMAT_KEYS.get(str(self.data.get("format")), ("planned", "written"))
-        if self.record is None:
-            yield from self.data.get(keys[0], [])
-            return
-        for kind, entry in _record_lines(self.record, self.path):
-            if kind == "planned":
-                yield entry
+        return self._entries("planned")
 
     def iter_written(self) -> Iterator[dict[str, Any]]:
         """The written entries in record order (read from the record, not kept)."""
         if self._written is not None:
-            yield from self._written.values()
-            return
-        keys = FORMAT_KEYS.get(str(self.data.get("format")), ("planned", "written"))
+            return iter(self._written.values())
+        return self._entries("written")
+
+    def _entries(self, kind: str) -> Iterator[dict[str, Any]]:
+        """The header's list of `kind` entries (version 1), or the record's lines of it."""
         if self.record is None:
-            yield from self.data.get(keys[1], [])
+            keys = FORMAT_KEYS.get(str(self.data.get("format")), ("planned", "written"))
+            yield from self.data.get(keys[("planned", "written").index(kind)], [])
             return
-        for kind, entry in _record_lines(self.record, self.path):
-            if kind == "written":
+        for k, entry in _record_lines(self.record, self.path):
+            if k == kind:
                 yield entry
 
     @property
