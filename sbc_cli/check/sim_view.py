@@ -163,7 +163,8 @@ class SimData(View):
         return cond_label(*cond)
 
     def value(self, cond: Any, policy: str, measure: str) -> float:
-        return float(getattr(self.cells[(*cond, policy)], measure))
+        i, a = cond
+        return float(getattr(self.cells[(i, a, policy)], measure))
 
     def pair_p(self, cond: Any, measure: str, x: str, y: str) -> float:
         """The compare result's p where one of the two is the bell-shaped policy (its
