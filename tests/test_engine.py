@@ -4,6 +4,7 @@ numpy engine against the PyBullet reference on a reference sweep."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pybullet as pb
@@ -215,13 +216,17 @@ def test_write_steps_gives_the_bytes_of_write_step(tmp_path):
     # and indexes as mcap's own chunk code (its default level) writes, every CRC valid
     from mcap.reader import make_reader
 
+    from sbc_cli.logs import mcap_adapter
+
     own = tmp_path / "c.mcap"
-    with SessionLogWriter(own, {"policy": "bell"}) as w:
-        assert w._writer._own_chunks
-        w._writer._own_chunks = False  # mcap's own __finalize_chunk
-        w.approach_event(0, {"approach": 0, "event": "start"})
-        w.write_steps(ns, 0, cols)
-        w.approach_event(ns[-1], {"approach": 0, "event": "end"})
+    assert mcap_adapter.fast_path_available()  # the lock's mcap is one the fast path knows
+    with pytest.MonkeyPatch.context() as mp:  # any other mcap: the public writer throughout
+        mp.setattr(mcap_adapter, "fast_path_available", lambda: False)
+        with SessionLogWriter(own, {"policy": "bell"}) as w:
+            assert not w._writer.fast
+            w.approach_event(0, {"approach": 0, "event": "start"})
+            w.write_steps(ns, 0, cols)
+            w.approach_event(ns[-1], {"approach": 0, "event": "end"})
 
     def content(path):
         with open(path, "rb") as f:
@@ -239,6 +244,27 @@ def test_write_steps_gives_the_bytes_of_write_step(tmp_path):
     ours, theirs = content(paths[1]), content(own)
     assert ours == theirs and len(ours[2]) >= 2  # several chunks
     assert paths[1].stat().st_size < own.stat().st_size
+    # the same bytes inside every chunk: only their zstd level differs
+    assert chunk_payloads(paths[1]) == chunk_payloads(own)
+
+
+def chunk_payloads(path):
+    """Each chunk's records, decompressed: the bytes the two write paths must agree on."""
+    import zstandard
+    from mcap.records import Chunk
+    from mcap.stream_reader import StreamReader
+
+    with open(path, "rb") as f:
+        return [zstandard.ZstdDecompressor().decompress(r.data, r.uncompressed_size)
+                for r in StreamReader(f, skip_magic=False).records if isinstance(r, Chunk)]
+
+
+def test_mcap_private_state_only_in_the_adapter():
+    """Only logs/mcap_adapter.py names mcap's writer internals (a `_Writer__` attribute)."""
+    root = Path(__file__).resolve().parent.parent / "sbc_cli"
+    users = sorted(str(p.relative_to(root)) for p in root.rglob("*.py")
+                   if "_Writer__" in p.read_text(encoding="utf-8"))
+    assert users == ["logs/mcap_adapter.py"]
 
 
 def test_bulk_float_text_is_repr():

@@ -170,7 +170,8 @@ class Summary:
 
     def __call__(self, t: Tally) -> Outcome:
         if self.when_none and not t.parts.evidence:
-            return t.view.na(self.when_none)
+            result: Outcome = t.view.na(self.when_none)
+            return result
         ev = self.evidence(t)
         if self.failing and t.parts.failing():
             ev += f"; {self.failing} {listing(t.parts.failing())}"

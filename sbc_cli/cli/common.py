@@ -20,7 +20,7 @@ import traceback
 import unicodedata
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
-from typing import Any, TextIO, TypeVar
+from typing import Any, NoReturn, TextIO, TypeVar
 
 import click
 
@@ -63,7 +63,7 @@ def one_line(text: str) -> str:
     return line if len(line) <= MAX_LINE else line[:MAX_LINE - 1] + "\u2026"
 
 
-def fail(message: str, code: int = EXIT_FAILURE) -> None:
+def fail(message: str, code: int = EXIT_FAILURE) -> NoReturn:
     """Print one line on stderr and exit with code."""
     click.echo(f"sbc: error: {one_line(message)}", err=True)
     sys.exit(code)

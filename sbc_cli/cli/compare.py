@@ -83,7 +83,8 @@ def _text_table(df: pd.DataFrame, specs: dict[str, str]) -> str:
     import pandas as pd
 
     shown = pd.DataFrame({c: [_cell(v, specs.get(c, "")) for v in df[c]] for c in df.columns})
-    return shown.to_string(index=False)
+    result: str = shown.to_string(index=False)
+    return result
 
 
 def text_output(result: CompareResult, success: bool = True) -> str:
@@ -150,7 +151,6 @@ def _chosen(found: Comparisons, spec: CompareSpec, skipped: int
                      "condition: --by '' compares them as one group)")
         fail(f"no {'experiment ' if found.part == 'experiment' else ''}approaches to compare"
              + hint, EXIT_FAILURE)
-        raise AssertionError  # fail() exits
     present = set(rows["policy"].dropna().astype(str)) if "policy" in rows else set()
     if spec.reference not in present:
         raise ConfigError(f"--reference {spec.reference!r}: no such policy in the inputs (they "
@@ -190,7 +190,8 @@ def _rendered(fmt: str, which: str, result: CompareResult, scores: CompareResult
     if fmt == "json":
         return json_output(result, *json_extra, questionnaires=scores, data=data)
     if fmt == "csv":
-        return (result.tests if which == "tests" else result.success).to_csv(index=False)
+        csv: str = (result.tests if which == "tests" else result.success).to_csv(index=False)
+        return csv
     return f"{data}\n" + text_output(result) + (
         "\nQuestionnaire portions (higher is better)\n" + text_output(scores, False)
         if scores is not None else "")

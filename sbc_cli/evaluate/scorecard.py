@@ -102,12 +102,12 @@ class Headline:
     delta: dict[str, float] = field(default_factory=dict)
 
     def to_json(self) -> dict[str, Any]:
-        return _plain({"policy": self.policy, "block": self.block,
-                       "approaches": self.approaches, "success": self.success,
-                       "success_ci": list(self.success_ci),
-                       "completion_time": self.completion_time,
-                       "helpfulness": self.helpfulness, "friendliness": self.friendliness,
-                       "delta_to_reference": self.delta})
+        result: dict[str, Any] = _plain({
+            "policy": self.policy, "block": self.block, "approaches": self.approaches,
+            "success": self.success, "success_ci": list(self.success_ci),
+            "completion_time": self.completion_time, "helpfulness": self.helpfulness,
+            "friendliness": self.friendliness, "delta_to_reference": self.delta})
+        return result
 
 
 @dataclass

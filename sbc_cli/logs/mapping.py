@@ -139,11 +139,13 @@ class Frame:
 
     def positions(self, p: Array) -> Array:
         """Transform positions (N, 3), metres."""
-        return self.scale * p @ np.asarray(self.rotation).T + np.asarray(self.translation)
+        result: Array = self.scale * p @ np.asarray(self.rotation).T + np.asarray(self.translation)
+        return result
 
     def vectors(self, v: Array) -> Array:
         """Transform free vectors such as velocities (N, 3); no translation."""
-        return self.scale * v @ np.asarray(self.rotation).T
+        result: Array = self.scale * v @ np.asarray(self.rotation).T
+        return result
 
 
 @dataclass(frozen=True)
@@ -565,7 +567,8 @@ def rotate(q: Array, v: NDArray[np.float64]) -> Array:
     q = q / np.linalg.norm(q, axis=1, keepdims=True)
     u, w = q[:, :3], q[:, 3:4]
     t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
+    result: Array = v + w * t + np.cross(u, t)
+    return result
 
 
 class _Samples:

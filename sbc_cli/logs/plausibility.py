@@ -38,7 +38,8 @@ _HINT_FRAME = "check the frame (rotation) and units of human_input in the mappin
 
 
 def _norm(v: NDArray[np.float64]) -> NDArray[np.float64]:
-    return np.sqrt(np.einsum("ij,ij->i", v, v))
+    result: NDArray[np.float64] = np.sqrt(np.einsum("ij,ij->i", v, v))
+    return result
 
 
 def tip_motion(session: Session) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:

@@ -29,7 +29,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import numpy.typing as npt
 from numba import njit
+
+# numba compiles each kernel for the argument types it is called with; these
+# annotations are what sbc_cli.logs.writer passes
+Bytes = npt.NDArray[np.uint8]
+F64 = npt.NDArray[np.float64]
+I64 = npt.NDArray[np.int64]
 
 __all__ = ["MESSAGE_HEADER", "step_messages", "number_texts", "record_bound"]
 
@@ -40,7 +47,7 @@ _ZERO, _DOT, _MINUS, _PLUS, _E, _COMMA, _CLOSE = 48, 46, 45, 43, 101, 44, 93
 
 
 @njit(cache=True)
-def _put_uint(out, pos, value, width):
+def _put_uint(out: Bytes, pos: int, value: int, width: int) -> int:
     """`value` as `width` little-endian bytes at out[pos]; the position after them."""
     for k in range(width):
         out[pos + k] = (value >> (8 * k)) & 0xFF
@@ -48,7 +55,7 @@ def _put_uint(out, pos, value, width):
 
 
 @njit(cache=True)
-def _put_int(out, pos, value):
+def _put_int(out: Bytes, pos: int, value: int) -> int:
     """A decimal integer at out[pos]; the position after it."""
     if value < 0:
         out[pos] = _MINUS
@@ -66,7 +73,7 @@ def _put_int(out, pos, value):
 
 
 @njit(cache=True)
-def _put_nonfinite(out, pos, value):
+def _put_nonfinite(out: Bytes, pos: int, value: float) -> int:
     """repr's `nan`, `inf` or `-inf` at out[pos]; the position after it."""
     if value != value:
         out[pos], out[pos + 1], out[pos + 2] = 110, 97, 110  # nan
@@ -79,7 +86,8 @@ def _put_nonfinite(out, pos, value):
 
 
 @njit(cache=True)
-def _put_exponential(out, pos, text, first, last, nd, decpt):
+def _put_exponential(out: Bytes, pos: int, text: Bytes, first: int, last: int, nd: int,
+                     decpt: int) -> int:
     """repr's `d.ddde±XX` of the digits text[first:last + 1], worth 0.d1d2... x 10**decpt."""
     k = 0
     for j in range(first, last + 1):
@@ -103,7 +111,8 @@ def _put_exponential(out, pos, text, first, last, nd, decpt):
 
 
 @njit(cache=True)
-def _put_fixed(out, pos, text, first, last, nd, decpt):
+def _put_fixed(out: Bytes, pos: int, text: Bytes, first: int, last: int, nd: int,
+               decpt: int) -> int:
     """repr's positional text of the digits text[first:last + 1], worth 0.d1d2... x 10**decpt."""
     if decpt <= 0:
         out[pos], out[pos + 1] = _ZERO, _DOT
@@ -131,7 +140,7 @@ def _put_fixed(out, pos, text, first, last, nd, decpt):
 
 
 @njit(cache=True)
-def _repr_number(out, pos, text, a, b, value):
+def _repr_number(out: Bytes, pos: int, text: Bytes, a: int, b: int, value: float) -> int:
     """repr's text of the number written text[a:b] (any decimal notation) at out[pos].
 
     The text gives the sign and the shortest round-trip digits; `value`
@@ -185,7 +194,7 @@ def _repr_number(out, pos, text, a, b, value):
 
 
 @njit(cache=True, boundscheck=False)
-def _put_number(out, pos, text, a, value):
+def _put_number(out: Bytes, pos: int, text: Bytes, a: int, value: float) -> tuple[int, int]:
     """The number written at text[a:] (up to ',' or ']') as repr writes it, at out[pos].
 
     Returns (position after it in out, position of the next number in text).
@@ -208,7 +217,7 @@ def _put_number(out, pos, text, a, value):
 
 
 @njit(cache=True)
-def number_texts(text, values):
+def number_texts(text: Bytes, values: F64) -> tuple[Bytes, I64]:
     """repr's text of each value, from a "[a,b,...]" decimal text of them: (bytes, ends)."""
     n = values.shape[0]
     out = np.empty(n * _LONGEST_NUMBER, dtype=np.uint8)
@@ -227,7 +236,7 @@ def record_bound(text_size: int, numbers: int) -> int:
 
 
 @njit(cache=True, boundscheck=False)
-def _copy(out, pos, src, a, b):
+def _copy(out: Bytes, pos: int, src: Bytes, a: int, b: int) -> int:
     """src[a:b] at out[pos]; the position after it."""
     for j in range(a, b):
         out[pos] = src[j]
@@ -236,8 +245,9 @@ def _copy(out, pos, src, a, b):
 
 
 @njit(cache=True, boundscheck=False)
-def step_messages(heads, head_ends, head_of_row, text, moving, lits, lit_ends, tails, tail_ends,
-                  run, stamps, channel, seq, out, ends):
+def step_messages(heads: Bytes, head_ends: I64, head_of_row: I64, text: Bytes, moving: F64,
+                  lits: Bytes, lit_ends: I64, tails: Bytes, tail_ends: I64, run: I64, stamps: I64,
+                  channel: int, seq: int, out: Bytes, ends: I64) -> int:
     """The MCAP message records of n steps into `out`, back to back; returns the bytes used.
 
     A record is its head, the moving numbers with the literals between them,

@@ -15,8 +15,6 @@ from __future__ import annotations
 import hashlib
 import json
 import re
-import struct
-import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,14 +22,12 @@ from types import TracebackType
 from typing import IO, Any
 
 import numpy as np
-import zstandard
-from mcap.opcode import Opcode
-from mcap.records import Chunk, ChunkIndex, MessageIndex
-from mcap.writer import CompressionType, IndexType, Writer
+from mcap.writer import CompressionType
 
 from sbc_cli import __version__
 from sbc_cli.files.atomic import AtomicFile
 from sbc_cli.logs.foxglove import ARM_TOPIC, SCENE_TOPIC, TF_TOPIC, FoxgloveScene, McapChannels
+from sbc_cli.logs.mcap_adapter import MESSAGE_HEAD, ChunkWriter, append_records
 from sbc_cli.logs.schema import (
     APPROACH_SCHEMA,
     APPROACH_TOPIC,
@@ -73,8 +69,8 @@ class SessionLogWriter:
         self.path = Path(path)
         self._file = AtomicFile(self.path, "wb")
         self._stream = _Hashed(self._file.stream)
-        self._writer = _Writer(self._stream, compression=CompressionType.ZSTD,  # type: ignore[arg-type]
-                               enable_data_crcs=True)
+        self._writer = ChunkWriter(self._stream, compression=CompressionType.ZSTD,
+                                   enable_data_crcs=True)
         self._writer.start(profile="", library=f"sbc {__version__}")
         self._writer.add_metadata(SESSION_METADATA, session_metadata(metadata))
         self._step = self._channel(STEP_TOPIC, STEP_SCHEMA)
@@ -219,29 +215,18 @@ class SessionLogWriter:
         all_stamps = np.concatenate([np.asarray(x, dtype=np.int64) for x in stamps])
         all_channels = np.concatenate([np.asarray(x, dtype=np.int64) for x in channels])
         ends = np.cumsum(np.concatenate([np.asarray(x, dtype=np.int64) for x in sizes]))
-        if not _append_messages(self._writer, all_channels, all_stamps, block, ends):
-            starts = np.concatenate([[0], ends[:-1]]) + _MESSAGE_HEAD.size
-            for i, (ch, ns, a, b) in enumerate(zip(all_channels.tolist(), all_stamps.tolist(),
-                                                   starts.tolist(), ends.tolist(),
-                                                   strict=True)):
-                self._writer.add_message(ch, log_time=ns, data=block[a:b].tobytes(),
-                                         publish_time=ns, sequence=self._seq + i)
+        append_records(self._writer, all_channels, all_stamps, block, ends, self._seq)
         self._seq = seq
 
     def _event_record(self, log_ns: int, record: dict[str, Any], seq: int) -> bytes:
         """The message record (header and JSON) of one `/sbc/approach` event."""
         data = json.dumps(record, separators=(",", ":")).encode()
-        return _MESSAGE_HEAD.pack(0x05, 22 + len(data), self._approach, seq, log_ns,
+        return MESSAGE_HEAD.pack(0x05, 22 + len(data), self._approach, seq, log_ns,
                                   log_ns) + data
 
     def _add_records(self, stamps: np.ndarray, buf: np.ndarray, ends: np.ndarray) -> None:
         """Add step message records laid out back to back in buf (`_step_messages`)."""
-        if not _append_messages(self._writer, self._step, stamps, buf, ends):
-            starts = np.concatenate([[0], ends[:-1]]) + _MESSAGE_HEAD.size
-            for i, (ns, a, b) in enumerate(zip(stamps.tolist(), starts.tolist(),
-                                               ends.tolist(), strict=True)):
-                self._writer.add_message(self._step, log_time=ns, data=buf[a:b].tobytes(),
-                                         publish_time=ns, sequence=self._seq + i)
+        append_records(self._writer, self._step, stamps, buf, ends, self._seq)
         self._seq += len(ends)
 
     def approach_event(self, log_ns: int, record: dict[str, Any]) -> None:
@@ -298,7 +283,6 @@ class SessionLogWriter:
             self.abort()
 
 
-_MESSAGE_HEAD = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, times
 _SEQ_AT = 11  # where a message record's sequence number starts (after opcode, length, channel)
 
 
@@ -345,163 +329,6 @@ class _Hashed:
 
     def close(self) -> None:
         self.raw.close()
-
-
-# Our choice, measured (docs/engine.md): zstd level 1 compresses the step records'
-# 1 MiB chunks to 4.6x in 1.3 us per record; mcap's default (level 3) to 4.0x in 2.7 us.
-_ZSTD_LEVEL = 1
-_CHUNK_STATE = ("_Writer__chunk_builder", "_Writer__statistics", "_Writer__compression",
-                "_Writer__enable_crcs", "_Writer__stream", "_Writer__record_builder",
-                "_Writer__index_types", "_Writer__chunk_indices")
-
-
-class _Writer(Writer):
-    """mcap's Writer with zstd chunks at `_ZSTD_LEVEL` (mcap 1.x has no level option).
-
-    The chunk is finished as `Writer`'s own private `__finalize_chunk` does,
-    record for record, with one compressor of the chosen level; with a mcap
-    whose private state differs, or another compression, mcap's own method
-    runs (its default level), so the file is valid either way.
-    """
-
-    def __init__(self, *args: Any, **kwargs: Any):
-        super().__init__(*args, **kwargs)
-        state = vars(self)
-        self._own_chunks = (all(a in state for a in _CHUNK_STATE)
-                            and "_Writer__flush" in vars(Writer)
-                            and state["_Writer__compression"] == CompressionType.ZSTD)
-        self._zstd = zstandard.ZstdCompressor(level=_ZSTD_LEVEL)
-
-    def _Writer__finalize_chunk(self) -> None:  # noqa: N802 (mcap's private name)
-        mcap_own = vars(Writer)["_Writer__finalize_chunk"]
-        if not self._own_chunks:
-            mcap_own(self)
-            return
-        state, flush = vars(self), vars(Writer)["_Writer__flush"]
-        builder = state["_Writer__chunk_builder"]
-        if not builder or builder.num_messages == 0:
-            return
-        state["_Writer__statistics"].chunk_count += 1
-        data = builder.end()
-        packed = self._zstd.compress(data)
-        chunk = Chunk(compression="zstd", data=packed,
-                      message_start_time=builder.message_start_time,
-                      message_end_time=builder.message_end_time,
-                      uncompressed_crc=zlib.crc32(data) if state["_Writer__enable_crcs"] else 0,
-                      uncompressed_size=len(data))
-        records, stream = state["_Writer__record_builder"], state["_Writer__stream"]
-        flush(self)
-        start = stream.tell()
-        chunk.write(records)
-        index = ChunkIndex(message_start_time=chunk.message_start_time,
-                           message_end_time=chunk.message_end_time, chunk_start_offset=start,
-                           chunk_length=records.count, message_index_offsets={},
-                           message_index_length=0, compression="zstd",
-                           compressed_size=len(packed), uncompressed_size=len(data))
-        flush(self)
-        index_start = stream.tell()
-        if state["_Writer__index_types"] & IndexType.MESSAGE:
-            for channel, message_index in builder.message_indices.items():
-                index.message_index_offsets[channel] = index_start + records.count
-                message_index.write(records)
-        index.message_index_length = records.count
-        flush(self)
-        state["_Writer__chunk_indices"].append(index)
-        builder.reset()
-
-
-class _BulkMessageIndex(MessageIndex):
-    """mcap's MessageIndex record with its (time, offset) pairs kept in blocks (same bytes).
-
-    `records` holds (n, 2) arrays appended by `_append_messages` and, should
-    mcap's own `add_message` add to the same channel, its (time, offset)
-    tuples, in the order they were added.
-    """
-
-    def write(self, stream: Any) -> None:
-        blocks: list[np.ndarray] = []
-        loose: list[tuple[int, int]] = []
-        for r in self.records:
-            if isinstance(r, np.ndarray):
-                if loose:
-                    blocks.append(np.array(loose, dtype="<u8"))
-                    loose = []
-                blocks.append(r)
-            else:
-                loose.append(r)
-        if loose:
-            blocks.append(np.array(loose, dtype="<u8"))
-        pairs = np.concatenate([b.reshape(-1, 2) for b in blocks]) if blocks else \
-            np.zeros((0, 2))
-        stream.start_record(Opcode.MESSAGE_INDEX)
-        stream.write2(self.channel_id)
-        stream.write4(len(pairs) * 16)
-        stream.write(pairs.astype("<u8").tobytes())
-        stream.finish_record()
-
-
-def _append_messages(writer: Writer, channel: int | np.ndarray, stamps: np.ndarray,
-                     buf: np.ndarray, ends: np.ndarray) -> bool:
-    """Append message records exactly as `Writer.add_message` would, without its per-call cost.
-
-    `buf` holds the records (header and data) back to back, `ends` where each
-    ends; `channel` is their channel, or each one's. Writes them into the open
-    chunk, updates the chunk's message indexes and times and the file
-    statistics (channels in the order they first appear, as `add_message`
-    adds them), and closes the chunk where `add_message` would (after the
-    message that takes it past the chunk size). Uses the writer's private
-    state (mcap 1.x); returns False, having done nothing, when that state is
-    not there, and the caller then uses `add_message`.
-    """
-    try:
-        stats = writer._Writer__statistics  # type: ignore[attr-defined]
-        builder = writer._Writer__chunk_builder  # type: ignore[attr-defined]
-        limit = writer._Writer__chunk_size  # type: ignore[attr-defined]
-        finalize = writer._Writer__finalize_chunk  # type: ignore[attr-defined]
-        builder.record_writer._buffer  # noqa: B018 (the state this relies on)
-    except AttributeError:
-        return False
-    n = len(ends)
-    if builder is None or n == 0:
-        return builder is not None
-    channels = np.broadcast_to(np.asarray(channel, dtype=np.int64), (n,))
-    starts = np.concatenate([[0], ends[:-1]])
-    view = buf.data  # a memoryview: the chunk takes slices of it without copies
-    first = 0
-    while first < n:
-        out = builder.record_writer._buffer
-        base = int(starts[first])
-        at = out.tell() - base  # a record's offset in the chunk is at + its start in buf
-        over = np.flatnonzero(ends[first:] + at > limit)
-        last = first + (int(over[0]) + 1 if len(over) else n - first)
-        part = stamps[first:last]
-        lo, hi, count = int(part.min()), int(part.max()), last - first
-        stats.message_start_time = lo if stats.message_count == 0 else min(
-            lo, stats.message_start_time)
-        stats.message_end_time = max(hi, stats.message_end_time)
-        stats.message_count += count
-        builder.message_start_time = lo if builder.num_messages == 0 else min(
-            builder.message_start_time, lo)
-        builder.message_end_time = max(builder.message_end_time, hi)
-        builder.num_messages += count
-        chans = channels[first:last]
-        offsets = starts[first:last] + at
-        for ch in dict.fromkeys(chans.tolist()):  # in order of first appearance
-            pick = chans == ch
-            stats.channel_message_counts[ch] += int(pick.sum())
-            index = builder.message_indices.get(ch)
-            if not isinstance(index, _BulkMessageIndex):  # none yet, or mcap's own
-                index = builder.message_indices[ch] = _BulkMessageIndex(
-                    channel_id=ch, records=list(index.records) if index else [])
-            pairs = np.stack([part, offsets], axis=1) if pick.all() else \
-                np.stack([part[pick], offsets[pick]], axis=1)
-            # (a block of (time, offset) pairs: _BulkMessageIndex.write takes both kinds)
-            index.records.append(pairs.astype("<u8"))  # type: ignore[arg-type]
-        out.write(view[base:int(ends[last - 1])])
-        if len(over):
-            finalize()
-        first = last
-    return True
 
 
 def _vec_format(name: str) -> str:

@@ -18,7 +18,8 @@ __all__ = ["helpfulness", "friendliness", "cosine", "step_measures"]
 
 
 def _norm(v: NDArray[np.float64]) -> NDArray[np.float64]:
-    return np.sqrt(np.einsum("...i,...i->...", v, v))
+    result: NDArray[np.float64] = np.sqrt(np.einsum("...i,...i->...", v, v))
+    return result
 
 
 def cosine(a: ArrayLike, b: ArrayLike, tol: float, tol_b: float | None = None

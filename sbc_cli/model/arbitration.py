@@ -26,7 +26,8 @@ FloatArray = NDArray[np.float64]
 def intent_regulation(sigma_n: ArrayLike, D: float, E: float) -> FloatArray:
     """Regulation a of the intent confidence, paper eq. CIIU7."""
     s = np.asarray(sigma_n, dtype=float)
-    return 1.0 - (s - D) ** 2 / E
+    result: FloatArray = 1.0 - (s - D) ** 2 / E
+    return result
 
 
 def conf_in(d: ArrayLike, sigma_n: ArrayLike, D: float, E: float) -> FloatArray:
@@ -65,4 +66,5 @@ def blend(x: ArrayLike, y: ArrayLike, alpha: ArrayLike) -> FloatArray:
     xx = np.asarray(x, dtype=float)
     yy = np.asarray(y, dtype=float)
     a = np.asarray(alpha, dtype=float)[..., None]
-    return (1.0 - a) * xx + a * yy
+    result: FloatArray = (1.0 - a) * xx + a * yy
+    return result

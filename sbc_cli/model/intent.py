@@ -185,7 +185,8 @@ def _log_prior(prior: ArrayLike | None, k: int) -> FloatArray:
     if not np.all(np.isfinite(p)) or np.any(p < 0) or not p.sum() > 0:
         raise ValueError("prior must be finite, non-negative and not all zero")
     with np.errstate(divide="ignore"):
-        return np.log(p / p.sum())
+        result: FloatArray = np.log(p / p.sum())
+        return result
 
 
 def _normalise_log(logp: FloatArray) -> FloatArray:

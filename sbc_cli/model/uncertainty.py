@@ -24,7 +24,9 @@ def fuse_modalities(sigma_e: ArrayLike, sigma_h: ArrayLike) -> NDArray[np.float6
 
 def convolve_autonomy(sigma_s: ArrayLike, sigma_w: ArrayLike) -> NDArray[np.float64]:
     """Per-axis std of sensing convolved with hardware, paper eq. CAU8."""
-    return np.sqrt(np.asarray(sigma_s, dtype=float) ** 2 + np.asarray(sigma_w, dtype=float) ** 2)
+    s, w = np.asarray(sigma_s, dtype=float), np.asarray(sigma_w, dtype=float)
+    result: NDArray[np.float64] = np.sqrt(s**2 + w**2)
+    return result
 
 
 def isotropic(per_axis_sigma: ArrayLike) -> float:
@@ -40,4 +42,5 @@ def encounter_probability(R: ArrayLike, sigma_a: float) -> NDArray[np.float64]:
         return np.where(r <= 0, 1.0, 0.0)
     s2 = sigma_a**2
     tail = 1.0 - erf(r / np.sqrt(2 * s2))
-    return tail + np.sqrt(2 / (np.pi * s2)) * r * np.exp(-(r**2) / (2 * s2))
+    result: NDArray[np.float64] = tail + np.sqrt(2 / (np.pi * s2)) * r * np.exp(-(r**2) / (2 * s2))
+    return result

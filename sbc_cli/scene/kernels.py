@@ -23,13 +23,20 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import numpy.typing as npt
 from numba import njit
+
+# numba compiles each kernel for the argument types it is called with; these
+# annotations are what the callers in sbc_cli.scene.kinematics pass
+F64 = npt.NDArray[np.float64]
+I64 = npt.NDArray[np.int64]
 
 __all__ = ["fk_batch", "targets_batch", "ik_batch", "limit_batch", "move_batch"]
 
 
 @njit(cache=True)
-def _fk(q, po, ro, tip_p, tip_r, t_out, r_out, j_out, jacobian):
+def _fk(q: F64, po: F64, ro: F64, tip_p: F64, tip_r: F64, t_out: F64, r_out: F64, j_out: F64,
+        jacobian: bool) -> None:
     """FK of one arm at joint angles q (6,): tip (3,), orientation (3, 3), Jacobian (6, 6).
 
     Joint j's frame is the parent frame times its origin (po[j], ro[j]) times
@@ -77,7 +84,7 @@ def _fk(q, po, ro, tip_p, tip_r, t_out, r_out, j_out, jacobian):
 
 
 @njit(cache=True)
-def _rotvec(a, b, out, at):
+def _rotvec(a: F64, b: F64, out: F64, at: int) -> None:
     """The rotation vector (axis times angle) of a @ b^T into out[at:at + 3]."""
     m = np.empty((3, 3))
     for i in range(3):
@@ -93,7 +100,8 @@ def _rotvec(a, b, out, at):
 
 
 @njit(cache=True)
-def _targets(tip, cur, target, tool_rot, max_step, max_turn, aim, orient):
+def _targets(tip: F64, cur: F64, target: F64, tool_rot: F64, max_step: float, max_turn: float,
+             aim: F64, orient: F64) -> None:
     """The step rule's aim (3,) and orientation target (3, 3) for one arm."""
     dx, dy, dz = target[0] - tip[0], target[1] - tip[1], target[2] - tip[2]
     dist = math.sqrt(dx * dx + dy * dy + dz * dz)
@@ -120,7 +128,7 @@ def _targets(tip, cur, target, tool_rot, max_step, max_turn, aim, orient):
 
 
 @njit(cache=True)
-def _dls_step(jac, err, damping, dq):
+def _dls_step(jac: F64, err: F64, damping: float, dq: F64) -> None:
     """dq = (J^T J + damping I)^-1 J^T err, by Cholesky (symmetric positive definite)."""
     a = np.empty((6, 6))
     b = np.empty(6)
@@ -155,8 +163,9 @@ def _dls_step(jac, err, damping, dq):
 
 
 @njit(cache=True)
-def _ik(q, tip, rot, jac, aim, orient, po, ro, tip_p, tip_r, damping, iterations, residual,
-        max_angle, sol):
+def _ik(q: F64, tip: F64, rot: F64, jac: F64, aim: F64, orient: F64, po: F64, ro: F64, tip_p: F64,
+        tip_r: F64, damping: float, iterations: int, residual: float, max_angle: float,
+        sol: F64) -> bool:
     """Damped least squares from q (6,) with the FK (tip, rot, jac) at q, into sol (6,).
 
     At most `iterations` steps, each scaled to at most `max_angle` on any
@@ -186,7 +195,7 @@ def _ik(q, tip, rot, jac, aim, orient, po, ro, tip_p, tip_r, damping, iterations
 
 
 @njit(cache=True)
-def _limit(q, sol, step_limit, lower, upper):
+def _limit(q: F64, sol: F64, step_limit: F64, lower: F64, upper: F64) -> bool:
     """q (6,) moved toward sol in place: the whole step scaled to the joint speed limits,
     clamped to the joint limits. Returns whether sol was taken as it is."""
     ratio = 0.0
@@ -204,14 +213,16 @@ def _limit(q, sol, step_limit, lower, upper):
 
 
 @njit(cache=True)
-def fk_batch(q, po, ro, tip_p, tip_r, tip, rot, jac, jacobian):
+def fk_batch(q: F64, po: F64, ro: F64, tip_p: F64, tip_r: F64, tip: F64, rot: F64, jac: F64,
+             jacobian: bool) -> None:
     """FK of every arm: q (n, 6) -> tip (n, 3), rot (n, 3, 3) and, if asked, jac (n, 6, 6)."""
     for a in range(q.shape[0]):
         _fk(q[a], po, ro, tip_p, tip_r, tip[a], rot[a], jac[a if jacobian else 0], jacobian)
 
 
 @njit(cache=True)
-def targets_batch(idx, tip, rot, target, tool_rot, max_step, max_turn, aim, orient):
+def targets_batch(idx: I64, tip: F64, rot: F64, target: F64, tool_rot: F64, max_step: float,
+                  max_turn: float, aim: F64, orient: F64) -> None:
     """The step rule's aims (A, 3) and orientation targets (A, 3, 3) of arms idx (A,)."""
     for r in range(idx.shape[0]):
         a = idx[r]
@@ -219,8 +230,9 @@ def targets_batch(idx, tip, rot, target, tool_rot, max_step, max_turn, aim, orie
 
 
 @njit(cache=True)
-def ik_batch(q, tip, rot, jac, aim, orient, po, ro, tip_p, tip_r, damping, iterations, residual,
-             max_angle, sol):
+def ik_batch(q: F64, tip: F64, rot: F64, jac: F64, aim: F64, orient: F64, po: F64, ro: F64,
+             tip_p: F64, tip_r: F64, damping: float, iterations: int, residual: float,
+             max_angle: float, sol: F64) -> None:
     """`_ik` of every arm (rows), from q with the FK (tip, rot, jac) there, into sol."""
     for a in range(q.shape[0]):
         _ik(q[a], tip[a], rot[a], jac[a], aim[a], orient[a], po, ro, tip_p, tip_r, damping,
@@ -228,7 +240,8 @@ def ik_batch(q, tip, rot, jac, aim, orient, po, ro, tip_p, tip_r, damping, itera
 
 
 @njit(cache=True)
-def limit_batch(idx, sol, q, tip, rot, jac, po, ro, tip_p, tip_r, step_limit, lower, upper):
+def limit_batch(idx: I64, sol: F64, q: F64, tip: F64, rot: F64, jac: F64, po: F64, ro: F64,
+                tip_p: F64, tip_r: F64, step_limit: F64, lower: F64, upper: F64) -> None:
     """Arms idx (A,) moved toward their IK solutions sol (A, 6) within the limits, then FK."""
     for r in range(idx.shape[0]):
         a = idx[r]
@@ -237,9 +250,10 @@ def limit_batch(idx, sol, q, tip, rot, jac, po, ro, tip_p, tip_r, step_limit, lo
 
 
 @njit(cache=True)
-def move_batch(idx, target, q, tip, rot, jac, tool_rot, max_step, max_turn, po, ro, tip_p,
-               tip_r, damping, iterations, residual, max_angle, step_limit, lower,
-               upper):
+def move_batch(idx: I64, target: F64, q: F64, tip: F64, rot: F64, jac: F64, tool_rot: F64,
+               max_step: float, max_turn: float, po: F64, ro: F64, tip_p: F64, tip_r: F64,
+               damping: float, iterations: int, residual: float, max_angle: float, step_limit: F64,
+               lower: F64, upper: F64) -> None:
     """One control step of arms idx (A,) toward target (A, 3) with the DLS IK, in place."""
     aim = np.empty(3)
     orient = np.empty((3, 3))

@@ -109,7 +109,8 @@ def _exp(w: Arr) -> Arr:
     kx[:, 0, 1], kx[:, 0, 2], kx[:, 1, 2] = -k[:, 2], k[:, 1], -k[:, 0]
     kx[:, 1, 0], kx[:, 2, 0], kx[:, 2, 1] = k[:, 2], -k[:, 1], k[:, 0]
     s, c = np.sin(angle)[:, None, None], (1.0 - np.cos(angle))[:, None, None]
-    return np.eye(3)[None] + s * kx + c * np.matmul(kx, kx)
+    result: Arr = np.eye(3)[None] + s * kx + c * np.matmul(kx, kx)
+    return result
 
 
 def quat_to_rot(q: Arr) -> Arr:
@@ -332,4 +333,5 @@ def _tool_down(rot: Arr) -> Arr:
     else:
         return rot.copy()
     turn = _exp((k * math.atan2(s, c))[None])[0]
-    return turn @ rot
+    result: Arr = turn @ rot
+    return result

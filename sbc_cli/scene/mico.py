@@ -138,7 +138,7 @@ class MicoScene:
         if not (np.all(self.home_q >= self._lower) and np.all(self.home_q <= self._upper)):
             raise ConfigError(f"scene.home_q {scene.home_q} is outside the MICO joint limits")
         self._max_turn_rate = float(max_turn_rate)
-        self._cid = pb.connect(pb.DIRECT)
+        self._cid: int = pb.connect(pb.DIRECT)
         # Disconnects on close(), on garbage collection or at interpreter exit.
         self._finalizer = weakref.finalize(self, pb.disconnect, physicsClientId=self._cid)
         try:
@@ -339,7 +339,7 @@ class MicoScene:
                                     physicsClientId=cid)
             arm.q[0], arm.tip[0] = self.joint_positions(), state[0]
             arm.rot[0] = quat_to_rot(np.array([state[1]]))[0]
-        tip = arm.move(_ONE, np.asarray(target, dtype=float).reshape(1, 3))[0]
+        tip: np.ndarray = arm.move(_ONE, np.asarray(target, dtype=float).reshape(1, 3))[0]
         q_new = arm.q[0].copy()
         if self.mode == "kinematic":
             pb.resetJointStatesMultiDof(

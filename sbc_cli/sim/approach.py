@@ -96,7 +96,8 @@ class ApproachPlan:
 
     @property
     def true(self) -> Vec:
-        return self.bolts[self.bolt]
+        result: Vec = self.bolts[self.bolt]
+        return result
 
 
 @dataclass

@@ -69,7 +69,8 @@ class SetDraw:
 
 def _unit_vectors(rng: np.random.Generator, n: int) -> NDArray[np.float64]:
     v = rng.standard_normal((n, 3))
-    return v / np.linalg.norm(v, axis=1, keepdims=True)
+    result: NDArray[np.float64] = v / np.linalg.norm(v, axis=1, keepdims=True)
+    return result
 
 
 NEAREST_TOLERANCE = 0.01

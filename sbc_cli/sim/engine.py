@@ -311,7 +311,8 @@ class Engine:
                 k = idx[r]
                 self.outcomes[k] = Outcome(name, t, self.i + 1, int(nid[r]), float(d[r]),
                                            float(b[r]), float(self.last_progress[k]))
-        return success | stuck | timeout
+        result: NDArray[np.bool_] = success | stuck | timeout
+        return result
 
     def _no_progress(self, t: float, idx: IntArr, b: Arr) -> NDArray[np.bool_]:
         """The comparison rule: no 2 mm of progress toward the true bolt for the window."""
@@ -319,7 +320,8 @@ class Engine:
         progress = b < self.best[idx] - trial.stuck_progress
         self.best[idx[progress]] = b[progress]
         self.last_progress[idx[progress]] = t
-        return ~progress & (t - self.last_progress[idx] >= trial.stuck_window)
+        result: NDArray[np.bool_] = ~progress & (t - self.last_progress[idx] >= trial.stuck_window)
+        return result
 
     def _stalled(self, t: float, idx: IntArr, tip: Arr, x: Arr) -> NDArray[np.bool_]:
         """The tip has stayed within stuck_radius of one point for the window while pushed.
@@ -333,7 +335,8 @@ class Engine:
         moved = idx[left]
         self.anchor[moved] = tip[left]
         self.last_progress[moved] = t
-        return ~left & (t - self.last_progress[idx] >= trial.stuck_window)
+        result: NDArray[np.bool_] = ~left & (t - self.last_progress[idx] >= trial.stuck_window)
+        return result
 
     def tracking(self, approaches: Sequence[int] | None = None) -> TrackingStats:
         """How closely the tips followed their commands: |tip_{i+1} - (tip_i + m_i dt)|.

@@ -21,17 +21,20 @@ def human_input(tip: Vec, true_target: Vec, Theta: float, D: float, speed: float
                 axis_hint: Vec) -> Vec:
     """Synthesized human input of one approach (`human_inputs` for one row)."""
     rows = [np.asarray(v, dtype=float)[None] for v in (tip, true_target, axis_hint)]
-    return human_inputs(rows[0], rows[1], np.array([Theta]), D, speed, rows[2])[0]
+    result: Vec = human_inputs(rows[0], rows[1], np.array([Theta]), D, speed, rows[2])[0]
+    return result
 
 
 def robot_input(tip: Vec, nominal: Vec, speed: float, rate_hz: float) -> Vec:
     """Robot input of one approach (`robot_inputs` for one row)."""
-    return robot_inputs(np.asarray(tip, dtype=float)[None], np.asarray(nominal, dtype=float)[None],
-                        speed, rate_hz)[0]
+    tips, nominals = np.asarray(tip, dtype=float)[None], np.asarray(nominal, dtype=float)[None]
+    result: Vec = robot_inputs(tips, nominals, speed, rate_hz)[0]
+    return result
 
 
 def _norms(v: Vec) -> Vec:
-    return np.sqrt((v * v).sum(axis=1))
+    result: Vec = np.sqrt((v * v).sum(axis=1))
+    return result
 
 
 def human_inputs(tip: Vec, true_target: Vec, Theta: Vec, D: float, speed: float,

@@ -430,7 +430,8 @@ def _sample(rows: pd.DataFrame, measure: str, has_success: bool) -> NDArray[np.f
     if measure in SUCCESS_ONLY_MEASURES and has_success:
         values = values[rows["__success"].fillna(False).astype(bool).to_numpy()]
     v = values.to_numpy(dtype=float)
-    return v[np.isfinite(v)]
+    result: NDArray[np.float64] = v[np.isfinite(v)]
+    return result
 
 
 def _test(x: NDArray[np.float64], y: NDArray[np.float64]) -> dict[str, Any]:

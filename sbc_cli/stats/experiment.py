@@ -180,7 +180,8 @@ class ExperimentData:
     @property
     def empty(self) -> bool:
         """True when there is neither an experiment approach nor a questionnaire."""
-        return self.rows.empty and self.scores.empty
+        result: bool = self.rows.empty and self.scores.empty
+        return result
 
     @property
     def participants(self) -> list[str]:

@@ -42,7 +42,9 @@ class Projector:
         pts = np.atleast_2d(np.asarray(points, dtype=float))
         h = np.c_[pts, np.ones(len(pts))] @ self.m.T
         ndc = h[:, :2] / h[:, 3:4]
-        return np.c_[(ndc[:, 0] + 1) * 0.5 * self.width, (1 - ndc[:, 1]) * 0.5 * self.height]
+        x, y = (ndc[:, 0] + 1) * 0.5 * self.width, (1 - ndc[:, 1]) * 0.5 * self.height
+        result: NDArray[np.float64] = np.c_[x, y]
+        return result
 
     def pixels_per_metre(self, at: Vec) -> float:
         a, b = self([at, at + np.array([0.0, 0.0, 0.01])])
@@ -113,13 +115,16 @@ class LiveView:
 
     def frame_rgb(self) -> NDArray[np.uint8]:
         """The window's current picture, (height, width, 3) uint8."""
-        return np.swapaxes(self.pg.surfarray.array3d(self.screen), 0, 1).copy()
+        result: NDArray[np.uint8] = np.swapaxes(self.pg.surfarray.array3d(self.screen), 0, 1).copy()
+        return result
 
 
 def _cylinder_ends(p: Any) -> NDArray[np.float64]:
     """A URDF cylinder's two axis end points in its link frame."""
     half = np.array([[0.0, 0.0, -p.size[2] / 2], [0.0, 0.0, p.size[2] / 2]])
-    return Rotation.from_quat(p.quaternion).apply(half) + np.asarray(p.position)
+    turned = Rotation.from_quat(p.quaternion).apply(half)
+    result: NDArray[np.float64] = turned + np.asarray(p.position)
+    return result
 
 
 def _arrow(pg: Any, screen: Any, color: tuple[int, int, int], a: Any, b: Any) -> None:
