@@ -35,8 +35,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _rosbags_session as session  # noqa: E402
 from _timing import best  # noqa: E402
 
-from sbc_cli.logs.mapping import mapping_from_dict, read_mapped  # noqa: E402
-from sbc_cli.logs.ros2 import MSGDEFS, definition  # noqa: E402
+from sbc_cli.recordings.mapping import mapping_from_dict  # noqa: E402
+from sbc_cli.recordings.resample import read_mapped  # noqa: E402
+from sbc_cli.recordings.ros2 import MSGDEFS, definition  # noqa: E402
 
 if sys.version_info >= (3, 11):
     import tomllib

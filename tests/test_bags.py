@@ -24,8 +24,8 @@ import _rosbags_session as bags  # noqa: E402
 
 from sbc_cli.cli import main  # noqa: E402
 from sbc_cli.config import Config  # noqa: E402
-from sbc_cli.logs.mapping import load_mapping  # noqa: E402
 from sbc_cli.metrics.compute import compute_metrics  # noqa: E402
+from sbc_cli.recordings.mapping import load_mapping  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -278,7 +278,7 @@ def test_a_table_beside_bags_is_stale_once_a_bag_file_changes(written, tmp_path)
 
 
 def test_an_oversized_metadata_yaml_is_not_parsed(tmp_path, written, monkeypatch):
-    import sbc_cli.logs.bags as bag_module
+    import sbc_cli.recordings.bags as bag_module
 
     monkeypatch.setattr(bag_module, "_MAX_METADATA_YAML", 1000)
     bag = shutil.copytree(written["humble_folder"], tmp_path / "bag")

@@ -282,7 +282,7 @@ def test_sample_trials_use_the_experimenters_rules(plan):
 
 
 def test_synthetic_trials_are_deterministic(tmp_path, plan):
-    from sbc_cli.logs.bag_writer import rounded, write_trial_bag
+    from sbc_cli.recordings.bag_writer import rounded, write_trial_bag
     from sbc_cli.teleop.participant import ParticipantModel, run_trial
 
     def bag(name, seed):

@@ -19,7 +19,8 @@ LAYERS: tuple[str, ...] = (
     "model",        # the paper's math
     "files",        # atomic writes, formats, manifests, discovery, table files
     "scene",        # the MICO scene
-    "logs",         # log I/O: sbc's logs, mappings, bags
+    "logs",         # sbc's own log format: writing, reading, validating
+    "recordings",   # other people's recordings: bags, mappings, sessions, plausibility
     "metrics",      # measures from logs; gathering inputs into tables
     "stats",        # tests, the experiment analysis
     "sim",          # the engine, the sweep

@@ -1,7 +1,7 @@
 """Mapped bags beyond the worked example: partial measures, event patterns, JSON labels,
 session tables, warnings for typos and implausible units, ROS 2 schema errors.
 
-Every bag is written in tmp_path by `sbc_cli.logs.bag_writer.write_trial_bag` from a
+Every bag is written in tmp_path by `sbc_cli.recordings.bag_writer.write_trial_bag` from a
 TrialRecord whose numbers are chosen so the expected values follow by hand.
 """
 
@@ -18,9 +18,10 @@ from mcap.writer import Writer as RawWriter
 
 from sbc_cli.cli import main
 from sbc_cli.config import Config
-from sbc_cli.logs.bag_writer import TrialRecord, write_trial_bag
-from sbc_cli.logs.mapping import mapping_from_dict, read_mapped
 from sbc_cli.metrics.compute import compute_metrics
+from sbc_cli.recordings.bag_writer import TrialRecord, write_trial_bag
+from sbc_cli.recordings.mapping import mapping_from_dict
+from sbc_cli.recordings.resample import read_mapped
 
 DT = 0.05
 T_A = (0.40, 0.00, 0.10)  # bolt 3

@@ -22,9 +22,10 @@ import _mcap_variants as mv  # noqa: E402
 
 from sbc_cli.cli import main  # noqa: E402
 from sbc_cli.errors import LogError  # noqa: E402
-from sbc_cli.logs.bags import open_recording  # noqa: E402
-from sbc_cli.logs.mapping import mapping_from_dict, read_mapped  # noqa: E402
 from sbc_cli.logs.reader import LogReadError, open_mcap  # noqa: E402
+from sbc_cli.recordings.bags import open_recording  # noqa: E402
+from sbc_cli.recordings.mapping import mapping_from_dict  # noqa: E402
+from sbc_cli.recordings.resample import read_mapped  # noqa: E402
 
 MAPPING = mapping_from_dict({
     "clock": {"topic": "example"},

@@ -1,4 +1,4 @@
-"""The units-and-frames check against the blended command (logs/plausibility.py)."""
+"""The units-and-frames check against the blended command (recordings/plausibility.py)."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 
 from sbc_cli.config import Config
-from sbc_cli.logs.plausibility import plausibility_warnings
 from sbc_cli.logs.reader import Session
+from sbc_cli.recordings.plausibility import plausibility_warnings
 
 
 def _session(x: np.ndarray, y: np.ndarray, alpha: np.ndarray, dt: float = 0.05) -> Session:

@@ -22,9 +22,10 @@ from mcap_ros2.writer import Writer
 from sbc_cli.cli.metrics import metrics_command
 from sbc_cli.config import Config
 from sbc_cli.errors import ConfigError
-from sbc_cli.logs import ros2
-from sbc_cli.logs.mapping import load_mapping, mapping_from_dict, read_mapped
 from sbc_cli.metrics.compute import compute_metrics
+from sbc_cli.recordings import ros2
+from sbc_cli.recordings.mapping import load_mapping, mapping_from_dict
+from sbc_cli.recordings.resample import read_mapped
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -164,8 +164,8 @@ def _gathered(inputs: tuple[Path, ...], config_path: Path | None,
               mapping_path: Path | None) -> Gathered:
     """The per-approach table of the inputs (questionnaires are read with the experiment)."""
     from sbc_cli.files.questionnaire import is_questionnaire
-    from sbc_cli.logs.mapping import load_mapping
     from sbc_cli.metrics.gather import gather
+    from sbc_cli.recordings.mapping import load_mapping
 
     return gather([p for p in inputs if not is_questionnaire(p)] or list(inputs),
                   load_config(config_path) if config_path is not None else None,

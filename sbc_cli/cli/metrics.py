@@ -132,8 +132,8 @@ def _metrics(inputs: tuple[Path, ...], out: Path, format_out: str | None,
              steps_out: Path | None, mapping_path: Path | None, config_path: Path | None,
              fmt: str, force: bool) -> None:
     from sbc_cli.files.tables import StepTableWriter, write_table
-    from sbc_cli.logs.mapping import load_mapping
     from sbc_cli.metrics.compute import STEP_COLUMNS, compute_metrics
+    from sbc_cli.recordings.mapping import load_mapping
 
     out_fmt = output_format(out, TABLE_FORMATS, format_out, override="--format-out")
     steps_fmt = output_format(steps_out, TABLE_FORMATS, format_out, option="--steps",

@@ -28,8 +28,6 @@ from sbc_cli.config import Config, InputsConfig
 from sbc_cli.errors import ConfigError, LogError
 from sbc_cli.files.discover import choose_config, discover, recording_kind
 from sbc_cli.logs.container import Limits
-from sbc_cli.logs.mapping import Mapping, load_mapping, read_mapped
-from sbc_cli.logs.plausibility import plausibility_warnings
 from sbc_cli.logs.reader import (
     ApproachInfo,
     LogReadError,
@@ -39,9 +37,12 @@ from sbc_cli.logs.reader import (
     segment_steps,
 )
 from sbc_cli.logs.schema import SESSION_METADATA
-from sbc_cli.logs.sessions import SessionTables, apply_labels
 from sbc_cli.logs.validate import meta_float, meta_int, step_array_problem
 from sbc_cli.metrics.measures import cosine, step_measures
+from sbc_cli.recordings.mapping import Mapping, load_mapping
+from sbc_cli.recordings.plausibility import plausibility_warnings
+from sbc_cli.recordings.resample import read_mapped, read_session
+from sbc_cli.recordings.sessions import SessionTables, apply_labels
 
 __all__ = [
     "APPROACH_COLUMNS",
@@ -128,7 +129,7 @@ def load_session(path: str | Path, mapping: Mapping | None = None,
         with open_mcap(path, limits=limits) as src:
             if SESSION_METADATA in src.metadata or mapping is None:
                 return read_sbc_session(src, cfg.alpha_tol, cfg.max_steps)
-            session = mapping.read(src)
+            session = read_session(mapping, src)
     elif mapping is None:
         raise LogReadError(path, "a ROS bag, not an sbc log; read it through a mapping file "
                                  "(--mapping, or a session table that names one)")

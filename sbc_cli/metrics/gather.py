@@ -29,8 +29,8 @@ from sbc_cli.config import Config
 from sbc_cli.files.discover import Source, choose_config, discover
 from sbc_cli.files.manifest import MANIFEST_FORMAT, SESSION_FORMAT
 from sbc_cli.files.tables import TableError, duplicate_sources, read_table, table_is_current
-from sbc_cli.logs.mapping import Mapping
 from sbc_cli.metrics.compute import APPROACH_COLUMNS, compute_metrics
+from sbc_cli.recordings.mapping import Mapping
 
 __all__ = ["Gathered", "gather", "empty_table"]
 

@@ -44,7 +44,7 @@ from `numpy.random.Generator`s seeded from (seed, participant, ...) with
 SeedSequence (`STREAM_PARTICIPANT`), so a given seed gives the same sample on
 any machine. This module owns the participant model and the planar layout;
 it owns no trial rule, blend or design draw (the engine's and the
-protocol's), writes no files (see `sbc_cli.logs.bag_writer`) and reads no
+protocol's), writes no files (see `sbc_cli.recordings.bag_writer`) and reads no
 logs.
 """
 
@@ -59,9 +59,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from sbc_cli.config import Config
-from sbc_cli.logs.bag_writer import TrialRecord
 from sbc_cli.metrics.measures import friendliness
 from sbc_cli.model.policies import Estimates, resolve_policy
+from sbc_cli.recordings.bag_writer import TrialRecord
 from sbc_cli.sim.approach import ApproachPlan
 from sbc_cli.sim.calibration import Calibration, experiment_estimates
 from sbc_cli.sim.design import stream

@@ -31,7 +31,7 @@ from mcap_ros2.writer import Writer
 from numpy.typing import NDArray
 
 from sbc_cli.files.atomic import AtomicFile
-from sbc_cli.logs.ros2 import MSGDEFS
+from sbc_cli.recordings.ros2 import MSGDEFS
 
 __all__ = ["TOPICS", "DEVICE_ROTATION", "TrialRecord", "rounded", "write_trial_bag"]
 

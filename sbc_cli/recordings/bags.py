@@ -2,7 +2,7 @@
 
 `recording_kind(path)` tells what a path holds (from the file itself, not only
 its name) and `open_recording(path, limits, types)` opens it as one
-`sbc_cli.logs.foreign.Recording` for the mapping reader:
+`sbc_cli.recordings.foreign.Recording` for the mapping reader:
 
 - an MCAP file, and a ROS 2 bag folder (`metadata.yaml`) of MCAP storage,
   split or not, go through mcap's readers with sbc's bounded walk
@@ -33,8 +33,8 @@ from typing import Any
 from sbc_cli.files.discover import recording_kind
 from sbc_cli.files.formats import BAG_INFO_KEY, BAG_METADATA
 from sbc_cli.logs.container import Limits
-from sbc_cli.logs.foreign import McapRecording, Recording
 from sbc_cli.logs.reader import LogReadError, open_mcap
+from sbc_cli.recordings.foreign import McapRecording, Recording
 
 __all__ = ["RosbagsRecording", "open_recording"]
 

@@ -1,6 +1,6 @@
 """Any foreign recording as one stream of decoded messages, for the mapping reader.
 
-A `Recording` is what `sbc_cli.logs.mapping` reads: a path, its metadata
+A `Recording` is what `sbc_cli.recordings.mapping` reads: a path, its metadata
 records, its topics (topic -> type or schema name) and `messages(topics)`,
 which yields `(topic, log time in ns, decoded message)` in the recording's
 own order. `McapRecording` is one MCAP file, or the files of a split bag in
@@ -10,7 +10,7 @@ definitions stored in the file), JSON, protobuf (`mcap_protobuf`, from the
 file descriptor set stored in the file, as the Foxglove SDK writes it), and
 ROS 1 messages or CDR with `ros2idl` schemas (`rosbags`, from the
 definition stored in the schema).
-ROS bags that are not MCAP (SQLite3, ROS 1) are read by `sbc_cli.logs.bags`.
+ROS bags that are not MCAP (SQLite3, ROS 1) are read by `sbc_cli.recordings.bags`.
 This module owns the decoding of MCAP messages; it knows nothing of
 mappings, metrics or the CLI.
 """
@@ -29,7 +29,7 @@ from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 
 from sbc_cli.errors import LogError
 from sbc_cli.logs.reader import LogReadError, McapSource
-from sbc_cli.logs.ros2 import missing_dependencies
+from sbc_cli.recordings.ros2 import missing_dependencies
 
 __all__ = ["McapRecording", "Recording"]
 
