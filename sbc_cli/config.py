@@ -323,14 +323,35 @@ class InputsConfig:
     alpha_tol: float = 1e-6
     # Our choice: bounds that keep a damaged or hostile file from making the
     # reader allocate without limit; sbc's own logs are ~1 MB, a chunk ~1 MB.
-    # Longest MCAP record (bytes).
+    # Longest record of an MCAP file or a ROS 1 bag (bytes).
     max_record_bytes: int = 1 << 30
-    # Largest uncompressed chunk (bytes; mcap writes 1 MiB, rosbag2 4 MiB).
+    # Largest uncompressed chunk of an MCAP file or a ROS 1 bag (bytes; mcap
+    # writes 1 MiB, rosbag2 4 MiB, ROS 1's rosbag 768 KiB).
     max_chunk_bytes: int = 1 << 28
     # Most uncompressed chunk data in one file (bytes).
     max_file_bytes: int = 1 << 34
-    # Largest metadata record (bytes; sbc's, with the config, is ~10 kB).
+    # Largest metadata record, ROS 1 record header, bag metadata.yaml,
+    # mapping, session table or config file (bytes; sbc's metadata record,
+    # with the config, is ~10 kB; a rosbag2 metadata.yaml ~1 kB a topic).
     max_metadata_bytes: int = 1 << 24
+    # -- bounds on other people's recordings (docs/robustness.md, "Hostile
+    # recordings"); each is far beyond what a real recorder writes.
+    # Largest single message or blob, after decompression (bytes; a raw
+    # 4K camera image is 25 MB, a dense lidar sweep a few MB).
+    max_message_bytes: int = 1 << 28
+    # Most topics of a bag (connections of a ROS 1 bag, which has one per
+    # topic and publisher); `rosbag record -a` on a full robot gives hundreds.
+    max_topics: int = 10_000
+    # Most storage files of one split bag (one a minute for a week is 10,080).
+    max_parts: int = 20_000
+    # Most YAML aliases in a metadata.yaml (rosbag2 writes none) and its
+    # deepest nesting (rosbag2 writes 6 levels).
+    max_yaml_aliases: int = 100
+    max_yaml_depth: int = 64
+    # Largest temporary file sbc writes to read a file-compressed bag part or
+    # an SQLite3 bag with its write-ahead log (bytes; also never more than the
+    # temporary folder's free space).
+    max_temp_bytes: int = 1 << 34
     # Most control steps in one log (our choice: 2 million, 280 times a trial
     # of six approaches that all run into the 60 s time limit at 20 Hz; about
     # 0.5 GB while it is read).
@@ -341,9 +362,12 @@ class InputsConfig:
         if not 0 <= self.alpha_tol < 1:
             raise ConfigError(f"inputs.alpha_tol must be in [0, 1), got {self.alpha_tol}")
         for name in ("max_record_bytes", "max_chunk_bytes", "max_file_bytes",
-                     "max_metadata_bytes", "max_steps"):
+                     "max_metadata_bytes", "max_steps", "max_message_bytes", "max_topics",
+                     "max_parts", "max_yaml_depth", "max_temp_bytes"):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"inputs.{name} must be > 0")
+        if self.max_yaml_aliases < 0:
+            raise ConfigError("inputs.max_yaml_aliases must be >= 0")
 
 
 @dataclass(frozen=True)

@@ -46,7 +46,7 @@ from __future__ import annotations
 
 import struct
 import zlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from io import BytesIO
 from pathlib import Path
 from typing import IO, Any
@@ -65,7 +65,9 @@ from mcap.records import (
     SummaryOffset,
 )
 
+from sbc_cli.config import InputsConfig
 from sbc_cli.files.formats import MCAP_MAGIC
+from sbc_cli.files.inflate import InflateError, inflate
 
 __all__ = ["ContainerError", "ContainerInfo", "Limits", "MCAP_MAGIC", "scan"]
 
@@ -89,18 +91,33 @@ _SUMMARY_RECORDS = frozenset({_SCHEMA, _CHANNEL, _CHUNK_INDEX, _ATTACHMENT_INDEX
                               _METADATA_INDEX, _STATISTICS})
 
 
+_INPUTS = InputsConfig()
+
+
 class ContainerError(ValueError):
     """The file is not a sound MCAP container; the message is the problem."""
 
 
 @dataclass(frozen=True)
 class Limits:
-    """Bounds on what a reader will allocate for one file (bytes)."""
+    """Bounds on what a reader will allocate for one file or bag: the config's `[inputs]`
+    bounds (their meaning and defaults are `sbc_cli.config.InputsConfig`'s)."""
 
-    max_record_bytes: int = 1 << 30
-    max_chunk_bytes: int = 1 << 28
-    max_file_bytes: int = 1 << 34
-    max_metadata_bytes: int = 1 << 24
+    max_record_bytes: int = _INPUTS.max_record_bytes
+    max_chunk_bytes: int = _INPUTS.max_chunk_bytes
+    max_file_bytes: int = _INPUTS.max_file_bytes
+    max_metadata_bytes: int = _INPUTS.max_metadata_bytes
+    max_message_bytes: int = _INPUTS.max_message_bytes
+    max_topics: int = _INPUTS.max_topics
+    max_parts: int = _INPUTS.max_parts
+    max_yaml_aliases: int = _INPUTS.max_yaml_aliases
+    max_yaml_depth: int = _INPUTS.max_yaml_depth
+    max_temp_bytes: int = _INPUTS.max_temp_bytes
+
+    @classmethod
+    def from_inputs(cls, inputs: InputsConfig) -> Limits:
+        """The bounds of a config's `[inputs]` section."""
+        return cls(**{f.name: getattr(inputs, f.name) for f in fields(cls)})
 
 
 @dataclass
@@ -203,15 +220,14 @@ def _declared_size(compression: str, data: bytes) -> int | None:
 
 def _bounded_lz4(data: bytes, size: int) -> None:
     """Decompress an lz4 frame that declares no size, stopping just past `size` bytes."""
-    import lz4.frame
-
     try:
-        got = lz4.frame.LZ4FrameDecompressor().decompress(data, max_length=size + 1)
-    except Exception as e:
-        raise ContainerError(f"chunk with corrupt lz4 data ({e})") from None
-    if len(got) != size:
-        raise ContainerError(f"chunk decompresses to more or less than the {size} bytes "
-                             "it claims")
+        inflate(data, "lz4", size, "inputs.max_chunk_bytes", expected=size)
+    except InflateError as e:
+        text = str(e)
+        if "claims" in text or "not the" in text:
+            raise ContainerError(f"chunk decompresses to more or less than the {size} bytes "
+                                 "it claims") from None
+        raise ContainerError(f"chunk with {text}") from None
 
 
 def _chunk(body: bytes, info: ContainerInfo, limits: Limits) -> Chunk:

@@ -122,8 +122,7 @@ def load_session(path: str | Path, mapping: Mapping | None = None,
         LogError: naming the file and the problem.
     """
     cfg = config.inputs if config is not None else InputsConfig()
-    limits = Limits(cfg.max_record_bytes, cfg.max_chunk_bytes, cfg.max_file_bytes,
-                    cfg.max_metadata_bytes)
+    limits = Limits.from_inputs(cfg)
     kind = recording_kind(Path(path))
     if kind in ("mcap", None):
         with open_mcap(path, limits=limits) as src:
