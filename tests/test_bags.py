@@ -235,11 +235,11 @@ def test_a_broken_metadata_yaml_is_one_line(tmp_path, written, text, words):
     assert p == bag and words in why and "\n" not in why
 
 
-def test_an_sqlite_file_without_the_db3_suffix_is_refused_with_the_remedy(written, tmp_path):
+def test_an_sqlite_file_without_the_db3_suffix_is_read_by_its_content(written, tmp_path):
+    # rosbags picks its storage by the suffix; sbc reads the database it finds
     odd = shutil.copy(written["db3_file"], tmp_path / "session.sqlite")
-    res = compute_metrics([Path(odd)], Config(), load_mapping(written["mapping"]))
-    (p, why), = res.skipped
-    assert "without the .db3 suffix; rename it" in why
+    pd.testing.assert_frame_equal(_metrics(Path(odd), written["mapping"]),
+                                  _metrics(written["db3_file"], written["mapping"]))
 
 
 def test_a_ros1_bag_without_its_index_is_refused(written, tmp_path):
@@ -277,11 +277,13 @@ def test_a_table_beside_bags_is_stale_once_a_bag_file_changes(written, tmp_path)
     assert why == "a log in the folder is newer than it"
 
 
-def test_an_oversized_metadata_yaml_is_not_parsed(tmp_path, written, monkeypatch):
-    import sbc_cli.recordings.bags as bag_module
+def test_an_oversized_metadata_yaml_is_not_parsed(tmp_path, written):
+    from sbc_cli.config import config_from_dict
 
-    monkeypatch.setattr(bag_module, "_MAX_METADATA_YAML", 1000)
     bag = shutil.copytree(written["humble_folder"], tmp_path / "bag")
-    res = compute_metrics([bag], Config(), load_mapping(written["mapping"]))
+    size = (bag / "metadata.yaml").stat().st_size
+    cfg = config_from_dict({"inputs": {"max_metadata_bytes": 1000}})
+    res = compute_metrics([bag], cfg, load_mapping(written["mapping"]))
     (p, why), = res.skipped
-    assert "its metadata.yaml is larger than the 1000 bytes sbc reads" in why
+    assert (f"its metadata.yaml: {size} bytes, more than the 1000 sbc reads "
+            "(inputs.max_metadata_bytes;") in why

@@ -15,6 +15,7 @@ ROOT = Path(__file__).resolve().parents[1] / "sbc_cli"
 LAYERS: tuple[str, ...] = (
     "sbc_cli",      # the version, nothing else
     "errors",
+    "openfile",     # opening input files: regular files only, sizes bounded
     "config",
     "model",        # the paper's math
     "files",        # atomic writes, formats, manifests, discovery, table files

@@ -5,41 +5,59 @@ its name) and `open_recording(path, limits, types)` opens it as one
 `sbc_cli.recordings.foreign.Recording` for the mapping reader:
 
 - an MCAP file, and a ROS 2 bag folder (`metadata.yaml`) of MCAP storage,
-  split or not, go through mcap's readers with sbc's bounded walk
-  (`sbc_cli.logs.reader.open_mcap`), the parts in the order metadata.yaml
-  lists them;
+  split or not, compressed per file or per message or not, go through
+  mcap's readers with sbc's bounded walk (`sbc_cli.logs.reader.open_mcap`),
+  the parts one at a time in the order metadata.yaml lists them;
 - a `.db3` file (rosbag2's SQLite3 storage, the default of ROS 2 Humble and
-  earlier), a bag folder of SQLite3 storage or of per-file or per-message
-  compression, and a ROS 1 `.bag` go through the `rosbags` library, which
-  reads all of them without a ROS installation. Messages are deserialized
-  with the definitions the bag stores (ROS 1 bags and newer rosbag2 bags
-  carry them), else rosbags' standard types of the bag's ROS distribution
-  (Humble when the bag does not say), and the mapping's `[types]` for custom
-  messages that a bag does not define (a Humble `.db3` stores none).
+  earlier), a bag folder of SQLite3 storage, and a ROS 1 `.bag` are read by
+  sbc's own bounded readers (`sbc_cli.recordings.rosbag2`,
+  `sbc_cli.recordings.ros1`) and deserialized by `rosbags`' type system,
+  without a ROS installation. Messages are deserialized with the
+  definitions the bag stores (ROS 1 bags and newer rosbag2 bags carry them;
+  each type's definition is parsed once, however many connections use it),
+  else rosbags' standard types of the bag's ROS distribution (Humble when
+  the bag does not say), and the mapping's `[types]` for custom messages
+  that a bag does not define (a Humble `.db3` stores none).
 
-Every failure is a `LogReadError` naming the bag. This module owns the
-recognition of recordings and the rosbags side; it knows nothing of
-mappings or metrics.
+A bag's connections are matched to the mapping's topics by topic name
+(each with the type its storage file records), never by QoS text. A bag
+folder's metadata.yaml is what the recorder claims: where the messages read
+disagree with its types or counts, the recording says so in `warnings`.
+Every failure is a `LogReadError` naming the bag (and the part of a split
+bag). This module owns the recognition of recordings and the deserializing
+of ROS bags; it knows nothing of mappings or metrics.
 """
 
 from __future__ import annotations
 
 import re
-from collections.abc import Collection, Iterator, Mapping
-from contextlib import ExitStack, contextmanager, suppress
-from pathlib import Path, PurePath
+import sqlite3
+from collections.abc import Callable, Collection, Iterator, Mapping
+from contextlib import AbstractContextManager, contextmanager
+from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from sbc_cli.files.discover import recording_kind
-from sbc_cli.files.formats import BAG_INFO_KEY, BAG_METADATA
+from sbc_cli.files.inflate import InflateError, inflate
 from sbc_cli.logs.container import Limits
-from sbc_cli.logs.reader import LogReadError, open_mcap
+from sbc_cli.logs.reader import LogReadError, McapSource, open_mcap
+from sbc_cli.openfile import InputFileError, open_regular
 from sbc_cli.recordings.foreign import McapRecording, Recording
+from sbc_cli.recordings.ros1 import Ros1Bag, Ros1Error
+from sbc_cli.recordings.ros2 import idl_sections
+from sbc_cli.recordings.rosbag2 import (
+    BagMetadata,
+    Part,
+    SqliteStorage,
+    StorageError,
+    TempSpace,
+    claims_warnings,
+    read_metadata,
+    storage_problem,
+)
 
-__all__ = ["RosbagsRecording", "open_recording"]
-
-_MAX_METADATA_YAML = 1 << 24
-"""A metadata.yaml lists topics and files: megabytes at the most."""
+__all__ = ["BagRecording", "Connection", "open_recording"]
 
 
 @contextmanager
@@ -51,147 +69,285 @@ def open_recording(path: str | Path, limits: Limits | None = None,
     bag does not define itself (the mapping's `[types]`).
     """
     p = Path(path)
+    lim = limits or Limits()
     kind = recording_kind(p)
     if kind == "mcap":
-        with open_mcap(p, limits=limits) as src:
+        with open_mcap(p, limits=lim) as src:
             yield McapRecording(p, [src])
         return
     if kind is None:
         raise LogReadError(p, "neither an MCAP file, a ROS 2 bag (folder with metadata.yaml, "
                               ".db3) nor a ROS 1 bag")
-    if kind == "bag":
-        meta = _bag_metadata(p)
-        files = _bag_files(p, meta)
-        if meta.get("storage_identifier") == "mcap" and not _compressed(meta):
-            with ExitStack() as stack:
-                parts = []
-                for f in files:
-                    try:
-                        parts.append(stack.enter_context(open_mcap(f, limits=limits)))
-                    except LogReadError as e:
-                        raise LogReadError(p, f"{f.name}: {e.problem}") from None
-                yield McapRecording(p, parts, _custom_data(meta.get("custom_data")))
-            return
-    with _rosbags_reader(p, kind) as reader:
-        yield RosbagsRecording(p, reader, kind == "ros1", dict(types or {}))
-
-
-def _bag_metadata(folder: Path) -> dict[str, Any]:
-    """The `rosbag2_bagfile_information` table of a bag folder's metadata.yaml."""
-    from ruamel.yaml import YAML
-    from ruamel.yaml.error import YAMLError
-
-    where = BAG_METADATA
+    temp = TempSpace(p, lim)
     try:
-        if (folder / BAG_METADATA).stat().st_size > _MAX_METADATA_YAML:
-            raise LogReadError(folder, f"its {where} is larger than the "
-                                       f"{_MAX_METADATA_YAML} bytes sbc reads")
-        data = YAML(typ="safe").load((folder / BAG_METADATA).read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as e:
-        raise LogReadError(folder, f"cannot read its {where} ({e})") from None
-    except YAMLError as e:
-        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-        raise LogReadError(folder, f"its {where} is not valid YAML ({first})") from None
-    info = data.get(BAG_INFO_KEY) if isinstance(data, dict) else None
-    if not isinstance(info, dict):
-        raise LogReadError(folder, f"its {where} has no '{BAG_INFO_KEY}' table")
-    return info
-
-
-def _custom_data(custom: Any) -> dict[str, dict[str, str]]:
-    """rosbag2's `custom_data` (ROS 2 Iron and later) as a metadata record of that name."""
-    if not isinstance(custom, dict):
-        return {}
-    # rosbag2 writes strings; anything nested (YAML aliases can nest without bound) is skipped
-    plain = {str(k): str(v) for k, v in custom.items()
-             if isinstance(k, (str, int, float)) and isinstance(v, (str, int, float))}
-    return {"custom_data": plain} if plain else {}
-
-
-def _compressed(meta: dict[str, Any]) -> bool:
-    return str(meta.get("compression_mode") or "none").lower() not in ("", "none")
-
-
-def _bag_files(folder: Path, meta: dict[str, Any]) -> list[Path]:
-    """The storage files metadata.yaml lists, in order; one that is missing is an error."""
-    names = meta.get("relative_file_paths")
-    if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
-        raise LogReadError(folder, f"its {BAG_METADATA} lists no storage files "
-                                   "(relative_file_paths)")
-    files = [folder / PurePath(n).name for n in names]
-    for f in files:
-        if not f.is_file():
-            raise LogReadError(folder, f"its {BAG_METADATA} lists {f.name}, which is not in "
-                                       "the bag folder (a split bag with a part missing?)")
-    return files
-
-
-@contextmanager
-def _rosbags_reader(path: Path, kind: str) -> Iterator[Any]:
-    """An opened rosbags reader; its failures (any type it raises) as one LogReadError."""
-    from rosbags.rosbag1 import Reader as Ros1Reader
-    from rosbags.rosbag2 import Reader as Ros2Reader
-
-    what = {"bag": "ROS 2 bag", "db3": "ROS 2 SQLite3 bag", "ros1": "ROS 1 bag"}[kind]
-    try:
-        reader = Ros1Reader(path) if kind == "ros1" else Ros2Reader(_as_db3(path, kind))
-        reader.open()
-    except LogReadError:
-        raise
-    except Exception as e:  # rosbags, apsw and the OS each raise their own types
-        raise LogReadError(path, f"not a readable {what} ({_why(e)})") from None
-    try:
-        yield reader
+        rec: McapRecording | BagRecording
+        if kind == "bag":
+            meta = read_metadata(p, lim)
+            if meta.storage == "mcap":
+                rec = McapRecording(p, [_mcap_part(p, part, meta, lim, temp)
+                                        for part in meta.parts],
+                                    message_codec="zstd" if meta.compression_mode == "message"
+                                    else None, limits=lim)
+            else:
+                rec = BagRecording(p, [_sqlite_part(p, part, meta, lim, temp)
+                                       for part in meta.parts], False, dict(types or {}), lim,
+                                   meta.ros_distro, meta.compression_mode == "message")
+            yield ClaimedRecording(rec, meta)
+        elif kind == "db3":
+            yield BagRecording(p, [_sqlite_part(p, None, None, lim, temp)], False,
+                               dict(types or {}), lim)
+        else:
+            yield BagRecording(p, [_ros1_part(p, lim)], True, dict(types or {}), lim)
     finally:
-        with suppress(Exception):  # closing after a failure must not hide the failure
-            reader.close()
+        temp.close()
 
 
-def _as_db3(path: Path, kind: str) -> Path:
-    """rosbags picks its storage from the suffix: a SQLite3 bag file named otherwise is
-    refused with that advice rather than guessed at."""
-    if kind == "db3" and path.suffix.lower() != ".db3":
-        raise LogReadError(path, "an SQLite3 file without the .db3 suffix; rename it to .db3 "
-                                 "to read it as a ROS 2 bag")
-    return path
+def meta_records(meta: BagMetadata) -> dict[str, dict[str, str]]:
+    """rosbag2's `custom_data` (ROS 2 Iron and later) as a metadata record of that name."""
+    return {"custom_data": dict(meta.custom_data)} if meta.custom_data else {}
 
 
-def _why(e: BaseException) -> str:
-    text = " ".join(str(e).split()) or type(e).__name__
-    return text[:300]
+# -- the parts of a bag, each opened when it is read
+
+@dataclass(frozen=True)
+class Connection:
+    """A topic of one storage file as sbc reads it (a ROS 1 bag: one per publisher too)."""
+
+    id: int
+    topic: str
+    msgtype: str
+    definition: tuple[str, str] | None
+    """(format "msg" or "idl", text) the file stores for the type, or None."""
+    digest: str = ""
+    encoding: str = "cdr"
 
 
-class RosbagsRecording:
-    """A ROS bag opened with rosbags, its messages deserialized on the way out."""
+@dataclass
+class OpenPart:
+    """An opened storage file: its connections and a reader of their messages."""
 
-    def __init__(self, path: Path, reader: Any, ros1: bool, types: dict[str, str]):
-        self.path, self.reader, self.ros1, self.extra_types = path, reader, ros1, types
+    label: str
+    connections: list[Connection]
+    read: Callable[[Collection[int]], Iterator[tuple[int, int, bytes]]]
+    ros_distro: str = ""
+    warnings: list[str] | None = None
+
+
+PartOpener = Callable[[], AbstractContextManager[OpenPart]]
+
+
+def _part_error(bag: Path, label: str | None, what: str, e: BaseException) -> LogReadError:
+    if isinstance(e, LogReadError):
+        return e if e.path == bag else LogReadError(bag, f"{label or e.path.name}: {e.problem}")
+    problem = e.problem if isinstance(e, InputFileError) else storage_problem(e)
+    if label is None:
+        return LogReadError(bag, f"not a readable {what} ({problem})")
+    return LogReadError(bag, f"{label}: not a readable {what} ({problem})")
+
+
+def _sqlite_part(bag: Path, part: Part | None, meta: BagMetadata | None, limits: Limits,
+                 temp: TempSpace) -> PartOpener:
+    label = part.listed if part is not None else None
+
+    @contextmanager
+    def opened() -> Iterator[OpenPart]:
+        path, inflated = (part.path if part is not None else bag), None
+        try:
+            if part is not None and meta is not None and meta.compression_mode == "file":
+                path = inflated = temp.inflate(part)
+            storage = SqliteStorage(path, limits, temp, label=label or path.name)
+        except (StorageError, sqlite3.Error, OSError, InputFileError, LogReadError) as e:
+            if inflated is not None:
+                temp.release(inflated)
+            raise _part_error(bag, label, "ROS 2 SQLite3 bag", e) from None
+        try:
+            conns = [Connection(t.id, t.name, t.type, _sqlite_definition(storage, t.type),
+                                encoding=t.serialization_format) for t in storage.topics]
+            yield OpenPart(label or bag.name, conns, storage.messages, storage.ros_distro,
+                           storage.warnings)
+        finally:
+            storage.close()
+            if inflated is not None:
+                temp.release(inflated)
+    return opened
+
+
+def _sqlite_definition(storage: SqliteStorage, msgtype: str) -> tuple[str, str] | None:
+    got = storage.definitions.get(msgtype)
+    if got is None:
+        return None
+    return ("msg" if got[0] == "ros2msg" else "idl", got[1])
+
+
+def _ros1_part(bag: Path, limits: Limits) -> PartOpener:
+    @contextmanager
+    def opened() -> Iterator[OpenPart]:
+        try:
+            f = open_regular(bag)
+        except InputFileError as e:
+            raise LogReadError(bag, e.problem) from None
+        with f:
+            try:
+                reader = Ros1Bag(f, limits)
+            except (Ros1Error, OSError) as e:
+                raise _part_error(bag, None, "ROS 1 bag", e) from None
+            conns = [Connection(c.id, c.topic, c.msgtype, ("msg", c.msgdef) if c.msgdef
+                                else None, c.md5sum, "ros1")
+                     for c in reader.connections.values()]
+
+            def read(ids: Collection[int]) -> Iterator[tuple[int, int, bytes]]:
+                for conn, t, raw in reader.messages(ids):
+                    yield conn.id, t, raw
+            yield OpenPart(bag.name, conns, read)
+    return opened
+
+
+def _mcap_part(bag: Path, part: Part, meta: BagMetadata, limits: Limits, temp: TempSpace
+               ) -> Callable[[], AbstractContextManager[McapSource]]:
+    @contextmanager
+    def opened() -> Iterator[McapSource]:
+        path = temp.inflate(part) if meta.compression_mode == "file" else part.path
+        try:
+            with open_mcap(path, limits=limits) as src:
+                src.path = part.path
+                yield src
+        except LogReadError as e:
+            if e.path == bag:
+                raise
+            raise LogReadError(bag, f"{part.listed[:80]}: {e.problem}") from None
+        finally:
+            if path != part.path:
+                temp.release(path)
+    return opened
+
+
+# -- deserializing with rosbags' type system
+
+class BagRecording:
+    """A ROS bag (SQLite3 storage files or a ROS 1 bag), its messages deserialized by rosbags.
+
+    The parts are opened one at a time, in order, when the messages are read;
+    `topics` then holds every part's topics.
+    """
+
+    def __init__(self, path: Path, parts: list[PartOpener], ros1: bool, types: dict[str, str],
+                 limits: Limits, ros_distro: str = "", message_compressed: bool = False):
+        self.path, self.parts, self.ros1, self.extra_types = path, parts, ros1, types
+        self.limits, self.ros_distro = limits, ros_distro
+        self.message_compressed = message_compressed
+        self.warnings: list[str] = []
+        self.counts: dict[str, dict[str, int]] = {}
+        """topic -> type -> messages read."""
+        self._topics: dict[str, str] = {}
+        self._own: dict[str, Any] = {}
+        self._digests: dict[str, str] = {}
         self._store: Any = None
 
     @property
     def metadata(self) -> dict[str, dict[str, str]]:
-        """rosbag2's `custom_data` as a record of that name; ROS 1 bags have none."""
-        storage = getattr(self.reader, "storage", None)
-        return _custom_data(getattr(getattr(storage, "metadata", None), "custom", None))
+        return {}
 
     @property
     def topics(self) -> dict[str, str]:
-        return {c.topic: c.msgtype for c in self.reader.connections}
+        return dict(self._topics)
 
     def fail(self, problem: str) -> LogReadError:
         return LogReadError(self.path, problem)
 
-    def _typestore(self, connections: list[Any]) -> Any:
+    def messages(self, topics: Collection[str]) -> Iterator[tuple[str, int, Any]]:
+        wanted = set(topics)
+        for opener in self.parts:
+            with opener() as part:
+                self.warnings.extend(part.warnings or ())
+                for c in part.connections:
+                    self._topics.setdefault(c.topic, c.msgtype)
+                conns = {c.id: c for c in part.connections if c.topic in wanted}
+                if not conns:
+                    continue
+                self.ros_distro = self.ros_distro or part.ros_distro
+                yield from self._read(part, conns)
+
+    def _read(self, part: OpenPart, conns: dict[int, Connection]
+              ) -> Iterator[tuple[str, int, Any]]:
+        store = self._typestore(list(conns.values()))
+        deserialize = store.deserialize_ros1 if self.ros1 else store.deserialize_cdr
+        where = "" if part.label == self.path.name else f"{part.label}: "
+        limit = self.limits.max_message_bytes
+        try:
+            for cid, t, raw in part.read(conns):
+                c = conns[cid]
+                if self.message_compressed:
+                    raw = inflate(raw, "zstd", limit, "inputs.max_message_bytes")
+                try:
+                    obj = deserialize(raw, c.msgtype)
+                except Exception as e:
+                    raise self.fail(f"{where}cannot decode a message on topic {c.topic} as "
+                                    f"{c.msgtype} ({_why(e)})") from None
+                counts = self.counts.setdefault(c.topic, {})
+                counts[c.msgtype] = counts.get(c.msgtype, 0) + 1
+                yield c.topic, t, obj
+        except LogReadError:
+            raise
+        except InflateError as e:
+            raise self.fail(f"{where}a message compressed per message (zstd) {e}") from None
+        except (Ros1Error, StorageError) as e:
+            raise self.fail(f"{where}damaged bag: {e}") from None
+        except Exception as e:  # SQLite and the OS: a damaged bag found while reading
+            raise self.fail(f"{where}damaged bag: reading its messages failed "
+                            f"({storage_problem(e)})") from None
+
+    def _typestore(self, conns: list[Connection]) -> Any:
         """rosbags' standard types of the bag's distribution, plus the mapping's `[types]`,
-        plus the definitions the bag stores, which win where they differ."""
-        from rosbags.interfaces import MessageDefinitionFormat
-        from rosbags.typesys import (
-            Stores,
-            TypesysError,
-            get_types_from_idl,
-            get_types_from_msg,
-            get_typestore,
-        )
+        plus the definitions the bag stores, which win where they differ; each type's
+        definition is parsed once, whatever number of connections use it."""
+        new = False
+        for c in conns:
+            if c.encoding not in ("cdr", "ros1"):
+                raise self.fail(f"topic {c.topic}: serialization format {c.encoding[:40]!r} "
+                                "(sbc reads cdr)")
+            if c.msgtype in self._digests:
+                if c.digest and self._digests[c.msgtype] not in ("", c.digest):
+                    self._note_digests(c)
+                continue
+            self._digests[c.msgtype] = c.digest
+            if c.definition is not None and c.definition[1].strip():
+                self._own.update(self._parse(c))
+                new = True
+        if self._store is None or new:
+            self._store = self._build()
+        for c in conns:
+            if c.msgtype not in self._store.fielddefs:
+                raise self.fail(
+                    f"topic {c.topic}: message type {c.msgtype} is neither defined in the bag "
+                    f"nor one of rosbags' standard {'ROS 1' if self.ros1 else 'ROS 2'} types; "
+                    "give its .msg definition in the mapping's [types] table")
+        return self._store
+
+    def _note_digests(self, c: Connection) -> None:
+        note = (f"topic {c.topic}: connections of type {c.msgtype} with different definitions "
+                f"(md5 {self._digests[c.msgtype][:12]} and {c.digest[:12]}); all are read "
+                "with the first")
+        if note not in self.warnings:
+            self.warnings.append(note)
+
+    def _parse(self, c: Connection) -> dict[str, Any]:
+        from rosbags.typesys import get_types_from_idl, get_types_from_msg
+
+        assert c.definition is not None
+        fmt, text = c.definition
+        try:
+            if fmt == "msg":
+                return dict(get_types_from_msg(text, c.msgtype))
+            types: dict[str, Any] = {}
+            for body in idl_sections(text):
+                types.update(get_types_from_idl(body))
+            return types
+        except Exception as e:
+            raise self.fail(f"topic {c.topic}: the bag's definition of {c.msgtype} cannot be "
+                            f"parsed ({_why(e)})") from None
+
+    def _build(self) -> Any:
+        from rosbags.typesys import Stores, TypesysError, get_types_from_msg, get_typestore
 
         own: dict[str, Any] = {}
         for name, text in self.extra_types.items():
@@ -200,18 +356,7 @@ class RosbagsRecording:
             except Exception as e:
                 raise self.fail(f"the mapping's [types] definition of {name} cannot be parsed "
                                 f"({_why(e)})") from None
-        for c in connections:
-            fmt, text = c.msgdef.format, c.msgdef.data
-            if fmt == MessageDefinitionFormat.NONE or not text:
-                continue
-            try:
-                if fmt == MessageDefinitionFormat.MSG:
-                    own.update(get_types_from_msg(text, c.msgtype))
-                else:
-                    own.update(get_types_from_idl(text))
-            except Exception as e:
-                raise self.fail(f"topic {c.topic}: the bag's definition of {c.msgtype} cannot "
-                                f"be parsed ({_why(e)})") from None
+        own.update(self._own)
         store = get_typestore(self._standard())
         try:
             # adds only what is missing: registering all ~400 standard types anew costs more
@@ -234,33 +379,40 @@ class RosbagsRecording:
 
         if self.ros1:
             return Stores.ROS1_NOETIC
-        distro = str(getattr(self.reader, "ros_distro", None) or "humble").lower()
+        distro = (self.ros_distro or "humble").lower()
         return getattr(Stores, f"ROS2_{re.sub(r'[^a-z]', '', distro).upper()}",
                        Stores.ROS2_HUMBLE)
 
+
+class ClaimedRecording:
+    """A bag folder's recording, what it reads checked against its metadata.yaml's claims."""
+
+    def __init__(self, inner: McapRecording | BagRecording, meta: BagMetadata):
+        self.inner, self.meta = inner, meta
+        self.path = inner.path
+        self.warnings = inner.warnings
+        self.warnings.extend(meta.warnings)
+
+    @property
+    def metadata(self) -> dict[str, dict[str, str]]:
+        out = self.inner.metadata
+        for name, rec in meta_records(self.meta).items():  # metadata.yaml's keys win
+            out[name] = {**out.get(name, {}), **rec}
+        return out
+
+    @property
+    def topics(self) -> dict[str, str]:
+        return self.inner.topics
+
+    def fail(self, problem: str) -> LogReadError:
+        return self.inner.fail(problem)
+
     def messages(self, topics: Collection[str]) -> Iterator[tuple[str, int, Any]]:
-        wanted = set(topics)
-        conns = [c for c in self.reader.connections if c.topic in wanted]
-        if not conns:
-            return
-        store = self._typestore(conns)
-        for c in conns:
-            if c.msgtype not in store.fielddefs:
-                raise self.fail(
-                    f"topic {c.topic}: message type {c.msgtype} is neither defined in the bag "
-                    f"nor one of rosbags' standard {'ROS 1' if self.ros1 else 'ROS 2'} types; "
-                    "give its .msg definition in the mapping's [types] table")
-        deserialize = store.deserialize_ros1 if self.ros1 else store.deserialize_cdr
-        try:
-            it = self.reader.messages(connections=conns)
-            for conn, t, raw in it:
-                try:
-                    obj = deserialize(raw, conn.msgtype)
-                except Exception as e:
-                    raise self.fail(f"cannot decode a message on topic {conn.topic} as "
-                                    f"{conn.msgtype} ({_why(e)})") from None
-                yield conn.topic, int(t), obj
-        except LogReadError:
-            raise
-        except Exception as e:  # rosbags, apsw, zstd: a damaged bag found while reading
-            raise self.fail(f"damaged bag: reading its messages failed ({_why(e)})") from None
+        wanted = list(topics)
+        yield from self.inner.messages(wanted)
+        self.warnings.extend(claims_warnings(self.meta, self.inner.counts, wanted))
+
+
+def _why(e: BaseException) -> str:
+    text = " ".join(str(e).split()) or type(e).__name__
+    return text[:300]

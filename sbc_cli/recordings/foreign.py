@@ -18,8 +18,8 @@ mappings, metrics or the CLI.
 from __future__ import annotations
 
 import json
-import re
-from collections.abc import Callable, Collection, Iterator
+from collections.abc import Callable, Collection, Iterator, Sequence
+from contextlib import AbstractContextManager
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -28,16 +28,21 @@ from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
 from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 
 from sbc_cli.errors import LogError
+from sbc_cli.files.inflate import InflateError, inflate
+from sbc_cli.logs.container import Limits
 from sbc_cli.logs.reader import LogReadError, McapSource
-from sbc_cli.recordings.ros2 import missing_dependencies
+from sbc_cli.recordings.ros2 import idl_sections, missing_dependencies
 
-__all__ = ["McapRecording", "Recording"]
+__all__ = ["McapRecording", "PartOpener", "Recording"]
 
 
 class Recording(Protocol):
     """A foreign recording as the mapping reader sees it."""
 
     path: Path
+    warnings: list[str]
+    """Problems found while reading that did not stop it (e.g. counts that disagree with a
+    bag's metadata.yaml), one line each; complete once `messages` has run."""
 
     @property
     def metadata(self) -> dict[str, dict[str, str]]:
@@ -58,22 +63,39 @@ class Recording(Protocol):
         ...
 
 
-class McapRecording:
-    """One or more opened MCAP files (the parts of a split bag, in order) as one recording."""
+PartOpener = Callable[[], AbstractContextManager[McapSource]]
+"""Opens one part of a split recording when its messages are read (and closes it after)."""
 
-    def __init__(self, path: Path, parts: list[McapSource],
-                 extra: dict[str, dict[str, str]] | None = None):
+
+class McapRecording:
+    """One or more MCAP files (the parts of a split bag, in order) as one recording.
+
+    A part is an opened `McapSource`, or a `PartOpener` that opens it when its
+    messages are read and closes it after, so a bag of thousands of parts
+    holds one file open at a time. `message_codec` ("zstd") inflates each
+    message's data first (rosbag2's per-message compression), at most
+    `limits.max_message_bytes` each.
+    """
+
+    def __init__(self, path: Path, parts: Sequence[McapSource | PartOpener],
+                 extra: dict[str, dict[str, str]] | None = None, *,
+                 message_codec: str | None = None, limits: Limits | None = None):
         self.path = path
-        self.parts = parts
+        self.parts = list(parts)
         self.extra = extra or {}
         """Records from outside the files (a bag folder's metadata.yaml `custom_data`)."""
-        self._ros2 = Ros2DecoderFactory()
+        self.message_codec = message_codec
+        self.limits = limits or Limits()
+        self.warnings: list[str] = []
+        self.counts: dict[str, dict[str, int]] = {}
+        """topic -> schema name -> messages read."""
+        self._seen: list[McapSource] = [p for p in self.parts if isinstance(p, McapSource)]
         self._protobuf = ProtobufDecoderFactory()
 
     @property
     def metadata(self) -> dict[str, dict[str, str]]:
         out: dict[str, dict[str, str]] = dict(self.extra)
-        for part in self.parts:  # a record repeated in a later part keeps the first's keys
+        for part in self._seen:  # a record repeated in a later part keeps the first's keys
             for name, rec in part.metadata.items():
                 out[name] = {**rec, **out.get(name, {})}
         return out
@@ -81,7 +103,7 @@ class McapRecording:
     @property
     def topics(self) -> dict[str, str]:
         out: dict[str, str] = {}
-        for part in self.parts:
+        for part in self._seen:
             for topic, name in part.topics.items():
                 out[topic] = out.get(topic) or name
         return out
@@ -97,26 +119,53 @@ class McapRecording:
     def messages(self, topics: Collection[str]) -> Iterator[tuple[str, int, Any]]:
         wanted = list(topics)
         for part in self.parts:
-            decoders: dict[int, Callable[[bytes], Any]] = {}
-            try:
-                for schema, channel, message in part.reader.iter_messages(
-                        topics=wanted, log_time_order=False):
-                    dec = decoders.get(channel.id)
-                    if dec is None:
-                        dec = decoders[channel.id] = self._decoder(part, channel, schema)
-                    try:
-                        obj = dec(message.data)
-                    except Exception as e:
-                        raise self._fail(part, _schema_problem(channel.topic, schema, e)) \
-                            from None
-                    yield channel.topic, message.log_time, obj
-            except LogReadError as e:
-                if e.path == self.path:
-                    raise
-                raise self._fail(part, e.problem) from None
+            if isinstance(part, McapSource):
+                yield from self._part_messages(part, wanted)
+                continue
+            with part() as opened:
+                if all(opened is not seen for seen in self._seen):
+                    self._seen.append(opened)
+                yield from self._part_messages(opened, wanted)
 
-    def _decoder(self, part: McapSource, channel: Channel, schema: Schema | None
-                 ) -> Callable[[bytes], Any]:
+    def _part_messages(self, part: McapSource, wanted: list[str]
+                       ) -> Iterator[tuple[str, int, Any]]:
+        decoders: dict[int, Callable[[bytes], Any]] = {}
+        by_schema: dict[tuple[str, int], Callable[[bytes], Any]] = {}
+        ros2 = Ros2DecoderFactory()  # per part: it caches by schema id, and ids are per file
+        try:
+            for schema, channel, message in part.reader.iter_messages(
+                    topics=wanted, log_time_order=False):
+                dec = decoders.get(channel.id)
+                if dec is None:
+                    key = (channel.message_encoding, schema.id if schema is not None else 0)
+                    dec = by_schema.get(key) or self._decoder(part, channel, schema, ros2)
+                    decoders[channel.id] = by_schema[key] = dec
+                data = message.data
+                if self.message_codec is not None:
+                    data = self._inflate(part, channel.topic, data)
+                try:
+                    obj = dec(data)
+                except Exception as e:
+                    raise self._fail(part, _schema_problem(channel.topic, schema, e)) from None
+                name = schema.name if schema is not None else ""
+                counts = self.counts.setdefault(channel.topic, {})
+                counts[name] = counts.get(name, 0) + 1
+                yield channel.topic, message.log_time, obj
+        except LogReadError as e:
+            if e.path == self.path:
+                raise
+            raise self._fail(part, e.problem) from None
+
+    def _inflate(self, part: McapSource, topic: str, data: bytes) -> bytes:
+        try:
+            return inflate(data, self.message_codec or "", self.limits.max_message_bytes,
+                           "inputs.max_message_bytes")
+        except InflateError as e:
+            raise self._fail(part, f"a message on {topic} compressed per message "
+                                   f"({self.message_codec}) {e}") from None
+
+    def _decoder(self, part: McapSource, channel: Channel, schema: Schema | None,
+                 ros2: Ros2DecoderFactory) -> Callable[[bytes], Any]:
         enc = channel.message_encoding
         if enc == "json":
             return json.loads
@@ -125,7 +174,7 @@ class McapRecording:
                                    f"{schema.name!r} (id {schema.id}) is empty; the file holds "
                                    "no message definition for it")
         try:
-            dec = (self._ros2.decoder_for(enc, schema) or self._protobuf.decoder_for(enc, schema)
+            dec = (ros2.decoder_for(enc, schema) or self._protobuf.decoder_for(enc, schema)
                    or _rosbags_decoder(enc, schema))
         except LogError:
             raise
@@ -154,12 +203,10 @@ def _rosbags_decoder(enc: str, schema: Schema | None) -> Callable[[bytes], Any] 
     text = schema.data.decode("utf-8")
     if enc == "ros1":
         types = get_types_from_msg(text, name)
-    else:  # rosbag2 joins a type's IDL and its dependencies' with "IDL: name" separators
+    else:
         types = {}
-        for section in re.split(r"^=+\s*$", text, flags=re.M):
-            body = re.sub(r"^\s*IDL: \S+\s*$", "", section, count=1, flags=re.M)
-            if body.strip():
-                types.update(get_types_from_idl(body))
+        for body in idl_sections(text):
+            types.update(get_types_from_idl(body))
     store = get_typestore(Stores.EMPTY)
     store.register(types)
     if name not in store.fielddefs:

@@ -241,6 +241,7 @@ class _MappedReader:
         for topic, log_ns, obj in self.src.messages(list(handlers)):
             for handle in handlers[topic]:
                 handle(obj, log_ns)
+        self.warnings.extend(getattr(self.src, "warnings", ()))
 
     # -- assembling
     def _array(self, name: str) -> tuple[NDArray[np.int64], Array] | None:

@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import re
 
-__all__ = ["DEPENDENCIES", "MSGDEFS", "PRIMITIVES", "definition", "missing_dependencies"]
+__all__ = ["DEPENDENCIES", "MSGDEFS", "PRIMITIVES", "definition", "idl_sections",
+           "missing_dependencies"]
 
 PRIMITIVES = frozenset({
     "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
@@ -101,3 +102,14 @@ def missing_dependencies(schema_name: str, text: str) -> list[str]:
             if full not in defined and full not in wanted:
                 wanted.append(full)
     return wanted
+
+
+def idl_sections(text: str) -> list[str]:
+    """The IDL bodies of a rosbag2 IDL definition: rosbag2 joins a type's IDL and its
+    dependencies' with a line of `=` and an `IDL: pkg/msg/Type` line before each."""
+    out = []
+    for section in re.split(r"^=+\s*$", text, flags=re.M):
+        body = re.sub(r"^\s*IDL: \S+\s*$", "", section, count=1, flags=re.M)
+        if body.strip():
+            out.append(body)
+    return out
