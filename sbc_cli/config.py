@@ -24,6 +24,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 from sbc_cli.errors import ConfigError
+from sbc_cli.openfile import InputFileError, read_text
 
 __all__ = [
     "Config",
@@ -657,13 +658,15 @@ def load_config(path: str | Path | None) -> Config:
         return cfg
     p = Path(path)
     try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f"{p}: no such config file") from None
-    except UnicodeDecodeError:
-        raise ConfigError(f"{p}: not UTF-8 text, so not a TOML config") from None
+        # a config cannot raise its own bound: the default's
+        data = tomllib.loads(read_text(p, InputsConfig.max_metadata_bytes,
+                                       "inputs.max_metadata_bytes", what="a TOML config"))
+    except InputFileError as e:
+        if e.problem == "no such file":
+            raise ConfigError(f"{p}: no such config file") from None
+        raise ConfigError(f"{p}: cannot read the config: {e.problem}") from None
     except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"{p}: not valid TOML: {e}") from None
-    except (OSError, RecursionError) as e:
-        raise ConfigError(f"{p}: cannot read the config ({type(e).__name__}: {e})") from None
+    except RecursionError:
+        raise ConfigError(f"{p}: nested too deeply to be a config") from None
     return config_from_dict(data, where=str(p))

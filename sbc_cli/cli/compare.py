@@ -27,7 +27,7 @@ from sbc_cli.cli.common import (
     warn_skipped,
 )
 from sbc_cli.cli.options import config_option, force_option, format_option, out_option
-from sbc_cli.config import load_config
+from sbc_cli.config import Config, load_config
 from sbc_cli.errors import EXIT_FAILURE, EXIT_OK, EXIT_PARTIAL, ConfigError
 from sbc_cli.files.atomic import check_outputs, refuse_inputs, write_text
 from sbc_cli.files.formats import output_format
@@ -167,9 +167,10 @@ def _gathered(inputs: tuple[Path, ...], config_path: Path | None,
     from sbc_cli.metrics.gather import gather
     from sbc_cli.recordings.mapping import load_mapping
 
-    return gather([p for p in inputs if not is_questionnaire(p)] or list(inputs),
-                  load_config(config_path) if config_path is not None else None,
-                  load_mapping(mapping_path) if mapping_path is not None else None)
+    config = load_config(config_path) if config_path is not None else None
+    return gather([p for p in inputs if not is_questionnaire(p)] or list(inputs), config,
+                  load_mapping(mapping_path, (config or Config()).inputs.max_metadata_bytes)
+                  if mapping_path is not None else None)
 
 
 def _warned(loaded: Gathered, found: Comparisons) -> list[tuple[Path, str]]:

@@ -140,7 +140,8 @@ def _metrics(inputs: tuple[Path, ...], out: Path, format_out: str | None,
                               override="--format-out") if steps_out is not None else None
     check_outputs([out, steps_out], force, inputs)
     config = load_config(config_path) if config_path is not None else None
-    mapping = load_mapping(mapping_path) if mapping_path is not None else None
+    mapping = (load_mapping(mapping_path, (config or Config()).inputs.max_metadata_bytes)
+               if mapping_path is not None else None)
 
     sink = StepTableWriter(steps_out, steps_fmt, STEP_COLUMNS) \
         if steps_out is not None and steps_fmt else None

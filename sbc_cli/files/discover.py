@@ -17,7 +17,9 @@ it reads no log and no table.
 
 from __future__ import annotations
 
+import errno
 import os
+import stat
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -45,9 +47,10 @@ from sbc_cli.files.manifest import (
     read_manifest,
     verify_run,
 )
+from sbc_cli.openfile import InputFileError, describe, open_regular
 
 __all__ = ["InputSet", "Source", "choose_config", "discover", "find_logs", "folder_tables",
-           "NOT_TABLES"]
+           "NOT_TABLES", "is_bag_folder", "recording_kind", "unusable_file"]
 
 NOT_TABLES = frozenset({"manifest", "compare", "findings", "reproduce", "sensitivity",
                         "questionnaire", "sessions"})
@@ -59,24 +62,33 @@ def is_bag_folder(folder: Path) -> bool:
     """True when the folder holds a rosbag2 `metadata.yaml` (any folder that claims to be one).
 
     Only the key is looked for, without parsing, so that a damaged
-    metadata.yaml still makes the folder a bag, to be refused with its reason.
+    metadata.yaml still makes the folder a bag, to be refused with its reason;
+    a metadata.yaml that is not a regular file (a FIFO) makes it one too,
+    without being opened, to be refused as such.
     """
     meta = folder / BAG_METADATA
     try:
-        with open(meta, "rb") as f:
-            return BAG_INFO_KEY.encode() in f.read(1 << 16)
+        mode = os.stat(meta).st_mode
     except OSError:
+        return False
+    if not stat.S_ISREG(mode):
+        return not stat.S_ISDIR(mode)
+    try:
+        with open_regular(meta) as f:
+            return BAG_INFO_KEY.encode() in f.read(1 << 16)
+    except (OSError, InputFileError):
         return False
 
 
 def recording_kind(path: Path) -> str | None:
-    """'bag' (a ROS 2 bag folder), 'mcap', 'db3', 'ros1' or None, from the content first."""
+    """'bag' (a ROS 2 bag folder), 'mcap', 'db3', 'ros1' or None, from the content first
+    (a file that is not a regular one is never opened: its suffix decides)."""
     if path.is_dir():
         return "bag" if is_bag_folder(path) else None
     try:
-        with open(path, "rb") as f:
+        with open_regular(path) as f:
             head = f.read(16)
-    except OSError:
+    except (OSError, InputFileError):
         head = b""
     if head.startswith(MCAP_MAGIC):
         return "mcap"
@@ -182,8 +194,9 @@ def _walk(folder: Path, out: InputSet, seen: set[Path]) -> list[Path]:
             if n.startswith(".") or format_of(n) not in LOG_FORMATS:
                 continue
             f = base / n
-            if not f.exists():
-                out.skipped.append((f, "dangling symbolic link"))
+            why = unusable_file(f)
+            if why is not None:
+                out.skipped.append((f, why))
             elif _new(f, seen):
                 logs.append(f)
     return sorted(logs, key=lambda f: f.relative_to(folder).parts)
@@ -202,6 +215,23 @@ def _folder(folder: Path, out: InputSet, seen: set[Path]) -> None:
     if logs or tables or len(out.sources) + len(out.skipped) == before:
         runs = [s for s in out.sources[first:] if s.kind == "run"]
         out.sources.append(Source(folder, "folder", logs=logs, tables=tables, runs=runs))
+
+
+def unusable_file(p: Path) -> str | None:
+    """Why a file named as an input, or found in a folder, cannot be read (None: it can):
+    it does not exist, is a dangling link or a link loop, or is not a regular file (a FIFO
+    or a device would block or stream without end, so it is never opened)."""
+    try:
+        mode = os.stat(p).st_mode
+    except OSError as e:
+        if e.errno == errno.ELOOP:
+            return "a symbolic link loop (the link leads back to itself)"
+        if p.is_symlink():
+            return "dangling symbolic link"
+        return "no such file or directory"
+    if stat.S_ISREG(mode) or stat.S_ISDIR(mode):
+        return None
+    return f"{describe(mode)}, not a regular file; sbc reads only regular files"
 
 
 def _new(f: Path, seen: set[Path]) -> bool:
@@ -245,10 +275,10 @@ def discover(inputs: Iterable[str | Path]) -> InputSet:
     for raw in inputs:
         p = Path(raw)
         out.given += 1
-        if not p.exists():
-            out.missing += 1
-            out.skipped.append((p, "dangling symbolic link" if p.is_symlink()
-                                else "no such file or directory"))
+        why = unusable_file(p)
+        if why is not None:
+            out.missing += not p.exists()  # a FIFO exists; a dangling link or a loop does not
+            out.skipped.append((p, why))
         elif p.is_dir():
             if is_bag_folder(p):
                 if _new(p, seen):

@@ -150,15 +150,17 @@ class SessionLoader:
     one given for every other foreign file).
     """
 
-    def __init__(self, mapping: Mapping | None):
+    def __init__(self, mapping: Mapping | None, config: Config | None = None):
         self.mapping = mapping
-        self.tables = SessionTables()
+        self.max_bytes = (config.inputs if config is not None else InputsConfig()
+                          ).max_metadata_bytes
+        self.tables = SessionTables(self.max_bytes)
         self._mappings: dict[Path, Mapping | ConfigError] = {}
 
     def _mapping(self, file: Path) -> Mapping:
         if file not in self._mappings:
             try:
-                self._mappings[file] = load_mapping(file)
+                self._mappings[file] = load_mapping(file, self.max_bytes)
             except ConfigError as e:
                 self._mappings[file] = e
         got = self._mappings[file]
@@ -539,7 +541,7 @@ def compute_metrics(inputs: list[Path], config: Config | None = None,
     skipped = list(found.skipped)
     skipped += [(s.path, "a per-approach table, not a log") for s in found.sources
                 if s.kind == "table"]
-    loader = SessionLoader(mapping)
+    loader = SessionLoader(mapping, config)
     n_inputs = len(files) + len(skipped)
     want_steps = per_step or step_sink is not None
     rows: list[dict[str, Any]] = []

@@ -25,7 +25,11 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
+from sbc_cli.config import InputsConfig
 from sbc_cli.errors import ConfigError
+from sbc_cli.openfile import InputFileError, read_text
+
+DEFAULT_INPUTS = InputsConfig()
 
 __all__ = [
     "Mapping",
@@ -483,15 +487,22 @@ def mapping_from_dict(data: dict[str, Any], where: str = "mapping") -> Mapping:
     return Mapping(name, clock, quantities, approach, metadata, derive, tol, types=types)
 
 
-def load_mapping(path: str | Path) -> Mapping:
-    """Load a mapping TOML file; raises ConfigError naming the file."""
+def load_mapping(path: str | Path, max_bytes: int = DEFAULT_INPUTS.max_metadata_bytes
+                 ) -> Mapping:
+    """Load a mapping TOML file (a regular file of at most `max_bytes`, the config's
+    `inputs.max_metadata_bytes`); raises ConfigError naming the file."""
     p = Path(path)
     try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ConfigError(f"{p}: no such mapping file") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        data = tomllib.loads(read_text(p, max_bytes, "inputs.max_metadata_bytes",
+                                       what="a TOML mapping"))
+    except InputFileError as e:
+        if e.problem == "no such file":
+            raise ConfigError(f"{p}: no such mapping file") from None
+        raise ConfigError(f"{p}: cannot read the mapping: {e.problem}") from None
+    except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"{p}: not valid TOML: {e}") from None
+    except RecursionError:
+        raise ConfigError(f"{p}: nested too deeply to be a mapping") from None
     m = mapping_from_dict(data, where=str(p))
     return Mapping(m.name, m.clock, m.quantities, m.approach, m.metadata, m.derive_command,
                    m.target_change_tol, p, m.types)

@@ -17,6 +17,7 @@ files and must not read MCAP, compute metrics or print.
 from __future__ import annotations
 
 import csv
+import io
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,7 +28,11 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
+from sbc_cli.config import InputsConfig
 from sbc_cli.errors import ConfigError
+from sbc_cli.openfile import InputFileError, read_text
+
+DEFAULT_INPUTS = InputsConfig()
 
 __all__ = [
     "LABEL_KEYS",
@@ -103,11 +108,13 @@ def _row(entry: dict[str, Any], base: Path, where: str) -> tuple[Path, dict[str,
     return (base / file.strip()).resolve(), labels
 
 
-def _from_toml(path: Path) -> SessionTable:
+def _from_toml(path: Path, text: str) -> SessionTable:
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
         raise ConfigError(f"{path}: not valid TOML: {e}") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: nested too deeply to be a session table") from None
     unknown = sorted(set(data) - {"sessions", "session"})
     if unknown:
         raise ConfigError(f"{path}: unknown table(s): {', '.join(unknown)} (use [sessions] "
@@ -135,10 +142,10 @@ def _from_toml(path: Path) -> SessionTable:
     return SessionTable(path, (path.parent / mapping).resolve() if mapping else None, rows)
 
 
-def _from_csv(path: Path) -> SessionTable:
+def _from_csv(path: Path, text: str) -> SessionTable:
     rows: dict[Path, dict[str, str]] = {}
     try:
-        with open(path, encoding="utf-8-sig", newline="") as fh:
+        with io.StringIO(text.removeprefix("\ufeff"), newline="") as fh:
             reader = csv.DictReader(fh)
             header = [h.strip() for h in (reader.fieldnames or [])]
             if "file" not in header:
@@ -154,34 +161,36 @@ def _from_csv(path: Path) -> SessionTable:
                 if log in rows:
                     raise ConfigError(f"{where}: {rec['file']} is listed twice")
                 rows[log] = labels
-    except UnicodeDecodeError:
-        raise ConfigError(f"{path}: not UTF-8 text") from None
     except csv.Error as e:
         raise ConfigError(f"{path}: cannot read the CSV ({e})") from None
     return SessionTable(path, None, rows)
 
 
-def load_session_table(path: str | Path) -> SessionTable:
-    """Parse a `sessions.toml` or `sessions.csv`.
+def load_session_table(path: str | Path, max_bytes: int = DEFAULT_INPUTS.max_metadata_bytes
+                       ) -> SessionTable:
+    """Parse a `sessions.toml` or `sessions.csv` (a regular file of at most `max_bytes`, the
+    config's `inputs.max_metadata_bytes`).
 
     Raises:
         ConfigError: naming the file and the problem (unknown keys are errors).
     """
     p = Path(path)
     try:
-        return _from_toml(p) if p.suffix.lower() == ".toml" else _from_csv(p)
-    except FileNotFoundError:
-        raise ConfigError(f"{p}: no such session table") from None
-    except OSError as e:
-        raise ConfigError(f"{p}: cannot read ({e})") from None
+        text = read_text(p, max_bytes, "inputs.max_metadata_bytes", what="a session table")
+    except InputFileError as e:
+        if e.problem == "no such file":
+            raise ConfigError(f"{p}: no such session table") from None
+        raise ConfigError(f"{p}: cannot read the session table: {e.problem}") from None
+    return _from_toml(p, text) if p.suffix.lower() == ".toml" else _from_csv(p, text)
 
 
 class SessionTables:
     """Finds and caches the session table governing each log file."""
 
-    def __init__(self) -> None:
+    def __init__(self, max_bytes: int = DEFAULT_INPUTS.max_metadata_bytes) -> None:
         self._by_dir: dict[Path, SessionTable | ConfigError | None] = {}
         self.tables: list[SessionTable] = []
+        self.max_bytes = max_bytes
 
     def _at(self, folder: Path) -> SessionTable | ConfigError | None:
         if folder not in self._by_dir:
@@ -191,7 +200,7 @@ class SessionTables:
                 entry = ConfigError(f"{folder}: both sessions.toml and sessions.csv; keep one")
             elif found:
                 try:
-                    entry = load_session_table(found[0])
+                    entry = load_session_table(found[0], self.max_bytes)
                     self.tables.append(entry)
                 except ConfigError as e:
                     entry = e
