@@ -113,8 +113,8 @@ def open_regular(path: Path | str) -> BinaryIO:
         raise
 
 
-def read_regular(path: Path | str, max_bytes: int, key: str) -> bytes:
-    """The bytes of a regular file of at most `max_bytes` (the config key `key`)."""
+def read_regular(path: Path | str, max_bytes: int, key: str | None) -> bytes:
+    """The bytes of a regular file of at most `max_bytes` (the config key `key`, if any)."""
     p = Path(path)
     with open_regular(p) as f:
         try:
@@ -129,7 +129,7 @@ def read_regular(path: Path | str, max_bytes: int, key: str) -> bytes:
     return data
 
 
-def read_text(path: Path | str, max_bytes: int, key: str, what: str = "text",
+def read_text(path: Path | str, max_bytes: int, key: str | None, what: str = "text",
               encoding: str = "utf-8") -> str:
     """A regular file's text (see `read_regular`); text that is not UTF-8 is an error."""
     data = read_regular(path, max_bytes, key)
@@ -139,6 +139,8 @@ def read_text(path: Path | str, max_bytes: int, key: str, what: str = "text",
         raise InputFileError(path, f"not UTF-8 text, so not {what}") from None
 
 
-def _too_large(size: int, limit: int, key: str) -> str:
+def _too_large(size: int, limit: int, key: str | None) -> str:
+    if key is None:
+        return f"{size} bytes, more than the {limit} sbc reads"
     return f"{size} bytes, more than the {limit} sbc reads ({key}; raise it in the config " \
            "if the file is genuine)"

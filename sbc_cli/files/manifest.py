@@ -38,6 +38,7 @@ from typing import Any, NamedTuple
 from sbc_cli.errors import LogError, OutputError
 from sbc_cli.files.atomic import AtomicFile, write_json
 from sbc_cli.files.formats import LOG_SUFFIX, MANIFEST_NAME
+from sbc_cli.openfile import InputFileError, open_regular, read_regular
 
 __all__ = [
     "MANIFEST_FORMAT",
@@ -101,7 +102,7 @@ class ManifestError(LogError):
 def sha256_file(path: Path) -> str:
     """SHA-256 of a file's bytes, read in blocks."""
     h = hashlib.sha256()
-    with open(path, "rb") as f:
+    with open_regular(path) as f:
         while block := f.read(1 << 20):
             h.update(block)
     return h.hexdigest()
@@ -235,10 +236,10 @@ def _record_lines(record: Path, manifest: Path) -> Iterator[tuple[str, dict[str,
         ManifestError: the record cannot be read or a line is not one entry.
     """
     try:
-        f = open(record, "rb")  # noqa: SIM115 - closed below, also when the caller stops early
-    except OSError as e:
+        f = open_regular(record)
+    except InputFileError as e:
         raise ManifestError(manifest, f"cannot read its record {record.name} "
-                                      f"({e.strerror or e})") from None
+                                      f"({e.problem})") from None
     with f:
         for n, line in enumerate(f, 1):
             if not line.endswith(b"\n"):
@@ -277,15 +278,9 @@ def _check_written(p: Path, item: dict[str, Any]) -> str:
 
 def _load_header(p: Path) -> dict[str, Any]:
     try:
-        size = p.stat().st_size
-        if size > MAX_MANIFEST_BYTES:
-            raise ManifestError(p, f"manifest is {size} bytes, more than the "
-                                   f"{MAX_MANIFEST_BYTES} sbc reads")
-        data = json.loads(p.read_bytes().decode("utf-8"))
-    except ManifestError:
-        raise
-    except OSError as e:
-        raise ManifestError(p, f"cannot read the manifest ({e.strerror or e})") from None
+        data = json.loads(read_regular(p, MAX_MANIFEST_BYTES, None).decode("utf-8"))
+    except InputFileError as e:
+        raise ManifestError(p, f"cannot read the manifest: {e.problem}") from None
     except UnicodeDecodeError:
         raise ManifestError(p, "manifest is not UTF-8 text") from None
     except RecursionError:
@@ -481,4 +476,6 @@ def _changed(f: Path, entry: WrittenLog) -> str | None:
             return f"changed since the run (SHA-256 differs from {MANIFEST_NAME})"
     except OSError as e:
         return f"cannot be read ({e.strerror or e})"
+    except InputFileError as e:
+        return f"cannot be read ({e.problem})"
     return None

@@ -40,6 +40,7 @@ from sbc_cli.logs.schema import (
     STEP_TOPIC,
 )
 from sbc_cli.logs.validate import bad_step_bytes, event_problem, step_array_problem
+from sbc_cli.openfile import InputFileError, open_regular, os_problem
 
 __all__ = [
     "ApproachInfo",
@@ -166,7 +167,7 @@ def open_mcap(path: str | Path, decoder_factories: Iterable[DecoderFactory] = ()
     p = Path(path)
     lim = limits or Limits()
     try:
-        with open(p, "rb") as f:
+        with open_regular(p) as f:
             info = scan(p, f, lim)
             topics = dict(info.topics)
             reader: McapReader | StreamedReader
@@ -183,6 +184,8 @@ def open_mcap(path: str | Path, decoder_factories: Iterable[DecoderFactory] = ()
             yield McapSource(p, reader, metadata, topics, info)
     except LogError:
         raise
+    except InputFileError as e:
+        raise LogReadError(p, e.problem) from None
     except ContainerError as e:
         raise LogReadError(p, str(e)) from None
     except RecursionError:
@@ -199,7 +202,9 @@ def open_mcap(path: str | Path, decoder_factories: Iterable[DecoderFactory] = ()
         raise LogReadError(p, f"CRC check failed ({e})") from None
     except json.JSONDecodeError as e:
         raise LogReadError(p, f"message is not valid JSON ({e})") from None
-    except (McapError, struct.error, EOFError, OSError, ValueError, KeyError, OverflowError,
+    except OSError as e:
+        raise LogReadError(p, f"cannot read it: {os_problem(e)}") from None
+    except (McapError, struct.error, EOFError, ValueError, KeyError, OverflowError,
             IndexError, TypeError, AttributeError, UnicodeDecodeError) as e:
         # zstandard.ZstdError is a subclass of Exception only; caught below.
         raise LogReadError(p, f"corrupt MCAP data ({type(e).__name__}: {e})") from None
