@@ -19,7 +19,7 @@ import bz2
 import sys
 from typing import IO, Any
 
-__all__ = ["CODECS", "InflateError", "inflate", "inflate_file"]
+__all__ = ["CODECS", "InflateError", "MessageInflater", "inflate", "inflate_file"]
 
 CODECS = ("zstd", "lz4", "bz2")
 """The compressions sbc inflates (MCAP chunks, ROS 1 chunks, rosbag2 messages and files)."""
@@ -120,9 +120,35 @@ def _first(data: bytes, codec: str, limit: int) -> int:
     return min(limit + 1, _BLOCK)
 
 
-def inflate_file(src: IO[bytes], dst: IO[bytes], codec: str, limit: int, key: str) -> int:
-    """Decompress the file `src` into `dst`, at most `limit` bytes; the bytes written."""
+class MessageInflater:
+    """Messages compressed one by one (rosbag2's per-message compression): each inflated
+    within `per_message` bytes (the key `message_key`), all of one file within `per_file`
+    (`file_key`), so a file of many small bombs is stopped as one large one is."""
+
+    def __init__(self, codec: str, per_message: int, message_key: str, per_file: int,
+                 file_key: str):
+        self.codec, self.per_message, self.message_key = codec, per_message, message_key
+        self.per_file, self.file_key = per_file, file_key
+        self.total = 0
+
+    def __call__(self, data: bytes) -> bytes:
+        out = inflate(data, self.codec, self.per_message, self.message_key)
+        self.total += len(out)
+        if self.total > self.per_file:
+            raise InflateError(f"the messages inflate to more than the {self.per_file} bytes "
+                               f"sbc decompresses from one recording ({self.file_key})")
+        return out
+
+
+def inflate_file(src: IO[bytes], dst: IO[bytes], codec: str, limit: int, key: str,
+                 magic: bytes = b"", what: str = "") -> int:
+    """Decompress the file `src` into `dst`, at most `limit` bytes; the bytes written.
+
+    `magic`: the bytes the inflated file must start with (`what` it then is), checked as
+    soon as they are out, so a bomb of anything else stops at its first block.
+    """
     total = 0
+    head = b""
     try:
         stream = _Stream(codec)
         while chunk := src.read(_BLOCK):
@@ -131,6 +157,11 @@ def inflate_file(src: IO[bytes], dst: IO[bytes], codec: str, limit: int, key: st
                 total += len(block)
                 if total > limit:
                     raise _over(limit, key)
+                if len(head) < len(magic):
+                    head += block[:len(magic) - len(head)]
+                    if not magic.startswith(head):
+                        raise InflateError(f"does not inflate to {what or 'what it names'} "
+                                           "(its first bytes are not one's)")
                 dst.write(block)
                 block = stream.feed(b"", _BLOCK)
         if stream.starved():

@@ -15,6 +15,8 @@ and it must not print, write files or import click.
 
 from __future__ import annotations
 
+import ctypes
+import gc
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -493,7 +495,26 @@ def _summary(df: pd.DataFrame, n_inputs: int, n_processed: int, n_steps: int,
 
 def _read_one(path: Path, config: Config, loader: SessionLoader, want_steps: bool
               ) -> tuple[list[dict[str, Any]], pd.DataFrame | None, Session] | str:
-    """One file's rows, steps and session, or the reason it cannot be used."""
+    """One file's rows, steps and session, or the reason it cannot be used; the memory a
+    refused file took is given back before the next one (docs/robustness.md)."""
+    got = _read_guarded(path, config, loader, want_steps)
+    if isinstance(got, str):
+        _release_memory()
+    return got
+
+
+def _release_memory() -> None:
+    """Collect what a failed read left and hand freed heap pages back to the system: glibc
+    keeps freed blocks below its mmap threshold in its arenas otherwise."""
+    gc.collect()
+    try:
+        ctypes.CDLL(None).malloc_trim(0)
+    except (OSError, AttributeError):  # not glibc
+        pass
+
+
+def _read_guarded(path: Path, config: Config, loader: SessionLoader, want_steps: bool
+                  ) -> tuple[list[dict[str, Any]], pd.DataFrame | None, Session] | str:
     try:
         session = loader.load(path, config)
         rows, steps = session_metrics(session, config, want_steps)
@@ -505,8 +526,12 @@ def _read_one(path: Path, config: Config, loader: SessionLoader, want_steps: boo
         return e.problem
     except LogError as e:
         return str(e)
-    except (MemoryError, RecursionError, OverflowError) as e:
-        return f"too large or too deeply nested to read ({type(e).__name__})"
+    except MemoryError:
+        return "too large to read into memory (the process ran out of memory)"
+    except RecursionError:
+        return "nested too deeply to read"
+    except OverflowError as e:
+        return f"holds a number too large to read ({str(e)[:120]})"
     except Exception as e:  # one file never takes the batch down (docs/robustness.md)
         return (f"cannot be read ({type(e).__name__}: {str(e)[:200]}); if the file is valid "
                 "this is a bug in sbc")

@@ -39,7 +39,7 @@ from pathlib import Path
 from typing import Any
 
 from sbc_cli.files.discover import recording_kind
-from sbc_cli.files.inflate import InflateError, inflate
+from sbc_cli.files.inflate import InflateError, MessageInflater
 from sbc_cli.logs.container import Limits
 from sbc_cli.logs.reader import LogReadError, McapSource, open_mcap
 from sbc_cli.openfile import InputFileError, open_regular
@@ -154,7 +154,7 @@ def _sqlite_part(bag: Path, part: Part | None, meta: BagMetadata | None, limits:
         path, inflated = (part.path if part is not None else bag), None
         try:
             if part is not None and meta is not None and meta.compression_mode == "file":
-                path = inflated = temp.inflate(part)
+                path = inflated = temp.inflate(part, "sqlite3")
             storage = SqliteStorage(path, limits, temp, label=label or path.name)
         except (StorageError, sqlite3.Error, OSError, InputFileError, LogReadError) as e:
             if inflated is not None:
@@ -206,7 +206,7 @@ def _mcap_part(bag: Path, part: Part, meta: BagMetadata, limits: Limits, temp: T
                ) -> Callable[[], AbstractContextManager[McapSource]]:
     @contextmanager
     def opened() -> Iterator[McapSource]:
-        path = temp.inflate(part) if meta.compression_mode == "file" else part.path
+        path = temp.inflate(part, "mcap") if meta.compression_mode == "file" else part.path
         try:
             with open_mcap(path, limits=limits) as src:
                 src.path = part.path
@@ -234,7 +234,9 @@ class BagRecording:
                  limits: Limits, ros_distro: str = "", message_compressed: bool = False):
         self.path, self.parts, self.ros1, self.extra_types = path, parts, ros1, types
         self.limits, self.ros_distro = limits, ros_distro
-        self.message_compressed = message_compressed
+        self.inflater = MessageInflater(
+            "zstd", limits.max_message_bytes, "inputs.max_message_bytes", limits.max_file_bytes,
+            "inputs.max_file_bytes") if message_compressed else None
         self.warnings: list[str] = []
         self.counts: dict[str, dict[str, int]] = {}
         """topic -> type -> messages read."""
@@ -272,12 +274,11 @@ class BagRecording:
         store = self._typestore(list(conns.values()))
         deserialize = store.deserialize_ros1 if self.ros1 else store.deserialize_cdr
         where = "" if part.label == self.path.name else f"{part.label}: "
-        limit = self.limits.max_message_bytes
         try:
             for cid, t, raw in part.read(conns):
                 c = conns[cid]
-                if self.message_compressed:
-                    raw = inflate(raw, "zstd", limit, "inputs.max_message_bytes")
+                if self.inflater is not None:
+                    raw = self.inflater(raw)
                 try:
                     obj = deserialize(raw, c.msgtype)
                 except Exception as e:

@@ -28,7 +28,7 @@ from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
 from mcap_ros2.decoder import DecoderFactory as Ros2DecoderFactory
 
 from sbc_cli.errors import LogError
-from sbc_cli.files.inflate import InflateError, inflate
+from sbc_cli.files.inflate import InflateError, MessageInflater
 from sbc_cli.logs.container import Limits
 from sbc_cli.logs.reader import LogReadError, McapSource
 from sbc_cli.recordings.ros2 import idl_sections, missing_dependencies
@@ -85,7 +85,10 @@ class McapRecording:
         self.extra = extra or {}
         """Records from outside the files (a bag folder's metadata.yaml `custom_data`)."""
         self.message_codec = message_codec
-        self.limits = limits or Limits()
+        lim = limits or Limits()
+        self.inflater = MessageInflater(
+            message_codec, lim.max_message_bytes, "inputs.max_message_bytes",
+            lim.max_file_bytes, "inputs.max_file_bytes") if message_codec else None
         self.warnings: list[str] = []
         self.counts: dict[str, dict[str, int]] = {}
         """topic -> schema name -> messages read."""
@@ -141,7 +144,7 @@ class McapRecording:
                     dec = by_schema.get(key) or self._decoder(part, channel, schema, ros2)
                     decoders[channel.id] = by_schema[key] = dec
                 data = message.data
-                if self.message_codec is not None:
+                if self.inflater is not None:
                     data = self._inflate(part, channel.topic, data)
                 try:
                     obj = dec(data)
@@ -157,9 +160,9 @@ class McapRecording:
             raise self._fail(part, e.problem) from None
 
     def _inflate(self, part: McapSource, topic: str, data: bytes) -> bytes:
+        assert self.inflater is not None
         try:
-            return inflate(data, self.message_codec or "", self.limits.max_message_bytes,
-                           "inputs.max_message_bytes")
+            return self.inflater(data)
         except InflateError as e:
             raise self._fail(part, f"a message on {topic} compressed per message "
                                    f"({self.message_codec}) {e}") from None

@@ -43,7 +43,7 @@ from pathlib import Path, PurePath
 from typing import Any
 from urllib.parse import quote
 
-from sbc_cli.files.formats import BAG_INFO_KEY, BAG_METADATA
+from sbc_cli.files.formats import BAG_INFO_KEY, BAG_METADATA, MCAP_MAGIC, SQLITE_MAGIC
 from sbc_cli.files.inflate import InflateError, inflate_file
 from sbc_cli.logs.container import Limits
 from sbc_cli.logs.reader import LogReadError
@@ -265,13 +265,16 @@ class TempSpace:
         return left, f"the {self.limits.max_temp_bytes} bytes sbc writes to temporary files " \
                      "(inputs.max_temp_bytes)"
 
-    def inflate(self, part: Part) -> Path:
+    def inflate(self, part: Part, storage: str) -> Path:
         """A file-compressed part inflated into the folder (removed by `release`)."""
         room, bound = self._room()
         out = self._folder() / (Path(part.path.name).stem or "part")
+        magic, what = ((SQLITE_MAGIC, "an SQLite3 database") if storage == "sqlite3"
+                       else (MCAP_MAGIC, "an MCAP file"))
         try:
             with open_regular(part.path) as src, open(out, "wb") as dst:
-                self.used += inflate_file(src, dst, "zstd", room, "inputs.max_temp_bytes")
+                self.used += inflate_file(src, dst, "zstd", room, "inputs.max_temp_bytes",
+                                          magic, what)
         except InflateError as e:
             self.release(out)
             text = str(e).replace(f"the {room} bytes sbc decompresses (inputs.max_temp_bytes)",
