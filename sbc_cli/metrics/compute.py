@@ -19,6 +19,7 @@ import ctypes
 import gc
 import math
 from collections.abc import Callable
+from contextlib import suppress
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -507,10 +508,8 @@ def _release_memory() -> None:
     """Collect what a failed read left and hand freed heap pages back to the system: glibc
     keeps freed blocks below its mmap threshold in its arenas otherwise."""
     gc.collect()
-    try:
+    with suppress(OSError, AttributeError):  # not glibc
         ctypes.CDLL(None).malloc_trim(0)
-    except (OSError, AttributeError):  # not glibc
-        pass
 
 
 def _read_guarded(path: Path, config: Config, loader: SessionLoader, want_steps: bool
