@@ -156,7 +156,7 @@ class InputSet:
     def require_some(self) -> None:
         """Raise NoInputError when every input named is missing."""
         if self.given and self.missing == self.given:
-            names = ", ".join(str(p) for p, _ in self.skipped[:3])
+            names = "; ".join(f"{p}: {why}" for p, why in self.skipped[:3])
             raise NoInputError(f"no input exists ({names})")
 
 

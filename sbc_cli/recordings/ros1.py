@@ -160,8 +160,8 @@ class Ros1Bag:
     def _open(self) -> None:
         self.f.seek(0)
         if self.f.read(len(ROS1_MAGIC)) != ROS1_MAGIC:
-            raise Ros1Error("not a ROS 1 bag of format 2.0 (its first line is not "
-                            "'#ROSBAG V2.0')")
+            raise Ros1Error("its first line is not '#ROSBAG V2.0' (not a ROS 1 bag of "
+                            "format 2.0)")
         pos = len(ROS1_MAGIC)
         fields, _, _ = self._record(pos)
         where = f"bag header at byte {pos}"

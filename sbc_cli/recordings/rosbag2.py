@@ -165,8 +165,9 @@ def _parts(folder: Path, names: Any, limits: Limits, warnings: list[str]) -> lis
             raise LogReadError(folder, f"its {BAG_METADATA} lists {listed[:80]}, which names "
                                        "no file")
         if name in seen:
-            warnings.append(f"its {BAG_METADATA} lists {listed[:80]} twice (also as "
-                            f"{seen[name][:80]}); the file is read once")
+            also = f" (also as {seen[name][:80]})" if seen[name] != listed else ""
+            warnings.append(f"its {BAG_METADATA} lists {listed[:80]} twice{also}; the file is "
+                            "read once")
             continue
         seen[name] = listed
         parts.append(Part(listed, folder / name))
@@ -174,13 +175,15 @@ def _parts(folder: Path, names: Any, limits: Limits, warnings: list[str]) -> lis
         try:
             check_regular(part.path)
         except InputFileError as e:
-            missing = e.problem == "no such file"
-            raise LogReadError(folder, (
-                f"its {BAG_METADATA} lists {part.listed[:80]}, which is not in the bag folder"
-                + (f" (sbc looks for {part.path.name[:80]} there)"
-                   if part.path.name != part.listed else "")
-                + (" (a split bag with a part missing?)" if missing else f": {e.problem}")
-            )) from None
+            lists = f"its {BAG_METADATA} lists {part.listed[:80]}"
+            if e.problem != "no such file":
+                raise LogReadError(folder, f"{lists}: {e.problem}") from None
+            if part.path.name != part.listed:
+                raise LogReadError(folder, f"{lists}, which is not in the bag folder (sbc looks "
+                                           f"for {part.path.name[:80]} there: metadata.yaml "
+                                           "names a bag's files by name)") from None
+            raise LogReadError(folder, f"{lists}, which is not in the bag folder (a split bag "
+                                       "with a part missing?)") from None
     return parts
 
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import csv
 import io
+import os
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -105,7 +106,7 @@ def _row(entry: dict[str, Any], base: Path, where: str) -> tuple[Path, dict[str,
         raise ConfigError(f"{where}: needs file = \"path of the bag, relative to the table\"")
     labels = {k: _value(v, f"{where}.{k}").strip() for k, v in entry.items()
               if k != "file" and _value(v, f"{where}.{k}").strip() != ""}
-    return (base / file.strip()).resolve(), labels
+    return Path(os.path.realpath(base / file.strip())), labels  # a link loop stays a name
 
 
 def _from_toml(path: Path, text: str) -> SessionTable:
