@@ -38,7 +38,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).parent))
 import _rosbags_session as session  # noqa: E402
 
-__all__ = ["Case", "Run", "build", "run_sbc"]
+__all__ = ["Case", "Run", "build", "limit_address", "run_sbc", "split_bag"]
 
 MAPPING_NAME = "mapping.toml"
 CONFIG_NAME = "bounds.toml"
@@ -79,15 +79,21 @@ class Run:
     peak_mb: float
 
 
+def limit_address(gb: float, nofile: int | None = None):  # -> Callable[[], None]
+    """A preexec_fn: at most `gb` GiB of address space (and `nofile` open files)."""
+    def limits() -> None:
+        cap = int(gb * 2**30)
+        resource.setrlimit(resource.RLIMIT_AS, (cap, cap))
+        if nofile is not None:
+            resource.setrlimit(resource.RLIMIT_NOFILE, (nofile, nofile))
+    return limits
+
+
 def run_sbc(args: list[str], cwd: Path, *, address_gb: float = 4.0, timeout: float = 120.0,
             nofile: int | None = None, pythonpath: str | None = None) -> Run:
     """`sbc ARGS` in a subprocess under RLIMIT_AS, RLIMIT_NOFILE and a timeout (killed
     after it: code -9)."""
-    def limits() -> None:
-        cap = int(address_gb * 2**30)
-        resource.setrlimit(resource.RLIMIT_AS, (cap, cap))
-        if nofile is not None:
-            resource.setrlimit(resource.RLIMIT_NOFILE, (nofile, nofile))
+    limits = limit_address(address_gb, nofile)
 
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
            "MKL_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}
@@ -277,6 +283,35 @@ os._exit(0)  # killed: the log is never checkpointed
     subprocess.run([sys.executable, "-c", code], check=True)
     assert db.with_name(db.name + "-wal").stat().st_size > 0
     return bag
+
+
+def split_bag(folder: Path, storage: str, parts: int, n_ticks: int) -> Path:
+    """The session split into `parts` storage files of equal time, listed in order."""
+    import yaml
+
+    cuts = [session.T0 + (n_ticks * 10_000_000 * k) // parts for k in range(1, parts)]
+    bounds = list(zip([None, *cuts], [*cuts, None], strict=True))
+    ext = ".mcap" if storage == "mcap" else ".db3"
+    folder.mkdir()
+    names, metas = [], []
+    for i, (after, until) in enumerate(bounds):
+        tmp = session.write_ros2(folder.parent / f".{folder.name}.{i}", storage, n_ticks,
+                                 until=until, after=after)
+        metas.append(yaml.safe_load((tmp / "metadata.yaml").read_text()))
+        names.append(f"{folder.name}_{i}{ext}")
+        shutil.move(str(next(tmp.glob(f"*{ext}"))), folder / names[-1])
+        shutil.rmtree(tmp)
+    info = metas[0]["rosbag2_bagfile_information"]
+    info["relative_file_paths"] = names
+    info["files"] = []
+    info["message_count"] = sum(m["rosbag2_bagfile_information"]["message_count"]
+                                for m in metas)
+    for k, entry in enumerate(info["topics_with_message_count"]):
+        entry["message_count"] = sum(
+            m["rosbag2_bagfile_information"]["topics_with_message_count"][k]["message_count"]
+            for m in metas)
+    (folder / "metadata.yaml").write_text(yaml.safe_dump(metas[0]))
+    return folder
 
 
 def _split_twice(root: Path) -> Path:
