@@ -197,15 +197,14 @@ def write_ros2(folder: Path, storage: str = "mcap", n_ticks: int = 300,
 
 def write_split(folder: Path, storage: str = "mcap", n_ticks: int = 300) -> Path:
     """One session split in two storage files, listed in order by one metadata.yaml."""
-    from ruamel.yaml import YAML
+    import yaml
 
     cut = T0 + (n_ticks // 3) * 10_000_000
     parts = [write_ros2(folder.parent / f"{folder.name}.part{i}", storage, n_ticks,
                         until=cut if i == 0 else None, after=cut if i == 1 else None)
              for i in range(2)]
     folder.mkdir()
-    yaml = YAML()
-    metas = [yaml.load((p / "metadata.yaml").read_text()) for p in parts]
+    metas = [yaml.safe_load((p / "metadata.yaml").read_text()) for p in parts]
     info = metas[0]["rosbag2_bagfile_information"]
     ext = ".mcap" if storage == "mcap" else ".db3"
     names = [f"{folder.name}_{i}{ext}" for i in range(2)]
@@ -221,8 +220,7 @@ def write_split(folder: Path, storage: str = "mcap", n_ticks: int = 300) -> Path
     for a, b in zip(info["topics_with_message_count"], second["topics_with_message_count"],
                     strict=True):
         a["message_count"] += b["message_count"]
-    with open(folder / "metadata.yaml", "w") as f:
-        yaml.dump(metas[0], f)
+    (folder / "metadata.yaml").write_text(yaml.safe_dump(metas[0]))
     return folder
 
 

@@ -178,8 +178,8 @@ def test_the_talker_demo_is_read_as_rosbag2_reads_it(tmp_path):
     _rewrite_metadata(bag, 4, "zero")
     with open_recording(bag) as rec:
         got = [obj.data for _, _, obj in rec.messages(["/topic"])]
-        assert rec.warnings == []
-    assert got == [f"Hello World: {k + 1}" for k in range(10)]
+        assert got == [f"Hello World: {k + 1}" for k in range(10)]
+        assert rec.warnings == []  # the counts agree: nothing to say
 
 
 @pytest.mark.parametrize("in_yaml", sorted(INFINITE))

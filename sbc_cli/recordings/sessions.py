@@ -78,7 +78,7 @@ class SessionTable:
         """The mapping the table names for this file (its row's, else the table's)."""
         row = self.rows.get(log.resolve(), {})
         if "mapping" in row:
-            return (self.path.parent / row["mapping"]).resolve()
+            return Path(os.path.abspath(self.path.parent / row["mapping"]))
         return self.mapping
 
     def listed(self, log: Path) -> bool:
@@ -140,7 +140,9 @@ def _from_toml(path: Path, text: str) -> SessionTable:
         if log in rows:
             raise ConfigError(f"{path}: {entry['file']} is listed twice")
         rows[log] = labels
-    return SessionTable(path, (path.parent / mapping).resolve() if mapping else None, rows)
+    # the mapping as written (absolute, links not followed): a message names that file
+    return SessionTable(path, Path(os.path.abspath(path.parent / mapping)) if mapping else None,
+                        rows)
 
 
 def _from_csv(path: Path, text: str) -> SessionTable:
