@@ -35,6 +35,7 @@ __all__ = ["Ros1Bag", "Ros1Connection", "Ros1Error"]
 
 _MSGDATA, _BAGHEADER, _IDXDATA, _CHUNK, _CHUNK_INFO, _CONNECTION = 2, 3, 4, 5, 6, 7
 _U32 = struct.Struct("<I")
+_TIME = struct.Struct("<II")
 _CODECS = {"none": None, "bz2": "bz2", "lz4": "lz4"}
 
 
@@ -240,7 +241,7 @@ class Ros1Bag:
                 raise Ros1Error(f"its chunks hold more than {self.limits.max_file_bytes} bytes "
                                 "uncompressed, the most sbc reads from one file "
                                 "(inputs.max_file_bytes)")
-            yield from self._chunk_messages(memoryview(body), ids, where)
+            yield from self._chunk_messages(body, ids, where)
 
     def _chunk(self, fields: dict[str, bytes], data: int, size: int, where: str) -> bytes:
         compression = _text(fields, "compression", where)
@@ -266,32 +267,58 @@ class Ros1Bag:
         except InflateError as e:
             raise Ros1Error(f"{where} ({compression}): {e}") from None
 
-    def _chunk_messages(self, body: memoryview, ids: set[int], where: str
+    def _chunk_messages(self, body: bytes, ids: set[int], where: str
                         ) -> Iterator[tuple[Ros1Connection, int, bytes]]:
         pos, end = 0, len(body)
         limit = self.limits.max_message_bytes
         while pos < end:
-            at = f"{where}, record at byte {pos} of the chunk"
             if end - pos < 4:
-                raise Ros1Error(f"{at}: cut off")
+                raise Ros1Error(f"{where}, record at byte {pos} of the chunk: cut off")
             (n,) = _U32.unpack_from(body, pos)
             if n > end - pos - 8:
-                raise Ros1Error(f"{at}: its header claims {n} bytes, more than the chunk holds")
-            fields = _fields(body[pos + 4:pos + 4 + n], at)
+                raise Ros1Error(f"{where}, record at byte {pos} of the chunk: its header claims "
+                                f"{n} bytes, more than the chunk holds")
+            op, conn_id, stamp = _message_header(body, pos + 4, pos + 4 + n)
             (size,) = _U32.unpack_from(body, pos + 4 + n)
             data = pos + 8 + n
             if size > end - data:
-                raise Ros1Error(f"{at}: its data claims {size} bytes, more than the chunk holds")
-            op = self._op(fields, at)
+                raise Ros1Error(f"{where}, record at byte {pos} of the chunk: its data claims "
+                                f"{size} bytes, more than the chunk holds")
             if op == _MSGDATA:
-                conn = self.connections.get(_u(fields, "conn", 4, at))
-                if conn is None:
-                    raise Ros1Error(f"{at}: a message on connection "
-                                    f"{_u(fields, 'conn', 4, at)}, which the index does not "
-                                    "define")
-                if conn.id in ids:
+                at = f"{where}, record at byte {pos} of the chunk"
+                conn = self.connections.get(conn_id)
+                if conn is None or stamp < 0:
+                    raise Ros1Error(f"{at}: a message on connection {conn_id}, which the index "
+                                    "does not define" if conn_id >= 0 and stamp >= 0 else
+                                    f"{at}: a message without its conn or time field")
+                if conn_id in ids:
                     if size > limit:
                         raise Ros1Error(f"{at}: a message of {size} bytes on {conn.topic}, more "
                                         f"than the {limit} sbc reads (inputs.max_message_bytes)")
-                    yield conn, _time(fields, "time", at), bytes(body[data:data + size])
+                    yield conn, stamp, body[data:data + size]
+            elif op < 0:
+                raise Ros1Error(f"{where}, record at byte {pos} of the chunk: no 8-bit field 'op'")
             pos = data + size
+
+
+def _message_header(body: bytes, pos: int, end: int) -> tuple[int, int, int]:
+    """(op, conn, time ns) of a record header inside a chunk (-1 for a field it lacks): the
+    fields a message record has, read without building the header (chunks hold millions)."""
+    op = conn = stamp = -1
+    while pos < end:
+        if pos + 4 > end:
+            raise Ros1Error(f"a header field's length at byte {pos} of the chunk is cut off")
+        (n,) = _U32.unpack_from(body, pos)
+        pos += 4
+        if n > end - pos:
+            raise Ros1Error(f"a header field at byte {pos} of the chunk claims {n} bytes, more "
+                            "than the header holds")
+        if n == 4 and body.startswith(b"op=", pos):
+            op = body[pos + 3]
+        elif n == 9 and body.startswith(b"conn=", pos):
+            (conn,) = _U32.unpack_from(body, pos + 5)
+        elif n == 13 and body.startswith(b"time=", pos):
+            sec, nsec = _TIME.unpack_from(body, pos + 5)
+            stamp = sec * 1_000_000_000 + nsec
+        pos += n
+    return op, conn, stamp
