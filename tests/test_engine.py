@@ -316,7 +316,7 @@ def test_keep_steps_keeps_every_measure(tmp_path):
     cfg = config_from_dict({"estimate": {"calibration_sets": 2}})
     conds = [Condition(0, 0), Condition(2, 4)]
     runs = {k: simulate(tmp_path / k.replace(":", "_").replace("+", "_"), cfg, sets=2, seed=9,
-                        conditions=conds, keep_steps=k)
+                        conditions=conds, keep_steps=k, jobs=1)
             for k in ("all", "failures+sample:2", "none")}
     tables = {k: compute_metrics([r.out / "logs"], cfg).approaches for k, r in runs.items()}
     full = tables["all"]

@@ -22,9 +22,9 @@ def logs(tmp_path_factory):
     out = tmp_path_factory.mktemp("fx")
     cfg = Config()
     plain = simulate(out / "plain", cfg, sets=1, seed=3, conditions=[Condition(1, 1)],
-                     policies=("bell",))
+                     policies=("bell",), jobs=1)
     fox = simulate(out / "fox", cfg, sets=1, seed=3, conditions=[Condition(1, 1)],
-                   policies=("bell",), foxglove=True)
+                   policies=("bell",), foxglove=True, jobs=1)
     return plain.out / plain.trials[0].path, fox.out / fox.trials[0].path
 
 

@@ -268,7 +268,7 @@ def test_a_folder_of_runs_table_stands_for_their_logs(tmp_path: Path):
     top = tmp_path / "DIR"
     for name, seed in (("A", 0), ("B", 1)):
         simulate(top / name, cfg, sets=1, seed=seed, conditions=[Condition(0, 0)],
-                 policies=("bell",), keep_steps="none")
+                 policies=("bell",), keep_steps="none", jobs=1)
     r = CliRunner().invoke(main, ["metrics", str(top), "--out", str(top / "m.csv")])
     assert r.exit_code == 0, r.output
     g = gather([top])

@@ -398,7 +398,7 @@ def test_recomputed_outcomes_agree_with_the_simulator(tmp_path):
     sweep = pytest.importorskip("sbc_cli.sim.sweep")
     design = pytest.importorskip("sbc_cli.sim.design")
     run = tmp_path / "smoke"
-    sweep.simulate(run, Config(), sets=1, seed=0, conditions=[design.Condition(3, 4)])
+    sweep.simulate(run, Config(), sets=1, seed=0, conditions=[design.Condition(3, 4)], jobs=1)
     out = run / "metrics.csv"
     r = CliRunner().invoke(metrics_command, [str(run), "--out", str(out)])
     assert r.exit_code == 0, r.output

@@ -231,13 +231,13 @@ def test_reproduce_metrics_after_resume_read_back_the_kept_logs(tmp_path):
 
     out, cfg = tmp_path / "run", Config()
     conds = [Condition(0, 0), Condition(5, 5)]
-    simulate(out, cfg, sets=2, conditions=conds, metrics=True)
+    simulate(out, cfg, sets=2, conditions=conds, metrics=True, jobs=1)
     record = (out / "manifest.jsonl").read_text().splitlines(keepends=True)
     planned = [line for line in record if line.startswith('{"planned":')]
     written = [line for line in record if line.startswith('{"written":')]
     # as if killed after two units: the record as appended so far, the header not updated
     (out / "manifest.jsonl").write_text("".join(planned + written[:6]))
-    resumed = simulate(out, cfg, sets=2, conditions=conds, metrics=True, resume=True)
+    resumed = simulate(out, cfg, sets=2, conditions=conds, metrics=True, resume=True, jobs=1)
     assert resumed.resumed == 6 and len(resumed.trials) == 12
     table = sweep_metrics(resumed, cfg)
     expected = compute_metrics([out / "logs"], cfg).approaches

@@ -338,3 +338,19 @@ def test_ctrl_c_stops_the_study_and_leaves_no_worker(tmp_path: Path):
     while _group_alive(proc.pid) and time.monotonic() < deadline:
         time.sleep(0.2)
     assert _group_alive(proc.pid) == []
+
+
+@pytest.mark.slow
+def test_a_failed_variant_is_a_failure_of_the_study(tmp_path: Path):
+    """The one exit-code rule: a variant whose run raised fails the study (exit 1, as a
+    failed stage of reproduce), and the study is still written with the variant marked."""
+    broken = Variant("E=1e-4", "E", "E = 0.0001 (CIIU7 fails at the calibration)",
+                     {"model": {"E": 0.0001}})
+    study = sensitivity(tmp_path / "s", _tiny(), jobs=1, variants=[broken], sets=1,
+                        intent_levels=(0,), autonomy_levels=(0,))
+    (failed,) = study.status.failed
+    assert failed.startswith("variant E=1e-4 failed: ConfigError: model.E = 0.0001")
+    assert study.status.exit_code() == 1 and study.status.skipped == []
+    verdicts = pd.read_csv(tmp_path / "s" / "sensitivity.csv")
+    assert set(verdicts["E=1e-4"]) == {"error"}
+    assert all(v.startswith("0/0") for v in verdicts["survives"])

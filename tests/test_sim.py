@@ -133,7 +133,7 @@ CONDS = [Condition(0, 0), Condition(5, 2)]
 @pytest.fixture(scope="module")
 def serial_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("serial")
-    return simulate(out, fast_config(), sets=1, seed=11, conditions=CONDS)
+    return simulate(out, fast_config(), sets=1, seed=11, conditions=CONDS, jobs=1)
 
 
 def test_sweep_writes_logs_and_manifest(serial_run):
@@ -156,12 +156,12 @@ def test_sweep_writes_logs_and_manifest(serial_run):
 
 
 def test_sweep_is_deterministic_over_reruns_workers_and_subsets(serial_run, tmp_path):
-    again = simulate(tmp_path / "again", fast_config(), sets=1, seed=11, conditions=CONDS)
+    again = simulate(tmp_path / "again", fast_config(), sets=1, seed=11, conditions=CONDS, jobs=1)
     assert _hashes(again) == _hashes(serial_run)
     two = simulate(tmp_path / "two", fast_config(), sets=1, seed=11, conditions=CONDS, jobs=2)
     assert _hashes(two) == _hashes(serial_run)
     subset = simulate(tmp_path / "sub", fast_config(), sets=1, seed=11, conditions=[CONDS[1]],
-                      policies=("bell",))
+                      policies=("bell",), jobs=1)
     for path, digest in _hashes(subset).items():
         assert _hashes(serial_run)[path] == digest
     other = simulate(tmp_path / "other", fast_config(), sets=1, seed=12, conditions=[CONDS[1]],
@@ -171,7 +171,7 @@ def test_sweep_is_deterministic_over_reruns_workers_and_subsets(serial_run, tmp_
 
 def test_sanity_on_the_mico_scene(tmp_path):
     res = simulate(tmp_path / "s", fast_config(), sets=2, seed=5,
-                   conditions=[Condition(0, 0), Condition(0, 2)])
+                   conditions=[Condition(0, 0), Condition(0, 2)], jobs=1)
     by = {}
     for t in res.trials:
         by.setdefault((t.autonomy_level, t.policy), []).extend(t.outcomes)
@@ -183,7 +183,7 @@ def test_sanity_on_the_mico_scene(tmp_path):
 
 def test_refuses_to_overwrite(serial_run):
     with pytest.raises(OutputExistsError):
-        simulate(serial_run.out, fast_config(), sets=1, seed=11, conditions=CONDS)
+        simulate(serial_run.out, fast_config(), sets=1, seed=11, conditions=CONDS, jobs=1)
 
 
 def test_user_policy_runs_through_the_sweep(tmp_path, monkeypatch):
@@ -192,7 +192,7 @@ def test_user_policy_runs_through_the_sweep(tmp_path, monkeypatch):
                    "def half(d, est, model):\n    return np.where(d <= model.D, 0.5, 0.0)\n")
     monkeypatch.syspath_prepend(str(tmp_path))
     res = simulate(tmp_path / "u", fast_config(), sets=1, seed=1, conditions=[Condition(0, 0)],
-                   policies=("mypolicies:half",))
+                   policies=("mypolicies:half",), jobs=1)
     assert res.trials[0].path.endswith("set0000_mypolicies_half.mcap")
     assert len(res.trials[0].outcomes) == 6
 
@@ -275,7 +275,7 @@ def test_inferred_intent_model():
 def test_dynamic_mode_sweep(tmp_path):
     cfg = fast_config(trial={"mode": "dynamic"})
     res = simulate(tmp_path / "dyn", cfg, sets=1, seed=3, conditions=[Condition(0, 0)],
-                   policies=("bell",))
+                   policies=("bell",), jobs=1)
     assert res.trials[0].outcomes == ("success",) * 6
     meta = json.loads(res.manifest.read_text())
     assert meta["config"]["trial"]["mode"] == "dynamic"

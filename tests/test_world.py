@@ -118,7 +118,7 @@ def test_tracking_stats_merge_and_bound_percentiles() -> None:
 @pytest.mark.slow
 def test_a_small_sweep_tracks_its_commands_and_records_stalls(tmp_path) -> None:
     run = tmp_path / "run"
-    res = simulate(run, CFG, sets=1, seed=3, conditions=[Condition(5, 5), Condition(2, 3)])
+    res = simulate(run, CFG, sets=1, seed=3, conditions=[Condition(5, 5), Condition(2, 3)], jobs=1)
     manifest = json.loads((run / "manifest.json").read_text())
     tr = manifest["tracking"]
     assert tr["mode"] == "kinematic" and tr["steps"] > 1000

@@ -18,6 +18,7 @@ change what a finding's rule says.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import textwrap
 from collections.abc import Sequence
@@ -34,7 +35,7 @@ from sbc_cli.check.findings import FINDINGS, evaluate_findings
 from sbc_cli.check.levels import levels_rows, levels_simulation
 from sbc_cli.check.rules import NOT_REPRODUCED, VERDICTS, Finding, FindingResult
 from sbc_cli.config import Config
-from sbc_cli.errors import EXIT_FAILURE, EXIT_OK, EXIT_PARTIAL, SbcError
+from sbc_cli.errors import SbcError, Status
 from sbc_cli.files.questionnaire import find_questionnaires, is_questionnaire
 from sbc_cli.metrics.gather import gather
 from sbc_cli.sim.illustration import Illustration, run_illustration
@@ -78,6 +79,7 @@ class CheckResult:
         experiment: the experiment data the experiment findings were evaluated on, or
             None without any.
         exp_thresholds: the experiment thresholds (stats.exp_thresholds).
+        strict: a finding not reproduced is a failure (`sbc check --strict`, `status`).
     """
 
     findings: list[FindingResult]
@@ -98,6 +100,7 @@ class CheckResult:
     illustration: Illustration | None = None
     experiment: ExperimentData | None = None
     exp_thresholds: tuple[float, float] = (0.01, 0.05)
+    strict: bool = False
 
     @property
     def counts(self) -> dict[str, int]:
@@ -122,11 +125,20 @@ class CheckResult:
         """True when some inputs were skipped or a run is incomplete (exit code 3)."""
         return bool(self.skipped or self.incomplete)
 
-    def exit_code(self, strict: bool = False) -> int:
-        """1 if strict and a finding is not reproduced, else 3 if data is missing, else 0."""
-        if strict and self.not_reproduced:
-            return EXIT_FAILURE
-        return EXIT_PARTIAL if self.partial else EXIT_OK
+    @property
+    def status(self) -> Status:
+        """The inputs skipped, the runs incomplete, the notes, and with `strict` the findings
+        not reproduced as one failure."""
+        bad = self.not_reproduced if self.strict else []
+        failed = [f"--strict: {len(bad)} finding(s) not reproduced: "
+                  + ", ".join(f.id for f in bad)] if bad else []
+        return Status(list(self.skipped), list(self.incomplete), failed, list(self.warnings))
+
+    def exit_code(self, strict: bool | None = None) -> int:
+        """`status`'s exit code (`strict` given: as if checked with or without it): 1 if
+        strict and a finding is not reproduced, else 3 if data is missing, else 0."""
+        on = self.strict if strict is None else strict
+        return dataclasses.replace(self, strict=on).status.exit_code()
 
     def get(self, finding_id: str) -> FindingResult:
         """The result of one finding by id (KeyError if unknown)."""
@@ -337,7 +349,8 @@ def _construction_cell(f: FindingResult) -> str:
 def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = None,
           config: Config | None = None, compare_result: CompareResult | None = None,
           illustration: Illustration | None = None, run_illus: bool = True,
-          findings: Sequence[Finding] = FINDINGS, run_levels: bool = True) -> CheckResult:
+          findings: Sequence[Finding] = FINDINGS, run_levels: bool = True,
+          strict: bool = False) -> CheckResult:
     """Evaluate the paper's findings on run folders, metrics tables or logs.
 
     Args:
@@ -354,6 +367,7 @@ def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = Non
         run_levels: with experiment approaches and no simulated rows at the experiment's
             levels in the inputs, run the small simulation at those levels
             (`sbc_cli.check.levels`, a few seconds) for the comparison with simulations.
+        strict: a finding not reproduced is a failure of the result (`CheckResult.status`).
 
     Returns:
         A CheckResult.
@@ -403,7 +417,7 @@ def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = Non
         compare=compare_result, illustration=illustration,
         experiment=exp if not exp.empty else None,
         exp_thresholds=(float(config.stats.exp_thresholds[0]),
-                        float(config.stats.exp_thresholds[1])))
+                        float(config.stats.exp_thresholds[1])), strict=strict)
 
 
 def _experiment_results(exp: ExperimentData, config: Config, placed: pd.DataFrame,

@@ -101,7 +101,7 @@ def levels_simulation(config: Config, sets: int = LEVELS_SETS, seed: int = LEVEL
         cfg.validate()
         with tempfile.TemporaryDirectory(prefix="sbc-levels-") as tmp:
             res = simulate(Path(tmp) / "run", cfg, sets=sets, seed=seed, metrics=True,
-                           keep_steps="none")
+                           keep_steps="none", jobs=1)
             rows = pd.DataFrame([r for t in res.trials for r in t.metrics])
     except RunInterruptedError:
         # Ctrl-C stops sbc check too; the temporary run is gone, so nothing to resume

@@ -1,11 +1,12 @@
 """`sbc check`: evaluate the paper's findings on a run; print a text table or JSON.
 
-The command owns the options and the exit-code contract: 0 by default (also
-when findings are not reproduced), 1 with `--strict` when any finding is
-"no" or "partly" ("n/a" does not fail), or when no approach could be read;
-2 for usage errors (a bad config, an existing --out without --force); 3
-when the findings were evaluated but some inputs were skipped (1 wins over 3
-with --strict). The evaluation is `sbc_cli.check.evaluate.check`.
+The command owns the options; its exit code is the one rule of the result's
+`Status` (`sbc_cli.cli.common.finish`): 0 by default (also when findings are
+not reproduced), 1 with `--strict` when any finding is "no" or "partly"
+("n/a" does not fail), or when no approach could be read; 2 for usage errors
+(a bad config, an existing --out without --force); 3 when the findings were
+evaluated but some inputs were skipped (1 wins over 3 with --strict). The
+evaluation is `sbc_cli.check.evaluate.check`.
 """
 
 from __future__ import annotations
@@ -15,8 +16,8 @@ from pathlib import Path
 import click
 
 from sbc_cli.cli.common import (
-    exit_with,
     explicit,
+    finish,
     handle_errors,
     warn,
     warn_incomplete,
@@ -73,7 +74,7 @@ def check_command(inputs: tuple[Path, ...], fmt: str, strict: bool, out: Path | 
                             default=fmt)
     check_outputs([out], force, inputs)
     config = load_config(config_path) if config_path is not None else None
-    result = check(list(inputs), config=config)
+    result = check(list(inputs), config=config, strict=strict)
     refuse_inputs([out], result.files)
     warn_skipped(result.skipped)
     warn_incomplete(result.incomplete)
@@ -86,8 +87,7 @@ def check_command(inputs: tuple[Path, ...], fmt: str, strict: bool, out: Path | 
         click.echo(result.header_lines()[0])
     else:
         click.echo(text, nl=False)
-    code = result.exit_code(strict)
-    if strict and result.not_reproduced:
-        warn(f"--strict: {len(result.not_reproduced)} finding(s) not reproduced: "
-             + ", ".join(f.id for f in result.not_reproduced))
-    exit_with(code)
+    status = result.status
+    for line in status.failed:
+        warn(line)
+    finish(status)

@@ -24,17 +24,18 @@ from typing import Any, NoReturn, TextIO, TypeVar
 
 import click
 
-from sbc_cli.errors import EXIT_FAILURE, EXIT_USAGE, ConfigError, SbcError
+from sbc_cli.errors import EXIT_FAILURE, EXIT_USAGE, ConfigError, SbcError, Status
 
 __all__ = [
     "handle_errors",
     "fail",
+    "error",
     "warn",
     "warn_skipped",
     "warn_incomplete",
     "one_line",
     "explicit",
-    "exit_with",
+    "finish",
     "naming_config",
     "parse_levels",
     "resumed",
@@ -64,9 +65,14 @@ def one_line(text: str) -> str:
 
 
 def fail(message: str, code: int = EXIT_FAILURE) -> NoReturn:
-    """Print one line on stderr and exit with code."""
-    click.echo(f"sbc: error: {one_line(message)}", err=True)
+    """Print one line on stderr and exit with code (`handle_errors`' end of an error)."""
+    error(message)
     sys.exit(code)
+
+
+def error(message: str) -> None:
+    """Print one error line on stderr (`sbc: error: ...`) without ending the command."""
+    click.echo(f"sbc: error: {one_line(message)}", err=True)
 
 
 def warn(message: str) -> None:
@@ -127,8 +133,11 @@ def explicit(name: str) -> bool:
     return source is not None and source.name == "COMMANDLINE"
 
 
-def exit_with(code: int) -> None:
-    """End the command with `code` (after its output); 0 returns normally."""
+def finish(status: Status, strict: bool = False) -> None:
+    """End a command that finished with the exit code of its result's `status`, after its
+    output: the one rule of `Status.exit_code` (0, 1 or 3; with `strict`, a warning makes
+    it 3). The only place a command's exit code is decided (tests/test_exit_codes.py)."""
+    code = status.exit_code(strict)
     if code:
         click.get_current_context().exit(code)
 
@@ -189,11 +198,10 @@ def resumed(out: Path, **values: Any) -> dict[str, Any]:
 def sweep_executor(executor: str, jobs: int | None, scheduler: str | None) -> Iterator[Any]:
     """The executor --executor/--jobs/--scheduler name (`make_executor`), closed after use
     (a Dask client the command opened)."""
-    import os
-
+    from sbc_cli.sim.defaults import resolve_jobs
     from sbc_cli.sim.executors import DaskExecutor, make_executor
 
-    runner = make_executor(executor, jobs or os.cpu_count() or 1, scheduler)
+    runner = make_executor(executor, resolve_jobs(jobs), scheduler)
     try:
         yield runner
     finally:

@@ -1,11 +1,13 @@
 """`sbc compare`: parse options, call `gather` and `comparisons`, print or write the result.
 
-The command owns the option syntax, the three output formats (a text table,
-CSV of one table, the JSON of docs/compare.md) and the exit code: 0 when
-every input was used, 3 when some were skipped, 1 when no approach could be
-read, 2 for usage errors (unknown column, bad thresholds, an existing --out
-without --force). What is compared, simulated or experiment rows, and the
-statistics are `sbc_cli.stats.comparisons` and `sbc_cli.stats.compare`.
+The command owns the option syntax and the three output formats (a text
+table, CSV of one table, the JSON of docs/compare.md, built by
+`sbc_cli.stats.comparisons.compare_document`); its exit code is the one rule
+of the inputs' and comparisons' `Status` (`sbc_cli.cli.common.finish`): 0
+when every input was used, 3 when some were skipped, 1 when no approach could
+be read, 2 for usage errors (unknown column, bad thresholds, an existing
+--out without --force). What is compared, simulated or experiment rows, and
+the statistics are `sbc_cli.stats.comparisons` and `sbc_cli.stats.compare`.
 """
 
 from __future__ import annotations
@@ -17,9 +19,8 @@ from typing import TYPE_CHECKING, Any
 import click
 
 from sbc_cli.cli.common import (
-    exit_with,
     explicit,
-    fail,
+    finish,
     handle_errors,
     one_line,
     warn,
@@ -28,7 +29,7 @@ from sbc_cli.cli.common import (
 )
 from sbc_cli.cli.options import config_option, force_option, format_option, out_option
 from sbc_cli.config import load_config
-from sbc_cli.errors import EXIT_FAILURE, EXIT_OK, EXIT_PARTIAL, ConfigError
+from sbc_cli.errors import ConfigError, Status
 from sbc_cli.files.atomic import check_outputs, refuse_inputs, write_text
 from sbc_cli.files.formats import output_format
 from sbc_cli.model.names import REFERENCE_POLICY
@@ -39,10 +40,8 @@ if TYPE_CHECKING:
 
     from sbc_cli.metrics.gather import Gathered
     from sbc_cli.stats.compare import CompareResult, CompareSpec
-    from sbc_cli.stats.comparisons import Comparisons
 
-__all__ = ["compare_command", "parse_columns", "parse_thresholds", "text_output",
-           "json_output"]
+__all__ = ["compare_command", "parse_columns", "parse_thresholds", "text_output"]
 
 
 def parse_columns(values: tuple[str, ...] | str | None, default: tuple[str, ...]
@@ -116,50 +115,6 @@ def text_output(result: CompareResult, success: bool = True) -> str:
     return "\n".join(lines) + "\n"
 
 
-def json_output(result: CompareResult, inputs: list[Path], skipped: list[tuple[Path, str]],
-                exit_code: int, questionnaires: CompareResult | None = None,
-                data: str | None = None) -> str:
-    """The JSON document: `CompareResult.to_json` plus the CLI's inputs and skipped files.
-
-    With experiment questionnaires, `questionnaires` holds their comparison; `data`
-    describes what was compared (`Comparisons.describe`).
-    """
-    doc = result.to_json()
-    if questionnaires is not None:
-        doc["questionnaires"] = questionnaires.to_json()
-    if data is not None:
-        doc["data"] = data
-    doc["inputs"] = [str(p) for p in inputs]
-    doc["skipped_files"] = [{"file": str(p), "reason": r} for p, r in skipped]
-    doc["exit_code"] = exit_code
-    return json.dumps(doc, indent=2, allow_nan=False) + "\n"
-
-
-def _chosen(found: Comparisons, spec: CompareSpec, skipped: int
-            ) -> tuple[CompareResult, CompareResult | None, str]:
-    """The comparison to print, the questionnaires' and the line on what was compared."""
-    ed = found.experiment
-    if found.part == "experiment":
-        res, scores, rows, what = ed.compare, ed.score_compare, ed.rows, "the experiment"
-    else:
-        res, scores, rows = found.simulation, None, found.compared
-        what = "the simulated" if found.compared is found.simulated else "all"
-    if res is None:
-        hint = f" ({skipped} input(s) skipped)" if skipped else ""
-        if found.other and found.part != "experiment":
-            hint += (f" ({found.other} have neither condition levels nor an experiment "
-                     "condition: --by '' compares them as one group)")
-        fail(f"no {'experiment ' if found.part == 'experiment' else ''}approaches to compare"
-             + hint, EXIT_FAILURE)
-    present = set(rows["policy"].dropna().astype(str)) if "policy" in rows else set()
-    if spec.reference not in present:
-        raise ConfigError(f"--reference {spec.reference!r}: no such policy in the inputs (they "
-                          f"have {', '.join(sorted(present)) or 'none'})")
-    by = f"by {', '.join(res.group_by)}" if res.group_by else "as one group"
-    extra = " and the questionnaires" if scores is not None else ""
-    return res, scores, f"compared: {what} approaches{extra}, {by} (data: {found.describe()})"
-
-
 def _gathered(inputs: tuple[Path, ...], config_path: Path | None,
               mapping_path: Path | None) -> Gathered:
     """The per-approach table of the inputs (questionnaires are read with the experiment)."""
@@ -172,23 +127,23 @@ def _gathered(inputs: tuple[Path, ...], config_path: Path | None,
                   load_mapping(mapping_path) if mapping_path is not None else None)
 
 
-def _warned(loaded: Gathered, found: Comparisons) -> list[tuple[Path, str]]:
-    """Every input, questionnaire or row not used, and every warning, on stderr; returns
-    the skipped ones."""
-    skipped = [*loaded.skipped, *found.experiment.skipped, *found.experiment.dropped]
-    warn_skipped(skipped)
-    warn_incomplete(loaded.incomplete)
-    for w in [*found.experiment.warnings, *found.warnings]:
+def _warned(status: Status) -> None:
+    """Every input, questionnaire or row not used, and every warning, on stderr."""
+    warn_skipped(status.skipped)
+    warn_incomplete(status.incomplete)
+    for w in status.warnings:
         warn(f"warning: {w}")
-    return skipped
 
 
 def _rendered(fmt: str, which: str, result: CompareResult, scores: CompareResult | None,
-              data: str, json_extra: tuple[list[Path], list[tuple[Path, str]], int]) -> str:
-    """The output in `fmt`: the JSON document (with the inputs, skipped files and exit
-    code of `json_extra`), one CSV table, or the text tables."""
+              data: str, inputs: list[Path], status: Status) -> str:
+    """The output in `fmt`: the JSON document (`compare_document`, with the inputs and
+    what `status` skipped), one CSV table, or the text tables."""
     if fmt == "json":
-        return json_output(result, *json_extra, questionnaires=scores, data=data)
+        from sbc_cli.stats.comparisons import compare_document
+
+        doc = compare_document(result, inputs, status, questionnaires=scores, data=data)
+        return json.dumps(doc, indent=2, allow_nan=False) + "\n"
     if fmt == "csv":
         csv: str = (result.tests if which == "tests" else result.success).to_csv(index=False)
         return csv
@@ -278,13 +233,13 @@ def compare_command(inputs: tuple[Path, ...], by: str, measures: tuple[str, ...]
     refuse_inputs([out], loaded.files)
     found = comparisons(loaded.table, loaded.config, find_questionnaires(inputs), spec,
                         part="experiment" if experiment else "auto")
-    skipped = _warned(loaded, found)
-    result, scores, data = _chosen(found, spec, len(skipped))
-    code = EXIT_PARTIAL if loaded.partial or skipped else EXIT_OK
-    text = _rendered(fmt, which, result, scores, data, (list(inputs), skipped, code))
+    status = loaded.status + found.status
+    _warned(status)
+    result, scores, data = found.chosen(spec.reference, len(status.skipped))
+    text = _rendered(fmt, which, result, scores, data, list(inputs), status)
     if out is not None:
         write_text(out, text)
         warn(f"wrote {out} ({len(result.tests)} tests, {len(result.success)} success rows)")
     else:
         click.echo(text, nl=False)
-    exit_with(code)
+    finish(status)

@@ -10,24 +10,27 @@ failed (each failing policy and measure named on stderr) or a failure,
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import click
 
-from sbc_cli.cli.common import Progress, exit_with, handle_errors, naming_config, resumed, warn
+from sbc_cli.cli.common import Progress, finish, handle_errors, naming_config, resumed, warn
 from sbc_cli.cli.options import (
     config_option,
     force_option,
     format_option,
     jobs_option,
+    keep_steps_option,
     out_option,
+    quick_option,
+    resume_option,
     seed_option,
+    sets_option,
 )
 from sbc_cli.config import load_config
-from sbc_cli.errors import EXIT_FAILURE, EXIT_OK
 from sbc_cli.model.names import REFERENCE_POLICY
+from sbc_cli.sim.defaults import PAPER_SETS, QUICK_SETS
 
 if TYPE_CHECKING:
     from sbc_cli.evaluate import EvaluateResult
@@ -43,10 +46,8 @@ __all__ = ["evaluate_command"]
                    "parameters as keys), evaluated beside POLICY...; repeatable.")
 @out_option("The run folder (logs/, manifest.json, metrics.csv, scorecard.json, "
             "scorecard.html).", folder=True)
-@click.option("--sets", type=click.IntRange(min=1), default=None,
-              help="Sets per condition [default: 100, the paper's; 8 with --quick].")
-@click.option("--quick", is_flag=True,
-              help="The edit-run loop: all 36 conditions with 8 sets each.")
+@sets_option(PAPER_SETS, QUICK_SETS, ", the paper's")
+@quick_option(QUICK_SETS, "The edit-run loop")
 @seed_option()
 @jobs_option()
 @click.option("--reference", default=REFERENCE_POLICY, show_default=True,
@@ -63,10 +64,10 @@ __all__ = ["evaluate_command"]
               show_default=True,
               help="Correction of the per-condition p values for the number of conditions, "
                    "per policy and measure.")
-@click.option("--keep-steps", default="none", show_default=True,
-              help="Which approaches keep their per-step records in the logs (all, none, "
-                   "failures, sample:N); the scorecard is the same either way.")
-@click.option("--resume", is_flag=True, help="Finish an interrupted evaluation in OUT.")
+@keep_steps_option("none", "The scorecard is the same either way.")
+@resume_option("Finish an interrupted evaluation in OUT: its logs are verified by SHA-256, "
+               "only the missing ones run (with the same policy code and parameters), then "
+               "the scorecard is made.")
 @format_option("text", "json", help="What to print on stdout.")
 @config_option
 @force_option
@@ -111,12 +112,12 @@ def evaluate_command(policies: tuple[str, ...], policy_files: tuple[Path, ...], 
                                                  keep_steps=keep_steps).values()
     with naming_config(config_path):
         res = evaluate(names, out, config, sets=sets, quick=quick, seed=seed,
-                       jobs=jobs if jobs is not None else (os.cpu_count() or 1),
+                       jobs=jobs,
                        reference=reference, force=force, resume=resume, gate=gate,
                        margins=margins, keep_steps=keep_steps, correction=correction,
                        progress=Progress("simulate"), log=lambda msg: warn(msg))
     _print(res, fmt)
-    exit_with(EXIT_FAILURE if res.gate_failed else EXIT_OK)
+    finish(res.status)
 
 
 def _print(res: EvaluateResult, fmt: str) -> None:

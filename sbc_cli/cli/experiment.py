@@ -7,11 +7,11 @@ from pathlib import Path
 
 import click
 
-from sbc_cli.cli.common import fail, handle_errors
+from sbc_cli.cli.common import finish, handle_errors
 from sbc_cli.cli.options import config_option, force_option, out_option, seed_option
 from sbc_cli.cli.teleop import live_options, session_factory, with_device
 from sbc_cli.config import load_config
-from sbc_cli.errors import EXIT_FAILURE
+from sbc_cli.errors import ConfigError, RunInterruptedError
 
 __all__ = ["experiment_command"]
 
@@ -55,7 +55,7 @@ def experiment_command(participant: str, out: Path, seed: int, questionnaire: st
 
     config = with_device(load_config(config_path), device)
     if questionnaire == "window" and not view:
-        fail("--questionnaire window needs the live window (drop --no-view)", 2)
+        raise ConfigError("--questionnaire window needs the live window (drop --no-view)")
     factory = session_factory(config, view, live, realtime, foxglove)
     questioners = {"terminal": lambda session: TerminalQuestioner(),
                    "window": lambda session: WindowQuestioner(session.view, session.events),
@@ -65,14 +65,14 @@ def experiment_command(participant: str, out: Path, seed: int, questionnaire: st
                              questioner=questioners[questionnaire],
                              force=force, progress=lambda line: click.echo(line, err=True))
     except SessionInterruptedError as e:
-        fail(f"{e}; the trial under way was dropped; run the same command again to resume",
-             EXIT_FAILURE)
-        return
+        raise RunInterruptedError(f"{e}; the trial under way was dropped; run the same "
+                                  "command again to resume") from None
     if res.resumed_from:
         click.echo(f"resumed after {res.resumed_from} trial(s)")
     state = "complete" if res.complete else "incomplete"
     click.echo(f"session {participant}: {len(res.done)} trial(s) recorded, {state}; "
                f"{res.out}")
+    finish(res.status)
 
 
 class TerminalQuestioner:

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import click
 
-from sbc_cli.cli.common import handle_errors
+from sbc_cli.cli.common import finish, handle_errors
 from sbc_cli.cli.options import force_option, format_option, out_option
 
 __all__ = ["merge_command"]
@@ -41,7 +41,8 @@ def merge_command(runs: tuple[Path, ...], out: Path, fmt: str, force: bool) -> N
     result = merge_runs(list(runs), out, force=force)
     if fmt == "json":
         click.echo(json.dumps(result.summary(), indent=2))
-        return
-    click.echo(f"merged {len(result.shards)} shard(s) into {out}: {result.logs} logs, "
-               f"{result.bytes / 1e6:.1f} MB ({result.linked} hard-linked) in "
-               f"{result.elapsed_s:.1f} s")
+    else:
+        click.echo(f"merged {len(result.shards)} shard(s) into {out}: {result.logs} logs, "
+                   f"{result.bytes / 1e6:.1f} MB ({result.linked} hard-linked) in "
+                   f"{result.elapsed_s:.1f} s")
+    finish(result.status)

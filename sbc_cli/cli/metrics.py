@@ -16,8 +16,8 @@ from typing import TYPE_CHECKING
 import click
 
 from sbc_cli.cli.common import (
-    exit_with,
-    fail,
+    error,
+    finish,
     handle_errors,
     one_line,
     warn,
@@ -26,7 +26,7 @@ from sbc_cli.cli.common import (
 )
 from sbc_cli.cli.options import config_option, force_option, format_option, out_option
 from sbc_cli.config import Config, load_config
-from sbc_cli.errors import EXIT_FAILURE, EXIT_OK, EXIT_PARTIAL, SbcError
+from sbc_cli.errors import SbcError
 from sbc_cli.files.atomic import check_outputs
 from sbc_cli.files.formats import TABLE_FORMATS, output_format
 
@@ -117,14 +117,13 @@ def metrics_command(inputs: tuple[Path, ...], out: Path, format_out: str | None,
       sbc metrics runs/smoke --out m.parquet --steps steps.parquet --format json
       sbc metrics bags/ --mapping sample_logs/phantom_mapping.toml --out exp.csv
     """
+    from sbc_cli.metrics.compute import error_json
+
     try:
         _metrics(inputs, out, format_out, steps_out, mapping_path, config_path, fmt, force)
     except SbcError as e:
         if fmt == "json":  # the summary still comes, saying why nothing was done
-            click.echo(json.dumps({
-                "inputs": len(inputs), "processed": 0, "skipped": 0, "error": str(e),
-                "skipped_files": [], "warnings": [], "out": None, "steps_out": None,
-                "exit_code": e.exit_code}, indent=2))
+            click.echo(json.dumps(error_json(inputs, e), indent=2))
         raise
 
 
@@ -150,37 +149,24 @@ def _metrics(inputs: tuple[Path, ...], out: Path, format_out: str | None,
         warn_incomplete(result.incomplete)
         for path, note in result.warnings:
             warn(f"warning: {path}: {note}")
-        if result.summary["processed"] == 0:
+        status = result.status
+        if not status.failed:  # nothing processed: nothing is written
+            write_table(result.approaches, out, out_fmt)
             if sink is not None:
-                sink.discard()
-            n = result.summary["skipped"]
-            if fmt == "json":
-                _json_summary(result, None, None, EXIT_FAILURE)
-            none = " (no log found: .mcap, .db3, .bag or a bag folder)"
-            fail("no input could be processed" + (f" ({n} skipped)" if n else none),
-                 EXIT_FAILURE)
-        write_table(result.approaches, out, out_fmt)
+                sink.commit()
+    finally:
         if sink is not None:
-            sink.commit()
-    except BaseException:
-        if sink is not None:
-            sink.discard()
-        raise
-    code = EXIT_PARTIAL if result.skipped or result.incomplete else EXIT_OK
-    if fmt == "json":
-        _json_summary(result, out, steps_out, code)
+            sink.discard()  # a no-op once committed
+    if status.failed:
+        if fmt == "json":
+            click.echo(json.dumps(result.to_json(None, None), indent=2, allow_nan=False))
+        for line in status.failed:
+            error(line)
+    elif fmt == "json":
+        click.echo(json.dumps(result.to_json(out, steps_out), indent=2, allow_nan=False))
     else:
         from sbc_cli.stats.comparisons import describe_table
 
         data = describe_table(result.approaches, config or Config())
         click.echo(summary_text(result, out, steps_out, sink.rows if sink else 0, data))
-    exit_with(code)
-
-
-def _json_summary(result: MetricsResult, out: Path | None, steps_out: Path | None,
-                  code: int) -> None:
-    """The --format json summary on stdout, at every exit code (nothing written: nulls)."""
-    doc = {**result.summary, "out": str(out) if out is not None else None,
-           "steps_out": str(steps_out) if steps_out is not None else None,
-           "exit_code": code}
-    click.echo(json.dumps(doc, indent=2, allow_nan=False))
+    finish(status)

@@ -1,12 +1,17 @@
-"""The options every command shares, each defined once: --out, --format, --seed, --jobs,
---executor/--scheduler, --force and --config.
+"""The options several commands share, each defined once: --out, --format, --seed, --jobs,
+--executor/--scheduler, --force, --config, --sets, --quick, --resume, --keep-steps, the
+level selectors (--intent-levels, --autonomy-levels) and --policy.
 
-A command takes the shared option it needs from here and adds only its own.
-What differs between commands is a parameter of the one definition (what
---out names, which formats --format offers), never a second definition, so
-a seed is checked against the same range everywhere and `--force` means the
-same thing everywhere. This module imports click and the standard library
-only: `sbc CMD --help` must not pay for numpy, pandas or scipy.
+A command takes the shared option it needs from here and adds only its own
+(tests/test_exit_codes.py fails when a command module declares one of these
+itself). What differs between commands is a parameter of the one definition
+(what --out names, which formats --format offers, a pipeline's default sets),
+never a second definition, so a seed is checked against the same range
+everywhere, `--force` means the same thing everywhere, and the sets of
+`--quick` in a help text are the value the run uses
+(`sbc_cli.sim.defaults`). This module imports click, the standard library
+and sbc's light modules only: `sbc CMD --help` must not pay for numpy,
+pandas or scipy.
 """
 
 from __future__ import annotations
@@ -17,8 +22,20 @@ from typing import Any, TypeVar
 
 import click
 
-__all__ = ["SEED", "config_option", "executor_options", "force_option", "format_option",
-           "jobs_option", "out_option", "seed_option"]
+from sbc_cli.config import TrialConfig
+from sbc_cli.model.names import PAPER_POLICIES
+from sbc_cli.sim.defaults import JOBS_DEFAULT
+
+__all__ = ["SEED", "SHARED_OPTIONS", "config_option", "executor_options", "force_option",
+           "format_option", "jobs_option", "keep_steps_option", "level_options",
+           "out_option", "policy_option", "quick_option", "resume_option", "seed_option",
+           "sets_option"]
+
+SHARED_OPTIONS: tuple[str, ...] = (
+    "--out", "--format", "--seed", "--jobs", "--executor", "--scheduler", "--force",
+    "--config", "--sets", "--quick", "--resume", "--keep-steps", "--intent-levels",
+    "--autonomy-levels", "--policy")
+"""The options defined here and nowhere else."""
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -70,10 +87,81 @@ def executor_options(choices: tuple[str, ...]) -> Callable[[F], F]:
     return both
 
 
-def jobs_option(help: str = "Worker processes [default: os.cpu_count()]; results do not "
-                            "depend on it.") -> Callable[[F], F]:
-    """--jobs/-j, at least 1; None means one per CPU (the library's default)."""
-    return click.option("--jobs", "-j", type=click.IntRange(min=1), default=None, help=help)
+def jobs_option(what: str = "Worker processes") -> Callable[[F], F]:
+    """--jobs/-j, at least 1; None means `JOBS_DEFAULT`, as in the library
+    (`sbc_cli.sim.defaults.resolve_jobs`); `what` says what the workers run."""
+    return click.option("--jobs", "-j", type=click.IntRange(min=1), default=None,
+                        help=f"{what} [default: {JOBS_DEFAULT}]; results do not depend on it.")
+
+
+def sets_option(default: int, quick: int | None = None, source: str = "") -> Callable[[F], F]:
+    """--sets, at least 1: `default` sets per condition (`source` says whose), or with a
+    --quick of `quick` sets, None (the pipeline resolves it, `resolve_sets`)."""
+    kind = click.IntRange(min=1)
+    if quick is None:
+        return click.option("--sets", type=kind, default=default, show_default=True,
+                            help=f"Sets per condition{source}.")
+    return click.option("--sets", type=kind, default=None,
+                        help=f"Sets per condition [default: {default}{source}; {quick} with "
+                             "--quick].")
+
+
+def quick_option(sets: int, purpose: str, grid: str = "") -> Callable[[F], F]:
+    """--quick: `sets` sets per condition on every condition of the config (`grid` names
+    another grid); `purpose` says what it is for."""
+    t = TrialConfig()
+    every = grid or f"all {len(t.intent_levels_s) * len(t.autonomy_levels_m)} conditions"
+    return click.option("--quick", is_flag=True,
+                        help=f"{purpose}: {every} with {sets} set(s) each.")
+
+
+def resume_option(help: str) -> Callable[[F], F]:
+    """--resume: finish the interrupted run in OUT (`help` says what reruns)."""
+    return click.option("--resume", is_flag=True, help=help)
+
+
+KEEP_STEPS = "all, none, failures, sample:N (every N-th set) or failures+sample:N"
+"""The spellings of --keep-steps (`sbc_cli.sim.unit.KeepSteps` parses them)."""
+
+
+def keep_steps_option(default: str, note: str) -> Callable[[F], F]:
+    """--keep-steps (default `default`): which approaches keep their step records; `note`
+    says what does not depend on it."""
+    return click.option("--keep-steps", default=default, show_default=True,
+                        help=f"Which approaches keep their per-step records in the logs: "
+                             f"{KEEP_STEPS}; the others keep their measures in the end "
+                             f"event (docs/log-format.md).{' ' + note if note else ''}")
+
+
+def level_options(what: str = "to run", default: str = "", hidden: bool = False
+                  ) -> Callable[[F], F]:
+    """--intent-levels and --autonomy-levels, e.g. 0,2,5 or 0-3 (None: all; parsed against
+    the config by `sbc_cli.cli.common.parse_levels`); `what` says which levels they are."""
+    extra = f" [default: {default}]" if default else ""
+    intent = click.option("--intent-levels", default=None, hidden=hidden,
+                          help=f"Intent levels {what}, e.g. 0,2,5 or 0-3{extra}.")
+    autonomy = click.option("--autonomy-levels", default=None, hidden=hidden,
+                            help=f"Autonomy levels {what}, e.g. 0-5{extra}.")
+
+    def both(f: F) -> F:
+        return intent(autonomy(f))
+
+    return both
+
+
+POLICY_SPELLINGS = (", ".join(PAPER_POLICIES)
+                    + ", an 'sbc.policies' entry point or module:function")
+"""What names a policy (docs/policies.md)."""
+
+
+def policy_option(default: str | None = None) -> Callable[[F], F]:
+    """--policy: one policy (`default`), or repeatable (parameter `policies`) when None."""
+    if default is not None:
+        return click.option("--policy", default=default, show_default=True,
+                            help=f"{POLICY_SPELLINGS}.")
+    return click.option("--policy", "policies", multiple=True,
+                        help=f"Policy to run (repeatable): {POLICY_SPELLINGS}. Default: the "
+                             "paper's three.")
 
 
 config_option = click.option(

@@ -1,11 +1,11 @@
 """`sbc report`: parse options, call `render_report`, print what was written.
 
-The command owns the options and the exit code only: 0 when every input
-was used, 3 when the report was written but some inputs were skipped or
-logs a sweep's manifest planned are not on disk, 1
-when no input held any approach (nothing written), 2 for usage errors (a bad
-config, an existing --out without --force). The report is
-`sbc_cli.report.render.render_report`.
+The command owns the options only; its exit code is the one rule of the
+result's `Status` (`sbc_cli.cli.common.finish`): 0 when every input was
+used, 3 when the report was written but some inputs were skipped or logs a
+sweep's manifest planned are not on disk, 1 when no input held any approach
+(nothing written), 2 for usage errors (a bad config, an existing --out
+without --force). The report is `sbc_cli.report.render.render_report`.
 """
 
 from __future__ import annotations
@@ -14,10 +14,9 @@ from pathlib import Path
 
 import click
 
-from sbc_cli.cli.common import exit_with, handle_errors, warn, warn_incomplete, warn_skipped
+from sbc_cli.cli.common import finish, handle_errors, warn, warn_incomplete, warn_skipped
 from sbc_cli.cli.options import config_option, force_option, out_option
 from sbc_cli.config import load_config
-from sbc_cli.errors import EXIT_OK, EXIT_PARTIAL
 
 __all__ = ["report_command"]
 
@@ -74,4 +73,4 @@ def report_command(inputs: tuple[Path, ...], out: Path, title: str | None,
     missing = [m for m in result.missing if not m.startswith("Input skipped")]
     if missing:
         click.echo(f"  {len(missing)} item(s) under 'What is missing' in the report")
-    exit_with(EXIT_PARTIAL if result.partial else EXIT_OK)
+    finish(result.status)

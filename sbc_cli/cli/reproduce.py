@@ -8,14 +8,13 @@ some logs could not be read back.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import click
 
 from sbc_cli.cli.common import (
     Progress,
-    exit_with,
+    finish,
     handle_errors,
     naming_config,
     parse_levels,
@@ -29,11 +28,16 @@ from sbc_cli.cli.options import (
     executor_options,
     force_option,
     jobs_option,
+    keep_steps_option,
+    level_options,
     out_option,
+    quick_option,
+    resume_option,
     seed_option,
+    sets_option,
 )
 from sbc_cli.config import load_config
-from sbc_cli.errors import EXIT_OK, EXIT_PARTIAL
+from sbc_cli.sim.defaults import PAPER_SETS, QUICK_SETS, resolve_jobs
 from sbc_cli.sim.executors import EXECUTORS
 
 __all__ = ["reproduce_command"]
@@ -42,25 +46,15 @@ __all__ = ["reproduce_command"]
 @click.command("reproduce")
 @out_option("The run folder (logs/, manifest.json, metrics.csv, compare.*, findings.*, "
             "report.html, reproduce.json).", folder=True)
-@click.option("--sets", type=click.IntRange(min=1), default=None,
-              help="Sets per condition [default: 100, the paper's; 8 with --quick].")
-@click.option("--quick", is_flag=True,
-              help="A first look: all 36 conditions with 8 sets each (a few minutes on two "
-                   "cores).")
-@jobs_option("Worker processes for the sweep and the metrics [default: os.cpu_count()].")
+@sets_option(PAPER_SETS, QUICK_SETS, ", the paper's")
+@quick_option(QUICK_SETS, "A first look")
+@jobs_option("Worker processes for the sweep and the metrics")
 @seed_option()
-@click.option("--resume", is_flag=True,
-              help="Finish an interrupted reproduce run in OUT: its logs are verified by "
-                   "SHA-256, only the missing ones run, then every later stage reruns.")
-@click.option("--keep-steps", default="all", show_default=True,
-              help="Which approaches keep their per-step records in the logs: all, none, "
-                   "failures, sample:N or failures+sample:N (docs/log-format.md); the "
-                   "metrics are the same either way.")
+@resume_option("Finish an interrupted reproduce run in OUT: its logs are verified by SHA-256, "
+               "only the missing ones run, then every later stage reruns.")
+@keep_steps_option("all", "The metrics are the same either way.")
 @executor_options(EXECUTORS)
-@click.option("--intent-levels", default=None, hidden=True,
-              help="Intent levels to run (a partial look; tests).")
-@click.option("--autonomy-levels", default=None, hidden=True,
-              help="Autonomy levels to run (a partial look; tests).")
+@level_options("to run (a partial look; tests)", hidden=True)
 @config_option
 @force_option
 @handle_errors
@@ -99,7 +93,7 @@ def reproduce_command(out: Path, sets: int | None, quick: bool, jobs: int | None
         il = parse_levels(intent_levels, len(config.trial.intent_levels_s), "intent")
         al = parse_levels(autonomy_levels, len(config.trial.autonomy_levels_m), "autonomy")
         conditions = [Condition(i, a) for i in il for a in al]
-    jobs = jobs if jobs is not None else (os.cpu_count() or 1)
+    jobs = resolve_jobs(jobs)
     with naming_config(config_path), sweep_executor(executor, jobs, scheduler) as runner:
         result = reproduce(out, config, sets=sets, quick=quick, jobs=jobs,
                            seed=seed, force=force, conditions=conditions,
@@ -110,4 +104,4 @@ def reproduce_command(out: Path, sets: int | None, quick: bool, jobs: int | None
                f"approaches, {len(result.check.conditions)} conditions, {result.sets} set(s)")
     click.echo(f"  findings: {result.check.counts_text()} (details: {out / 'findings.txt'})")
     click.echo(f"  report:   {result.report}")
-    exit_with(EXIT_PARTIAL if result.skipped else EXIT_OK)
+    finish(result.status)

@@ -3,27 +3,31 @@
 This module owns the command's options and output only: it parses them,
 calls `sbc_cli.pipelines.sensitivity.sensitivity` and prints the study's text
 (also written to OUT/sensitivity.{txt,md,csv,json}).
-Exit codes: 0 ok, 1 failure (the baseline run failed), 2 usage error
-(including an existing study without --force), 3 when some variants failed.
+Exit codes: 0 ok, 1 failure (the baseline or any variant failed: the study
+is still written, a failed variant marked "error"), 2 usage error (including
+an existing study without --force).
 """
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import click
 
-from sbc_cli.cli.common import exit_with, handle_errors, parse_levels, warn
+from sbc_cli.cli.common import finish, handle_errors, parse_levels, warn
 from sbc_cli.cli.options import (
     config_option,
     force_option,
     jobs_option,
+    keep_steps_option,
+    level_options,
     out_option,
+    quick_option,
     seed_option,
+    sets_option,
 )
 from sbc_cli.config import load_config
-from sbc_cli.errors import EXIT_OK, EXIT_PARTIAL
+from sbc_cli.sim.defaults import STUDY_QUICK_SETS, STUDY_SETS
 
 __all__ = ["sensitivity_command"]
 
@@ -31,19 +35,12 @@ __all__ = ["sensitivity_command"]
 @click.command("sensitivity")
 @out_option("Study folder: variants/<name>/ runs and sensitivity.{txt,md,csv,json}.",
             folder=True)
-@click.option("--sets", type=click.IntRange(min=1), default=None,
-              help="Sets per condition [default: 6; 1 with --quick].")
-@click.option("--quick", is_flag=True, help="One set per condition.")
-@jobs_option("Variants run in parallel [default: os.cpu_count()].")
+@sets_option(STUDY_SETS, STUDY_QUICK_SETS)
+@quick_option(STUDY_QUICK_SETS, "A first look", grid="the study's grid")
+@jobs_option("Variants run in parallel")
 @seed_option("Sweep seed (the same for every variant).")
-@click.option("--intent-levels", default=None,
-              help="Intent levels of the study's grid, e.g. 0-5 or 0,2,5 [default: all].")
-@click.option("--autonomy-levels", default=None,
-              help="Autonomy levels of the study's grid [default: all].")
-@click.option("--keep-steps", default="none", show_default=True,
-              help="Which approaches keep their per-step records in the variants' logs: "
-                   "all, none, failures, sample:N or failures+sample:N (docs/log-format.md); "
-                   "the verdicts are the same either way.")
+@level_options("of the study's grid", default="all")
+@keep_steps_option("none", "The verdicts are the same either way.")
 @config_option
 @force_option
 @handle_errors
@@ -65,8 +62,8 @@ def sensitivity_command(out: Path, sets: int | None, quick: bool, jobs: int | No
     autonomy level of every run, and the outcome rule each ran under. See
     docs/calibration.md for the variants and the wall time.
 
-    Exit codes: 0 ok, 1 the baseline failed, 2 usage error, 3 some variants
-    failed.
+    Exit codes: 0 ok, 1 the baseline or a variant failed (the study is still
+    written, the variant marked "error"), 2 usage error.
 
     \b
     Examples:
@@ -79,12 +76,11 @@ def sensitivity_command(out: Path, sets: int | None, quick: bool, jobs: int | No
     il = parse_levels(intent_levels, len(config.trial.intent_levels_s), "intent")
     al = parse_levels(autonomy_levels, len(config.trial.autonomy_levels_m), "autonomy")
     study = sensitivity(out, config, sets=sets, quick=quick,
-                        jobs=jobs if jobs is not None else (os.cpu_count() or 1), seed=seed,
+                        jobs=jobs, seed=seed,
                         intent_levels=il, autonomy_levels=al, force=force,
                         keep_steps=keep_steps, log=lambda msg: warn(msg))
     click.echo(study.to_text(), nl=False)
     click.echo(f"wrote {out / 'sensitivity.md'} (and .txt, .csv, .json)")
-    failed = [v for v in study.variants if v.error]
-    for v in failed:
-        warn(f"variant {v.variant.name} failed: {v.error}")
-    exit_with(EXIT_PARTIAL if failed else EXIT_OK)
+    for line in study.status.failed:
+        warn(line)
+    finish(study.status)

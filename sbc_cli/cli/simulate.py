@@ -11,6 +11,7 @@ import click
 
 from sbc_cli.cli.common import (
     Progress,
+    finish,
     handle_errors,
     naming_config,
     parse_levels,
@@ -23,11 +24,17 @@ from sbc_cli.cli.options import (
     force_option,
     format_option,
     jobs_option,
+    keep_steps_option,
+    level_options,
     out_option,
+    policy_option,
+    resume_option,
     seed_option,
+    sets_option,
 )
 from sbc_cli.config import MODES, load_config
 from sbc_cli.model.names import INTENT_MODELS, PAPER_POLICIES
+from sbc_cli.sim.defaults import PAPER_SETS
 from sbc_cli.sim.executors import EXECUTORS
 
 if TYPE_CHECKING:
@@ -92,28 +99,20 @@ def _run(out: Path, args: dict[str, Any], executor: str, jobs: int | None,
 
 @click.command("simulate")
 @out_option("Run folder for the logs and manifest.json.", folder=True)
-@click.option("--sets", type=click.IntRange(min=1), default=100, show_default=True,
-              help="Sets per condition (the paper: 100).")
+@sets_option(PAPER_SETS, source=" (the paper's)")
 @seed_option()
 @jobs_option()
-@click.option("--policy", "policies", multiple=True,
-              help="Policy to run (repeatable): positive, negative, bell, an 'sbc.policies' "
-                   "entry point or module:function. Default: the paper's three.")
-@click.option("--intent-levels", default=None, help="Intent levels to run, e.g. 0,2,5 or 0-3.")
-@click.option("--autonomy-levels", default=None, help="Autonomy levels to run, e.g. 0-5.")
+@policy_option()
+@level_options()
 @click.option("--mode", type=click.Choice(MODES), default=None,
               help=f"Stepping mode (default: the config's, {MODES[0]}).")
 @click.option("--intent-model", type=click.Choice(INTENT_MODELS), default=INTENT_MODELS[0],
               show_default=True,
               help="injected: the paper's wrong-target period; inferred: eye-hand inference.")
 @click.option("--foxglove", is_flag=True, help="Also write Foxglove 3D channels (/tf, /sbc/scene).")
-@click.option("--keep-steps", default="all", show_default=True,
-              help="Which approaches keep their per-step records: all, none, failures, "
-                   "sample:N (every N-th set) or failures+sample:N; the others keep their "
-                   "measures in the end event (docs/log-format.md).")
-@click.option("--resume", is_flag=True,
-              help="Finish the interrupted run in OUT: its logs are verified by SHA-256 and "
-                   "only the missing ones run; the run's own options are used.")
+@keep_steps_option("all", "")
+@resume_option("Finish the interrupted run in OUT: its logs are verified by SHA-256 and only "
+               "the missing ones run; the run's own options are used.")
 @click.option("--shard", default=None, metavar="I/N",
               help="Run only part I of N of the plan (array jobs); `sbc merge` joins them.")
 @executor_options(EXECUTORS)
@@ -150,3 +149,4 @@ def simulate_command(out: Path, jobs: int | None, resume: bool, executor: str,
         click.echo(json.dumps(summary, indent=2))
     else:
         click.echo("\n".join(summary_lines(summary, out, args["config"].trial.mode)))
+    finish(result.status)

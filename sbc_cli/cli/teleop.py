@@ -13,10 +13,17 @@ from typing import Any
 
 import click
 
-from sbc_cli.cli.common import handle_errors
-from sbc_cli.cli.options import config_option, force_option, out_option, seed_option
+from sbc_cli.cli.common import finish, handle_errors
+from sbc_cli.cli.options import (
+    config_option,
+    force_option,
+    out_option,
+    policy_option,
+    seed_option,
+)
 from sbc_cli.config import DEVICES, Config, load_config
-from sbc_cli.errors import ConfigError
+from sbc_cli.errors import ConfigError, RunInterruptedError
+from sbc_cli.model.names import REFERENCE_POLICY
 
 __all__ = ["teleop_command", "live_options", "session_factory", "with_device"]
 
@@ -71,8 +78,7 @@ def parse_bolts(text: str | None) -> tuple[int, ...] | None:
 @click.command("teleop")
 @out_option("The trial's log (.mcap), sbc's log format with source 'sbc teleop'.",
             folder=False)
-@click.option("--policy", default="bell", show_default=True,
-              help="positive, negative, bell, an 'sbc.policies' entry point or module:function.")
+@policy_option(REFERENCE_POLICY)
 @click.option("--condition", default=None,
               help="Experiment condition label (experiment.conditions; default the first, LL).")
 @click.option("--bolts", default=None, help="Bolts to approach in order, e.g. 0,3,5 "
@@ -109,8 +115,9 @@ def teleop_command(out: Path, policy: str, condition: str | None, bolts: str | N
         res = run_teleop(out, config, factory, policy=policy, condition=condition, seed=seed,
                          bolts=parse_bolts(bolts), force=force)
     except SessionInterruptedError as e:
-        raise click.ClickException(f"{e}; no log written") from None
+        raise RunInterruptedError(f"{e}; no log written") from None
     click.echo(f"wrote {res.path} ({res.condition}, {res.policy}, bolts "
                f"{','.join(map(str, res.bolts))}, {res.n_steps} steps, {res.size} bytes)")
     for b, o, d in zip(res.bolts, res.outcomes, res.durations, strict=True):
         click.echo(f"  bolt {b}: {o} after {d:.2f} s")
+    finish(res.status)

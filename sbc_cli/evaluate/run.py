@@ -13,7 +13,6 @@ module orders the stages and computes nothing itself.
 from __future__ import annotations
 
 import json
-import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -24,19 +23,16 @@ import pandas as pd
 
 from sbc_cli import __version__
 from sbc_cli.config import Config
-from sbc_cli.errors import ConfigError
+from sbc_cli.errors import ConfigError, Status
 from sbc_cli.evaluate.claims import CLAIMS, ClaimResult, ask_claims
 from sbc_cli.evaluate.scorecard import Scorecard, score
 from sbc_cli.files.atomic import write_text
 from sbc_cli.model.policies import BUILTIN_POLICIES, canonical_policy_name
+from sbc_cli.sim.defaults import PAPER_SETS, QUICK_SETS, resolve_jobs, resolve_sets
 from sbc_cli.stats.paired import CORRECTIONS
 
-__all__ = ["QUICK_SETS", "DEFAULT_SETS", "OUTPUT_FILES", "EvaluateResult", "evaluate"]
+__all__ = ["QUICK_SETS", "OUTPUT_FILES", "EvaluateResult", "evaluate"]
 
-QUICK_SETS = 8
-"""Sets per condition of `--quick`: all 36 conditions, an edit-run loop (docs/evaluate.md)."""
-DEFAULT_SETS = 100
-"""The paper's 100 sets per condition."""
 OUTPUT_FILES: tuple[str, ...] = ("manifest.json", "metrics.csv", "scorecard.json",
                                  "scorecard.html")
 JSON_SCHEMA = "sbc.scorecard/1"
@@ -63,6 +59,11 @@ class EvaluateResult:
     @property
     def gate_failed(self) -> bool:
         return self.scorecard.gate_failed
+
+    @property
+    def status(self) -> Status:
+        """Each failure of the gate (`--fail-if-worse`) is a failure of the run."""
+        return Status(failed=[f"gate failed: {g.text}" for g in self.scorecard.gate])
 
     def to_json(self) -> dict[str, Any]:
         """The scorecard.json document (docs/evaluate.md)."""
@@ -103,7 +104,7 @@ def evaluate(policies: Sequence[str], out: str | Path, config: Config | None = N
         sets: sets per condition (default 100, or QUICK_SETS with quick).
         quick: QUICK_SETS sets per condition, every condition.
         seed: the sweep seed.
-        jobs: worker processes (default os.cpu_count()).
+        jobs: worker processes (default one per CPU, `resolve_jobs`).
         reference: the policy every other is scored against (default bell).
         force: replace an existing run; resume: finish an interrupted one.
         gate: measures of `--fail-if-worse`; margins: its overall margins.
@@ -117,14 +118,14 @@ def evaluate(policies: Sequence[str], out: str | Path, config: Config | None = N
     Returns:
         An EvaluateResult; `gate_failed` says whether the gate failed.
     """
-    from sbc_cli.pipelines.reproduce import sweep_metrics, sweep_options
+    from sbc_cli.pipelines.reproduce import sweep_metrics
     from sbc_cli.sim.sweep import simulate
 
-    config, sets = sweep_options(config, sets, quick, QUICK_SETS, DEFAULT_SETS)
+    config, sets = resolve_sets(config, sets, quick, QUICK_SETS, PAPER_SETS)
     if correction not in CORRECTIONS:
         raise ConfigError(f"--correction must be one of {', '.join(CORRECTIONS)}, "
                           f"got {correction!r}")
-    jobs = jobs if jobs is not None else (os.cpu_count() or 1)
+    jobs = resolve_jobs(jobs)
     run_policies = _run_policies(policies, reference)
     by_canon = {canonical_policy_name(p): p for p in run_policies}
     ref_canon = canonical_policy_name(reference)

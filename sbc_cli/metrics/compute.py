@@ -16,7 +16,7 @@ and it must not print, write files or import click.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -25,7 +25,7 @@ import numpy as np
 import pandas as pd
 
 from sbc_cli.config import Config, InputsConfig
-from sbc_cli.errors import ConfigError, LogError
+from sbc_cli.errors import ConfigError, LogError, SbcError, Status
 from sbc_cli.files.discover import choose_config, discover, recording_kind
 from sbc_cli.logs.container import Limits
 from sbc_cli.logs.reader import (
@@ -50,6 +50,7 @@ __all__ = [
     "MetricsResult",
     "SessionLoader",
     "compute_metrics",
+    "error_json",
     "load_session",
     "session_metrics",
     "approach_summary",
@@ -109,7 +110,33 @@ class MetricsResult:
     summary: dict[str, Any] = field(default_factory=dict)
     warnings: list[tuple[Path, str]] = field(default_factory=list)
     incomplete: list[tuple[Path, str]] = field(default_factory=list)
-    """(file, warning) for problems that did not stop a file: typos, implausible units."""
+
+    @property
+    def status(self) -> Status:
+        """What was skipped, incomplete and warned about; nothing processed is a failure."""
+        failed = []
+        if self.summary.get("processed", 0) == 0:
+            n = len(self.skipped)
+            none = " (no log found: .mcap, .db3, .bag or a bag folder)"
+            failed.append("no input could be processed" + (f" ({n} skipped)" if n else none))
+        return Status(list(self.skipped), list(self.incomplete), failed,
+                      [f"{p}: {w}" for p, w in self.warnings])
+
+    def to_json(self, out: Path | None, steps_out: Path | None,
+                strict: bool = False) -> dict[str, Any]:
+        """The summary document of `sbc metrics --format json` (docs/metrics.md); `out` and
+        `steps_out` are None when nothing was written."""
+        return {**self.summary, "out": str(out) if out is not None else None,
+                "steps_out": str(steps_out) if steps_out is not None else None,
+                "exit_code": self.status.exit_code(strict)}
+
+
+def error_json(inputs: Sequence[Path], error: SbcError) -> dict[str, Any]:
+    """The `sbc metrics --format json` document when the command stopped before reading:
+    the summary's keys, nothing processed, and why."""
+    return {"inputs": len(inputs), "processed": 0, "skipped": 0, "error": str(error),
+            "skipped_files": [], "warnings": [], "out": None, "steps_out": None,
+            "exit_code": error.exit_code}
 
 
 def load_session(path: str | Path, mapping: Mapping | None = None,

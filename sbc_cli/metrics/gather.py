@@ -26,6 +26,7 @@ from typing import Any
 import pandas as pd
 
 from sbc_cli.config import Config
+from sbc_cli.errors import Status
 from sbc_cli.files.discover import Source, choose_config, discover
 from sbc_cli.files.manifest import MANIFEST_FORMAT, SESSION_FORMAT
 from sbc_cli.files.tables import TableError, duplicate_sources, read_table, table_is_current
@@ -74,6 +75,11 @@ class Gathered:
     def partial(self) -> bool:
         """True when an input was skipped or planned data is missing (exit 3)."""
         return bool(self.skipped or self.incomplete or self.missing_logs)
+
+    @property
+    def status(self) -> Status:
+        """The inputs skipped, the runs incomplete and the notes on the inputs."""
+        return Status(list(self.skipped), list(self.incomplete), [], list(self.warnings))
 
     def composition(self) -> dict[str, int]:
         """What the data is, for a command's summary line.

@@ -18,7 +18,6 @@ module orders the stages; it computes nothing itself.
 from __future__ import annotations
 
 import json
-import os
 import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
@@ -30,27 +29,24 @@ import pandas as pd
 from sbc_cli import __version__
 from sbc_cli.check.evaluate import CheckError, CheckResult, check
 from sbc_cli.config import Config
-from sbc_cli.errors import ConfigError
+from sbc_cli.errors import Status
 from sbc_cli.files.atomic import AtomicFile, write_text
 from sbc_cli.files.discover import find_logs
 from sbc_cli.files.manifest import read_manifest
 from sbc_cli.files.tables import ANALYSIS_COLUMNS, read_columns
 from sbc_cli.metrics.compute import APPROACH_COLUMNS, compute_metrics
+from sbc_cli.model.names import REFERENCE_POLICY
+from sbc_cli.sim.defaults import PAPER_SETS, QUICK_SETS, resolve_jobs, resolve_sets
 from sbc_cli.sim.design import Condition
 from sbc_cli.sim.executors import Executor
 from sbc_cli.sim.sweep import SweepResult, simulate
 from sbc_cli.stats.compare import CompareResult
-from sbc_cli.stats.comparisons import comparisons
+from sbc_cli.stats.comparisons import compare_document, comparisons
 
 __all__ = ["QUICK_SETS", "PAPER_SETS", "OUTPUT_FILES", "CSV_CHUNK_ROWS", "ReproduceResult",
-           "reproduce", "parallel_metrics", "sweep_metrics", "sweep_options",
+           "reproduce", "parallel_metrics", "sweep_metrics",
            "write_sweep_metrics"]
 
-PAPER_SETS = 100
-"""The paper's sets per condition (600 approaches per policy and condition)."""
-QUICK_SETS = 8
-"""Sets per condition of `--quick`: all 36 conditions, 48 approaches per policy and
-condition, a few minutes on two cores (docs/findings.md has the measured time)."""
 
 OUTPUT_FILES: tuple[str, ...] = ("manifest.json", "metrics.csv", "compare.json", "compare.csv",
                                  "findings.json", "findings.txt", "report.html",
@@ -78,7 +74,13 @@ class ReproduceResult:
     report: Path
     files: dict[str, Path] = field(default_factory=dict)
     timings: dict[str, float] = field(default_factory=dict)
-    skipped: list[tuple[Path, str]] = field(default_factory=list)
+    status: Status = field(default_factory=Status)
+    """What the stages left out: the report's inputs skipped (logs not read back), its notes."""
+
+    @property
+    def skipped(self) -> list[tuple[Path | str, str]]:
+        """The logs that could not be read back (the report's skipped inputs)."""
+        return self.status.skipped
 
     @property
     def elapsed_s(self) -> float:
@@ -239,31 +241,11 @@ class _Pipeline:
         return value
 
 
-def sweep_options(config: Config | None, sets: int | None, quick: bool, quick_sets: int,
-                  default_sets: int) -> tuple[Config, int]:
-    """A pipeline's validated config (default the documented one) and sets per condition
-    (`default_sets`, or `quick_sets` with quick; a --sets that contradicts --quick and
-    one below 1 are usage errors)."""
-    config = config if config is not None else Config()
-    config.validate()
-    if sets is None:
-        sets = quick_sets if quick else default_sets
-    elif quick and sets != quick_sets:
-        raise ConfigError(f"--quick runs {quick_sets} set(s) per condition; do not also give "
-                          f"--sets {sets}")
-    if sets < 1:
-        raise ConfigError(f"--sets must be >= 1, got {sets}")
-    return config, sets
-
-
 def _options(config: Config | None, sets: int | None, quick: bool, jobs: int | None
              ) -> tuple[Config, int, int]:
     """The validated config, sets per condition and worker count (usage errors first)."""
-    config, sets = sweep_options(config, sets, quick, QUICK_SETS, PAPER_SETS)
-    jobs = jobs if jobs is not None else (os.cpu_count() or 1)
-    if jobs < 1:
-        raise ConfigError(f"--jobs must be >= 1, got {jobs}")
-    return config, sets, jobs
+    config, sets = resolve_sets(config, sets, quick, QUICK_SETS, PAPER_SETS)
+    return config, sets, resolve_jobs(jobs)
 
 
 def _metrics_stage(p: _Pipeline, sweep: SweepResult) -> pd.DataFrame:
@@ -279,11 +261,11 @@ def _metrics_stage(p: _Pipeline, sweep: SweepResult) -> pd.DataFrame:
 
 def _compare_stage(p: _Pipeline, table: pd.DataFrame) -> CompareResult:
     """compare.json and compare.csv: every policy against the bell-shaped one."""
-    cmp = comparisons(table, p.config).simulation
-    if cmp is None:
+    found = comparisons(table, p.config)
+    if found.simulation is None:
         raise CheckError(f"{p.out}: no approach could be read back from the sweep's logs")
-    doc = cmp.to_json()
-    doc["inputs"] = [str(p.files["metrics"])]
+    cmp, _, data = found.chosen(REFERENCE_POLICY)
+    doc = compare_document(cmp, [p.files["metrics"]], found.status, data=data)
     p.files["compare_json"] = p.out / "compare.json"
     write_text(p.files["compare_json"], json.dumps(doc, indent=2, allow_nan=False) + "\n")
     p.files["compare_csv"] = p.out / "compare.csv"
@@ -333,7 +315,7 @@ def reproduce(out: str | Path, config: Config | None = None, sets: int | None = 
         config: the config (default: the documented defaults).
         sets: sets per condition (default: the paper's 100, or QUICK_SETS with quick).
         quick: the first look: QUICK_SETS sets per condition, all conditions.
-        jobs: worker processes for the sweep and the metrics (default os.cpu_count()).
+        jobs: worker processes for the sweep (default one per CPU, `resolve_jobs`).
         seed: the sweep seed.
         force: replace an existing run folder's own files (its logs, manifest, outputs).
         conditions: a subset of conditions (default all; for tests and partial looks).
@@ -370,7 +352,7 @@ def reproduce(out: str | Path, config: Config | None = None, sets: int | None = 
                      lambda: _report_stage(p, table, cmp, result))
     res = ReproduceResult(out=p.out, sets=sets, seed=seed, quick=quick, sweep=sweep,
                           table=table, compare=cmp, check=result, report=report.out,
-                          files=p.files, timings=p.timings, skipped=list(report.skipped))
+                          files=p.files, timings=p.timings, status=report.status)
     p.files["summary"] = p.out / "reproduce.json"
     write_text(p.files["summary"], json.dumps(res.summary(), indent=2) + "\n")
     return res

@@ -9,7 +9,7 @@ rule's pre-registered grid of docs/world.md (the stuck window W over
 `STUCK_WINDOWS` under the baseline's stuck rule and under the other one, the
 nominal-target radius over `NOMINAL_RADII`, the wrong bolt any vs nearest);
 the other sigma-estimate reading. Every run uses the baseline's seed and grid
-(by default all six intent levels x all six autonomy levels, `DEFAULT_SETS`
+(by default all six intent levels x all six autonomy levels, `STUDY_SETS`
 sets), computes its metrics while simulating, and re-evaluates every finding
 on its own run folder exactly as `sbc check` does. A finding survives a
 variant when its verdict equals the baseline's on the same grid. Beside the
@@ -26,7 +26,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -37,19 +36,16 @@ import pandas as pd
 
 from sbc_cli import __version__
 from sbc_cli.config import STUCK_RULES, WRONG_BOLTS, Config, TrialConfig, config_from_dict
-from sbc_cli.errors import ConfigError, SbcError
+from sbc_cli.errors import ConfigError, SbcError, Status
 from sbc_cli.files.atomic import write_text
 from sbc_cli.files.lifecycle import STUDY, prepare_output
+from sbc_cli.sim.defaults import STUDY_QUICK_SETS, STUDY_SETS, resolve_jobs, resolve_sets
 
-__all__ = ["DEFAULT_SETS", "QUICK_SETS", "DEFAULT_INTENT_LEVELS", "DEFAULT_AUTONOMY_LEVELS",
+__all__ = ["DEFAULT_INTENT_LEVELS", "DEFAULT_AUTONOMY_LEVELS",
            "DEFAULT_KEEP_STEPS", "STUCK_WINDOWS", "NOMINAL_RADII", "ANYWHERE_RADIUS",
            "Variant", "VariantResult", "SensitivityResult", "default_variants",
            "outcome_rule", "success_rows", "sensitivity"]
 
-DEFAULT_SETS = 6
-"""Sets per condition of the default study (36 approaches per policy and condition)."""
-QUICK_SETS = 1
-"""Sets per condition of `--quick`."""
 DEFAULT_INTENT_LEVELS: tuple[int, ...] = (0, 1, 2, 3, 4, 5)
 """All six intent levels: the success findings read L0-L4 against L5 (docs/world.md)."""
 DEFAULT_AUTONOMY_LEVELS: tuple[int, ...] = (0, 1, 2, 3, 4, 5)
@@ -313,6 +309,14 @@ class SensitivityResult:
     jobs: int = 1
 
     @property
+    def status(self) -> Status:
+        """A variant whose run failed is a failure of the study (the one rule of
+        `Status.exit_code`, as a failed stage of `sbc reproduce`: exit 1); the study is
+        still written, the variant marked "error" in every table."""
+        return Status(failed=[f"variant {v.variant.name} failed: {v.error}"
+                              for v in self.variants if v.error])
+
+    @property
     def finding_ids(self) -> list[str]:
         return list(self.baseline.verdicts)
 
@@ -539,9 +543,9 @@ def sensitivity(out: str | Path, config: Config | None = None, sets: int | None 
     Args:
         out: the study folder (variants/<name>/ for each run, sensitivity.* at the top).
         config: the baseline config (default: the documented defaults).
-        sets: sets per condition (default DEFAULT_SETS; QUICK_SETS with quick).
-        quick: QUICK_SETS sets per condition.
-        jobs: variants run in parallel (default os.cpu_count()).
+        sets: sets per condition (default `STUDY_SETS`; `STUDY_QUICK_SETS` with quick).
+        quick: `STUDY_QUICK_SETS` sets per condition.
+        jobs: variants run in parallel (default one per CPU, `resolve_jobs`).
         seed: the sweep seed, the same for every variant.
         intent_levels, autonomy_levels: the grid (default all six of each).
         variants: the variants (default `default_variants(config)`).
@@ -556,10 +560,8 @@ def sensitivity(out: str | Path, config: Config | None = None, sets: int | None 
         OutputExistsError: the study exists and not force.
         SbcError: the baseline run failed.
     """
-    from sbc_cli.pipelines.reproduce import sweep_options
-
     t_start = time.perf_counter()
-    config, sets = sweep_options(config, sets, quick, QUICK_SETS, DEFAULT_SETS)
+    config, sets = resolve_sets(config, sets, quick, STUDY_QUICK_SETS, STUDY_SETS)
     _keep_steps(keep_steps)
     il, al = _grid(config, intent_levels, autonomy_levels)
     conds = [(i, a) for i in il for a in al]
@@ -568,7 +570,7 @@ def sensitivity(out: str | Path, config: Config | None = None, sets: int | None 
     folder = prepare_output(out, STUDY, force=force)  # after every usage error
     folder.make()
     everything = [Variant(BASELINE, "-", "the documented defaults (or --config)"), *chosen]
-    jobs = min(max(1, jobs if jobs is not None else (os.cpu_count() or 1)), len(everything))
+    jobs = min(resolve_jobs(jobs), len(everything))
     args = [(json.dumps(dataclasses.asdict(v)), config.to_json(),
              str(folder.path / "variants" / _folder_name(v.name)), sets, seed, conds,
              keep_steps) for v in everything]

@@ -35,6 +35,7 @@ import pandas as pd
 
 from sbc_cli import __version__
 from sbc_cli.config import Config
+from sbc_cli.errors import Status
 from sbc_cli.files.atomic import check_outputs, refuse_inputs, write_text
 from sbc_cli.files.formats import input_kind, output_format
 from sbc_cli.files.questionnaire import is_questionnaire
@@ -110,6 +111,12 @@ class ReportResult:
         """True when inputs were skipped, planned logs are missing or questionnaire rows
         were dropped (the CLI's exit 3)."""
         return bool(self.skipped or self.missing_logs or self.dropped)
+
+    @property
+    def status(self) -> Status:
+        """The inputs skipped and questionnaire rows dropped, the runs incomplete, the notes."""
+        return Status([*self.skipped, *self.dropped], list(self.incomplete), [],
+                      list(self.warnings))
 
 
 # --------------------------------------------------------------------------- helpers

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from sbc_cli.errors import ConfigError
+from sbc_cli.errors import ConfigError, Status
 from sbc_cli.files.atomic import place_file
 from sbc_cli.files.formats import MANIFEST_NAME
 from sbc_cli.files.lifecycle import RUN, prepare_output
@@ -57,6 +57,11 @@ class MergeResult:
     bytes: int = 0
     linked: int = 0
     elapsed_s: float = 0.0
+
+    @property
+    def status(self) -> Status:
+        """A merge that returned joined every log of every shard: nothing is left out."""
+        return Status()
 
     def summary(self) -> dict[str, Any]:
         return {"out": str(self.out), "shards": [str(s) for s in self.shards],

@@ -37,7 +37,7 @@ import numpy as np
 
 from sbc_cli import __version__
 from sbc_cli.config import Config
-from sbc_cli.errors import ConfigError, OutputError, RunInterruptedError
+from sbc_cli.errors import ConfigError, OutputError, RunInterruptedError, Status
 from sbc_cli.files.lifecycle import (
     DERIVED_OUTPUTS,
     RUN,
@@ -50,6 +50,7 @@ from sbc_cli.model.names import INTENT_MODELS
 from sbc_cli.model.policies import canonical_policy_name
 from sbc_cli.sim.approach import IntentSource
 from sbc_cli.sim.calibration import Calibration, calibrate
+from sbc_cli.sim.defaults import resolve_jobs
 from sbc_cli.sim.design import Condition, all_conditions
 from sbc_cli.sim.executors import (
     DaskExecutor,
@@ -181,6 +182,13 @@ class SweepResult:
     def complete(self) -> bool:
         """True when every planned log is written."""
         return self.written == self.planned
+
+    @property
+    def status(self) -> Status:
+        """A run with planned logs not written is incomplete (a returned sweep has none)."""
+        missing = self.planned - self.written
+        return Status(incomplete=[(self.out, f"incomplete run: {missing} of {self.planned} "
+                                             "planned logs not written")] if missing else [])
 
     def success_rates(self) -> dict[str, float]:
         """Fraction of successful approaches per policy (in the order of their log names)."""
@@ -426,7 +434,8 @@ def _execute(run: _Run, executor: Executor, chunks: list[list[WorkUnit]], n_poli
 
 def simulate(out: str | Path, config: Config, sets: int = 100, seed: int = 0,
              conditions: list[Condition] | None = None,
-             policies: tuple[str, ...] = ("positive", "negative", "bell"), jobs: int = 1,
+             policies: tuple[str, ...] = ("positive", "negative", "bell"),
+             jobs: int | None = None,
              foxglove: bool = False, intent_model: str = "injected", force: bool = False,
              executor: Executor | None = None,
              progress: Callable[[int, int], None] | None = None,
@@ -443,7 +452,8 @@ def simulate(out: str | Path, config: Config, sets: int = 100, seed: int = 0,
         seed: the sweep seed (>= 0); every random stream derives from it.
         conditions: the conditions to run (default all 36).
         policies: policy names (built-in, entry point or module:function).
-        jobs: worker processes when no executor is given (1 = in this process).
+        jobs: worker processes when no executor is given (1 = in this process; default
+            one per CPU, `sbc_cli.sim.defaults.resolve_jobs`).
         foxglove: also write Foxglove 3D channels.
         intent_model: "injected" (the paper's) or "inferred" (docs/model.md §3 front end).
         force: replace an existing run in `out`.
@@ -467,9 +477,10 @@ def simulate(out: str | Path, config: Config, sets: int = 100, seed: int = 0,
                  all_conditions(config), tuple(policies), intent_model, keep_steps, foxglove,
                  metrics, shard)
     _validate(plan)
+    n = resolve_jobs(jobs)  # a usage error before the folder is touched
     folder = prepare_output(out, RUN, force=force, resume=resume, resumable=True)
     if executor is None:
-        executor = SerialExecutor() if jobs <= 1 else ProcessExecutor(jobs)
+        executor = SerialExecutor() if n == 1 else ProcessExecutor(n)
     return _sweep(folder, plan, executor, progress, t_start)
 
 

@@ -19,16 +19,18 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
 from sbc_cli.config import Config
+from sbc_cli.errors import ConfigError, NoDataError, Status
 from sbc_cli.stats.compare import CompareResult, CompareSpec, compare
 from sbc_cli.stats.defaults import DEFAULT_GROUP_BY, DEFAULT_MEASURES
 from sbc_cli.stats.experiment import ExperimentData, condition_labels, experiment_analysis
 
-__all__ = ["PARTS", "Comparisons", "comparisons", "describe", "describe_table",
-           "simulated_rows"]
+__all__ = ["PARTS", "Comparisons", "compare_document", "comparisons", "describe",
+           "describe_table", "simulated_rows"]
 
 
 def simulated_rows(table: pd.DataFrame) -> pd.DataFrame:
@@ -73,6 +75,59 @@ class Comparisons:
     def describe(self) -> str:
         """One line on the data read: simulated and experiment approaches."""
         return describe(self.simulated, self.experiment, self.other)
+
+    @property
+    def status(self) -> Status:
+        """The questionnaires and rows not used, and every warning of both parts."""
+        ed = self.experiment
+        return Status([*ed.skipped, *ed.dropped], [], [], [*ed.warnings, *self.warnings])
+
+    def chosen(self, reference: str, skipped: int = 0
+               ) -> tuple[CompareResult, CompareResult | None, str]:
+        """The comparison a command shows (the part compared), the questionnaires' and the
+        line on what was compared; `skipped` inputs are named in the failure.
+
+        Raises:
+            NoDataError: no approach of that part to compare.
+            ConfigError: the reference is none of the compared rows' policies.
+        """
+        ed = self.experiment
+        if self.part == "experiment":
+            res, scores, rows, what = ed.compare, ed.score_compare, ed.rows, "the experiment"
+        else:
+            res, scores, rows = self.simulation, None, self.compared
+            what = "the simulated" if self.compared is self.simulated else "all"
+        if res is None:
+            hint = f" ({skipped} input(s) skipped)" if skipped else ""
+            if self.other and self.part != "experiment":
+                hint += (f" ({self.other} have neither condition levels nor an experiment "
+                         "condition: --by '' compares them as one group)")
+            part = "experiment " if self.part == "experiment" else ""
+            raise NoDataError(f"no {part}approaches to compare" + hint)
+        present = set(rows["policy"].dropna().astype(str)) if "policy" in rows else set()
+        if reference not in present:
+            raise ConfigError(f"--reference {reference!r}: no such policy in the inputs (they "
+                              f"have {', '.join(sorted(present)) or 'none'})")
+        by = f"by {', '.join(res.group_by)}" if res.group_by else "as one group"
+        extra = " and the questionnaires" if scores is not None else ""
+        return res, scores, f"compared: {what} approaches{extra}, {by} (data: {self.describe()})"
+
+
+def compare_document(result: CompareResult, inputs: Sequence[Path | str], status: Status,
+                     questionnaires: CompareResult | None = None, data: str | None = None,
+                     strict: bool = False) -> dict[str, Any]:
+    """The compare JSON of docs/compare.md, as `sbc compare` and `sbc reproduce` write it:
+    `CompareResult.to_json`, the questionnaires' comparison, what was compared (`data`,
+    `Comparisons.chosen`), the inputs, what was skipped and the exit code (`status`)."""
+    doc = result.to_json()
+    if questionnaires is not None:
+        doc["questionnaires"] = questionnaires.to_json()
+    if data is not None:
+        doc["data"] = data
+    doc["inputs"] = [str(p) for p in inputs]
+    doc["skipped_files"] = status.to_json()["skipped_files"]
+    doc["exit_code"] = status.exit_code(strict)
+    return doc
 
 
 def describe(simulated: pd.DataFrame, experiment: ExperimentData | None, other: int = 0) -> str:

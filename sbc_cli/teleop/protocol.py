@@ -39,7 +39,7 @@ import numpy as np
 
 from sbc_cli import __version__
 from sbc_cli.config import Config
-from sbc_cli.errors import ConfigError, OutputExistsError, SbcError
+from sbc_cli.errors import ConfigError, OutputExistsError, SbcError, Status
 from sbc_cli.files.atomic import check_outputs
 from sbc_cli.files.lifecycle import SESSION, OutputFolder, existing_manifest, prepare_output
 from sbc_cli.files.manifest import SESSION_FORMAT, verify_run
@@ -135,6 +135,14 @@ class ExperimentResult:
     resumed_from: int = 0
     complete: bool = False
     interrupted: str | None = None
+
+    @property
+    def status(self) -> Status:
+        """A session that ended with trials or questionnaires not done is incomplete."""
+        n = len(self.done)
+        return Status(incomplete=[] if self.complete else [
+            (self.out, f"incomplete session: {n} trial(s) recorded; run the same command "
+                       "again to resume")])
 
 
 def _log_relpath(order: int, condition: str, policy: str) -> str:
@@ -320,6 +328,11 @@ class TeleopResult:
     durations: tuple[float, ...]
     n_steps: int
     size: int
+
+    @property
+    def status(self) -> Status:
+        """A trial that returned wrote its whole log: nothing is left out."""
+        return Status()
 
 
 def run_teleop(out: str | Path, config: Config, session_factory: Callable[[], LiveSession],
