@@ -16,6 +16,12 @@ table); the batch is skipped then unless `--batch`.
 
     .venv/bin/python benchmarks/bench_hostile.py [--scale issue|test] [--only NAME ...]
                                                  [--pythonpath DIR] [--batch] [--repeat 2]
+                                                 [--scaling]
+
+`--scaling` also times, in this process, reading an SQLite3 bag of 10,000 and
+100,000 topics with definitions, a ROS 1 bag of 2,000 and 20,000 connections
+on the mapped topic, and a metadata.yaml of 2,000 and 20,000 topics (with the
+caps raised): the per-item cost must stay flat (1 linear, 10 quadratic).
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _hostile_bags as hostile  # noqa: E402
 
 ADDRESS_GB = 4_000_000 / 2**20  # ulimit -v 4000000 (KiB)
@@ -92,6 +99,72 @@ def _batch(root: Path, valid: Path, mapping: Path, cases: list[hostile.Case], re
           f"{'met' if ratio < GOAL else 'NOT MET'})")
 
 
+def _sqlite_topics(root: Path, valid: Path, n: int) -> Path:
+    """The valid bag with `n` more topics, each with a stored definition."""
+    import sqlite3
+
+    bag = root / f"topics_{n}"
+    shutil.copytree(valid, bag)
+    con = sqlite3.connect(next(bag.glob("*.db3")))
+    first = con.execute("SELECT max(id) FROM topics").fetchone()[0] + 1
+    con.executemany("INSERT INTO topics VALUES (?, ?, 'std_msgs/msg/String', 'cdr', '', '')",
+                    [(first + i, f"/junk{i}") for i in range(n)])
+    con.executemany("INSERT INTO message_definitions (topic_type, encoding, "
+                    "encoded_message_definition, type_description_hash) VALUES "
+                    "(?, 'ros2msg', 'string data', '')",
+                    [(f"junk_msgs/msg/T{i}",) for i in range(n)])
+    con.commit()
+    con.close()
+    return bag
+
+
+def _scaling(root: Path, valid: Path, repeat: int) -> None:
+    """Per-item cost at n and 10 n: about 1 when linear, about 10 when quadratic."""
+    import yaml
+    from _timing import best
+
+    from sbc_cli.logs.container import Limits
+    from sbc_cli.recordings.bags import open_recording
+    from sbc_cli.recordings.yamltree import yaml_tree
+
+    def sqlite(n: int) -> float:
+        bag = _sqlite_topics(root, valid, n)
+        lim = Limits(max_topics=n + 100)
+
+        def read() -> None:
+            with open_recording(bag, lim) as rec:
+                for _ in rec.messages(["/arm/tool_pose"]):
+                    pass
+        return best(read, repeat)
+
+    def ros1(n: int) -> float:
+        bag = hostile.ros1_bag(root / f"conns_{n}.bag", b"", "none", 0, n_conns=n)
+        lim = Limits(max_topics=n + 100)
+
+        def read() -> None:
+            with open_recording(bag, lim) as rec:
+                for _ in rec.messages(["/arm/tool_pose"]):
+                    pass
+        return best(read, repeat)
+
+    def metadata(n: int) -> float:
+        text = yaml.safe_dump({"rosbag2_bagfile_information": {
+            "version": 9, "topics_with_message_count": [
+                {"topic_metadata": {"name": f"/t{i}", "type": "std_msgs/msg/String",
+                                    "serialization_format": "cdr"}, "message_count": 3}
+                for i in range(n)]}})
+        return best(lambda: yaml_tree(text, 100, 64), repeat)
+
+    print("linear in the number of topics, connections, metadata.yaml entries "
+          "(per-item cost at 10 n / at n: 1 linear, 10 quadratic)")
+    for what, fn, n in (("SQLite3 topics with definitions", sqlite, 10_000),
+                        ("ROS 1 connections on one topic", ros1, 2_000),
+                        ("metadata.yaml topics", metadata, 2_000)):
+        small, large = fn(n), fn(10 * n)
+        print(f"  {what:34s} {n:>7d}: {small:6.2f} s  {10 * n:>7d}: {large:6.2f} s  "
+              f"per-item ratio {large / small / 10:.2f}", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scale", choices=("issue", "test"), default="issue")
@@ -99,6 +172,8 @@ def main() -> None:
     ap.add_argument("--pythonpath", default=None)
     ap.add_argument("--batch", action="store_true")
     ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--scaling", action="store_true",
+                    help="also time reading 10 times more topics and connections")
     a = ap.parse_args()
     root = Path(tempfile.mkdtemp(prefix="sbc-hostile-"))
     try:
@@ -107,6 +182,8 @@ def main() -> None:
         _cases(root, mapping, chosen, a.pythonpath)
         if a.pythonpath is None or a.batch:
             _batch(root, valid, mapping, chosen, a.repeat, a.pythonpath)
+        if a.scaling:
+            _scaling(root, valid, a.repeat)
     finally:
         shutil.rmtree(root, ignore_errors=True)
 

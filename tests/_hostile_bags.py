@@ -151,6 +151,10 @@ def ros1_bag(path: Path, chunk: bytes, compression: str, claimed: int,
     chunk_pos = len(magic) + 4096
     chunk_rec = _record({"op": b"\x05", "compression": compression.encode(),
                          "size": _u32(claimed)}, chunk)
+    # the chunk's index data record, as rosbag writes it after each chunk: one message of
+    # connection 0 at offset 0 (a reader that follows it inflates the chunk)
+    chunk_rec += _record({"op": b"\x04", "ver": _u32(1), "conn": _u32(0), "count": _u32(1)},
+                         _time(session.T0) + _u32(0))
     index_pos = chunk_pos + len(chunk_rec)
     conns = b"".join(_record(
         {"op": b"\x07", "conn": _u32(i), "topic": b"/arm/tool_pose"},

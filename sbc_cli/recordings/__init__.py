@@ -1,8 +1,13 @@
 """Other people's recordings: ROS 1 and ROS 2 bags and foreign MCAP, read through a mapping.
 
-- `bags`: what kind of recording a path is, and opening it (rosbags for ROS
-  bags, sbc's bounded MCAP walk for MCAP) as one stream of decoded messages;
+- `bags`: what kind of recording a path is, and opening it (sbc's bounded
+  readers, rosbags' types for ROS bags; sbc's bounded MCAP walk for MCAP) as
+  one stream of decoded messages;
 - `foreign`: that stream (`Recording`) for MCAP of any encoding;
+- `ros1`: ROS 1 bags read record by record, every length bounded;
+- `rosbag2`: rosbag2 bag folders: metadata.yaml, SQLite3 storage, compressed
+  parts, and what metadata.yaml claims against what was read;
+- `yamltree`: YAML with its aliases and nesting bounded;
 - `ros2`: the ROS 2 message definitions sbc knows, and CDR decoding;
 - `mapping`: the mapping format (a TOML file naming each quantity's topic,
   field, units and frame);
@@ -15,5 +20,5 @@
 This package sits above `logs` (sbc's own format) and below `metrics`.
 """
 
-__all__ = ["bag_writer", "bags", "foreign", "mapping", "plausibility", "resample", "ros2",
-           "sessions"]
+__all__ = ["bag_writer", "bags", "foreign", "mapping", "plausibility", "resample", "ros1",
+           "ros2", "rosbag2", "sessions", "yamltree"]

@@ -227,7 +227,8 @@ class BagRecording:
     """A ROS bag (SQLite3 storage files or a ROS 1 bag), its messages deserialized by rosbags.
 
     The parts are opened one at a time, in order, when the messages are read;
-    `topics` then holds every part's topics.
+    `topics` then holds every part's topics (`messages([])` opens every part and
+    reads no message).
     """
 
     def __init__(self, path: Path, parts: list[PartOpener], ros1: bool, types: dict[str, str],
