@@ -253,15 +253,22 @@ def _db_with(path: Path, messages_decl: str, n_topics: int = 1) -> Path:
 
 def _bag_folder(folder: Path, files: list[str], storage: str = "sqlite3",
                 compression: str = "") -> Path:
-    """A metadata.yaml naming the files (no topics: what is read is the files' own)."""
+    """A metadata.yaml naming the files, complete as rosbag2 writes it (so a reader that
+    needs every key gets to the files), listing the mapped topics."""
+    import yaml
+
     folder.mkdir(exist_ok=True)
-    (folder / "metadata.yaml").write_text(
-        "rosbag2_bagfile_information:\n  version: 9\n"
-        f"  storage_identifier: {storage}\n  relative_file_paths:\n"
-        + "".join(f"    - {n}\n" for n in files)
-        + f"  compression_mode: '{compression}'\n"
-        f"  compression_format: '{'zstd' if compression else ''}'\n"
-        "  topics_with_message_count: []\n")
+    topics = [{"topic_metadata": {"name": t, "type": typ, "serialization_format": "cdr",
+                                  "offered_qos_profiles": [], "type_description_hash": ""},
+               "message_count": 0} for t, typ in session.TYPES.items()]
+    info = {"version": 9, "storage_identifier": storage, "relative_file_paths": files,
+            "duration": {"nanoseconds": 0},
+            "starting_time": {"nanoseconds_since_epoch": session.T0}, "message_count": 0,
+            "topics_with_message_count": topics, "compression_format":
+            "zstd" if compression else "", "compression_mode": compression, "files": [],
+            "custom_data": {}, "ros_distro": "humble"}
+    (folder / "metadata.yaml").write_text(yaml.safe_dump({"rosbag2_bagfile_information": info},
+                                                         sort_keys=False))
     return folder
 
 
@@ -376,6 +383,20 @@ def _many_topics(root: Path, n: int) -> Path:
     con.commit()
     con.close()
     return bag
+
+
+def _many_parts(root: Path, valid: Path, scale: str) -> Path:
+    """A metadata.yaml listing 20,001 parts; at the issue's scale each is there too (a hard
+    link to one database, so nothing is written 20,001 times)."""
+    many = root / "many_parts"
+    shutil.copytree(valid, many)
+    names = [f"p{i}.db3" for i in range(20_001)]
+    if scale == "issue":
+        db = next(many.glob("*.db3"))
+        for n in names:
+            os.link(db, many / n)
+    _files_yaml(many, names)
+    return many
 
 
 def _alias_bomb(root: Path, key: str) -> Path:
@@ -495,10 +516,7 @@ def build(root: Path, scale: str = "test") -> tuple[Path, Path, list[Case]]:
     fifo = _fifos(root, valid, mapping)
     ros1 = _ros1_cases(root, scale)
     links = _links(root)
-    many = root / "many_parts"
-    many.mkdir()
-    _files_yaml(shutil.copytree(valid, many, dirs_exist_ok=True),
-                [f"p{i}.db3" for i in range(20_001)])
+    many = _many_parts(root, valid, scale)
     passwd, _ = _copy_bag(valid, root / "passwd")
     _files_yaml(passwd, ["../../etc/passwd"])
     mismatch, _ = _copy_bag(valid, root / "type_mismatch")
