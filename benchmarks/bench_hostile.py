@@ -62,15 +62,35 @@ def _args(root: Path, mapping: Path, paths: list[Path], out: Path, config: bool 
             "--force"]
 
 
-def _cases(root: Path, mapping: Path, cases: list[hostile.Case], pythonpath: str | None
-           ) -> None:
+def _rows(out: Path, ref: Path | None) -> str:
+    """For a case whose rows should come out: whether they are the undamaged bag's."""
+    import pandas as pd
+
+    if ref is None or not out.exists() or not ref.exists():
+        return " [no rows written]" if ref is not None else ""
+    got, want = (pd.read_csv(f).drop(columns=["source"]) for f in (out, ref))
+    if got.shape == want.shape and got.equals(want):
+        return " [rows = the undamaged bag's]"
+    return (f" [ROWS DIFFER: {len(got)} approaches, success {got['success'].tolist()}; the "
+            f"undamaged bag: {len(want)}, {want['success'].tolist()}]")
+
+
+def _cases(root: Path, valid: Path, mapping: Path, cases: list[hostile.Case],
+           pythonpath: str | None) -> None:
+    refs = {}
+    for name, bag in (("valid", valid), ("ros1", root / "valid.bag")):
+        refs[name] = root / f"ref_{name}.csv"
+        hostile.run_sbc(_args(root, mapping, [bag], refs[name], pythonpath is None), root,
+                        address_gb=ADDRESS_GB, timeout=TIMEOUT_S, pythonpath=pythonpath)
     print(f"{'case':18s} {'exit':>4s} {'wall s':>7s} {'peak MB':>8s}  line")
     for case in cases:
-        run = hostile.run_sbc(_args(root, mapping, case.paths, root / f"{case.name}.csv",
-                                    pythonpath is None), root,
+        out = root / f"{case.name}.csv"
+        run = hostile.run_sbc(_args(root, mapping, case.paths, out, pythonpath is None), root,
                               address_gb=ADDRESS_GB, timeout=TIMEOUT_S, pythonpath=pythonpath)
+        ref = (refs["ros1"] if case.name == "bad_index_data" else refs["valid"]) \
+            if case.rows else None
         print(f"{case.name:18s} {run.code:4d} {run.wall:7.1f} {run.peak_mb:8.0f}  "
-              f"{_line(run, case)}", flush=True)
+              f"{_line(run, case)}{_rows(out, ref)}", flush=True)
 
 
 def _batch(root: Path, valid: Path, mapping: Path, cases: list[hostile.Case], repeat: int,
@@ -179,7 +199,7 @@ def main() -> None:
     try:
         valid, mapping, cases = hostile.build(root, a.scale)
         chosen = [c for c in cases if not a.only or c.name in a.only]
-        _cases(root, mapping, chosen, a.pythonpath)
+        _cases(root, valid, mapping, chosen, a.pythonpath)
         if a.pythonpath is None or a.batch:
             _batch(root, valid, mapping, chosen, a.repeat, a.pythonpath)
         if a.scaling:

@@ -187,6 +187,19 @@ def _bombs(scale: str) -> dict[str, int]:
 _ZEROS = 45 << 20
 
 
+def _lz4_zeros(times: int) -> bytes:
+    """One lz4 frame of `times` x 45 MiB zeros (lz4 readers stop after one frame), streamed
+    through the compressor so the zeros are never all in memory."""
+    import lz4.frame
+
+    block = b"\0" * _ZEROS
+    with lz4.frame.LZ4FrameCompressor() as comp:
+        out = [comp.begin()]
+        out += [comp.compress(block) for _ in range(times)]
+        out.append(comp.flush())
+    return b"".join(out)
+
+
 def _zstd_zeros(times: int) -> bytes:
     import zstandard
 
@@ -229,8 +242,10 @@ def _files_yaml(bag: Path, names: list[str]) -> None:
     (bag / "metadata.yaml").write_text(yaml.safe_dump(data))
 
 
-def _db_with(path: Path, messages_decl: str, n_topics: int = 1) -> Path:
-    """A rosbag2-shaped database whose messages table is declared as given."""
+def _db_with(path: Path, messages_decl: str, n_topics: int = 1,
+             session_topics: bool = False) -> Path:
+    """A rosbag2-shaped database whose messages table is declared as given (with the
+    session's topics and three rows on each, or `n_topics` others)."""
     con = sqlite3.connect(path)
     con.executescript(f"""
         CREATE TABLE schema(schema_version INTEGER PRIMARY KEY, ros_distro TEXT NOT NULL);
@@ -244,8 +259,15 @@ def _db_with(path: Path, messages_decl: str, n_topics: int = 1) -> Path:
                             type_description_hash TEXT NOT NULL);
         CREATE TABLE messages({messages_decl});
     """)
-    con.executemany("INSERT INTO topics VALUES (?, ?, 'std_msgs/msg/String', 'cdr', '', '')",
-                    [(i + 1, f"/t{i}") for i in range(n_topics)])
+    if session_topics:
+        con.executemany("INSERT INTO topics VALUES (?, ?, ?, 'cdr', '', '')",
+                        [(i + 1, t, typ) for i, (t, typ) in enumerate(session.TYPES.items())])
+        con.executemany("INSERT INTO messages (topic_id, timestamp) VALUES (?, ?)",
+                        [(i + 1, session.T0 + k) for i in range(len(session.TYPES))
+                         for k in range(3)])
+    else:
+        con.executemany("INSERT INTO topics VALUES (?, ?, 'std_msgs/msg/String', 'cdr', '', "
+                        "'')", [(i + 1, f"/t{i}") for i in range(n_topics)])
     con.commit()
     con.close()
     return path
@@ -378,8 +400,11 @@ def _many_topics(root: Path, n: int) -> Path:
     db = _db_with(bag / "many_topics_0.db3", "id INTEGER PRIMARY KEY, topic_id INTEGER, "
                   "timestamp INTEGER, data BLOB", n_topics=n)
     con = sqlite3.connect(db)
-    con.executemany("INSERT INTO message_definitions VALUES (?, 'std_msgs/msg/String', "
-                    "'ros2msg', 'string data', '')", [(i + 1,) for i in range(n)])
+    # each topic of its own type, each type with its definition: a reader that looks a
+    # topic's definition up in the list of all of them is quadratic here
+    con.execute("UPDATE topics SET type = 'junk_msgs/msg/T' || id")
+    con.executemany("INSERT INTO message_definitions VALUES (?, ?, 'ros2msg', 'string data', "
+                    "'')", [(i + 1, f"junk_msgs/msg/T{i + 1}") for i in range(n)])
     con.commit()
     con.close()
     return bag
@@ -465,11 +490,9 @@ def _fifos(root: Path, valid: Path, mapping: Path) -> dict[str, Path]:
 
 
 def _ros1_cases(root: Path, scale: str) -> dict[str, Path]:
-    import lz4.frame
-
     n = _bombs(scale)
     bz = bz2.compress(b"\0" * _ZEROS)
-    lz = lz4.frame.compress(b"\0" * _ZEROS)
+    lz = _lz4_zeros(n["lz4"])
     valid = session.write_ros1(root / "valid.bag", n_ticks=20)
     raw = bytearray(valid.read_bytes())
     (index_pos,) = struct.unpack_from("<Q", raw, raw.index(b"index_pos=") + 10)
@@ -486,7 +509,7 @@ def _ros1_cases(root: Path, scale: str) -> dict[str, Path]:
     return {
         "bz2_bomb": ros1_bag(root / "bz2_bomb.bag", _repeat(bz, n["bz2"]), "bz2", 1 << 20),
         "bz2_claim": ros1_bag(root / "bz2_claim.bag", bz, "bz2", 3_000_000_000),
-        "lz4_bomb": ros1_bag(root / "lz4_bomb.bag", _repeat(lz, n["lz4"]), "lz4", 1 << 20),
+        "lz4_bomb": ros1_bag(root / "lz4_bomb.bag", lz, "lz4", 1 << 20),
         # the suite: a header that claims them; the issue's: 20,000 real ones (30 MB)
         "many_connections": ros1_bag(root / "many_connections.bag", b"", "none", 0,
                                      **({"n_conns": 20_000} if scale == "issue"
@@ -523,7 +546,8 @@ def build(root: Path, scale: str = "test") -> tuple[Path, Path, list[Case]]:
     _topic_type(mismatch, "/arm/tool_pose", "geometry_msgs/msg/PointStamped")
     gen = _bag_folder(root / "generated", ["generated_0.db3"])
     _db_with(gen / "generated_0.db3", "id INTEGER PRIMARY KEY, topic_id INTEGER, timestamp "
-             "INTEGER, data BLOB GENERATED ALWAYS AS (zeroblob(999000000)) VIRTUAL")
+             "INTEGER, data BLOB GENERATED ALWAYS AS (zeroblob(999000000)) VIRTUAL",
+             session_topics=True)
     zeros, big = _file_bombs(root, n["zstd_file"])
     many_topics = _many_topics(root, 100_000 if scale == "issue" else 10_001)
     cases = [

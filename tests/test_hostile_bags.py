@@ -26,6 +26,8 @@ sys.path.insert(0, str(Path(__file__).parent))
 import _hostile_bags as hostile  # noqa: E402
 import _rosbags_session as session  # noqa: E402
 
+pytestmark = pytest.mark.slow  # thirty-odd sbc processes
+
 PEAK_MB = 600
 """Peak RSS allowed to any case: the interpreter with pandas and scipy (~220 MB) and the
 largest bound a case may fill (one message of inputs.max_message_bytes, 256 MiB). Reading
