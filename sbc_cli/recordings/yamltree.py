@@ -16,6 +16,7 @@ bags.
 
 from __future__ import annotations
 
+import gc
 import re
 from typing import Any
 
@@ -121,6 +122,8 @@ def yaml_tree(text: str, max_aliases: int, max_depth: int) -> Any:
 
     loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
     b = _Builder(max_aliases, max_depth)
+    collecting = gc.isenabled()
+    gc.disable()  # the tree holds no cycle (loops are refused); collecting costs a third
     try:
         for ev in yaml.parse(text, Loader=loader):
             if isinstance(ev, yaml.ScalarEvent):
@@ -141,4 +144,7 @@ def yaml_tree(text: str, max_aliases: int, max_depth: int) -> Any:
     except yaml.YAMLError as e:
         first = str(e).strip().splitlines()
         raise YamlError(f"not valid YAML ({' '.join(first[:1]) or type(e).__name__})") from None
+    finally:
+        if collecting:
+            gc.enable()
     return b.root
