@@ -35,6 +35,7 @@ __all__ = [
     "one_line",
     "explicit",
     "exit_with",
+    "finished_code",
     "naming_config",
     "parse_levels",
     "resumed",
@@ -131,6 +132,14 @@ def exit_with(code: int) -> None:
     """End the command with `code` (after its output); 0 returns normally."""
     if code:
         click.get_current_context().exit(code)
+
+
+def finished_code(partial: bool, warnings: int = 0, strict: bool = False) -> int:
+    """The exit code of a command that finished: 3 when inputs were skipped or data is
+    missing (`partial`), or with `--strict` when it printed any warning; else 0."""
+    from sbc_cli.errors import EXIT_OK, EXIT_PARTIAL
+
+    return EXIT_PARTIAL if partial or (strict and warnings) else EXIT_OK
 
 
 def parse_levels(text: str | None, n: int, what: str) -> list[int]:

@@ -20,15 +20,23 @@ from sbc_cli.cli.common import (
     exit_with,
     explicit,
     fail,
+    finished_code,
     handle_errors,
     one_line,
     warn,
     warn_incomplete,
     warn_skipped,
 )
-from sbc_cli.cli.options import config_option, force_option, format_option, out_option
+from sbc_cli.cli.options import (
+    config_option,
+    force_option,
+    format_option,
+    mapping_option,
+    out_option,
+    strict_option,
+)
 from sbc_cli.config import load_config
-from sbc_cli.errors import EXIT_FAILURE, EXIT_OK, EXIT_PARTIAL, ConfigError
+from sbc_cli.errors import EXIT_FAILURE, ConfigError
 from sbc_cli.files.atomic import check_outputs, refuse_inputs, write_text
 from sbc_cli.files.formats import output_format
 from sbc_cli.model.names import REFERENCE_POLICY
@@ -172,15 +180,18 @@ def _gathered(inputs: tuple[Path, ...], config_path: Path | None,
                   load_mapping(mapping_path) if mapping_path is not None else None)
 
 
-def _warned(loaded: Gathered, found: Comparisons) -> list[tuple[Path, str]]:
+def _warned(loaded: Gathered, found: Comparisons) -> tuple[list[tuple[Path, str]], int]:
     """Every input, questionnaire or row not used, and every warning, on stderr; returns
-    the skipped ones."""
+    the skipped ones and the number of warnings."""
     skipped = [*loaded.skipped, *found.experiment.skipped, *found.experiment.dropped]
     warn_skipped(skipped)
     warn_incomplete(loaded.incomplete)
-    for w in [*found.experiment.warnings, *found.warnings]:
+    for path, w in loaded.file_warnings:
+        warn(f"warning: {path}: {w}")
+    notes = [*found.experiment.warnings, *found.warnings]
+    for w in notes:
         warn(f"warning: {w}")
-    return skipped
+    return skipped, len(loaded.file_warnings) + len(notes)
 
 
 def _rendered(fmt: str, which: str, result: CompareResult, scores: CompareResult | None,
@@ -233,16 +244,15 @@ def _spec(by: str, measures: tuple[str, ...], reference: str, thresholds: str,
               help="Compare the experiment sessions (rows with an experiment condition) and "
                    "the questionnaires among the inputs, also beside simulated rows; without "
                    "it, inputs of experiment sessions only are compared so anyway.")
-@click.option("--mapping", "mapping_path",
-              type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
-              help="TOML mapping for MCAP inputs that are not sbc logs (docs/mapping.md).")
+@mapping_option
 @config_option
 @force_option
+@strict_option
 @handle_errors
 def compare_command(inputs: tuple[Path, ...], by: str, measures: tuple[str, ...],
                     reference: str, thresholds: str, holm: bool, fmt: str, which: str,
                     out: Path | None, experiment: bool, mapping_path: Path | None,
-                    config_path: Path | None, force: bool) -> None:
+                    config_path: Path | None, force: bool, strict: bool) -> None:
     """Mann-Whitney U of each policy against the bell-shaped one, and success rates.
 
     INPUTS are per-approach tables from `sbc metrics` (.csv, .parquet, .json)
@@ -255,8 +265,9 @@ def compare_command(inputs: tuple[Path, ...], by: str, measures: tuple[str, ...]
 
     Exit codes: 0 ok, 1 no approach could be read, 2 usage error (including
     an existing --out without --force, an unknown --reference, or no input
-    exists), 3 some inputs were skipped or a run is incomplete. The same
-    trial given twice is counted once.
+    exists), 3 some inputs were skipped or a run is incomplete (or, with
+    --strict, anything was warned about). The same trial given twice is
+    counted once.
 
     \b
     Examples:
@@ -278,9 +289,9 @@ def compare_command(inputs: tuple[Path, ...], by: str, measures: tuple[str, ...]
     refuse_inputs([out], loaded.files)
     found = comparisons(loaded.table, loaded.config, find_questionnaires(inputs), spec,
                         part="experiment" if experiment else "auto")
-    skipped = _warned(loaded, found)
+    skipped, n_warnings = _warned(loaded, found)
     result, scores, data = _chosen(found, spec, len(skipped))
-    code = EXIT_PARTIAL if loaded.partial or skipped else EXIT_OK
+    code = finished_code(bool(loaded.partial or skipped), n_warnings, strict)
     text = _rendered(fmt, which, result, scores, data, (list(inputs), skipped, code))
     if out is not None:
         write_text(out, text)

@@ -18,15 +18,23 @@ import click
 from sbc_cli.cli.common import (
     exit_with,
     fail,
+    finished_code,
     handle_errors,
     one_line,
     warn,
     warn_incomplete,
     warn_skipped,
 )
-from sbc_cli.cli.options import config_option, force_option, format_option, out_option
+from sbc_cli.cli.options import (
+    config_option,
+    force_option,
+    format_option,
+    mapping_option,
+    out_option,
+    strict_option,
+)
 from sbc_cli.config import Config, load_config
-from sbc_cli.errors import EXIT_FAILURE, EXIT_OK, EXIT_PARTIAL, SbcError
+from sbc_cli.errors import EXIT_FAILURE, SbcError
 from sbc_cli.files.atomic import check_outputs
 from sbc_cli.files.formats import TABLE_FORMATS, output_format
 
@@ -48,6 +56,9 @@ def summary_text(result: MetricsResult, out: Path, steps_out: Path | None, rows:
         f" {s['approaches']} approaches, {s['steps']} steps",
         f"  data: {data}",
     ]
+    if s.get("approaches_without_end"):
+        lines.append(f"  {s['approaches_without_end']} approach(es) whose end matched no rule: "
+                     "marked incomplete, not measured (see the incomplete column)")
     if s["approaches"]:
         lines.append(f"  success {s['successes']}/{s['approaches']} "
                      f"({100 * s['success_rate']:.1f} %), mean completion time "
@@ -85,17 +96,15 @@ def summary_text(result: MetricsResult, out: Path, steps_out: Path | None, rows:
               help="Table format of --out and --steps (default: from the extension).")
 @click.option("--steps", "steps_out", type=click.Path(dir_okay=False, path_type=Path),
               default=None, help="Also write the per-step table here (streamed).")
-@click.option("--mapping", "mapping_path",
-              type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
-              help="TOML mapping for recordings that are not sbc logs: MCAP, ROS 2 and ROS 1 "
-                   "bags (docs/mapping.md).")
+@mapping_option
 @config_option
 @format_option("text", "json")
 @force_option
+@strict_option
 @handle_errors
 def metrics_command(inputs: tuple[Path, ...], out: Path, format_out: str | None,
                     steps_out: Path | None, mapping_path: Path | None,
-                    config_path: Path | None, fmt: str, force: bool) -> None:
+                    config_path: Path | None, fmt: str, force: bool, strict: bool) -> None:
     """Success, completion time, helpfulness and friendliness of every approach.
 
     INPUTS are logs and folders (searched recursively): MCAP files, ROS 2 bag
@@ -109,7 +118,7 @@ def metrics_command(inputs: tuple[Path, ...], out: Path, format_out: str | None,
 
     Exit codes: 0 ok, 1 nothing could be processed, 2 usage error (including
     an existing output without --force, or no input exists), 3 some inputs
-    were skipped.
+    were skipped (or, with --strict, anything was warned about).
 
     \b
     Examples:
@@ -118,7 +127,8 @@ def metrics_command(inputs: tuple[Path, ...], out: Path, format_out: str | None,
       sbc metrics bags/ --mapping sample_logs/phantom_mapping.toml --out exp.csv
     """
     try:
-        _metrics(inputs, out, format_out, steps_out, mapping_path, config_path, fmt, force)
+        _metrics(inputs, out, format_out, steps_out, mapping_path, config_path, fmt, force,
+                 strict)
     except SbcError as e:
         if fmt == "json":  # the summary still comes, saying why nothing was done
             click.echo(json.dumps({
@@ -130,7 +140,7 @@ def metrics_command(inputs: tuple[Path, ...], out: Path, format_out: str | None,
 
 def _metrics(inputs: tuple[Path, ...], out: Path, format_out: str | None,
              steps_out: Path | None, mapping_path: Path | None, config_path: Path | None,
-             fmt: str, force: bool) -> None:
+             fmt: str, force: bool, strict: bool) -> None:
     from sbc_cli.files.tables import StepTableWriter, write_table
     from sbc_cli.metrics.compute import STEP_COLUMNS, compute_metrics
     from sbc_cli.recordings.mapping import load_mapping
@@ -166,7 +176,8 @@ def _metrics(inputs: tuple[Path, ...], out: Path, format_out: str | None,
         if sink is not None:
             sink.discard()
         raise
-    code = EXIT_PARTIAL if result.skipped or result.incomplete else EXIT_OK
+    code = finished_code(bool(result.skipped or result.incomplete), len(result.warnings),
+                         strict)
     if fmt == "json":
         _json_summary(result, out, steps_out, code)
     else:

@@ -1,5 +1,5 @@
 """The options every command shares, each defined once: --out, --format, --seed, --jobs,
---executor/--scheduler, --force and --config.
+--executor/--scheduler, --force, --config, --mapping and --strict.
 
 A command takes the shared option it needs from here and adds only its own.
 What differs between commands is a parameter of the one definition (what
@@ -18,7 +18,7 @@ from typing import Any, TypeVar
 import click
 
 __all__ = ["SEED", "config_option", "executor_options", "force_option", "format_option",
-           "jobs_option", "out_option", "seed_option"]
+           "jobs_option", "mapping_option", "out_option", "seed_option", "strict_option"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -81,3 +81,17 @@ config_option = click.option(
     help="TOML config file (see docs/config.md); defaults are the documented ones.",
 )
 force_option = click.option("--force", is_flag=True, help=FORCE_HELP)
+
+mapping_option = click.option(
+    "--mapping", "mapping_path", type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    default=None,
+    help="TOML mapping for recordings that are not sbc logs: MCAP, ROS 2 and ROS 1 bags "
+         "(docs/mapping.md); a session table's own mapping wins for the bags it lists, "
+         "with a warning.")
+"""--mapping (parameter `mapping_path`): metrics, compare and report read foreign logs alike."""
+
+strict_option = click.option(
+    "--strict", is_flag=True,
+    help="Exit 3 when any warning was printed (a mapping rule that matched nothing, an "
+         "approach without an end, implausible units), as when an input is skipped.")
+"""--strict: every warning counts as data lost (exit 3); for batches of many bags."""

@@ -44,7 +44,7 @@ __all__ = [
 
 TEXT_COLUMNS = ("source", "policy", "participant", "condition", "session_kind", "synthetic",
                 "sim_outcome",
-                "derived", "measures", "measures_note", "config_digest")
+                "derived", "measures", "measures_note", "incomplete", "config_digest")
 """Columns always read as text (a policy named "1" stays "1")."""
 
 ANALYSIS_COLUMNS = ("policy", "intent_level", "autonomy_level", "intent_tau_s",

@@ -78,6 +78,9 @@ class ApproachInfo:
     outcome: str | None = None
     duration: float | None = None
     summary: dict[str, Any] | None = None  # the measures of an approach logged without steps
+    incomplete: str | None = None
+    """Why the approach has no end that a rule matched (mapped recordings); it is then
+    not measured."""
 
 
 @dataclass

@@ -15,6 +15,7 @@ and it must not print, write files or import click.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -61,7 +62,8 @@ APPROACH_COLUMNS: tuple[str, ...] = (
     "set", "participant", "condition", "trial", "trial_order", "session_kind", "synthetic",
     "bolt",
     "approach", "n_steps", "success", "completion_time", "helpfulness", "friendliness",
-    "sim_outcome", "outcome_agrees", "derived", "measures", "measures_note", "seed",
+    "sim_outcome", "outcome_agrees", "derived", "measures", "measures_note", "incomplete",
+    "seed",
     "config_digest", "wrong_target_s", "wrong_closest_m", "wrong_reached_s",
     "end_to_nominal_m", "standstill_s", "sigma_n", "sigma_a",
 )
@@ -83,7 +85,7 @@ _FLOAT_COLUMNS = ("intent_tau_s", "autonomy_offset_m", "completion_time", "helpf
                   "end_to_nominal_m", "standstill_s", "sigma_n", "sigma_a")
 _STR_COLUMNS = ("source", "policy", "participant", "condition", "session_kind", "synthetic",
                 "sim_outcome",
-                "derived", "measures", "measures_note", "config_digest")
+                "derived", "measures", "measures_note", "incomplete", "config_digest")
 MEASURES: tuple[str, ...] = ("success", "completion_time", "helpfulness", "friendliness")
 """Every per-approach measure, in the `measures` column's order."""
 
@@ -155,6 +157,9 @@ class SessionLoader:
         self.mapping = mapping
         self.tables = SessionTables()
         self._mappings: dict[Path, Mapping | ConfigError] = {}
+        self.warnings: list[tuple[Path, str]] = []
+        """(session table, warning): the given mapping overruled by a table's own."""
+        self._overruled: set[Path] = set()
 
     def _mapping(self, file: Path) -> Mapping:
         if file not in self._mappings:
@@ -167,14 +172,30 @@ class SessionLoader:
             raise got
         return got
 
+    def _overrule(self, table: Path, named: Mapping) -> None:
+        """A warning (once per table) when the table's mapping is not the one given."""
+        given = self.mapping
+        if given is None or table in self._overruled:
+            return
+        if dataclasses.replace(given, path=None) == dataclasses.replace(named, path=None):
+            return
+        self._overruled.add(table)
+        self.warnings.append((table, f"names the mapping {named.path}, which reads the bags "
+                                     "it governs instead of the mapping given "
+                                     f"({given.path or given.name}); remove one of the two "
+                                     "if that is not what you mean"))
+
     def load(self, path: Path, config: Config | None = None) -> Session:
         """The session of one file, labelled; raises LogError naming the file."""
         try:
             table = self.tables.for_log(path)
             named = table.mapping_for(path) if table is not None else None
-            mapping = self._mapping(named) if named is not None else self.mapping
+            own = self._mapping(named) if named is not None else None
         except ConfigError as e:
             raise LogReadError(path, f"cannot be labelled: {e}") from None
+        if table is not None and own is not None:
+            self._overrule(table.path, own)
+        mapping = own if own is not None else self.mapping
         session = load_session(path, mapping, config)
         if table is not None and table.listed(path):
             session.metadata, notes = apply_labels(session.metadata, table.labels(path),
@@ -216,6 +237,7 @@ def _metadata_columns(session: Session, config: Config) -> tuple[dict[str, Any],
         "derived": ",".join(session.derived),
         "measures": ",".join(m for m in MEASURES if m not in session.unsupported),
         "measures_note": "; ".join(f"{m}: {why}" for m, why in session.unsupported.items()),
+        "incomplete": "",
         **{k: _estimate(meta, k) for k in ("sigma_n", "sigma_a")},
     }
     return base, radius
@@ -265,6 +287,9 @@ def session_metrics(session: Session, config: Config, per_step: bool = False
         idx = np.flatnonzero(seg == k)
         info = session.approaches[k] if session.has_events else None
         n = int(idx.size)
+        if info is not None and info.incomplete is not None:
+            rows.append(_incomplete_row(base, info, n))
+            continue
         hit = idx[inside[idx]]
         t0 = float(session.t[idx[0]]) if n else math.nan
         if info is not None:
@@ -314,6 +339,17 @@ def session_metrics(session: Session, config: Config, per_step: bool = False
     if per_step:
         steps = pd.concat(step_frames, ignore_index=True) if step_frames else _empty_steps()
     return rows, steps
+
+
+def _incomplete_row(base: dict[str, Any], info: ApproachInfo, n: int) -> dict[str, Any]:
+    """An approach whose end no rule matched: counted, never measured as if it ended."""
+    nan = math.nan
+    return {**base, "bolt": info.bolt, "approach": info.index, "n_steps": n, "success": None,
+            "completion_time": nan, "helpfulness": nan, "friendliness": nan,
+            "sim_outcome": "", "outcome_agrees": None, "measures": "",
+            "measures_note": f"incomplete approach: {info.incomplete}",
+            "incomplete": info.incomplete, "wrong_target_s": nan, "wrong_closest_m": nan,
+            "wrong_reached_s": nan, "end_to_nominal_m": nan, "standstill_s": nan}
 
 
 SUMMARY_KEYS = ("n_steps", "success", "completion_time", "helpfulness", "friendliness",
@@ -448,7 +484,8 @@ def approaches_frame(rows: list[dict[str, Any]]) -> pd.DataFrame:
         df[c] = pd.to_numeric(df[c], errors="coerce").astype("float64")
     for c in _STR_COLUMNS:
         df[c] = df[c].fillna("").astype(str).astype(object)
-    df["success"] = df["success"].astype(bool)
+    # an incomplete approach has no success value: nullable only where one is empty
+    df["success"] = df["success"].astype("boolean" if df["success"].isna().any() else bool)
     df["outcome_agrees"] = pd.array(list(df["outcome_agrees"]), dtype="boolean")
     return df
 
@@ -458,9 +495,11 @@ def _mean(s: pd.Series) -> float | None:
     return float(v.mean()) if len(v) else None
 
 
-def _summary(df: pd.DataFrame, n_inputs: int, n_processed: int, n_steps: int,
+def _summary(table: pd.DataFrame, n_inputs: int, n_processed: int, n_steps: int,
              skipped: list[tuple[Path, str]], derived: dict[str, int], metrics: Any
              ) -> dict[str, Any]:
+    unended = table["incomplete"] != ""
+    df = table.loc[~unended].astype({"success": bool})
     compared = df["outcome_agrees"].notna()
 
     def block(d: pd.DataFrame) -> dict[str, Any]:
@@ -480,6 +519,7 @@ def _summary(df: pd.DataFrame, n_inputs: int, n_processed: int, n_steps: int,
         "skipped": len(skipped),
         "steps": n_steps,
         **block(df),
+        "approaches_without_end": int(unended.sum()),
         "outcomes_compared": int(compared.sum()),
         "outcomes_agree": int(df.loc[compared, "outcome_agrees"].astype(bool).sum()),
         "derived": dict(sorted(derived.items())),
@@ -571,6 +611,7 @@ def compute_metrics(inputs: list[Path], config: Config | None = None,
                 step_sink(file_steps)
             else:
                 steps.append(file_steps)
+    warnings.extend(loader.warnings)
     df = approaches_frame(rows)
     steps_df = None
     if per_step and step_sink is None:

@@ -55,6 +55,10 @@ class Gathered:
         incomplete: (run folder, reason) for runs whose manifest plans unwritten logs.
         missing_logs: those planned logs.
         given, missing: inputs named, and how many of them do not exist.
+        file_warnings: (file, warning) of every log read with a warning (a mapping's
+            typo, implausible units, an approach without an end).
+        unended: (file, approach, why) of every approach whose end matched no rule; such
+            rows are left out of `table` (they were never measured).
     """
 
     table: pd.DataFrame
@@ -69,6 +73,8 @@ class Gathered:
     missing_logs: list[str] = field(default_factory=list)
     given: int = 0
     missing: int = 0
+    file_warnings: list[tuple[Path, str]] = field(default_factory=list)
+    unended: list[tuple[str, int, str]] = field(default_factory=list)
 
     @property
     def partial(self) -> bool:
@@ -121,6 +127,7 @@ class _Reader:
     def logs(self, files: list[Path], label: str, how: str) -> None:
         res = compute_metrics(files, self.out.config, self.mapping)
         self.out.skipped.extend(res.skipped)
+        self.out.file_warnings.extend(res.warnings)
         self.out.files.extend(files)
         self.add(res.approaches, label, how)
 
@@ -206,6 +213,7 @@ def gather(inputs: Sequence[str | Path], config: Config | None = None,
             reader.table(s)
     if reader.frames:
         out.table = pd.concat(reader.frames, ignore_index=True, sort=False)
+    _drop_unended(out)
     dups = duplicate_sources(out.table)
     for dup, first in dups:
         out.skipped.append((Path(dup), f"the same trial as {first} (same session metadata "
@@ -215,3 +223,22 @@ def gather(inputs: Sequence[str | Path], config: Config | None = None,
         out.table = out.table.loc[~drop]
     out.table = out.table.reset_index(drop=True)
     return out
+
+
+def _drop_unended(out: Gathered) -> None:
+    """Rows of approaches whose end matched no rule (the `incomplete` column) leave the
+    analysis: they were never measured, and a failure must not pass as one."""
+    t = out.table
+    if "incomplete" not in t.columns or t.empty:
+        return
+    why = t["incomplete"].fillna("").astype(str)
+    bad = why != ""
+    if not bad.any():
+        return
+    for (src, k, reason) in zip(t.loc[bad, "source"].astype(str),
+                                pd.to_numeric(t.loc[bad, "approach"], errors="coerce"),
+                                why[bad], strict=True):
+        out.unended.append((src, int(k) if pd.notna(k) else -1, reason))
+    out.warnings.append(f"{int(bad.sum())} approach(es) whose end matched no rule are left "
+                        "out of the analysis (their rows say incomplete)")
+    out.table = t.loc[~bad]

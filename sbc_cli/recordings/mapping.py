@@ -10,6 +10,8 @@ names the file, the table and the key); reading a recording through one is
 
 from __future__ import annotations
 
+import dataclasses
+import difflib
 import math
 import re
 import sys
@@ -40,6 +42,8 @@ __all__ = [
     "mapping_from_dict",
     "parse_path",
     "get_path",
+    "fields_of",
+    "missing_field",
     "quat_matrix",
     "path_text",
     "MEASURE_NEEDS",
@@ -108,6 +112,57 @@ def get_path(obj: Any, path: FieldPath) -> Any:
     for part in path:
         obj = obj[part] if isinstance(part, int) or isinstance(obj, dict) else getattr(obj, part)
     return obj
+
+
+def fields_of(obj: Any) -> list[str] | None:
+    """The field names of a decoded message (a dict, a rosbags or mcap_ros2 object, a
+    protobuf message), in their order; None for a value that has no fields."""
+    if isinstance(obj, dict):
+        return [str(k) for k in obj]
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return [f.name for f in dataclasses.fields(obj)]
+    desc = getattr(obj, "DESCRIPTOR", None)
+    if desc is not None and hasattr(desc, "fields"):
+        return [f.name for f in desc.fields]
+    slots = getattr(type(obj), "__slots__", None)
+    if isinstance(slots, (list, tuple)) and slots:
+        return [str(n) for n in slots]
+    if hasattr(obj, "__dict__") and not isinstance(obj, (str, bytes, int, float)):
+        return [k for k in vars(obj) if not k.startswith("_")]
+    return None
+
+
+def missing_field(obj: Any, path: FieldPath) -> str:
+    """Where `path` leaves `obj`, with the fields there ("" when the whole path exists)."""
+    cur, done = obj, 0
+    for part in path:
+        try:
+            nxt = get_path(cur, (part,))
+        except (KeyError, AttributeError, IndexError, TypeError):
+            where = path_text(path[:done]) or "the message"
+            if isinstance(part, int):
+                size = f" (it has {len(cur)})" if hasattr(cur, "__len__") else ""
+                return f"{where} has no item [{part}]{size}"
+            names = fields_of(cur)
+            if not names:
+                return f"{where} is {_kind(cur)}, which has no field {part!r}"
+            close = difflib.get_close_matches(part, names, n=1, cutoff=0.6)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            return f"{where} has no field {part!r}{hint}; its fields: {', '.join(names)}"
+        cur, done = nxt, done + 1
+    return ""
+
+
+def _kind(v: Any) -> str:
+    if isinstance(v, bool):
+        return "a boolean"
+    if isinstance(v, (int, float)):
+        return "a number"
+    if isinstance(v, str):
+        return "a string"
+    if hasattr(v, "__len__"):
+        return f"a list of {len(v)}"
+    return f"a {type(v).__name__}"
 
 
 def path_text(path: FieldPath) -> str:
@@ -188,6 +243,13 @@ class ApproachSpec:
     outcome: str = "tip"
     time: str = "tip"
     success_outcomes: tuple[str, ...] = ("success",)
+
+    def rule(self, kind: str) -> str:
+        """The rule that matches `kind` ("start" or "end") events, as the mapping gives it."""
+        pattern = self.start_pattern if kind == "start" else self.end_pattern
+        if pattern is not None:
+            return f"{kind}_pattern {pattern.pattern!r}"
+        return f"{kind} word {(self.start if kind == 'start' else self.end)!r}"
 
     def classify(self, text: str) -> tuple[str, dict[str, str]] | None:
         """("start" | "end", captured fields) of one event text, or None."""

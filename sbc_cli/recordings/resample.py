@@ -13,6 +13,7 @@ import pandas or the CLI.
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import json
 import math
@@ -35,12 +36,17 @@ from sbc_cli.recordings.mapping import (
     MetaSource,
     QuantitySpec,
     get_path,
+    missing_field,
     path_text,
 )
 
 __all__ = ["read_mapped", "read_session", "rotate"]
 
 Array = NDArray[np.float64]
+
+_MAX_UNMATCHED = 10_000
+"""Approach-topic texts no rule matched, kept (with their times) to quote in warnings."""
+_TEXT_CHARS = 80
 
 
 def read_mapped(path: str | Path, mapping: Mapping, limits: Limits | None = None) -> Session:
@@ -123,11 +129,13 @@ class _MappedReader:
         self.clock: list[int] = []
         self.events: list[tuple[int, str, dict[str, str]]] = []
         self.n_event_messages = 0
-        self.unmatched: list[str] = []
+        self.unmatched: list[tuple[int, str]] = []
+        """(time, text) of approach-topic messages no rule matched (the first ones)."""
         self.meta_topic: dict[str, str] = {}
         self.meta_time: dict[str, int] = {}
         self.meta_problem: dict[str, str] = {}
         self.warnings: list[str] = []
+        self.listed: set[str] = set()
 
     # -- streaming
     def _handlers(self) -> dict[str, list[Callable[[Any, int], None]]]:
@@ -165,11 +173,7 @@ class _MappedReader:
                     val = (*val, *_quat(get_path(obj, orient)))
                 t = _stamp_ns(get_path(obj, stamp)) if stamp is not None else log_ns
             except (KeyError, AttributeError, IndexError, TypeError, ValueError) as e:
-                raise self.src.fail(
-                    f"topic {spec.topic} ({spec.name}): field "
-                    f"{' / '.join(path_text(f) for f in fields)} not found or not a "
-                    f"{'number' if scalar else '3-vector'} in {self._type(spec.topic)} ({e})"
-                ) from None
+                raise self.src.fail(self._field_problem(spec, obj, e)) from None
             s.times.append(t)
             s.values.append(val)
         return on_message
@@ -191,8 +195,8 @@ class _MappedReader:
                 text = str(v)
             got = spec.classify(text)
             if got is None:
-                if len(self.unmatched) < 3 and text not in self.unmatched:
-                    self.unmatched.append(text)
+                if len(self.unmatched) < _MAX_UNMATCHED:
+                    self.unmatched.append((t, text[:_TEXT_CHARS]))
                 return
             kind, captured = got
             self.events.append((t, kind, {**extra, **captured}))
@@ -232,6 +236,17 @@ class _MappedReader:
                 self.meta_topic[key], self.meta_time[key] = str(val), log_ns
                 self.meta_problem.pop(key, None)
         return on_meta
+
+    def _field_problem(self, spec: QuantitySpec, obj: Any, e: Exception) -> str:
+        """Why a quantity's fields cannot be read from a message, with the fields it has."""
+        paths = [*spec.fields, *(p for p in (spec.orientation, spec.stamp) if p is not None)]
+        where = next((w for w in (missing_field(obj, p) for p in paths) if w), "")
+        what = "number" if spec.kind == "scalar" else "3-vector"
+        head = (f"topic {spec.topic} ({spec.name}): field "
+                f"{' / '.join(path_text(f) for f in spec.fields)} of {self._type(spec.topic)}")
+        if where:
+            return f"{head} not found: {where}"
+        return f"{head} is not a {what} ({type(e).__name__}: {e})"
 
     def _type(self, topic: str) -> str:
         return self.src.topics.get(topic) or "its messages"
@@ -279,9 +294,18 @@ class _MappedReader:
 
     def _absent(self, topic: str, what: str) -> str:
         """Why a topic gave nothing: not in the file (with a close match) or no messages."""
-        if self.src.topics and topic not in self.src.topics:
+        if topic not in self.src.topics:
             return f"missing topic {topic} ({what}){_suggest(topic, list(self.src.topics))}"
         return f"no messages on topic {topic} ({what})"
+
+    def _listing(self, topic: str) -> str:
+        """For a topic not in the recording: "; the recording's topics, closest first: ..."."""
+        topics = self.src.topics
+        if topic in topics or topic in self.listed:
+            return ""
+        self.listed.add(topic)  # once per topic and file
+        return f"; the recording's topics, closest first: " \
+               f"{_closest_topics(topic, topics) if topics else 'none'}"
 
     def _missing(self, name: str) -> str:
         spec = self.mp.quantities.get(name)
@@ -293,7 +317,8 @@ class _MappedReader:
         ck = self.mp.clock
         if ck.topic is not None:
             if not self.clock:
-                raise self.src.fail(self._absent(ck.topic, "the control clock"))
+                raise self.src.fail(self._absent(ck.topic, "the control clock")
+                                    + self._listing(ck.topic))
             ticks = np.unique(np.asarray(self.clock, dtype=np.int64))
         else:
             assert ck.rate_hz is not None
@@ -318,9 +343,12 @@ class _MappedReader:
             if got is not None:
                 arrays[name] = got
             elif required:
-                raise self.src.fail(self._missing(name) + "; it cannot be derived")
+                topic = self.mp.quantities[name].topic
+                raise self.src.fail(self._missing(name) + "; it cannot be derived"
+                                    + self._listing(topic))
             elif name in self.mp.quantities:
-                self.warnings.append(self._missing(name) + ": " + _affects(name))
+                self.warnings.append(self._missing(name) + ": " + _affects(name)
+                                     + self._listing(self.mp.quantities[name].topic))
         return arrays
 
     def _hold(self, arrays: dict[str, tuple[NDArray[np.int64], Array]]
@@ -387,10 +415,11 @@ class _MappedReader:
         else:
             nom = np.full((n, 3), np.nan)
         segment, approaches = self._segments(ticks)
+        if not approaches:
+            self._fallback(held["true_target"])
         m, derived, why_m = self._command(ticks, held, segment, bool(approaches))
         nan3 = np.full((n, 3), np.nan)
         ap = self.mp.approach
-        self._check_events()
         return Session(
             path=self.src.path, metadata=self._metadata(), t=(ticks - ticks[0]) / 1e9,
             tip=held["tip"], x=held.get("human_input", nan3), y=held.get("robot_input", nan3),
@@ -405,24 +434,44 @@ class _MappedReader:
             success_outcomes=ap.success_outcomes if ap is not None else ("success",),
         )
 
-    def _check_events(self) -> None:
-        """Warn when the approach topic gave no usable boundary (a typo must not be silent)."""
+    def _examples(self, lo: int = -1, hi: int = np.iinfo(np.int64).max) -> str:
+        """Up to three distinct unmatched texts seen in [lo, hi), quoted."""
+        seen: list[str] = []
+        for t, text in self.unmatched:
+            if lo <= t < hi and text not in seen:
+                seen.append(text)
+                if len(seen) == 3:
+                    break
+        return ", ".join(repr(u) for u in seen)
+
+    def _no_events(self) -> str | None:
+        """Why the approach events gave no approach (None when they did, or there is no
+        [approach] table)."""
         ap = self.mp.approach
         if ap is None:
-            return
-        fallback = "; approaches are segmented on changes of the true target"
+            return None
         if not self.n_event_messages:
-            self.warnings.append(self._absent(ap.topic, "approach events") + fallback)
-            return
-        kinds = {kind for _, kind, _ in self.events}
-        if "start" in kinds:
-            return
-        k, w, p = ("start", ap.start, ap.start_pattern)
-        how = f"{k}_pattern {p.pattern!r}" if p is not None else f"{k} word {w!r}"
-        seen = ", ".join(repr(u) for u in self.unmatched) or "none unmatched"
-        only = " (only end events did)" if kinds else ""
-        self.warnings.append(f"none of the {self.n_event_messages} message(s) on {ap.topic} "
-                             f"matched the {how}{only}; e.g. {seen}{fallback}")
+            return self._absent(ap.topic, "approach events") + self._listing(ap.topic)
+        if any(kind == "start" for _, kind, _ in self.events):
+            return None
+        only = " (only end events did)" if self.events else ""
+        seen = self._examples() or "none unmatched"
+        return (f"none of the {self.n_event_messages} message(s) on {ap.topic} matched the "
+                f"{ap.rule('start')}{only}; e.g. {seen}")
+
+    def _fallback(self, true: Array) -> None:
+        """Say that approaches come from the true target, and when that gives one approach
+        for the whole recording (a typo must not pass as "success 1/1")."""
+        why = self._no_events()
+        n = int(segment_steps(np.zeros(0, dtype=np.int64), true, False,
+                              self.mp.target_change_tol).max(initial=-1)) + 1
+        one = (f"the true target never moves by more than {self.mp.target_change_tol:g} m, so "
+               "the whole recording is measured as one approach")
+        if why is not None:
+            self.warnings.append(f"{why}; approaches are segmented on changes of the true "
+                                 f"target: " + (one if n == 1 else f"{n} approaches"))
+        elif n == 1:
+            self.warnings.append("no [approach] events in the mapping and " + one)
 
     def _segments(self, ticks: NDArray[np.int64]) -> tuple[NDArray[np.int64], list[ApproachInfo]]:
         segment = np.full(ticks.shape[0], -1, dtype=np.int64)
@@ -434,6 +483,9 @@ class _MappedReader:
         infos: list[ApproachInfo] = []
         for t, kind, kv in sorted(self.events, key=lambda e: e[0]):
             if kind == "start":
+                if infos and ends[-1] == never:
+                    ends[-1] = t  # ticks up to the next start are its, but it is not measured
+                    infos[-1] = self._unended(infos[-1], starts[-1], t)
                 starts.append(t)
                 ends.append(never)
                 infos.append(ApproachInfo(index=len(infos), bolt=_int_or_none(kv.get("bolt"))))
@@ -445,11 +497,47 @@ class _MappedReader:
                                          self._duration(kv, (t - starts[-1]) / 1e9))
         if not infos:  # no boundaries in this file: the metrics segment on the true target
             return segment, []
+        if ends[-1] == never:
+            infos[-1] = self._unended(infos[-1], starts[-1], None)
+        self._warn_unended(infos, starts, int(ticks[0]))
         s = np.searchsorted(np.asarray(starts, dtype=np.int64), ticks, side="right") - 1
         e = np.asarray(ends, dtype=np.int64)
         inside = (s >= 0) & (ticks <= e[np.maximum(s, 0)])
         segment[inside] = s[inside]
         return segment, infos
+
+    def _unended(self, info: ApproachInfo, start: int, next_start: int | None
+                 ) -> ApproachInfo:
+        """An approach no end event closed: marked incomplete (never measured as if it ended)."""
+        ap = self.mp.approach
+        assert ap is not None
+        until = "before the next start" if next_start is not None else \
+            "before the recording ends"
+        texts = self._examples(start, next_start if next_start is not None
+                               else np.iinfo(np.int64).max)
+        why = (f"no end event matched the {ap.rule('end')} {until}"
+               + (f" (unmatched: {texts})" if texts else ""))
+        return dataclasses.replace(info, incomplete=why)
+
+    def _warn_unended(self, infos: list[ApproachInfo], starts: list[int], t0: int) -> None:
+        """One warning per approach without an end, or one for all when no end matched."""
+        ap = self.mp.approach
+        assert ap is not None
+        open_ = [a for a in infos if a.incomplete is not None]
+        if not open_:
+            return
+        if not any(kind == "end" for _, kind, _ in self.events):
+            self.warnings.append(
+                f"none of the {self.n_event_messages} message(s) on {ap.topic} matched the "
+                f"{ap.rule('end')} (e.g. {self._examples() or 'none unmatched'}): approach(es) "
+                f"{', '.join(str(a.index) for a in open_)} have no end; they are marked "
+                "incomplete and not measured")
+            return
+        for a in open_:
+            bolt = f" (bolt {a.bolt})" if a.bolt is not None else ""
+            at = (starts[a.index] - t0) / 1e9
+            self.warnings.append(f"approach {a.index}{bolt}, started at {at:.2f} s: "
+                                 f"{a.incomplete}; it is marked incomplete and not measured")
 
     def _duration(self, kv: dict[str, str], between: float) -> float:
         """The end event's own duration (s) when it states one, else end minus start."""
@@ -490,8 +578,21 @@ class _MappedReader:
                 self.warnings.append(self.meta_problem[key])
             else:
                 self.warnings.append(f"metadata {key}: "
-                                     + self._absent(str(ms.topic), f"metadata {key}"))
+                                     + self._absent(str(ms.topic), f"metadata {key}")
+                                     + self._listing(str(ms.topic)))
         return out
+
+
+_LISTED = 12
+"""Most topics a hint lists; the rest are counted."""
+
+
+def _closest_topics(topic: str, topics: dict[str, str]) -> str:
+    """The recording's topics with their types, the closest to `topic` first."""
+    order = sorted(topics, key=lambda t: (-difflib.SequenceMatcher(None, topic, t).ratio(), t))
+    shown = [f"{t} ({topics[t]})" for t in order[:_LISTED]]
+    more = f", ... ({len(order) - _LISTED} more)" if len(order) > _LISTED else ""
+    return ", ".join(shown) + more
 
 
 def _suggest(name: str, candidates: list[str]) -> str:

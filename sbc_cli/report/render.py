@@ -39,6 +39,7 @@ from sbc_cli.files.atomic import check_outputs, refuse_inputs, write_text
 from sbc_cli.files.formats import input_kind, output_format
 from sbc_cli.files.questionnaire import is_questionnaire
 from sbc_cli.metrics.gather import Gathered, gather
+from sbc_cli.recordings.mapping import Mapping
 from sbc_cli.report.content import ReportError, ReportFigure, ReportSection, ReportTable
 from sbc_cli.report.data import ReportData, compute_report, condition_label, policy_label
 from sbc_cli.report.sections import build_sections
@@ -79,6 +80,8 @@ class ReportResult:
         dropped: questionnaire rows dropped for a bad value (data lost).
         described: one line on the data, simulated and experiment
             (`sbc_cli.stats.comparisons.describe`).
+        file_warnings: (log, warning) of every log read with a warning (a mapping rule
+            that matched nothing, an approach without an end, implausible units).
     """
 
     out: Path
@@ -99,6 +102,7 @@ class ReportResult:
     experiment: ExperimentData | None = None
     dropped: list[tuple[Path, str]] = field(default_factory=list)
     described: str = ""
+    file_warnings: list[tuple[Path, str]] = field(default_factory=list)
 
     @property
     def figures(self) -> list[ReportFigure]:
@@ -157,7 +161,8 @@ def _environment() -> jinja2.Environment:
 def render_report(inputs: list[Path], out: Path, config: Config | None = None,
                   force: bool = False, title: str | None = None, *,
                   sections: Sequence[ReportSection] = (), table: pd.DataFrame | None = None,
-                  compare: CompareResult | None = None) -> ReportResult:
+                  compare: CompareResult | None = None,
+                  mapping: Mapping | None = None) -> ReportResult:
     """Render the HTML report of runs, logs, metrics tables and experiment sessions.
 
     A pipeline: gather the inputs (`sbc_cli.metrics.gather`), compute what is shown
@@ -180,6 +185,8 @@ def render_report(inputs: list[Path], out: Path, config: Config | None = None,
             columns of `sbc_cli.files.tables.read_columns`); the file is then not read.
         compare: the simulation comparison of exactly those rows (`comparisons`), to use
             instead of computing it again.
+        mapping: how to read logs that are not sbc logs (ROS bags, foreign MCAP) where no
+            session table names a mapping, as `sbc metrics --mapping`.
 
     Returns:
         A ReportResult; `skipped` lists the inputs that could not be used.
@@ -197,7 +204,7 @@ def render_report(inputs: list[Path], out: Path, config: Config | None = None,
     if not inputs:
         raise ReportError("no inputs given")
     paths = [Path(p) for p in inputs]
-    run = _gathered(paths, config, table)
+    run = _gathered(paths, config, table, mapping)
     refuse_inputs([out], run.files)
     config, config_source = run.config, run.config_source
     data = compute_report(run, config, config_source, paths, compare)
@@ -222,20 +229,21 @@ def render_report(inputs: list[Path], out: Path, config: Config | None = None,
                         incomplete=list(run.incomplete), experiment=ed,
                         dropped=ed.dropped if ed else [],
                         described=describe(data.placed, ed, len(data.table) - len(data.placed)
-                                           - (len(ed.rows) if ed else 0)))
+                                           - (len(ed.rows) if ed else 0)),
+                        file_warnings=list(run.file_warnings))
 
 
-def _gathered(paths: list[Path], config: Config | None, table: pd.DataFrame | None
-              ) -> Gathered:
+def _gathered(paths: list[Path], config: Config | None, table: pd.DataFrame | None,
+              mapping: Mapping | None = None) -> Gathered:
     """The inputs gathered (`gather`); with `table`, the table file among them is not read
     again but stands for it as `gather` would have recorded it."""
     readable = [p for p in paths if not is_questionnaire(p)] or paths
     if table is None:
-        return gather(readable, config)
+        return gather(readable, config, mapping)
     tables = [p for p in readable if input_kind(p) == "table"]
     if len(tables) != 1:
         raise ReportError("render_report(table=...) needs exactly one table among the inputs")
-    run = gather([p for p in readable if p not in tables], config)
+    run = gather([p for p in readable if p not in tables], config, mapping)
     run.table = table
     run.files.extend(tables)
     run.used.append((str(tables[0]), "metrics table", len(table)))
