@@ -183,7 +183,8 @@ def _metrics(inputs: tuple[Path, ...], out: Path, format_out: str | None,
     else:
         from sbc_cli.stats.comparisons import describe_table
 
-        data = describe_table(result.approaches, config or Config())
+        measured = result.approaches[result.approaches["incomplete"] == ""]
+        data = describe_table(measured, config or Config())
         click.echo(summary_text(result, out, steps_out, sink.rows if sink else 0, data))
     exit_with(code)
 

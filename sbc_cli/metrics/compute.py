@@ -134,7 +134,8 @@ def load_session(path: str | Path, mapping: Mapping | None = None,
             session = read_session(mapping, src)
     elif mapping is None:
         raise LogReadError(path, "a ROS bag, not an sbc log; read it through a mapping file "
-                                 "(--mapping, or a session table that names one)")
+                                 "(--mapping of sbc metrics, compare or report, or a session "
+                                 "table that names one; `sbc inspect` drafts one)")
     else:
         session = read_mapped(path, mapping, limits)
     seg = segment_steps(session.segment, session.true, session.has_events,
@@ -601,7 +602,7 @@ def compute_metrics(inputs: list[Path], config: Config | None = None,
             partial.append({"file": str(path), "measures": file_rows[0]["measures"]
                             if file_rows else "", "note": "; ".join(
                                 f"{m}: {why}" for m, why in session.unsupported.items())})
-        n_steps += sum(r["n_steps"] for r in file_rows)
+        n_steps += sum(r["n_steps"] for r in file_rows if not r["incomplete"])
         for d in session.derived:
             derived[d] = derived.get(d, 0) + 1
         del session, got  # one file's session at a time

@@ -40,6 +40,7 @@ __all__ = [
     "METADATA_KEYS",
     "load_mapping",
     "mapping_from_dict",
+    "parse_chain",
     "parse_path",
     "get_path",
     "fields_of",
@@ -81,6 +82,9 @@ MEASURE_NEEDS: dict[str, tuple[str, ...]] = {
     "friendliness": ("human_input", "command"),
 }
 """The quantities each per-step measure needs beyond the tip and the true target."""
+
+TF_TOPICS = ("/tf", "/tf_static")
+"""Where a tf chain is read from by default; the last is the static one."""
 
 UNITS: dict[str, dict[str, float]] = {
     "position": {"m": 1.0, "cm": 0.01, "mm": 0.001},
@@ -205,6 +209,14 @@ class QuantitySpec:
     stamp: FieldPath | None = None
     orientation: FieldPath | None = None
     tool_offset: tuple[float, float, float] | None = None
+    tf: tuple[str, ...] | None = None
+    """A position read from the tf tree: the frames of the chain, first to last."""
+    tf_topics: tuple[str, ...] = TF_TOPICS
+
+    @property
+    def topics(self) -> tuple[str, ...]:
+        """The topics this quantity is read from."""
+        return self.tf_topics if self.tf is not None else (self.topic,)
 
     @property
     def kind(self) -> str:
@@ -243,6 +255,8 @@ class ApproachSpec:
     outcome: str = "tip"
     time: str = "tip"
     success_outcomes: tuple[str, ...] = ("success",)
+    json: bool = False
+    """The field is JSON text of an object with `event`, `bolt`, `outcome` keys."""
 
     def rule(self, kind: str) -> str:
         """The rule that matches `kind` ("start" or "end") events, as the mapping gives it."""
@@ -384,8 +398,50 @@ def _frame(name: str, spec: dict[str, Any], where: str) -> Frame:
     return Frame(name, tuple(tuple(float(v) for v in row) for row in R), translation, scale)
 
 
+def parse_chain(text: str) -> tuple[str, ...]:
+    """`"base_link -> link_6 -> tool_frame"` as frame names (two at least); leading '/'
+    (ROS 1 frame ids) dropped."""
+    frames = tuple(f.strip().lstrip("/") for f in text.split("->"))
+    if len(frames) < 2 or not all(frames):
+        raise ValueError(f"{text!r} is not a chain of frames such as 'base_link -> tool_frame'")
+    if len(set(frames)) != len(frames):
+        raise ValueError(f"{text!r} names a frame twice")
+    return frames
+
+
+def _tf_quantity(name: str, spec: dict[str, Any], frames: dict[str, Frame], where: str
+                 ) -> QuantitySpec:
+    """A position given as a tf chain: `tf = "base_link -> tool_frame"`."""
+    if QUANTITIES[name][0] != "position":
+        raise ConfigError(f"{where}.tf: only positions (tip, targets) come from a tf tree")
+    _keys(spec, {"tf", "tf_topics", "units", "frame", "tool_offset"}, where)
+    try:
+        chain = parse_chain(_string(spec["tf"], f"{where}.tf"))
+    except ValueError as e:
+        raise ConfigError(f"{where}.tf: {e}") from None
+    topics = spec.get("tf_topics", list(TF_TOPICS))
+    if not isinstance(topics, list) or not 1 <= len(topics) <= 2:
+        raise ConfigError(f"{where}.tf_topics must be a list of one or two topics (the "
+                          "second holds static transforms)")
+    units = spec.get("units", "m")
+    if units not in UNITS["position"]:
+        raise ConfigError(f"{where}.units: {units!r} is not a position unit "
+                          f"(one of {', '.join(UNITS['position'])})")
+    frame_name = spec.get("frame", "base")
+    if frame_name != "base" and frame_name not in frames:
+        raise ConfigError(f"{where}.frame: no [frames.{frame_name}] table")
+    offset = _vec3(spec["tool_offset"], f"{where}.tool_offset") if "tool_offset" in spec \
+        else None
+    names = tuple(_string(t, f"{where}.tf_topics") for t in topics)
+    return QuantitySpec(name, names[0], (), units, UNITS["position"][units],
+                        frames.get(frame_name, Frame()), tool_offset=offset, tf=chain,
+                        tf_topics=names)
+
+
 def _quantity(name: str, spec: dict[str, Any], frames: dict[str, Frame], where: str
               ) -> QuantitySpec:
+    if "tf" in spec:
+        return _tf_quantity(name, spec, frames, where)
     kind = QUANTITIES[name][0]
     allowed = {"topic", "field", "units", "frame", "stamp"}
     if name == "tip":
@@ -454,7 +510,9 @@ def _pattern(v: Any, where: str) -> re.Pattern[str]:
 
 def _approach(at: dict[str, Any], where: str) -> ApproachSpec:
     _keys(at, {"topic", "field", "start", "end", "stamp", "start_pattern", "end_pattern",
-               "outcome", "time", "success_outcomes"}, where)
+               "outcome", "time", "success_outcomes", "json"}, where)
+    if not isinstance(at.get("json", False), bool):
+        raise ConfigError(f"{where}.json must be true or false")
     for kind in ("start", "end"):
         if kind in at and f"{kind}_pattern" in at:
             raise ConfigError(f"{where}: give {kind} (a first word) or {kind}_pattern, not both")
@@ -476,7 +534,7 @@ def _approach(at: dict[str, Any], where: str) -> ApproachSpec:
         end_pattern=_pattern(at["end_pattern"], f"{where}.end_pattern")
         if "end_pattern" in at else None,
         outcome=str(at.get("outcome", "tip")), time=str(at.get("time", "tip")),
-        success_outcomes=tuple(w.lower() for w in words),
+        success_outcomes=tuple(w.lower() for w in words), json=bool(at.get("json", False)),
     )
 
 

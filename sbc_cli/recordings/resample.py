@@ -39,6 +39,7 @@ from sbc_cli.recordings.mapping import (
     missing_field,
     path_text,
 )
+from sbc_cli.recordings.tf import TfCollector, TfError
 
 __all__ = ["read_mapped", "read_session", "rotate"]
 
@@ -136,12 +137,16 @@ class _MappedReader:
         self.meta_problem: dict[str, str] = {}
         self.warnings: list[str] = []
         self.listed: set[str] = set()
+        self.tf: dict[tuple[str, ...], TfCollector] = {}
 
     # -- streaming
     def _handlers(self) -> dict[str, list[Callable[[Any, int], None]]]:
         h: dict[str, list[Callable[[Any, int], None]]] = {}
         for spec in self.mp.quantities.values():
-            h.setdefault(spec.topic, []).append(self._quantity_handler(spec))
+            if spec.tf is not None:
+                self._tf_handlers(spec, h)
+            else:
+                h.setdefault(spec.topic, []).append(self._quantity_handler(spec))
         ck = self.mp.clock
         if ck.topic is not None:
             stamp = ck.stamp
@@ -155,6 +160,40 @@ class _MappedReader:
             if ms.topic is not None:
                 h.setdefault(ms.topic, []).append(self._meta_handler(key, ms))
         return h
+
+    def _tf_handlers(self, spec: QuantitySpec,
+                     h: dict[str, list[Callable[[Any, int], None]]]) -> None:
+        """One collector per set of tf topics, fed once whatever quantities read it."""
+        if spec.tf_topics in self.tf:
+            return
+        tf = self.tf[spec.tf_topics] = TfCollector()
+        for topic in spec.tf_topics:
+            static = len(spec.tf_topics) == 2 and topic == spec.tf_topics[-1]
+
+            def on_tf(obj: Any, log_ns: int, topic: str = topic, static: bool = static) -> None:
+                try:
+                    tf.add(obj, log_ns, static)
+                except (KeyError, AttributeError, IndexError, TypeError, ValueError) as e:
+                    raise self.src.fail(f"topic {topic} ({spec.name}, tf): not a tf message "
+                                        f"(transforms with header, child_frame_id and "
+                                        f"transform) in {self._type(topic)} ({e})") from None
+            h.setdefault(topic, []).append(on_tf)
+
+    def _tf_samples(self, spec: QuantitySpec) -> tuple[list[int], list[Any]] | None:
+        """A tf quantity's samples: the chain's pose (position, and the orientation when a
+        tool offset needs it) per time; None when the tf topics gave nothing."""
+        assert spec.tf is not None
+        tf = self.tf[spec.tf_topics]
+        if not tf.links:
+            return None
+        try:
+            poses = tf.compose(spec.tf)
+        except TfError as e:
+            raise self.src.fail(f"{spec.name}: tf chain {' -> '.join(spec.tf)} on "
+                                f"{', '.join(spec.tf_topics)}: {e}") from None
+        vals = np.hstack([poses.position, poses.quaternion]) \
+            if spec.tool_offset is not None else poses.position
+        return poses.times.tolist(), list(vals)
 
     def _quantity_handler(self, spec: QuantitySpec) -> Callable[[Any, int], None]:
         s = self.samples[spec.name]
@@ -188,6 +227,8 @@ class _MappedReader:
                                     f"{path_text(spec.field)} not found ({e})") from None
             self.n_event_messages += 1
             extra: dict[str, str] = {}
+            if spec.json and isinstance(v, str):
+                v = _json_object(v)
             if isinstance(v, dict):
                 extra = {str(k): str(x) for k, x in v.items() if x is not None}
                 text = extra.pop("event", "")
@@ -260,9 +301,13 @@ class _MappedReader:
     # -- assembling
     def _array(self, name: str) -> tuple[NDArray[np.int64], Array] | None:
         s = self.samples.get(name)
-        if s is None or not s.times:
+        spec = self.mp.quantities.get(name)
+        if s is not None and spec is not None and spec.tf is not None:
+            got = self._tf_samples(spec)
+            if got is not None:
+                s.times, s.values = got
+        if s is None or spec is None or not s.times:
             return None
-        spec = self.mp.quantities[name]
         times = np.asarray(s.times, dtype=np.int64)
         try:
             vals = np.asarray(s.values, dtype=np.float64)
@@ -311,6 +356,9 @@ class _MappedReader:
         spec = self.mp.quantities.get(name)
         if spec is None:
             return f"{name} is not in the mapping"
+        if spec.tf is not None:
+            return "; ".join(self._absent(t, f"{name}: tf {' -> '.join(spec.tf)}")
+                             for t in spec.tf_topics)
         return self._absent(spec.topic, name)
 
     def _ticks(self, arrays: dict[str, tuple[NDArray[np.int64], Array]]) -> NDArray[np.int64]:
@@ -612,6 +660,15 @@ _AFFECTS = {
 def _affects(name: str) -> str:
     """What a mapped quantity without samples costs."""
     return _AFFECTS.get(name, "not used")
+
+
+def _json_object(text: str) -> Any:
+    """JSON text of an event object as a dict; any other text stays as it is."""
+    try:
+        doc = json.loads(text)
+    except ValueError:
+        return text
+    return doc if isinstance(doc, dict) else text
 
 
 def _int_or_none(v: str | None) -> int | None:
