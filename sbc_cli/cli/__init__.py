@@ -87,6 +87,7 @@ def _register() -> None:
     from sbc_cli.cli.compare import compare_command
     from sbc_cli.cli.evaluate import evaluate_command
     from sbc_cli.cli.experiment import experiment_command
+    from sbc_cli.cli.inspect import inspect_command
     from sbc_cli.cli.merge import merge_command
     from sbc_cli.cli.metrics import metrics_command
     from sbc_cli.cli.report import report_command
@@ -95,7 +96,8 @@ def _register() -> None:
     from sbc_cli.cli.simulate import simulate_command
     from sbc_cli.cli.teleop import teleop_command
 
-    for command in (simulate_command, merge_command, metrics_command, compare_command,
+    for command in (simulate_command, merge_command, inspect_command, metrics_command,
+                    compare_command,
                     report_command, check_command, reproduce_command, evaluate_command,
                     sensitivity_command, teleop_command, experiment_command):
         main.add_command(command)

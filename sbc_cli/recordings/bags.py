@@ -238,6 +238,32 @@ class RosbagsRecording:
         return getattr(Stores, f"ROS2_{re.sub(r'[^a-z]', '', distro).upper()}",
                        Stores.ROS2_HUMBLE)
 
+    def survey(self, decode_first: int) -> Iterator[tuple[str, int, Any]]:
+        """(topic, log time, message) of every message; only the first `decode_first` of
+        each topic decoded (others None, an undecodable one its LogReadError): `sbc inspect`."""
+        try:
+            store: Any = self._typestore(list(self.reader.connections))
+        except LogReadError as e:
+            store = e
+        seen: dict[str, int] = {}
+        deserialize = None if isinstance(store, LogReadError) else \
+            store.deserialize_ros1 if self.ros1 else store.deserialize_cdr
+        for conn, t, raw in self.reader.messages():
+            n = seen[conn.topic] = seen.get(conn.topic, 0) + 1
+            obj: Any = None
+            if n <= decode_first:
+                if deserialize is None:
+                    obj = store
+                elif conn.msgtype not in store.fielddefs:
+                    obj = self.fail(f"message type {conn.msgtype} is neither defined in the bag "
+                                    "nor a standard type (give its .msg in [types])")
+                else:
+                    try:
+                        obj = deserialize(raw, conn.msgtype)
+                    except Exception as e:
+                        obj = self.fail(f"cannot decode as {conn.msgtype} ({_why(e)})")
+            yield conn.topic, int(t), obj
+
     def messages(self, topics: Collection[str]) -> Iterator[tuple[str, int, Any]]:
         wanted = set(topics)
         conns = [c for c in self.reader.connections if c.topic in wanted]

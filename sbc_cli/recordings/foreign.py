@@ -57,6 +57,11 @@ class Recording(Protocol):
         """(topic, log time ns, decoded message) of every message on `topics`."""
         ...
 
+    def survey(self, decode_first: int) -> Iterator[tuple[str, int, Any]]:
+        """(topic, log time ns, message) of every message; the first `decode_first` of each
+        topic decoded, the rest None, an undecodable one its LogReadError."""
+        ...
+
 
 class McapRecording:
     """One or more opened MCAP files (the parts of a split bag, in order) as one recording."""
@@ -114,6 +119,29 @@ class McapRecording:
                 if e.path == self.path:
                     raise
                 raise self._fail(part, e.problem) from None
+
+    def survey(self, decode_first: int) -> Iterator[tuple[str, int, Any]]:
+        """(topic, log time, message) of every message, in file order; only the first
+        `decode_first` of each topic are decoded (the others are None, a message that cannot
+        be decoded its LogReadError): what `sbc inspect` reads."""
+        for part in self.parts:
+            decoders: dict[int, Callable[[bytes], Any] | LogReadError] = {}
+            seen: dict[str, int] = {}
+            for schema, channel, message in part.reader.iter_messages(log_time_order=False):
+                n = seen[channel.topic] = seen.get(channel.topic, 0) + 1
+                obj: Any = None
+                if n <= decode_first:
+                    if channel.id not in decoders:
+                        try:
+                            decoders[channel.id] = self._decoder(part, channel, schema)
+                        except LogReadError as e:
+                            decoders[channel.id] = e
+                    dec = decoders[channel.id]
+                    try:
+                        obj = dec if isinstance(dec, LogReadError) else dec(message.data)
+                    except Exception as e:
+                        obj = self._fail(part, _schema_problem(channel.topic, schema, e))
+                yield channel.topic, message.log_time, obj
 
     def _decoder(self, part: McapSource, channel: Channel, schema: Schema | None
                  ) -> Callable[[bytes], Any]:

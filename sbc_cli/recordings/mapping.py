@@ -124,7 +124,8 @@ def fields_of(obj: Any) -> list[str] | None:
     if isinstance(obj, dict):
         return [str(k) for k in obj]
     if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-        return [f.name for f in dataclasses.fields(obj)]
+        # rosbags' classes carry their type name as a field `__msgtype__`
+        return [f.name for f in dataclasses.fields(obj) if not f.name.startswith("__")]
     desc = getattr(obj, "DESCRIPTOR", None)
     if desc is not None and hasattr(desc, "fields"):
         return [f.name for f in desc.fields]
