@@ -15,7 +15,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from sbc_cli.logs.bag_writer import rounded, write_trial_bag
+from sbc_cli.recordings.bag_writer import rounded, write_trial_bag
 
 from sbc_cli.config import Config, config_from_dict
 from sbc_cli.sim.design import Condition

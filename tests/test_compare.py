@@ -226,7 +226,7 @@ def test_missing_reference_in_a_group_and_absent_policy():
 
 def test_reference_absent_everywhere_is_a_warning():
     res = compare(make_table(policies=("positive", "negative")))
-    assert len(res.tests) == 0 and list(res.tests.columns)[-1] == "marker"
+    assert len(res.tests) == 0 and list(res.tests.columns)[-3] == "marker"
     assert any("not in the table" in w for w in res.warnings)
     assert len(res.success) == 4
     json.dumps(res.to_json(), allow_nan=False)

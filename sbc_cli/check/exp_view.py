@@ -74,7 +74,8 @@ class ExpView(View):
                 self.samples[(str(c), str(p), m)] = \
                     pd.to_numeric(g[m], errors="coerce").dropna().to_numpy(dtype=float)
         self.tests: dict[tuple[str, str, str], float] = {}
-        for cmp in (ed.compare, ed.score_compare):
+        # the paper's own test, Mann-Whitney over approaches (sbc compare's default differs)
+        for cmp in (ed.paper_compare, ed.paper_score_compare):
             if cmp is not None and len(cmp.tests):
                 for r in cmp.tests.to_dict(orient="records"):
                     v = r.get("p_adjusted")

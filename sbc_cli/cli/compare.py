@@ -98,13 +98,19 @@ def _text_table(df: pd.DataFrame, specs: dict[str, str]) -> str:
 def text_output(result: CompareResult, success: bool = True) -> str:
     """The human tables printed on stdout (`success`: with the success-rate table)."""
     from sbc_cli.stats.compare import CI_LEVEL, CI_METHOD
+    from sbc_cli.stats.nested import NESTED_TESTS
 
     t0, t1 = result.thresholds
     corr = ", Holm-adjusted" if result.correction == "holm" else ""
+    used = result.tests_used
+    what = "Mann-Whitney U (two-sided)" if used in ([], ["mannwhitneyu"]) else \
+        "Two-sided tests (column test: " + "; ".join(f"{t} = {NESTED_TESTS[t]}" for t in used) \
+        + ")"
     lines = [
-        f"Mann-Whitney U (two-sided) of each policy against {result.reference!r}{corr}; "
+        f"{what} of each policy against {result.reference!r}{corr}; "
         f"marker: dot p < {t0:g}, circle p < {t1:g}, else cross; none = no test",
-        "r = 1 - 2U/(n_policy n_reference): r > 0 when the policy's values are smaller",
+        "r = 1 - 2U/(n_policy n_reference) (paired rows: matched-pairs r): r > 0 when the "
+        "policy's values are smaller",
     ]
     tests = result.tests.drop(columns=["reference"])
     if result.correction is None:
@@ -209,7 +215,7 @@ def _rendered(fmt: str, which: str, result: CompareResult, scores: CompareResult
 
 
 def _spec(by: str, measures: tuple[str, ...], reference: str, thresholds: str,
-          holm: bool) -> CompareSpec:
+          holm: bool, test: str = "auto") -> CompareSpec:
     from sbc_cli.stats.compare import CompareSpec
 
     return CompareSpec(
@@ -217,7 +223,7 @@ def _spec(by: str, measures: tuple[str, ...], reference: str, thresholds: str,
         group_by=parse_columns(by, ()) if explicit("by") else None,
         reference=reference,
         thresholds=parse_thresholds(thresholds) if explicit("thresholds") else None,
-        correction="holm" if holm else None)
+        correction="holm" if holm else None, test=test)
 
 
 @click.command("compare")
@@ -244,6 +250,10 @@ def _spec(by: str, measures: tuple[str, ...], reference: str, thresholds: str,
               help="Compare the experiment sessions (rows with an experiment condition) and "
                    "the questionnaires among the inputs, also beside simulated rows; without "
                    "it, inputs of experiment sessions only are compared so anyway.")
+@click.option("--test", "test", type=click.Choice(["auto", "mannwhitney"]), default="auto",
+              show_default=True,
+              help="Experiment data: auto compares with participants as the unit (paired "
+                   "Wilcoxon, or a mixed model); mannwhitney over approaches, as the paper.")
 @mapping_option
 @config_option
 @force_option
@@ -251,7 +261,7 @@ def _spec(by: str, measures: tuple[str, ...], reference: str, thresholds: str,
 @handle_errors
 def compare_command(inputs: tuple[Path, ...], by: str, measures: tuple[str, ...],
                     reference: str, thresholds: str, holm: bool, fmt: str, which: str,
-                    out: Path | None, experiment: bool, mapping_path: Path | None,
+                    out: Path | None, experiment: bool, test: str, mapping_path: Path | None,
                     config_path: Path | None, force: bool, strict: bool) -> None:
     """Mann-Whitney U of each policy against the bell-shaped one, and success rates.
 
@@ -284,7 +294,7 @@ def compare_command(inputs: tuple[Path, ...], by: str, measures: tuple[str, ...]
         fmt = output_format(out, ("text", "csv", "json"), fmt if explicit("fmt") else None,
                             default=fmt)
     check_outputs([out], force, inputs)
-    spec = _spec(by, measures, reference, thresholds, holm)  # usage errors before reading
+    spec = _spec(by, measures, reference, thresholds, holm, test)  # usage errors first
     loaded = _gathered(inputs, config_path, mapping_path)
     refuse_inputs([out], loaded.files)
     found = comparisons(loaded.table, loaded.config, find_questionnaires(inputs), spec,

@@ -38,13 +38,15 @@ __all__ = [
     "read_columns",
     "duplicate_sources",
     "read_table",
+    "duplicate_recordings",
     "table_is_current",
     "write_table",
 ]
 
 TEXT_COLUMNS = ("source", "policy", "participant", "condition", "session_kind", "synthetic",
                 "sim_outcome",
-                "derived", "measures", "measures_note", "incomplete", "config_digest")
+                "derived", "measures", "measures_note", "incomplete", "recording",
+                "config_digest")
 """Columns always read as text (a policy named "1" stays "1")."""
 
 ANALYSIS_COLUMNS = ("policy", "intent_level", "autonomy_level", "intent_tau_s",
@@ -376,6 +378,27 @@ def duplicate_sources(table: pd.DataFrame) -> list[tuple[str, str]]:
             else:
                 kept.append((name, key, values))
     return sorted(dups, key=lambda d: order[d[0]])
+
+
+def duplicate_recordings(table: pd.DataFrame) -> list[tuple[str, str, str]]:
+    """(duplicate, first, recording) for each source whose `recording` an earlier source has.
+
+    `recording` (mapped logs) says what the recording holds whatever mapping read it, so
+    the same trial read twice (two session tables, two mappings, a copy in another storage)
+    is caught even when the two readings' rows differ.
+    """
+    if not {"source", "recording"} <= set(table.columns) or table.empty:
+        return []
+    pairs = table[["source", "recording"]].astype(str).drop_duplicates()
+    pairs = pairs[pairs["recording"].str.strip() != ""]
+    first: dict[str, str] = {}
+    out = []
+    for src, rec in pairs.itertuples(index=False, name=None):
+        if rec in first and first[rec] != src:
+            out.append((src, first[rec], rec))
+        else:
+            first.setdefault(rec, src)
+    return out
 
 
 def write_table(df: pd.DataFrame, path: Path, fmt: str) -> Path:

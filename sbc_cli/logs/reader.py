@@ -123,6 +123,10 @@ class Session:
     nominal_id: Array | None = None
     """Per step, the bolt the robot believes in (sbc logs; -1 where a step does not say);
     None when the format has no such field."""
+    recording: str = ""
+    """What the recording holds, independent of the mapping that read it (mapped logs): the
+    tip's samples as recorded, counted, spanned and digested; two files with the same one
+    are the same trial."""
 
     @property
     def n_steps(self) -> int:

@@ -63,7 +63,7 @@ APPROACH_COLUMNS: tuple[str, ...] = (
     "bolt",
     "approach", "n_steps", "success", "completion_time", "helpfulness", "friendliness",
     "sim_outcome", "outcome_agrees", "derived", "measures", "measures_note", "incomplete",
-    "seed",
+    "recording", "seed",
     "config_digest", "wrong_target_s", "wrong_closest_m", "wrong_reached_s",
     "end_to_nominal_m", "standstill_s", "sigma_n", "sigma_a",
 )
@@ -85,7 +85,8 @@ _FLOAT_COLUMNS = ("intent_tau_s", "autonomy_offset_m", "completion_time", "helpf
                   "end_to_nominal_m", "standstill_s", "sigma_n", "sigma_a")
 _STR_COLUMNS = ("source", "policy", "participant", "condition", "session_kind", "synthetic",
                 "sim_outcome",
-                "derived", "measures", "measures_note", "incomplete", "config_digest")
+                "derived", "measures", "measures_note", "incomplete", "recording",
+                "config_digest")
 MEASURES: tuple[str, ...] = ("success", "completion_time", "helpfulness", "friendliness")
 """Every per-approach measure, in the `measures` column's order."""
 
@@ -238,7 +239,7 @@ def _metadata_columns(session: Session, config: Config) -> tuple[dict[str, Any],
         "derived": ",".join(session.derived),
         "measures": ",".join(m for m in MEASURES if m not in session.unsupported),
         "measures_note": "; ".join(f"{m}: {why}" for m, why in session.unsupported.items()),
-        "incomplete": "",
+        "incomplete": "", "recording": session.recording,
         **{k: _estimate(meta, k) for k in ("sigma_n", "sigma_a")},
     }
     return base, radius

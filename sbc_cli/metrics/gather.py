@@ -28,7 +28,13 @@ import pandas as pd
 from sbc_cli.config import Config
 from sbc_cli.files.discover import Source, choose_config, discover
 from sbc_cli.files.manifest import MANIFEST_FORMAT, SESSION_FORMAT
-from sbc_cli.files.tables import TableError, duplicate_sources, read_table, table_is_current
+from sbc_cli.files.tables import (
+    TableError,
+    duplicate_recordings,
+    duplicate_sources,
+    read_table,
+    table_is_current,
+)
 from sbc_cli.metrics.compute import APPROACH_COLUMNS, compute_metrics
 from sbc_cli.recordings.mapping import Mapping
 
@@ -218,8 +224,14 @@ def gather(inputs: Sequence[str | Path], config: Config | None = None,
     for dup, first in dups:
         out.skipped.append((Path(dup), f"the same trial as {first} (same session metadata "
                                        "and content); counted once"))
-    if dups:
-        drop = out.table["source"].astype(str).isin({d for d, _ in dups})
+    again = duplicate_recordings(out.table.loc[~out.table["source"].astype(str).isin(
+        {d for d, _ in dups})]) if len(out.table) else []
+    for dup, first, rec in again:
+        out.skipped.append((Path(dup), f"the same recording as {first} ({rec}), read a second "
+                                       "time (another mapping or session table?); counted once"))
+    if dups or again:
+        drop = out.table["source"].astype(str).isin({d for d, _ in dups}
+                                                    | {d for d, _, _ in again})
         out.table = out.table.loc[~drop]
     out.table = out.table.reset_index(drop=True)
     return out

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import hashlib
 import json
 import math
 from collections.abc import Callable
@@ -451,9 +452,20 @@ class _MappedReader:
             out["friendliness"] = why_m
         return out
 
+    def _recording(self) -> str:
+        """The tip's samples as recorded (before units, frames and tool offset): their count,
+        time span and a digest, the same under any mapping that reads the tip alike."""
+        s = self.samples["tip"]
+        times = np.asarray(s.times, dtype=np.int64)
+        xyz = np.asarray([v[:3] for v in s.values], dtype=np.float64)
+        digest = hashlib.sha256(times.tobytes() + xyz.tobytes()).hexdigest()[:16]
+        return (f"tip {times.size} samples, {times.min() / 1e9:.3f}-{times.max() / 1e9:.3f} s, "
+                f"sha256 {digest}")
+
     def run(self) -> Session:
         self._stream()
         arrays = self._gather()
+        recording = self._recording()
         nominal = self._array("nominal_target")
         ticks, held = self._hold(arrays)
         n = ticks.shape[0]
@@ -480,6 +492,7 @@ class _MappedReader:
             event_outcome=ap is not None and ap.outcome == "event",
             event_time=ap is not None and ap.time == "event",
             success_outcomes=ap.success_outcomes if ap is not None else ("success",),
+            recording=recording,
         )
 
     def _examples(self, lo: int = -1, hi: int = np.iinfo(np.int64).max) -> str:

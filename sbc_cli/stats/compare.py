@@ -43,6 +43,7 @@ __all__ = [
     "SUCCESS_COLUMNS",
     "SUCCESS_ONLY_MEASURES",
     "TEST_COLUMNS",
+    "TEST_NAMES",
     "CompareError",
     "CompareResult",
     "CompareSpec",
@@ -67,13 +68,18 @@ JSON_SCHEMA = "sbc.compare/1"
 
 TEST_COLUMNS: tuple[str, ...] = (
     "measure", "policy", "reference", "n_policy", "n_reference", "median_policy",
-    "median_reference", "U", "p", "p_adjusted", "effect_size", "marker",
+    "median_reference", "U", "p", "p_adjusted", "effect_size", "marker", "test", "statistic",
 )
 """Columns of `CompareResult.tests` after the group_by columns."""
 SUCCESS_COLUMNS: tuple[str, ...] = ("policy", "n", "successes", "rate", "ci_low", "ci_high")
 """Columns of `CompareResult.success` after the group_by columns."""
 
 _CORRECTIONS = (None, "holm")
+
+TEST_NAMES = {"mannwhitneyu": "scipy.stats.mannwhitneyu",
+              "wilcoxon": "scipy.stats.wilcoxon on per-participant means",
+              "mixedlm": "statsmodels MixedLM, random intercept per participant"}
+"""The `test` column's values and the method each names (`method.test` of the JSON)."""
 
 
 @dataclass(frozen=True)
@@ -87,6 +93,9 @@ class CompareSpec:
         reference: the policy every other one is tested against.
         thresholds: (p1, p2), or "sim" / "exp" for the config's `stats` pair.
         correction: None or "holm".
+        test: for experiment data, "auto" (participants as the unit,
+            `sbc_cli.stats.nested`) or "mannwhitney" (approaches as independent, as the
+            paper did); the simulations are always compared by Mann-Whitney.
     """
 
     measures: tuple[str, ...] | None = None
@@ -94,6 +103,7 @@ class CompareSpec:
     reference: str = REFERENCE_POLICY
     thresholds: tuple[float, float] | str | None = None
     correction: str | None = None
+    test: str = "auto"
 
     def arguments(self, config: Config, measures: tuple[str, ...],
                   group_by: tuple[str, ...], thresholds: str) -> dict[str, Any]:
@@ -140,6 +150,12 @@ class CompareResult:
     n_rows: int = 0
     warnings: list[str] = field(default_factory=list)
 
+    @property
+    def tests_used(self) -> list[str]:
+        """The `test` values of the rows, in `TEST_NAMES` order."""
+        present = set(self.tests["test"]) if "test" in self.tests.columns else set()
+        return [t for t in TEST_NAMES if t in present]
+
     def to_json(self) -> dict[str, Any]:
         """JSON-ready dict (NaN becomes None), the schema of docs/compare.md."""
         return {
@@ -151,7 +167,8 @@ class CompareResult:
             "thresholds": [float(t) for t in self.thresholds],
             "correction": self.correction,
             "method": {
-                "test": "scipy.stats.mannwhitneyu",
+                "test": ", ".join(TEST_NAMES[t] for t in self.tests_used) or TEST_NAMES[
+                    "mannwhitneyu"],
                 "alternative": "two-sided",
                 "mannwhitneyu_method": "auto",
                 "effect_size": "rank-biserial r = 1 - 2 U / (n_policy n_reference)",
@@ -280,7 +297,7 @@ def _empty(group_by: tuple[str, ...], columns: tuple[str, ...], table: pd.DataFr
            ) -> pd.DataFrame:
     df = pd.DataFrame({c: pd.Series(dtype=table[c].dtype) for c in group_by})
     for c in columns:
-        df[c] = pd.Series(dtype=object if c in ("measure", "policy", "reference", "marker")
+        df[c] = pd.Series(dtype=object if c in ("measure", "policy", "reference", "marker", "test")
                           else "int64" if c in ("n_policy", "n_reference", "n", "successes")
                           else "float64")
     return df
@@ -440,8 +457,10 @@ def _test(x: NDArray[np.float64], y: NDArray[np.float64]) -> dict[str, Any]:
                            "median_policy": float(np.median(x)) if x.size else math.nan,
                            "median_reference": float(np.median(y)) if y.size else math.nan,
                            "U": math.nan, "p": math.nan, "p_adjusted": math.nan,
-                           "effect_size": math.nan, "marker": "none"}
+                           "effect_size": math.nan, "marker": "none",
+                           "test": "mannwhitneyu", "statistic": math.nan}
     if x.size and y.size:
         res = mann_whitney(x, y)
-        row.update(U=res.U, p=res.p, effect_size=rank_biserial(res.U, x.size, y.size))
+        row.update(U=res.U, p=res.p, effect_size=rank_biserial(res.U, x.size, y.size),
+                   statistic=res.U)
     return row

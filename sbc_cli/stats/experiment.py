@@ -36,6 +36,7 @@ from sbc_cli.files.questionnaire import (
 from sbc_cli.model.policies import POLICY_LABELS
 from sbc_cli.stats.compare import CompareResult, CompareSpec, compare
 from sbc_cli.stats.defaults import DEFAULT_MEASURES
+from sbc_cli.stats.nested import UNIT, nested_compare
 
 __all__ = [
     "SCORE_MEASURES",
@@ -161,8 +162,12 @@ class ExperimentData:
         scores: every scored questionnaire (`SCORE_COLUMNS`), joined to a trial or not.
         conditions: condition labels with data, the config's order first.
         policies: policies with data, the paper's order first.
-        compare: the approach measures per condition at the experiment thresholds.
-        score_compare: the questionnaire portions per condition, same thresholds.
+        compare: the approach measures per condition at the experiment thresholds, with
+            participants as the unit (`sbc_cli.stats.nested`) unless the spec says otherwise.
+        score_compare: the questionnaire portions per condition, same thresholds and test.
+        paper_compare, paper_score_compare: the same by Mann-Whitney over approaches (and
+            questionnaires) as independent samples, as the paper tested; `sbc check` judges
+            the paper's findings with these.
         questionnaires: what the questionnaire import found, or None without files.
         warnings: unlabelled experiment sessions, unmatched questionnaires, ...
     """
@@ -176,6 +181,8 @@ class ExperimentData:
     score_compare: CompareResult | None = None
     questionnaires: Questionnaires | None = None
     warnings: list[str] = field(default_factory=list)
+    paper_compare: CompareResult | None = None
+    paper_score_compare: CompareResult | None = None
 
     @property
     def empty(self) -> bool:
@@ -210,10 +217,13 @@ def _policies(*frames: pd.DataFrame) -> list[str]:
 def _compare(table: pd.DataFrame, measures: tuple[str, ...], config: Config,
              order: list[str], warnings: list[str], spec: CompareSpec) -> CompareResult | None:
     """Each policy against the reference per condition (or as `spec` says), rows in
-    condition order."""
+    condition order: participants as the unit (`nested_compare`) unless the spec asks for
+    Mann-Whitney over approaches or groups by the participant itself."""
     if table.empty:
         return None
-    res = compare(table, **spec.arguments(config, measures, ("condition",), "exp"))
+    args = spec.arguments(config, measures, ("condition",), "exp")
+    nested = spec.test == "auto" and UNIT not in args["group_by"]
+    res = nested_compare(table, **args) if nested else compare(table, **args)
     warnings.extend(w for w in res.warnings if not w.startswith(_NO_SUCCESS_WARNING))
     return sort_by_condition(res, order)
 
@@ -270,8 +280,15 @@ def experiment_analysis(table: pd.DataFrame, config: Config,
         or DEFAULT_MEASURES
     cmp = _compare(rows, measures, config, conditions, warnings, spec)
     score_table = scores[[*KEY_COLUMNS, *SCORE_MEASURES]] if len(scores) else scores
-    score_cmp = _compare(score_table, SCORE_MEASURES, config, conditions, warnings,
-                         dataclasses.replace(spec, measures=None))
-    return ExperimentData(rows=rows, trials=trials, scores=scores, conditions=conditions,
-                          policies=_policies(rows, scores), compare=cmp,
-                          score_compare=score_cmp, questionnaires=q, warnings=warnings)
+    score_spec = dataclasses.replace(spec, measures=None)
+    score_cmp = _compare(score_table, SCORE_MEASURES, config, conditions, warnings, score_spec)
+    paper = dataclasses.replace(spec, test="mannwhitney")
+    same = spec.test == "mannwhitney"
+    return ExperimentData(
+        rows=rows, trials=trials, scores=scores, conditions=conditions,
+        policies=_policies(rows, scores), compare=cmp, score_compare=score_cmp,
+        questionnaires=q, warnings=warnings,
+        paper_compare=cmp if same else _compare(rows, measures, config, conditions, [], paper),
+        paper_score_compare=score_cmp if same else _compare(
+            score_table, SCORE_MEASURES, config, conditions, [],
+            dataclasses.replace(paper, measures=None)))
