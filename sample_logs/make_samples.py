@@ -15,9 +15,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-from sbc_cli.recordings.bag_writer import rounded, write_trial_bag
-
 from sbc_cli.config import Config, config_from_dict
+from sbc_cli.recordings.bag_writer import rounded, write_trial_bag
 from sbc_cli.sim.design import Condition
 from sbc_cli.sim.sweep import simulate
 from sbc_cli.teleop.participant import ParticipantModel, plan_experiment, run_trial
