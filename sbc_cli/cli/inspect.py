@@ -17,9 +17,9 @@ from typing import TYPE_CHECKING
 
 import click
 
-from sbc_cli.cli.common import exit_with, fail, finished_code, handle_errors, one_line, warn
+from sbc_cli.cli.common import fail, finish, handle_errors, one_line, warn
 from sbc_cli.cli.options import force_option, format_option
-from sbc_cli.errors import EXIT_FAILURE, ConfigError, LogError
+from sbc_cli.errors import EXIT_FAILURE, ConfigError, LogError, Status
 
 if TYPE_CHECKING:
     from sbc_cli.recordings.inspect import Inspection, TopicInfo
@@ -105,13 +105,13 @@ def inspect_command(inputs: tuple[Path, ...], fmt: str, draft: Path | None,
         raise ConfigError("--mapping-draft drafts the mapping of one recording; give one input")
     check_outputs([draft], force, inputs)
     found: list[Inspection] = []
-    skipped = 0
+    status = Status()
     for path in inputs:
         try:
             found.append(inspect_recording(path))
         except LogError as e:
+            status.skipped.append((path, str(getattr(e, "problem", e))))
             warn(f"skipped {path}: {getattr(e, 'problem', e)}")
-            skipped += 1
     if fmt == "json":
         click.echo(json.dumps([i.to_json() for i in found], indent=2, allow_nan=False))
     else:
@@ -121,4 +121,4 @@ def inspect_command(inputs: tuple[Path, ...], fmt: str, draft: Path | None,
     if draft is not None:
         write_text(draft, draft_mapping(found[0]))
         warn(f"wrote {draft} (a draft: check every GUESS and CHECK line)")
-    exit_with(finished_code(bool(skipped)))
+    finish(status)

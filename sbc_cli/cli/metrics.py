@@ -16,9 +16,8 @@ from typing import TYPE_CHECKING
 import click
 
 from sbc_cli.cli.common import (
-    exit_with,
-    fail,
-    finished_code,
+    error,
+    finish,
     handle_errors,
     one_line,
     warn,
@@ -34,7 +33,7 @@ from sbc_cli.cli.options import (
     strict_option,
 )
 from sbc_cli.config import Config, load_config
-from sbc_cli.errors import EXIT_FAILURE, SbcError
+from sbc_cli.errors import SbcError
 from sbc_cli.files.atomic import check_outputs
 from sbc_cli.files.formats import TABLE_FORMATS, output_format
 
@@ -126,15 +125,14 @@ def metrics_command(inputs: tuple[Path, ...], out: Path, format_out: str | None,
       sbc metrics runs/smoke --out m.parquet --steps steps.parquet --format json
       sbc metrics bags/ --mapping sample_logs/phantom_mapping.toml --out exp.csv
     """
+    from sbc_cli.metrics.compute import error_json
+
     try:
         _metrics(inputs, out, format_out, steps_out, mapping_path, config_path, fmt, force,
                  strict)
     except SbcError as e:
         if fmt == "json":  # the summary still comes, saying why nothing was done
-            click.echo(json.dumps({
-                "inputs": len(inputs), "processed": 0, "skipped": 0, "error": str(e),
-                "skipped_files": [], "warnings": [], "out": None, "steps_out": None,
-                "exit_code": e.exit_code}, indent=2))
+            click.echo(json.dumps(error_json(inputs, e), indent=2))
         raise
 
 
@@ -160,39 +158,27 @@ def _metrics(inputs: tuple[Path, ...], out: Path, format_out: str | None,
         warn_incomplete(result.incomplete)
         for path, note in result.warnings:
             warn(f"warning: {path}: {note}")
-        if result.summary["processed"] == 0:
+        status = result.status
+        if not status.failed:  # nothing processed: nothing is written
+            write_table(result.approaches, out, out_fmt)
             if sink is not None:
-                sink.discard()
-            n = result.summary["skipped"]
-            if fmt == "json":
-                _json_summary(result, None, None, EXIT_FAILURE)
-            none = " (no log found: .mcap, .db3, .bag or a bag folder)"
-            fail("no input could be processed" + (f" ({n} skipped)" if n else none),
-                 EXIT_FAILURE)
-        write_table(result.approaches, out, out_fmt)
+                sink.commit()
+    finally:
         if sink is not None:
-            sink.commit()
-    except BaseException:
-        if sink is not None:
-            sink.discard()
-        raise
-    code = finished_code(bool(result.skipped or result.incomplete), len(result.warnings),
-                         strict)
-    if fmt == "json":
-        _json_summary(result, out, steps_out, code)
+            sink.discard()  # a no-op once committed
+    if status.failed:
+        if fmt == "json":
+            click.echo(json.dumps(result.to_json(None, None, strict), indent=2,
+                                  allow_nan=False))
+        for line in status.failed:
+            error(line)
+    elif fmt == "json":
+        click.echo(json.dumps(result.to_json(out, steps_out, strict), indent=2,
+                              allow_nan=False))
     else:
         from sbc_cli.stats.comparisons import describe_table
 
         measured = result.approaches[result.approaches["incomplete"] == ""]
         data = describe_table(measured, config or Config())
         click.echo(summary_text(result, out, steps_out, sink.rows if sink else 0, data))
-    exit_with(code)
-
-
-def _json_summary(result: MetricsResult, out: Path | None, steps_out: Path | None,
-                  code: int) -> None:
-    """The --format json summary on stdout, at every exit code (nothing written: nulls)."""
-    doc = {**result.summary, "out": str(out) if out is not None else None,
-           "steps_out": str(steps_out) if steps_out is not None else None,
-           "exit_code": code}
-    click.echo(json.dumps(doc, indent=2, allow_nan=False))
+    finish(status, strict)

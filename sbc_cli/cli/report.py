@@ -1,11 +1,11 @@
 """`sbc report`: parse options, call `render_report`, print what was written.
 
-The command owns the options and the exit code only: 0 when every input
-was used, 3 when the report was written but some inputs were skipped or
-logs a sweep's manifest planned are not on disk, 1
-when no input held any approach (nothing written), 2 for usage errors (a bad
-config, an existing --out without --force). The report is
-`sbc_cli.report.render.render_report`.
+The command owns the options only; its exit code is the one rule of the
+result's `Status` (`sbc_cli.cli.common.finish`): 0 when every input was
+used, 3 when the report was written but some inputs were skipped or logs a
+sweep's manifest planned are not on disk, 1 when no input held any approach
+(nothing written), 2 for usage errors (a bad config, an existing --out
+without --force). The report is `sbc_cli.report.render.render_report`.
 """
 
 from __future__ import annotations
@@ -14,14 +14,7 @@ from pathlib import Path
 
 import click
 
-from sbc_cli.cli.common import (
-    exit_with,
-    finished_code,
-    handle_errors,
-    warn,
-    warn_incomplete,
-    warn_skipped,
-)
+from sbc_cli.cli.common import finish, handle_errors, warn, warn_incomplete, warn_skipped
 from sbc_cli.cli.options import (
     config_option,
     force_option,
@@ -63,7 +56,7 @@ def report_command(inputs: tuple[Path, ...], out: Path, title: str | None,
     Exit codes: 0 ok, 1 no input held any approach, 2 usage error (including
     an existing --out without --force, or no input exists), 3 written but
     some inputs were skipped or planned logs are missing (or, with --strict,
-    a log was read with a warning).
+    anything was warned about).
 
     \b
     Examples:
@@ -99,4 +92,4 @@ def report_command(inputs: tuple[Path, ...], out: Path, title: str | None,
     missing = [m for m in result.missing if not m.startswith("Input skipped")]
     if missing:
         click.echo(f"  {len(missing)} item(s) under 'What is missing' in the report")
-    exit_with(finished_code(result.partial, len(result.file_warnings), strict))
+    finish(result.status, strict)
