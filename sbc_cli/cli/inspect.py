@@ -17,9 +17,9 @@ from typing import TYPE_CHECKING
 
 import click
 
-from sbc_cli.cli.common import fail, finish, handle_errors, one_line, warn
+from sbc_cli.cli.common import error, finish, handle_errors, one_line, warn
 from sbc_cli.cli.options import force_option, format_option
-from sbc_cli.errors import EXIT_FAILURE, ConfigError, LogError, Status
+from sbc_cli.errors import ConfigError, LogError, Status
 
 if TYPE_CHECKING:
     from sbc_cli.recordings.inspect import Inspection, TopicInfo
@@ -117,8 +117,9 @@ def inspect_command(inputs: tuple[Path, ...], fmt: str, draft: Path | None,
     else:
         click.echo("\n\n".join(inspection_text(i) for i in found))
     if not found:
-        fail("no input could be opened", EXIT_FAILURE)
-    if draft is not None:
+        status.failed.append("no input could be opened")
+        error(status.failed[0])
+    elif draft is not None:
         write_text(draft, draft_mapping(found[0]))
         warn(f"wrote {draft} (a draft: check every GUESS and CHECK line)")
     finish(status)
