@@ -96,6 +96,38 @@ class ReportData:
     experiment: ExperimentData | None = None
 
     @property
+    def shows_world(self) -> bool:
+        """The simulated world (scene, policy illustration) belongs in the report: there is
+        simulated data, or no experiment data either."""
+        return bool(len(self.placed)) or self.experiment is None
+
+    @property
+    def condition_meanings(self) -> dict[str, str]:
+        """Experiment label -> "5 s wrong target, 1 cm offset" where every row of the label
+        carries one wrong-target period and one offset (the data's, never assumed)."""
+        ed = self.experiment
+        if ed is None or not len(ed.rows) or not {"intent_tau_s", "autonomy_offset_m"} <= set(
+                ed.rows.columns):
+            return {}
+        out = {}
+        for label, g in ed.rows.groupby("condition", sort=False):
+            tau = pd.to_numeric(g["intent_tau_s"], errors="coerce")
+            off = pd.to_numeric(g["autonomy_offset_m"], errors="coerce")
+            if tau.notna().all() and off.notna().all() and tau.nunique() == off.nunique() == 1:
+                out[str(label)] = (f"{float(tau.iloc[0]):g} s wrong target, "
+                                   f"{100 * float(off.iloc[0]):g} cm offset")
+        return out
+
+    @property
+    def shows_model(self) -> bool:
+        """The paper's model figures belong in the report: with the simulated world, or when
+        experiment data carries the paper's condition parameters."""
+        ex = self.config.experiment
+        paper = {f"{t:g} s wrong target, {100 * o:g} cm offset"
+                 for t, o in zip(ex.condition_intent_s, ex.condition_autonomy_m, strict=True)}
+        return self.shows_world or bool(set(self.condition_meanings.values()) & paper)
+
+    @property
     def digest(self) -> str:
         """The digest of the config the model figures use."""
         return self.config.digest()
@@ -186,16 +218,20 @@ def _sigmas(d: ReportData) -> None:
 
 
 def _runs(d: ReportData) -> None:
-    """The model figures' own runs: fusion demo, policy illustration, scene image."""
+    """The model figures' own runs: fusion demo, policy illustration, scene image (only
+    those the report shows, `shows_model` and `shows_world`)."""
     from sbc_cli.model.intent import fusion_demo
     from sbc_cli.sim.design import stream
     from sbc_cli.sim.illustration import run_illustration
 
     c = d.config
-    try:
-        d.demo = fusion_demo(stream(d.rng_seed, REPORT_STREAM))
-    except Exception as e:  # one failed run must not lose the rest of the report
-        d.failures.append(f"the eye-hand fusion demo (Fig. 1) could not be run: {e}")
+    if d.shows_model:
+        try:
+            d.demo = fusion_demo(stream(d.rng_seed, REPORT_STREAM))
+        except Exception as e:  # one failed run must not lose the rest of the report
+            d.failures.append(f"the eye-hand fusion demo (Fig. 1) could not be run: {e}")
+    if not d.shows_world:
+        return
     try:
         d.illustration = run_illustration(c)
     except Exception as e:
@@ -222,7 +258,8 @@ def compute_report(run: Gathered, config: Config, config_source: str,
     table = run.table
     placed = simulated_rows(table)
     conds = sorted({(int(i), int(a)) for i, a in
-                    zip(placed["intent_level"], placed["autonomy_level"], strict=True)})
+                    zip(placed["intent_level"], placed["autonomy_level"], strict=True)}) \
+        if len(placed) else []  # a lab's own table may have no level columns at all
     n_i = max(len(config.trial.intent_levels_s), max((c[0] for c in conds), default=-1) + 1)
     n_a = max(len(config.trial.autonomy_levels_m), max((c[1] for c in conds), default=-1) + 1)
     manifest = run.manifests[0][1] if run.manifests else {}

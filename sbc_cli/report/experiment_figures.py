@@ -54,13 +54,21 @@ def _success(s: pd.Series) -> pd.Series:
     return s.map(lambda v: str(v).strip().lower() in ("true", "1", "1.0")).astype(bool)
 
 
-def _legend(fig: Figure, policies: Sequence[str], config: Config, width: float) -> None:
+def _legend(fig: Figure, policies: Sequence[str], config: Config, width: float) -> int:
+    """The policies' and markers' legend above the panels; returns its number of rows."""
     handles: list[Any] = [Patch(facecolor=policy_color(p, policies), alpha=0.55,
                                 edgecolor=policy_color(p, policies), label=policy_label(p))
                           for p in policies]
     handles += significance_handles(config.stats.exp_thresholds)
-    fig.legend(handles=handles, loc="upper center", ncols=min(len(handles), int(width / 1.7)),
-               fontsize=9.5, frameon=False, bbox_to_anchor=(0.5, 1.0))
+    ncols = _legend_columns(len(handles), width)
+    fig.legend(handles=handles, loc="upper center", ncols=ncols, fontsize=9.5, frameon=False,
+               bbox_to_anchor=(0.5, 1.0))
+    return math.ceil(len(handles) / ncols)
+
+
+def _legend_columns(n: int, width: float) -> int:
+    """Legend columns that fit `width` inches (the longest entry is about 2 in wide)."""
+    return max(1, min(n, int(width / 2.1)))
 
 
 def _ylim(values: list[np.ndarray], default: tuple[float, float]) -> tuple[float, float]:
@@ -80,8 +88,11 @@ def _panels(data: pd.DataFrame, measure: str, conditions: Sequence[str], config:
     policies = policy_order(data["policy"].astype(str).unique()) if len(data) else []
     rows = list(rows) if rows is not None else [(measure, ylabel)]
     conds = list(conditions) or ["(none)"]
-    width = 1.6 + 2.4 * len(conds)
-    height = 1.2 + 2.9 * len(rows)
+    width = max(1.6 + 2.4 * len(conds), 5.2)  # one panel still holds the legend's columns
+    n_handles = len(policies) + 3
+    legend_rows = math.ceil(n_handles / _legend_columns(n_handles, width))
+    narrow = completion and width < 8.0  # the footnote then takes two lines
+    height = 0.75 + 0.3 * legend_rows + 2.9 * len(rows) + 0.2 * narrow
     fig = Figure(figsize=(width, height))
     axs = np.atleast_2d(fig.subplots(len(rows), len(conds), squeeze=False))
     for r, (col, label) in enumerate(rows):
@@ -105,13 +116,14 @@ def _panels(data: pd.DataFrame, measure: str, conditions: Sequence[str], config:
                 ax.set_ylabel(label, fontsize=10)
             else:
                 ax.tick_params(labelleft=False)
-    _legend(fig, policies, config, width)
-    fig.subplots_adjust(left=1.0 / width, right=1 - 0.15 / width, bottom=0.5 / height,
-                        top=1 - 0.75 / height, wspace=0.08, hspace=0.3)
+    shown = _legend(fig, policies, config, width)
+    fig.subplots_adjust(left=1.0 / width, right=1 - 0.15 / width,
+                        bottom=(0.5 + 0.2 * narrow) / height,
+                        top=1 - (0.3 + 0.3 * shown) / height, wspace=0.08, hspace=0.3)
     if completion:
-        fig.text(0.5, 0.1 / height, "percentages under the boxes: success rate; numbers in the "
-                 "boxes: median completion time (s)", ha="center", fontsize=9,
-                 color="#444444")
+        fig.text(0.5, 0.08 / height, "percentages under the boxes: success rate;"
+                 + ("\n" if narrow else " ") + "numbers in the boxes: median completion time (s)",
+                 ha="center", fontsize=9, color="#444444")
     return fig
 
 

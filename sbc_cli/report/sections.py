@@ -254,8 +254,10 @@ def _success_rows(cmp: Any, keys: Sequence[str]) -> list[list[str]]:
 def _tests_table(cmp: Any, keys: Sequence[str], key_names: Sequence[str], tid: str,
                  what: str, keys_note: str, numeric_keys: bool = True) -> ReportTable:
     adjusted = cmp is not None and cmp.correction is not None
+    nested = cmp is not None and cmp.tests_used not in ([], ["mannwhitneyu"])
     cols = [*key_names, "measure", "policy", "n", "n ref", "median", "median ref",
-            "U", "p", *(["p adj."] if adjusted else []), "r", "marker"]
+            "U", "p", *(["p adj."] if adjusted else []), "r", "marker",
+            *(["test", "statistic"] if nested else [])]
     rows: list[list[str]] = []
     if cmp is not None and len(cmp.tests):
         for r in cmp.tests.to_dict(orient="records"):
@@ -266,7 +268,8 @@ def _tests_table(cmp: Any, keys: Sequence[str], key_names: Sequence[str], tid: s
                          fmt(r["U"], ".6g"), fmt(r["p"], ".3g"),
                          *([fmt(r["p_adjusted"], ".3g")] if adjusted else []),
                          fmt(r["effect_size"], ".3f"),
-                         f"{MARKER_SYMBOLS.get(str(r['marker']), '')} {r['marker']}"])
+                         f"{MARKER_SYMBOLS.get(str(r['marker']), '')} {r['marker']}",
+                         *([str(r["test"]), fmt(r["statistic"], ".4g")] if nested else [])])
     t0, t1 = cmp.thresholds if cmp is not None else (math.nan, math.nan)
     reference = policy_label(cmp.reference) if cmp is not None else "bell-shaped"
     correction = (f"{cmp.correction} correction across the table, markers from p adj."
@@ -274,7 +277,7 @@ def _tests_table(cmp: Any, keys: Sequence[str], key_names: Sequence[str], tid: s
     n_keys = len(key_names)
     return ReportTable(
         id=tid, title=f"Comparisons with the {reference} policy{what}",
-        caption=f"Two-sided Mann-Whitney U of each policy against the {reference} one "
+        caption=f"{_tests_named(cmp)} of each policy against the {reference} one "
                 f"(\"ref\") per condition and measure (completion time over successes only). "
                 f"Marker: \u25cf p < {t0:g}, \u25cb p < {t1:g}, \u00d7 otherwise, \u2013 no "
                 f"test possible; {correction}. r: rank-biserial effect size "
@@ -282,7 +285,20 @@ def _tests_table(cmp: Any, keys: Sequence[str], key_names: Sequence[str], tid: s
                 f"{keys_note}",
         columns=cols, rows=rows,
         numeric=[*([numeric_keys] * n_keys), False, False,
-                 *([True] * (len(cols) - n_keys - 3)), False])
+                 *([True] * (len(cols) - n_keys - 3 - 2 * nested)), False,
+                 *([False, True] if nested else [])])
+
+
+def _tests_named(cmp: Any) -> str:
+    """"Two-sided Mann-Whitney U", or the nested tests the table's `test` column names."""
+    from sbc_cli.stats.nested import NESTED_TESTS
+
+    used = cmp.tests_used if cmp is not None else []
+    if used in ([], ["mannwhitneyu"]):
+        return "Two-sided Mann-Whitney U"
+    return ("Two-sided tests with the participant as the unit (column test: "
+            + "; ".join(f"{t}: {NESTED_TESTS[t]}" for t in used)
+            + "; n is participants for wilcoxon, approaches otherwise)")
 
 
 def _illustration_figure(d: ReportData) -> ReportFigure | None:
@@ -327,6 +343,31 @@ def _synthetic_note(d: ReportData) -> str:
             "marked synthetic (a simulated participant, not people).")
 
 
+def _panels_text(d: ReportData) -> str:
+    """"One panel per condition: LABEL (its parameters), ..." from the data's own labels and,
+    where every row of a label carries them, its wrong-target period and offset."""
+    ed = d.experiment
+    assert ed is not None
+    meaning = d.condition_meanings
+    named = [f"{c} ({meaning[c]})" if c in meaning else c for c in ed.conditions]
+    if len(named) == 1:
+        return f"One panel: condition {named[0]}"
+    return f"One panel per condition: {', '.join(named)}"
+
+
+def _test_text(cmp: Any, t0: float, t1: float) -> str:
+    """What the markers say, naming the test(s) that ran (`CompareResult.tests_used`)."""
+    from sbc_cli.stats.nested import NESTED_TESTS
+
+    used = cmp.tests_used if cmp is not None else []
+    if used in ([], ["mannwhitneyu"]):
+        return _marker_text(t0, t1, ", per condition")
+    tests = "; ".join(f"{NESTED_TESTS[t]} where the table says {t}" for t in used)
+    return (f"Markers compare each policy with the bell-shaped one per condition with the "
+            f"participant as the unit ({tests}): solid dot p < {t0:g}, open circle p < "
+            f"{t1:g}, black cross not significant; no marker where no test is possible.")
+
+
 def _experiment_figures(d: ReportData) -> list[ReportFigure | None]:
     ed, c = d.experiment, d.config
     if ed is None:
@@ -335,12 +376,9 @@ def _experiment_figures(d: ReportData) -> list[ReportFigure | None]:
     tests = ed.compare.tests if ed.compare is not None else None
     conds = ed.conditions
     ex = c.experiment
-    levels = "; ".join(f"{lab}: {t:g} s wrong target, {100 * o:g} cm offset" for lab, t, o in
-                       zip(ex.conditions, ex.condition_intent_s, ex.condition_autonomy_m,
-                           strict=True) if lab in conds)
-    panels = (f"One panel per condition ({levels}); one box per policy: "
+    panels = (f"{_panels_text(d)}; one box per policy: "
               f"{figs.policy_legend_text(ed.policies)}.")
-    marker_txt = _marker_text(t0, t1, ", per condition")
+    marker_txt = _test_text(ed.compare, t0, t1)
     prov = (f"Experiment data: {len(ed.rows)} approaches in {len(ed.trials)} trials of "
             f"{len(ed.participants)} participant(s); metrics recomputed from the logs."
             + _synthetic_note(d))
@@ -427,7 +465,9 @@ def _experiment_section(d: ReportData) -> ReportSection | None:
                     f"({', '.join(ed.participants) or 'none'}), {len(ed.scores)} "
                     f"questionnaires, conditions {', '.join(ed.conditions) or 'none'}; each "
                     "policy is compared with the bell-shaped one per condition at the "
-                    f"experiment thresholds p < {t0:g} and p < {t1:g}." + _synthetic_note(d)],
+                    f"experiment thresholds p < {t0:g} and p < {t1:g} by "
+                    f"{_tests_named(ed.compare).removeprefix('Two-sided ').lower()}."
+                    + _synthetic_note(d)],
         figures=[f for f in _experiment_figures(d) if f is not None], tables=tables)
 
 
@@ -471,11 +511,12 @@ def _experiment_missing(d: ReportData) -> list[str]:
                 "questionnaires): Figs. 11\u201314 are not drawn."]
     out = [f"Questionnaire skipped: {p}: {r}" for p, r in ed.skipped]
     out += [f"Questionnaire row dropped: {p}: {r}" for p, r in ed.dropped]
-    lack = [c for c in d.config.experiment.conditions if c not in ed.conditions]
-    if lack:
+    paper = d.config.experiment.conditions
+    lack = [c for c in paper if c not in ed.conditions]
+    if lack and any(c in paper for c in ed.conditions):  # the data uses the paper's labels
         out.append(f"Experiment conditions without data: {', '.join(lack)}")
     absent = [p for p in BUILTIN_POLICIES if p not in ed.policies]
-    if absent:
+    if absent and any(p in BUILTIN_POLICIES for p in ed.policies):
         out.append(f"No experiment data of the "
                    f"{', '.join(policy_label(p) for p in absent)} policy")
     if len(ed.trials) and not len(ed.scores):
@@ -497,9 +538,7 @@ def missing_items(d: ReportData) -> list[str]:
                    f"{summarise(run.missing_logs, 6)}")
     sim, exp = _simulation_missing(d), _experiment_missing(d)
     if len(d.placed) or d.experiment is None:
-        out.extend(sim)
-    elif d.experiment is not None:
-        out.append(sim[0])
+        out.extend(sim)  # with experiment data only, "Not part of this report" says it
     if d.experiment is not None or not len(d.placed):
         out.extend(exp)
     if d.unplaced > 0:
@@ -559,10 +598,27 @@ def config_section(d: ReportData, toml_text: str) -> ReportSection:
         pre=toml_text)
 
 
+def _not_part(d: ReportData) -> str:
+    """The note on the figures this report leaves out, and why."""
+    out = ["Fig. 5 (the framework diagram, not data)"]
+    if not len(d.placed) and d.experiment is not None:
+        out.append("Figs. 8\u201310 (no simulated approaches: intent and autonomy levels)")
+    if d.experiment is None:
+        out.append("Figs. 11\u201314 (no experiment sessions or questionnaires in the inputs)")
+    if not d.shows_world:
+        out.append("Figs. 6, 7a and 15, the simulated MICO scene and the policy illustration "
+                   "(no simulated data in the inputs)")
+    if not d.shows_model:
+        out.append("Figs. 1\u20134, the paper's model (the experiment data carries none of the "
+                   "paper's condition parameters)")
+    return "Not part of this report: " + "; ".join(out) + "."
+
+
 def build_sections(d: ReportData, extra: Sequence[ReportSection], toml_text: str
                    ) -> tuple[list[ReportSection], list[str]]:
     """Every section in report order, and the "what is missing" items."""
-    model = [f for f in (_fig1(d), *_fig2_3(d), *_fig4_6(d)) if f is not None]
+    model = [f for f in (_fig1(d), *_fig2_3(d), *_fig4_6(d)) if f is not None] \
+        if d.shows_model else []
     scene = [f for f in (_fig7a(d),) if f is not None]
     results = [f for f in _simulation_figures(d) if f is not None]
     experiment = _experiment_section(d)
@@ -572,15 +628,13 @@ def build_sections(d: ReportData, extra: Sequence[ReportSection], toml_text: str
         id="missing", title="What is missing", kind="missing",
         paragraphs=[] if missing else ["Nothing: every condition of the config has data of all "
                                        "three policies."],
-        items=missing, notes=["Not part of this report: Fig. 5 (the framework diagram, not "
-                              "data)" + ("; Figs. 11\u201314 (no experiment sessions or "
-                                         "questionnaires in the inputs)."
-                                         if d.experiment is None else ".")])]
-    out.append(ReportSection(
-        id="model", title="The arbitration model",
-        paragraphs=["Figures computed from the model of docs/model.md \u00a71\u20133 "
-                    "(no run data)."],
-        figures=model))
+        items=missing, notes=[_not_part(d)])]
+    if d.shows_model:
+        out.append(ReportSection(
+            id="model", title="The arbitration model",
+            paragraphs=["Figures computed from the model of docs/model.md \u00a71\u20133 "
+                        "(no run data)."],
+            figures=model))
     if scene:
         out.append(ReportSection(id="scene", title="The simulated scene", figures=scene))
     if len(d.placed) or experiment is None:
