@@ -289,6 +289,10 @@ def _tests_table(cmp: Any, keys: Sequence[str], key_names: Sequence[str], tid: s
                  *([False, True] if nested else [])])
 
 
+def _lower_first(text: str) -> str:
+    return text[:1].lower() + text[1:]
+
+
 def _tests_named(cmp: Any) -> str:
     """"Two-sided Mann-Whitney U", or the nested tests the table's `test` column names."""
     from sbc_cli.stats.nested import NESTED_TESTS
@@ -466,7 +470,7 @@ def _experiment_section(d: ReportData) -> ReportSection | None:
                     f"questionnaires, conditions {', '.join(ed.conditions) or 'none'}; each "
                     "policy is compared with the bell-shaped one per condition at the "
                     f"experiment thresholds p < {t0:g} and p < {t1:g} by "
-                    f"{_tests_named(ed.compare).removeprefix('Two-sided ').lower()}."
+                    f"{_lower_first(_tests_named(ed.compare).removeprefix('Two-sided '))}."
                     + _synthetic_note(d)],
         figures=[f for f in _experiment_figures(d) if f is not None], tables=tables)
 
