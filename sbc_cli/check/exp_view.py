@@ -74,8 +74,9 @@ class ExpView(View):
                 self.samples[(str(c), str(p), m)] = \
                     pd.to_numeric(g[m], errors="coerce").dropna().to_numpy(dtype=float)
         self.tests: dict[tuple[str, str, str], float] = {}
-        # the paper's own test, Mann-Whitney over approaches (sbc compare's default differs)
-        for cmp in (ed.paper_compare, ed.paper_score_compare):
+        # the paper's own test, Mann-Whitney over approaches (sbc compare's default differs);
+        # an ExperimentData made without it (by hand) gives its comparisons as they are
+        for cmp in (ed.paper_compare or ed.compare, ed.paper_score_compare or ed.score_compare):
             if cmp is not None and len(cmp.tests):
                 for r in cmp.tests.to_dict(orient="records"):
                     v = r.get("p_adjusted")

@@ -351,23 +351,30 @@ def session_metrics(session: Session, config: Config, per_step: bool = False
         if n == 0 and info is not None and info.summary:
             rows[-1].update(_from_summary(info.summary, base["derived"]))
         if per_step and n:
-            cols: dict[str, Any] = {
-                "source": base["source"], "approach": index,
-                "step": np.arange(n), "t": session.t[idx] - t0,
-            }
-            for name in _VEC_STEP:
-                arr = getattr(session, name)[idx]
-                for j, c in enumerate("xyz"):
-                    cols[f"{name}_{c}"] = arr[:, j]
-            cols["alpha"] = session.alpha[idx]
-            cols["dist_true"] = dist[idx]
-            cols["helpfulness"] = H[idx]
-            cols["friendliness"] = F[idx]
-            step_frames.append(pd.DataFrame(cols, columns=list(STEP_COLUMNS)))
+            step_frames.append(_step_frame(session, base["source"], index, idx, t0,
+                                           (dist, H, F)))
     steps = None
     if per_step:
         steps = pd.concat(step_frames, ignore_index=True) if step_frames else _empty_steps()
     return rows, steps
+
+
+def _step_frame(session: Session, source: str, index: int, idx: np.ndarray, t0: float,
+                measures: tuple[np.ndarray, np.ndarray, np.ndarray]) -> pd.DataFrame:
+    """The per-step rows of one approach (`STEP_COLUMNS`); `measures` is the session's
+    distance to the true target, H_t and F_t."""
+    dist, H, F = measures
+    cols: dict[str, Any] = {"source": source, "approach": index, "step": np.arange(idx.size),
+                            "t": session.t[idx] - t0}
+    for name in _VEC_STEP:
+        arr = getattr(session, name)[idx]
+        for j, c in enumerate("xyz"):
+            cols[f"{name}_{c}"] = arr[:, j]
+    cols["alpha"] = session.alpha[idx]
+    cols["dist_true"] = dist[idx]
+    cols["helpfulness"] = H[idx]
+    cols["friendliness"] = F[idx]
+    return pd.DataFrame(cols, columns=list(STEP_COLUMNS))
 
 
 def _incomplete_row(base: dict[str, Any], info: ApproachInfo, n: int) -> dict[str, Any]:
