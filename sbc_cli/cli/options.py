@@ -1,6 +1,8 @@
 """The options several commands share, each defined once: --out, --format, --seed, --jobs,
 --executor/--scheduler, --force, --config, --sets, --quick, --resume, --keep-steps, the
-level selectors (--intent-levels, --autonomy-levels) and --policy.
+level selectors (--intent-levels, --autonomy-levels), --policy and --mapping; and the
+--strict of the commands that read recordings (metrics, compare, report: any warning
+exits 3; `sbc check --strict` is its own gate, exit 1 on a finding not reproduced).
 
 A command takes the shared option it needs from here and adds only its own
 (tests/test_exit_codes.py fails when a command module declares one of these
@@ -28,13 +30,13 @@ from sbc_cli.sim.defaults import JOBS_DEFAULT
 
 __all__ = ["SEED", "SHARED_OPTIONS", "config_option", "executor_options", "force_option",
            "format_option", "jobs_option", "keep_steps_option", "level_options",
-           "out_option", "policy_option", "quick_option", "resume_option", "seed_option",
-           "sets_option"]
+           "mapping_option", "out_option", "policy_option", "quick_option", "resume_option",
+           "seed_option", "sets_option", "strict_option"]
 
 SHARED_OPTIONS: tuple[str, ...] = (
     "--out", "--format", "--seed", "--jobs", "--executor", "--scheduler", "--force",
     "--config", "--sets", "--quick", "--resume", "--keep-steps", "--intent-levels",
-    "--autonomy-levels", "--policy")
+    "--autonomy-levels", "--policy", "--mapping")
 """The options defined here and nowhere else."""
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -169,3 +171,18 @@ config_option = click.option(
     help="TOML config file (see docs/config.md); defaults are the documented ones.",
 )
 force_option = click.option("--force", is_flag=True, help=FORCE_HELP)
+
+
+mapping_option = click.option(
+    "--mapping", "mapping_path", type=click.Path(exists=True, dir_okay=False, path_type=Path),
+    default=None,
+    help="TOML mapping for recordings that are not sbc logs: MCAP, ROS 2 and ROS 1 bags "
+         "(docs/mapping.md); a session table's own mapping wins for the bags it lists, "
+         "with a warning.")
+"""--mapping (parameter `mapping_path`): metrics, compare and report read foreign logs alike."""
+
+strict_option = click.option(
+    "--strict", is_flag=True,
+    help="Exit 3 when any warning was printed (a mapping rule that matched nothing, an "
+         "approach without an end, implausible units), as when an input is skipped.")
+"""--strict of the commands that read recordings: every warning counts as data lost."""

@@ -79,6 +79,9 @@ class ApproachInfo:
     outcome: str | None = None
     duration: float | None = None
     summary: dict[str, Any] | None = None  # the measures of an approach logged without steps
+    incomplete: str | None = None
+    """Why the approach has no end that a rule matched (mapped recordings); it is then
+    not measured."""
 
 
 @dataclass
@@ -121,6 +124,10 @@ class Session:
     nominal_id: Array | None = None
     """Per step, the bolt the robot believes in (sbc logs; -1 where a step does not say);
     None when the format has no such field."""
+    recording: str = ""
+    """What the recording holds, independent of the mapping that read it (mapped logs): the
+    tip's samples as recorded, counted, spanned and digested; two files with the same one
+    are the same trial."""
 
     @property
     def n_steps(self) -> int:

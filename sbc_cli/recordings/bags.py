@@ -274,24 +274,35 @@ class BagRecording:
               ) -> Iterator[tuple[str, int, Any]]:
         store = self._typestore(list(conns.values()))
         deserialize = store.deserialize_ros1 if self.ros1 else store.deserialize_cdr
-        where = "" if part.label == self.path.name else f"{part.label}: "
-        try:
-            for cid, t, raw in part.read(conns):
-                c = conns[cid]
-                if self.inflater is not None:
-                    raw = self.inflater(raw)
+        where = self._where(part)
+        for cid, t, raw in self._raw(part, conns):
+            c = conns[cid]
+            if self.inflater is not None:
                 try:
-                    obj = deserialize(raw, c.msgtype)
-                except Exception as e:
-                    raise self.fail(f"{where}cannot decode a message on topic {c.topic} as "
-                                    f"{c.msgtype} ({_why(e)})") from None
-                counts = self.counts.setdefault(c.topic, {})
-                counts[c.msgtype] = counts.get(c.msgtype, 0) + 1
-                yield c.topic, t, obj
+                    raw = self.inflater(raw)
+                except InflateError as e:
+                    raise self.fail(f"{where}a message compressed per message (zstd) {e}") \
+                        from None
+            try:
+                obj = deserialize(raw, c.msgtype)
+            except Exception as e:
+                raise self.fail(f"{where}cannot decode a message on topic {c.topic} as "
+                                f"{c.msgtype} ({_why(e)})") from None
+            counts = self.counts.setdefault(c.topic, {})
+            counts[c.msgtype] = counts.get(c.msgtype, 0) + 1
+            yield c.topic, t, obj
+
+    def _where(self, part: OpenPart) -> str:
+        return "" if part.label == self.path.name else f"{part.label}: "
+
+    def _raw(self, part: OpenPart, conns: dict[int, Connection]
+             ) -> Iterator[tuple[int, int, bytes]]:
+        """The part's raw messages on `conns`; what breaks while reading, in words."""
+        where = self._where(part)
+        try:
+            yield from part.read(conns)
         except LogReadError:
             raise
-        except InflateError as e:
-            raise self.fail(f"{where}a message compressed per message (zstd) {e}") from None
         except (Ros1Error, StorageError) as e:
             raise self.fail(f"{where}damaged bag: {e}") from None
         except Exception as e:  # SQLite and the OS: a damaged bag found while reading
@@ -299,6 +310,17 @@ class BagRecording:
                             f"({storage_problem(e)})") from None
 
     def _typestore(self, conns: list[Connection]) -> Any:
+        """The type store of `_registered`, refusing a connection whose type it lacks."""
+        store = self._registered(conns)
+        for c in conns:
+            if c.msgtype not in store.fielddefs:
+                raise self.fail(
+                    f"topic {c.topic}: message type {c.msgtype} is neither defined in the bag "
+                    f"nor one of rosbags' standard {'ROS 1' if self.ros1 else 'ROS 2'} types; "
+                    "give its .msg definition in the mapping's [types] table")
+        return store
+
+    def _registered(self, conns: list[Connection]) -> Any:
         """rosbags' standard types of the bag's distribution, plus the mapping's `[types]`,
         plus the definitions the bag stores, which win where they differ; each type's
         definition is parsed once, whatever number of connections use it."""
@@ -317,12 +339,6 @@ class BagRecording:
                 new = True
         if self._store is None or new:
             self._store = self._build()
-        for c in conns:
-            if c.msgtype not in self._store.fielddefs:
-                raise self.fail(
-                    f"topic {c.topic}: message type {c.msgtype} is neither defined in the bag "
-                    f"nor one of rosbags' standard {'ROS 1' if self.ros1 else 'ROS 2'} types; "
-                    "give its .msg definition in the mapping's [types] table")
         return self._store
 
     def _note_digests(self, c: Connection) -> None:
@@ -385,6 +401,47 @@ class BagRecording:
         return getattr(Stores, f"ROS2_{re.sub(r'[^a-z]', '', distro).upper()}",
                        Stores.ROS2_HUMBLE)
 
+    def survey(self, decode_first: int) -> Iterator[tuple[str, int, Any]]:
+        """(topic, log time, message) of every message, part by part; only the first
+        `decode_first` of each topic decoded (the others None, an undecodable one its
+        LogReadError): what `sbc inspect` reads."""
+        seen: dict[str, int] = {}
+        for opener in self.parts:
+            with opener() as part:
+                self.warnings.extend(part.warnings or ())
+                for c in part.connections:
+                    self._topics.setdefault(c.topic, c.msgtype)
+                self.ros_distro = self.ros_distro or part.ros_distro
+                yield from self._survey_part(part, decode_first, seen)
+
+    def _survey_part(self, part: OpenPart, decode_first: int, seen: dict[str, int]
+                     ) -> Iterator[tuple[str, int, Any]]:
+        conns = {c.id: c for c in part.connections}
+        try:
+            store: Any = self._registered(list(conns.values()))
+        except LogReadError as e:
+            store = e
+        for cid, t, raw in self._raw(part, conns):
+            c = conns[cid]
+            n = seen[c.topic] = seen.get(c.topic, 0) + 1
+            yield c.topic, t, self._decode_one(store, c, raw) if n <= decode_first else None
+
+    def _decode_one(self, store: Any, c: Connection, raw: bytes) -> Any:
+        if isinstance(store, LogReadError):
+            return store
+        if c.msgtype not in store.fielddefs:
+            return self.fail(f"topic {c.topic}: message type {c.msgtype} is neither defined in "
+                             "the bag nor a standard type (give its .msg in [types])")
+        try:
+            if self.inflater is not None:
+                raw = self.inflater(raw)
+            return (store.deserialize_ros1 if self.ros1 else store.deserialize_cdr)(
+                raw, c.msgtype)
+        except InflateError as e:
+            return self.fail(f"topic {c.topic}: a message compressed per message (zstd) {e}")
+        except Exception as e:
+            return self.fail(f"topic {c.topic}: cannot decode as {c.msgtype} ({_why(e)})")
+
 
 class ClaimedRecording:
     """A bag folder's recording, what it reads checked against its metadata.yaml's claims."""
@@ -408,6 +465,9 @@ class ClaimedRecording:
 
     def fail(self, problem: str) -> LogReadError:
         return self.inner.fail(problem)
+
+    def survey(self, decode_first: int) -> Iterator[tuple[str, int, Any]]:
+        yield from self.inner.survey(decode_first)
 
     def messages(self, topics: Collection[str]) -> Iterator[tuple[str, int, Any]]:
         wanted = list(topics)

@@ -62,6 +62,11 @@ class Recording(Protocol):
         """(topic, log time ns, decoded message) of every message on `topics`."""
         ...
 
+    def survey(self, decode_first: int) -> Iterator[tuple[str, int, Any]]:
+        """(topic, log time ns, message) of every message; the first `decode_first` of each
+        topic decoded, the rest None, an undecodable one its LogReadError."""
+        ...
+
 
 PartOpener = Callable[[], AbstractContextManager[McapSource]]
 """Opens one part of a split recording when its messages are read (and closes it after)."""
@@ -119,16 +124,61 @@ class McapRecording:
             return LogReadError(self.path, problem)
         return LogReadError(self.path, f"{part.path.name}: {problem}")
 
-    def messages(self, topics: Collection[str]) -> Iterator[tuple[str, int, Any]]:
-        wanted = list(topics)
+    def _opened(self) -> Iterator[McapSource]:
+        """Each part, opened in turn (a `PartOpener`'s part closed after it)."""
         for part in self.parts:
             if isinstance(part, McapSource):
-                yield from self._part_messages(part, wanted)
+                yield part
                 continue
             with part() as opened:
                 if all(opened is not seen for seen in self._seen):
                     self._seen.append(opened)
-                yield from self._part_messages(opened, wanted)
+                yield opened
+
+    def messages(self, topics: Collection[str]) -> Iterator[tuple[str, int, Any]]:
+        wanted = list(topics)
+        for part in self._opened():
+            yield from self._part_messages(part, wanted)
+
+    def survey(self, decode_first: int) -> Iterator[tuple[str, int, Any]]:
+        """(topic, log time, message) of every message, in file order; only the first
+        `decode_first` of each topic are decoded (the others are None, a message that cannot
+        be decoded its LogReadError): what `sbc inspect` reads."""
+        seen: dict[str, int] = {}
+        for part in self._opened():
+            decoders: dict[int, Callable[[bytes], Any] | LogReadError] = {}
+            ros2 = Ros2DecoderFactory()
+            try:
+                for schema, channel, message in part.reader.iter_messages(
+                        log_time_order=False):
+                    n = seen[channel.topic] = seen.get(channel.topic, 0) + 1
+                    obj: Any = None
+                    if n <= decode_first:
+                        obj = self._survey_one(part, channel, schema, message.data, decoders,
+                                               ros2)
+                    yield channel.topic, message.log_time, obj
+            except LogReadError as e:
+                if e.path == self.path:
+                    raise
+                raise self._fail(part, e.problem) from None
+
+    def _survey_one(self, part: McapSource, channel: Channel, schema: Schema | None,
+                    data: bytes, decoders: dict[int, Callable[[bytes], Any] | LogReadError],
+                    ros2: Ros2DecoderFactory) -> Any:
+        if channel.id not in decoders:
+            try:
+                decoders[channel.id] = self._decoder(part, channel, schema, ros2)
+            except LogReadError as e:
+                decoders[channel.id] = e
+        dec = decoders[channel.id]
+        if isinstance(dec, LogReadError):
+            return dec
+        try:
+            return dec(self._inflate(part, channel.topic, data) if self.inflater else data)
+        except LogReadError as e:
+            return e
+        except Exception as e:
+            return self._fail(part, _schema_problem(channel.topic, schema, e))
 
     def _part_messages(self, part: McapSource, wanted: list[str]
                        ) -> Iterator[tuple[str, int, Any]]:

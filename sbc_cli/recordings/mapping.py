@@ -10,6 +10,8 @@ names the file, the table and the key); reading a recording through one is
 
 from __future__ import annotations
 
+import dataclasses
+import difflib
 import math
 import re
 import sys
@@ -42,8 +44,11 @@ __all__ = [
     "METADATA_KEYS",
     "load_mapping",
     "mapping_from_dict",
+    "parse_chain",
     "parse_path",
     "get_path",
+    "fields_of",
+    "missing_field",
     "quat_matrix",
     "path_text",
     "MEASURE_NEEDS",
@@ -82,6 +87,9 @@ MEASURE_NEEDS: dict[str, tuple[str, ...]] = {
 }
 """The quantities each per-step measure needs beyond the tip and the true target."""
 
+TF_TOPICS = ("/tf", "/tf_static")
+"""Where a tf chain is read from by default; the last is the static one."""
+
 UNITS: dict[str, dict[str, float]] = {
     "position": {"m": 1.0, "cm": 0.01, "mm": 0.001},
     "velocity": {"m/s": 1.0, "cm/s": 0.01, "mm/s": 0.001},
@@ -112,6 +120,58 @@ def get_path(obj: Any, path: FieldPath) -> Any:
     for part in path:
         obj = obj[part] if isinstance(part, int) or isinstance(obj, dict) else getattr(obj, part)
     return obj
+
+
+def fields_of(obj: Any) -> list[str] | None:
+    """The field names of a decoded message (a dict, a rosbags or mcap_ros2 object, a
+    protobuf message), in their order; None for a value that has no fields."""
+    if isinstance(obj, dict):
+        return [str(k) for k in obj]
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        # rosbags' classes carry their type name as a field `__msgtype__`
+        return [f.name for f in dataclasses.fields(obj) if not f.name.startswith("__")]
+    desc = getattr(obj, "DESCRIPTOR", None)
+    if desc is not None and hasattr(desc, "fields"):
+        return [f.name for f in desc.fields]
+    slots = getattr(type(obj), "__slots__", None)
+    if isinstance(slots, (list, tuple)) and slots:
+        return [str(n) for n in slots]
+    if hasattr(obj, "__dict__") and not isinstance(obj, (str, bytes, int, float)):
+        return [k for k in vars(obj) if not k.startswith("_")]
+    return None
+
+
+def missing_field(obj: Any, path: FieldPath) -> str:
+    """Where `path` leaves `obj`, with the fields there ("" when the whole path exists)."""
+    cur, done = obj, 0
+    for part in path:
+        try:
+            nxt = get_path(cur, (part,))
+        except (KeyError, AttributeError, IndexError, TypeError):
+            where = path_text(path[:done]) or "the message"
+            if isinstance(part, int):
+                size = f" (it has {len(cur)})" if hasattr(cur, "__len__") else ""
+                return f"{where} has no item [{part}]{size}"
+            names = fields_of(cur)
+            if not names:
+                return f"{where} is {_kind(cur)}, which has no field {part!r}"
+            close = difflib.get_close_matches(part, names, n=1, cutoff=0.6)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            return f"{where} has no field {part!r}{hint}; its fields: {', '.join(names)}"
+        cur, done = nxt, done + 1
+    return ""
+
+
+def _kind(v: Any) -> str:
+    if isinstance(v, bool):
+        return "a boolean"
+    if isinstance(v, (int, float)):
+        return "a number"
+    if isinstance(v, str):
+        return "a string"
+    if hasattr(v, "__len__"):
+        return f"a list of {len(v)}"
+    return f"a {type(v).__name__}"
 
 
 def path_text(path: FieldPath) -> str:
@@ -154,6 +214,14 @@ class QuantitySpec:
     stamp: FieldPath | None = None
     orientation: FieldPath | None = None
     tool_offset: tuple[float, float, float] | None = None
+    tf: tuple[str, ...] | None = None
+    """A position read from the tf tree: the frames of the chain, first to last."""
+    tf_topics: tuple[str, ...] = TF_TOPICS
+
+    @property
+    def topics(self) -> tuple[str, ...]:
+        """The topics this quantity is read from."""
+        return self.tf_topics if self.tf is not None else (self.topic,)
 
     @property
     def kind(self) -> str:
@@ -192,6 +260,15 @@ class ApproachSpec:
     outcome: str = "tip"
     time: str = "tip"
     success_outcomes: tuple[str, ...] = ("success",)
+    json: bool = False
+    """The field is JSON text of an object with `event`, `bolt`, `outcome` keys."""
+
+    def rule(self, kind: str) -> str:
+        """The rule that matches `kind` ("start" or "end") events, as the mapping gives it."""
+        pattern = self.start_pattern if kind == "start" else self.end_pattern
+        if pattern is not None:
+            return f"{kind}_pattern {pattern.pattern!r}"
+        return f"{kind} word {(self.start if kind == 'start' else self.end)!r}"
 
     def classify(self, text: str) -> tuple[str, dict[str, str]] | None:
         """("start" | "end", captured fields) of one event text, or None."""
@@ -326,8 +403,50 @@ def _frame(name: str, spec: dict[str, Any], where: str) -> Frame:
     return Frame(name, tuple(tuple(float(v) for v in row) for row in R), translation, scale)
 
 
+def parse_chain(text: str) -> tuple[str, ...]:
+    """`"base_link -> link_6 -> tool_frame"` as frame names (two at least); leading '/'
+    (ROS 1 frame ids) dropped."""
+    frames = tuple(f.strip().lstrip("/") for f in text.split("->"))
+    if len(frames) < 2 or not all(frames):
+        raise ValueError(f"{text!r} is not a chain of frames such as 'base_link -> tool_frame'")
+    if len(set(frames)) != len(frames):
+        raise ValueError(f"{text!r} names a frame twice")
+    return frames
+
+
+def _tf_quantity(name: str, spec: dict[str, Any], frames: dict[str, Frame], where: str
+                 ) -> QuantitySpec:
+    """A position given as a tf chain: `tf = "base_link -> tool_frame"`."""
+    if QUANTITIES[name][0] != "position":
+        raise ConfigError(f"{where}.tf: only positions (tip, targets) come from a tf tree")
+    _keys(spec, {"tf", "tf_topics", "units", "frame", "tool_offset"}, where)
+    try:
+        chain = parse_chain(_string(spec["tf"], f"{where}.tf"))
+    except ValueError as e:
+        raise ConfigError(f"{where}.tf: {e}") from None
+    topics = spec.get("tf_topics", list(TF_TOPICS))
+    if not isinstance(topics, list) or not 1 <= len(topics) <= 2:
+        raise ConfigError(f"{where}.tf_topics must be a list of one or two topics (the "
+                          "second holds static transforms)")
+    units = spec.get("units", "m")
+    if units not in UNITS["position"]:
+        raise ConfigError(f"{where}.units: {units!r} is not a position unit "
+                          f"(one of {', '.join(UNITS['position'])})")
+    frame_name = spec.get("frame", "base")
+    if frame_name != "base" and frame_name not in frames:
+        raise ConfigError(f"{where}.frame: no [frames.{frame_name}] table")
+    offset = _vec3(spec["tool_offset"], f"{where}.tool_offset") if "tool_offset" in spec \
+        else None
+    names = tuple(_string(t, f"{where}.tf_topics") for t in topics)
+    return QuantitySpec(name, names[0], (), units, UNITS["position"][units],
+                        frames.get(frame_name, Frame()), tool_offset=offset, tf=chain,
+                        tf_topics=names)
+
+
 def _quantity(name: str, spec: dict[str, Any], frames: dict[str, Frame], where: str
               ) -> QuantitySpec:
+    if "tf" in spec:
+        return _tf_quantity(name, spec, frames, where)
     kind = QUANTITIES[name][0]
     allowed = {"topic", "field", "units", "frame", "stamp"}
     if name == "tip":
@@ -396,7 +515,9 @@ def _pattern(v: Any, where: str) -> re.Pattern[str]:
 
 def _approach(at: dict[str, Any], where: str) -> ApproachSpec:
     _keys(at, {"topic", "field", "start", "end", "stamp", "start_pattern", "end_pattern",
-               "outcome", "time", "success_outcomes"}, where)
+               "outcome", "time", "success_outcomes", "json"}, where)
+    if not isinstance(at.get("json", False), bool):
+        raise ConfigError(f"{where}.json must be true or false")
     for kind in ("start", "end"):
         if kind in at and f"{kind}_pattern" in at:
             raise ConfigError(f"{where}: give {kind} (a first word) or {kind}_pattern, not both")
@@ -418,7 +539,7 @@ def _approach(at: dict[str, Any], where: str) -> ApproachSpec:
         end_pattern=_pattern(at["end_pattern"], f"{where}.end_pattern")
         if "end_pattern" in at else None,
         outcome=str(at.get("outcome", "tip")), time=str(at.get("time", "tip")),
-        success_outcomes=tuple(w.lower() for w in words),
+        success_outcomes=tuple(w.lower() for w in words), json=bool(at.get("json", False)),
     )
 
 
