@@ -10,9 +10,10 @@ SQLite3 bag folder and a ROS 1 bag. For each, in this run:
   thrown away (mcap + mcap_ros2 for the MCAP bag, rosbags for the others);
 - sbc: `read_mapped` of the whole session (the walk, the reading, the
   mapping's field access and resampling) as `sbc metrics` does it;
-- alternatives, for docs/mapping.md ("Why rosbags"): rosbags' own MCAP
-  reader on the MCAP bag, and the standard library's sqlite3 with
-  mcap_ros2's CDR decoder (from hand-supplied definitions) on the SQLite3 bag.
+- alternatives, for docs/mapping.md ("Why sbc reads bag files itself"):
+  rosbags' own MCAP reader on the MCAP bag, and the standard library's
+  sqlite3 with mcap_ros2's CDR decoder (from hand-supplied definitions) on
+  the SQLite3 bag.
 
 Rates are mapped messages per second; each ratio is against the floor of
 the same bag.
