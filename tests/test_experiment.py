@@ -302,7 +302,7 @@ def test_docs_list_every_experiment_finding():
 
 def test_simulation_rule_texts_come_from_the_thresholds():
     """The simulation findings' rules state the thresholds they were evaluated with."""
-    from sbc_cli.check.findings import evaluate_findings
+    from sbc_cli.check.simulation import evaluate_findings
     from sbc_cli.config import StatsConfig
     from sbc_cli.stats.compare import compare
 

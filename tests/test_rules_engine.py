@@ -26,7 +26,7 @@ from test_check import make_table
 from sbc_cli.check import check
 from sbc_cli.check.construction import world_for
 from sbc_cli.check.experiment import evaluate_experiment_findings
-from sbc_cli.check.findings import evaluate_findings
+from sbc_cli.check.simulation import evaluate_findings
 from sbc_cli.check.predicates import Case, PerCondition, Summary, Versus, above
 from sbc_cli.check.rules import Outcome, View
 from sbc_cli.config import Config

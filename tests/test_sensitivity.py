@@ -20,7 +20,7 @@ import pandas as pd
 import pytest
 from click.testing import CliRunner
 
-from sbc_cli.check.findings import FINDINGS, VERDICTS
+from sbc_cli.check.simulation import FINDINGS, VERDICTS
 from sbc_cli.cli import main
 from sbc_cli.config import Config, config_from_dict
 from sbc_cli.pipelines.sensitivity import (

@@ -3,14 +3,14 @@
 One rule engine: `rules` holds the verdicts, outcomes, cases and the
 `Finding` record every finding shares, `predicates` the generic predicates
 (a policy's measure against others' per condition) the findings that compare
-policies are written in, `tolerances` the stated thresholds. `findings` lists the
+policies are written in, `tolerances` the stated thresholds. `simulation` lists the
 paper's simulation findings and `experiment` its experiment findings, each
 evaluated on a view of the data (`sim_view`, `exp_view`); the findings whose
 logic is their own are hand-written in `sim_checks`, `illus_checks` and
 `exp_checks`. `construction` derives from the run's config and calibration
 what the model makes certain (the "by construction" label) or impossible
 (the untestable cases); `levels` is the small simulation at the
-experiment's own levels the experiment comparison needs; `evaluate`
+experiment's own levels the experiment comparison needs; `run`
 gathers a run and evaluates them all (`check`). The pipelines that end with
 a check (`reproduce`, `sensitivity`) are `sbc_cli.pipelines`. Nothing here
 changes the simulator or the model, and every statistical test is
@@ -19,8 +19,8 @@ changes the simulator or the model, and every statistical test is
 
 from __future__ import annotations
 
-from sbc_cli.check.evaluate import CheckError, CheckResult, check
-from sbc_cli.check.findings import FINDINGS, evaluate_findings, finding_ids
+from sbc_cli.check.run import CheckError, CheckResult, check
+from sbc_cli.check.simulation import FINDINGS, evaluate_findings, finding_ids
 from sbc_cli.check.rules import NOT_REPRODUCED, VERDICTS, Finding, FindingResult
 
 __all__ = [

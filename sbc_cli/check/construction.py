@@ -8,7 +8,7 @@ derivations need — the run's config, the policies' uncertainty estimates
 answers them from the policy functions of `sbc_cli.model`, so that a
 config with another stuck rule, nominal radius, stuck window or estimate
 reading gets other answers. Nothing here looks at a policy's results; the
-findings (`sbc_cli.check.findings`) combine these answers with the run's
+findings (`sbc_cli.check.simulation`) combine these answers with the run's
 data. This module must not read files, run the simulator or print.
 """
 

@@ -1,12 +1,12 @@
 """The simulation findings whose logic is their own: hand-written checks of a sweep.
 
 The findings that compare policies per condition are data
-(`sbc_cli.check.predicates`, listed in `sbc_cli.check.findings`); these are
+(`sbc_cli.check.predicates`, listed in `sbc_cli.check.simulation`); these are
 the others: cells that must all be at 100 %, the intent-L5 findings with
 their untestable cases, trends and steps along the levels, pooled and
 counted comparisons, spreads. Each takes the `SimData` of
 `sbc_cli.check.sim_view` and returns an `Outcome`; the rule texts are in
-`sbc_cli.check.findings`, the tolerances in `sbc_cli.check.tolerances`.
+`sbc_cli.check.simulation`, the tolerances in `sbc_cli.check.tolerances`.
 This module evaluates; it must not read files, run the simulator or print.
 """
 

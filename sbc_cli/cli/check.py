@@ -5,7 +5,7 @@ when findings are not reproduced), 1 with `--strict` when any finding is
 "no" or "partly" ("n/a" does not fail), or when no approach could be read;
 2 for usage errors (a bad config, an existing --out without --force); 3
 when the findings were evaluated but some inputs were skipped (1 wins over 3
-with --strict). The evaluation is `sbc_cli.check.evaluate.check`.
+with --strict). The evaluation is `sbc_cli.check.run.check`.
 """
 
 from __future__ import annotations
@@ -66,7 +66,7 @@ def check_command(inputs: tuple[Path, ...], fmt: str, strict: bool, out: Path | 
       sbc check runs/quick/metrics.csv --format json --out findings.json
       sbc check runs/full --strict
     """
-    from sbc_cli.check.evaluate import check
+    from sbc_cli.check.run import check
 
     if out is not None:
         fmt = output_format(out, ("text", "json"), fmt if explicit("fmt") else None,

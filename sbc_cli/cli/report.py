@@ -59,7 +59,7 @@ def report_command(inputs: tuple[Path, ...], out: Path, title: str | None,
     config = load_config(config_path) if config_path is not None else None
     sections = []
     if with_findings:
-        from sbc_cli.check.evaluate import check
+        from sbc_cli.check.run import check
 
         sections = [check(list(inputs), config=config).report_section()]
     result = render_report(list(inputs), out, config=config, force=force, title=title,

@@ -28,7 +28,7 @@ from typing import Any
 import pandas as pd
 
 from sbc_cli import __version__
-from sbc_cli.check.evaluate import CheckError, CheckResult, check
+from sbc_cli.check.run import CheckError, CheckResult, check
 from sbc_cli.config import Config
 from sbc_cli.errors import ConfigError
 from sbc_cli.files.atomic import AtomicFile, write_text

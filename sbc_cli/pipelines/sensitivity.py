@@ -467,7 +467,7 @@ def _run_variant(args: tuple[str, str, str, int, int, list[tuple[int, int]], str
     """Worker: run one variant's sweep, then evaluate the findings on its run folder."""
     variant_json, config_json, folder, sets, seed, conds, keep_steps = args
     t0 = time.perf_counter()
-    from sbc_cli.check.evaluate import check
+    from sbc_cli.check.run import check
     from sbc_cli.pipelines.reproduce import sweep_metrics
     from sbc_cli.sim.design import Condition
     from sbc_cli.sim.sweep import simulate

@@ -7,7 +7,7 @@ else the defaults), runs
 `sbc_cli.stats.compare.compare` at the config's simulation thresholds and the
 2D policy illustration with that config, builds the run's `World` (its
 calibration, from the manifest or the table; `sbc_cli.check.construction`),
-and evaluates every `Finding` of `sbc_cli.check.findings`; with experiment
+and evaluates every `Finding` of `sbc_cli.check.simulation`; with experiment
 data and no simulation at the experiment's own levels in the inputs, it
 runs that small simulation (`sbc_cli.check.levels`). The `CheckResult`
 renders itself as a text table, as the JSON of docs/findings.md and as a
@@ -30,7 +30,7 @@ import pandas as pd
 from sbc_cli import __version__
 from sbc_cli.check.construction import world_for
 from sbc_cli.check.experiment import evaluate_experiment_findings
-from sbc_cli.check.findings import FINDINGS, evaluate_findings
+from sbc_cli.check.simulation import FINDINGS, evaluate_findings
 from sbc_cli.check.levels import levels_rows, levels_simulation
 from sbc_cli.check.rules import NOT_REPRODUCED, VERDICTS, Finding, FindingResult
 from sbc_cli.config import Config
