@@ -136,6 +136,12 @@ class TrialConfig:
     # Physics substeps per control step in dynamic mode (240 Hz / 20 Hz).
     dynamic_substeps: int = 12
 
+    def steps(self, seconds: float) -> int:
+        """A duration as whole control steps, round(seconds * rate_hz): the stuck window,
+        the time limit and every check that reads them count steps, never compare float
+        times (docs/engine.md, "Windows in steps")."""
+        return int(round(seconds * self.rate_hz))
+
 
 @dataclass(frozen=True)
 class SceneConfig:
@@ -492,6 +498,10 @@ class Config:
                      "stuck_nominal_radius", "stuck_progress"):
             if not getattr(t, name) > 0:
                 raise ConfigError(f"trial.{name} must be > 0")
+        for name in ("stuck_window", "time_limit"):
+            if t.steps(getattr(t, name)) < 1:
+                raise ConfigError(f"trial.{name} must be at least one control step "
+                                  f"(1 / rate_hz = {1 / t.rate_hz:g} s)")
         if t.stuck_rule not in STUCK_RULES:
             raise ConfigError(f"trial.stuck_rule must be one of {', '.join(STUCK_RULES)}, "
                               f"got {t.stuck_rule!r}")

@@ -142,3 +142,53 @@ def test_calibrated_sigma_n_is_monotone_in_the_intent_level():
         cal = calibrate(cfg, bolts, home, seed)
         assert all(np.diff(cal.sigma_n) >= 0), (seed, cal.sigma_n)
         assert cal.sigma_n[-1] > cal.sigma_n[1] > 0
+
+
+# ---- windows in steps (docs/engine.md, "Windows in steps") -----------------------------
+
+class FreezeAfter:
+    """Row r jumps 3 mm at each of its first k[r] steps, then stands still: the stall
+    ball's anchor is set at step k[r]."""
+
+    def __init__(self, home: np.ndarray, k: list[int]):
+        self._home, self.k = np.asarray(home, dtype=float), np.asarray(k)
+        self.steps = np.zeros(len(k), dtype=int)
+        self.tip = np.array(np.broadcast_to(self._home, (len(k), 3)), dtype=float)
+
+    def home(self, n: int) -> np.ndarray:
+        return self.tip[:n].copy()
+
+    def move(self, idx, target):
+        go = self.steps[idx] < self.k[idx]
+        self.tip[idx[go]] += [0.0, 0.0, 0.003]  # out of the 2 mm ball at every step
+        self.steps[idx] += 1
+        return self.tip[idx].copy()
+
+
+@pytest.mark.parametrize("config", [config_from_dict({"trial": {"stuck_nominal_radius": 1.0}}),
+                                    config_from_dict({"trial": {"stuck_nominal_radius": 1.0}})
+                                    .for_experiment()], ids=["trial W", "experimenter's W"])
+def test_every_stall_window_is_exactly_round_w_rate_steps(config):
+    t = config.trial
+    window = round(t.stuck_window * t.rate_hz)
+    k = list(range(1, 161))  # anchors at steps 1 .. 160
+    specs = [ApproachSpec(_plan(tau=0.0, wrong=None), human_only, Estimates(0.05, 0.0), "p")
+             for _ in k]
+    outs = Engine(config, specs, FreezeAfter(np.zeros(3), k)).run()
+    dt = config.dt
+    # the float rule "t - t_anchor >= W" is one step late for some of these anchors
+    assert any((a + window) * dt - a * dt < t.stuck_window for a in k)
+    for a, out in zip(k, outs, strict=True):
+        assert out.outcome == "stuck"
+        anchor = round(out.last_progress_t * t.rate_hz)
+        assert anchor == a
+        assert out.n_steps - 1 - anchor == window, (a, out)
+
+
+def test_the_time_limit_is_a_whole_number_of_steps():
+    # 3.7 s at 30 Hz is 111 steps, but 111 * (1 / 30) < 3.7 in floats
+    cfg = config_from_dict({"trial": {"rate_hz": 30.0, "time_limit": 3.7},
+                            "metrics": {"zero_speed": 1.0}})  # never pushing: no stall
+    assert 111 * cfg.dt < cfg.trial.time_limit
+    out, _ = _run(cfg, _plan(tau=0.0, wrong=None), human_only, Frozen(np.zeros(3)))
+    assert out.outcome == "timeout" and out.n_steps - 1 == round(3.7 * 30) == 111

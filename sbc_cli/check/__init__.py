@@ -19,9 +19,9 @@ changes the simulator or the model, and every statistical test is
 
 from __future__ import annotations
 
+from sbc_cli.check.rules import NOT_REPRODUCED, VERDICTS, Finding, FindingResult
 from sbc_cli.check.run import CheckError, CheckResult, check
 from sbc_cli.check.simulation import FINDINGS, evaluate_findings, finding_ids
-from sbc_cli.check.rules import NOT_REPRODUCED, VERDICTS, Finding, FindingResult
 
 __all__ = [
     "FINDINGS",

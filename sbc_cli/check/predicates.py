@@ -17,11 +17,13 @@ and must not read files or print.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+from sbc_cli.check.construction import Fixed
 from sbc_cli.check.rules import (
     Outcome,
     Parts,
@@ -32,24 +34,39 @@ from sbc_cli.check.rules import (
     verdict_all,
 )
 
-__all__ = ["Case", "Holds", "PerCondition", "Summary", "Tally", "Versus", "above",
-           "at_least", "at_most", "below"]
+__all__ = ["Case", "Holds", "PerCondition", "Relation", "Summary", "Tally", "Versus", "above",
+           "at_least", "at_most", "below", "less_than_by"]
 
 
-def above(mine: float, theirs: float) -> bool:
-    return mine > theirs
+@dataclass(frozen=True)
+class Relation:
+    """mine R theirs, a condition on the difference mine - theirs that holds on a half-line
+    (d > 0, d <= 0, d < 0.1, ...), so that over intervals of the two values it holds for
+    every value when it holds at both ends of the difference's range, and for none when it
+    fails at both."""
+
+    name: str
+    on_difference: Callable[[float], bool]
+
+    def __call__(self, mine: float, theirs: float) -> bool:
+        return bool(self.on_difference(mine - theirs))
+
+    def over(self, mine: Fixed, theirs: Fixed) -> tuple[bool, bool]:
+        """(holds for every value, holds for none) of two values in these intervals."""
+        lo = self.on_difference(mine.lo - theirs.hi)
+        hi = self.on_difference(mine.hi - theirs.lo)
+        return bool(lo and hi), bool(not lo and not hi)
 
 
-def below(mine: float, theirs: float) -> bool:
-    return mine < theirs
+above = Relation("above", lambda d: d > 0)
+below = Relation("below", lambda d: d < 0)
+at_least = Relation("at least", lambda d: d >= 0)
+at_most = Relation("at most", lambda d: d <= 0)
 
 
-def at_least(mine: float, theirs: float) -> bool:
-    return mine >= theirs
-
-
-def at_most(mine: float, theirs: float) -> bool:
-    return mine <= theirs
+def less_than_by(x: float) -> Relation:
+    """mine - theirs < x."""
+    return Relation(f"less than {x:g} above", lambda d: d < x)
 
 
 @dataclass(frozen=True)
@@ -86,43 +103,97 @@ class Versus:
 
     `against` "each" makes one case per other policy (tested when `test` is
     "significant" or "same", p < or >= the view's threshold); "max" or "min"
-    one case against the largest or smallest of the others' values (no test).
-    `holds(mine, theirs)` is the relation (None: the test alone decides). An
-    other policy for which `exempt` gives (name, reason) holds by
-    construction and is left out; one that `skip` names is left out silently.
+    one case against the largest or smallest of the others' values (no test;
+    the relation holds against the extreme exactly when it holds against each).
+    `holds(mine, theirs)` is the relation (None: the test alone decides); an
+    other policy that `skip` names is left out by the rule.
+
+    Each comparison is first asked of the run's world (`certainty`): certain
+    when the world fixes its answer (two policies that are one function: a tie
+    the rule allows; or a relation that holds for every value the world lets
+    the two sides take), shown and never counted; impossible (untestable) when
+    it holds for none of them; else evidence. A certain comparison whose
+    observed values the world says cannot occur is counted as evidence.
     """
 
     subject: str
     measure: str
     others: tuple[str, ...]
     name: Callable[[Case], str]
-    holds: Callable[[float, float], bool] | None = None
+    holds: Relation | None = None
     test: str | None = None
     against: str = "each"
-    exempt: Callable[[Case], tuple[str, str] | None] | None = None
     skip: Callable[[Case], bool] | None = None
 
     def add(self, view: View, cond: Any, parts: Parts) -> None:
         """This comparison's cases in `cond`, into `parts`."""
         mine = view.value(cond, self.subject, self.measure)
         left: dict[str, float] = {}
+        built: list[tuple[str, str]] = []
+        contradicted = False
         for other in self.others:
             k = Case(view, cond, other, mine, view.value(cond, other, self.measure),
                      p=view.pair_p(cond, self.measure, self.subject, other)
                      if self.test else math.nan)
-            built = self.exempt(k) if self.exempt is not None else None
-            if built is not None:
-                parts.construct(*built)
+            status, reason, agrees = self.certainty(view, k)
+            if status == "impossible" and agrees:
+                # against the extreme every other must hold: one impossible makes the case so
+                parts.impossible(self.name(k) if self.against == "each" else k.label, reason)
+                return
+            if status == "certain" and agrees:
+                built.append((f"{k.label} vs {k.other}", reason))
             elif self.skip is None or not self.skip(k):
                 if self.against == "each":
-                    parts.case(self.name(k), self._holds(view, k))
+                    record = parts.case if status == "evidence" else parts.contradict
+                    record(self.name(k), self._holds(view, k))
                 else:
                     left[other] = k.theirs
+                    contradicted |= status != "evidence"
+        whole = self.against != "each" and not left
+        for name, reason in built:
+            # against the extreme, a certain other is a part of the condition's case: counted
+            # once, as the case, only when every other is certain
+            parts.construct(name if not whole else self._label(view, cond), reason,
+                            counted=self.against == "each" or whole)
         if left:
             # the builtin max/min over the others in their order (a NaN first stays)
             extreme = max(left.values()) if self.against == "max" else min(left.values())
             k = Case(view, cond, "", mine, extreme, left)
-            parts.case(self.name(k), self._holds(view, k))
+            (parts.contradict if contradicted else parts.case)(self.name(k),
+                                                               self._holds(view, k))
+
+    @staticmethod
+    def _label(view: View, cond: Any) -> str:
+        return str(view.label(cond))
+
+    def certainty(self, view: View, k: Case) -> tuple[str, str, bool]:
+        """("certain" | "impossible" | "evidence", why, whether the observed values agree
+        with what the world fixes)."""
+        same = view.identical(k.cond, self.subject, k.other)
+        if same is not None:  # one function, the same draws: every value equal
+            agrees = k.mine == k.theirs or (math.isnan(k.mine) and math.isnan(k.theirs))
+            return "certain", "equal by construction (a tie the rule allows): " + \
+                same.reason, agrees
+        if self.holds is None:
+            return "evidence", "", True
+        mine = view.fixed(k.cond, self.subject, self.measure)
+        theirs = view.fixed(k.cond, k.other, self.measure)
+        if not (mine.derived or theirs.derived):
+            return "evidence", "", True
+        agrees = mine.contains(k.mine) and theirs.contains(k.theirs)
+        reason = "; ".join(dict.fromkeys(
+            f.reason for f in (mine, theirs) if f.derived))
+        if mine.exact and theirs.exact and mine.lo == theirs.lo:
+            return "certain", f"both fixed at {mine.lo:g} (a tie the rule allows): " + \
+                reason, agrees
+        every, none = self.holds.over(mine, theirs)
+        if every and self.test is None:
+            return "certain", f"{self.holds.name} for every value the world allows: " + \
+                reason, agrees
+        if none:
+            return "impossible", f"{self.holds.name} for no value the world allows: " + \
+                reason, agrees
+        return "evidence", "", True
 
     def _holds(self, view: View, k: Case) -> bool:
         ok = self.holds is None or self.holds(k.mine, k.theirs)
@@ -156,7 +227,8 @@ class Summary:
     cases>" when `failing` is given and some fail.
 
     `most` makes it a majority claim; `counted` puts the case counts in the details
-    (`Parts.outcome`), else the details are only `details(tally)`; `when_none` makes
+    (`Parts.outcome`), else the details are only `details(tally)` (the outcome's `cases`
+    count them either way); `when_none` makes
     the finding n/a (with that text) when no evidence case is left.
     """
 
@@ -177,9 +249,10 @@ class Summary:
             ev += f"; {self.failing} {listing(t.parts.failing())}"
         expl = self.explain(t) if self.explain is not None else ""
         details = self.details(t) if self.details is not None else {}
+        out = t.parts.outcome(ev, expl, details, most=self.most)
         if self.counted:
-            return t.parts.outcome(ev, expl, details, most=self.most)
-        return Outcome(verdict_all(t.parts.holds), ev, expl, details)
+            return out
+        return dataclasses.replace(out, details=details)
 
 
 @dataclass(frozen=True)

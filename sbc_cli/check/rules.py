@@ -16,6 +16,7 @@ This module must not know a particular finding, read files or print.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -24,12 +25,14 @@ from typing import Any
 
 import numpy as np
 
+from sbc_cli.check.construction import Derivation, Fixed
 from sbc_cli.config import Config
 
 __all__ = [
     "NOT_REPRODUCED",
     "TESTED",
     "VERDICTS",
+    "Cases",
     "Finding",
     "FindingResult",
     "Outcome",
@@ -37,6 +40,7 @@ __all__ = [
     "View",
     "all_cases",
     "case_outcome",
+    "claim",
     "cond_label",
     "count",
     "listing",
@@ -137,6 +141,39 @@ def jsonable(v: Any) -> Any:
 
 
 @dataclass(frozen=True)
+class Cases:
+    """How much a verdict rests on: its cases of evidence (and how many hold), the certain
+    ones (fixed by the world's construction: shown, never counted) and the untestable ones
+    (the world makes their claim impossible, or the run lacks a precondition)."""
+
+    evidence: int = 0
+    holding: int = 0
+    certain: int = 0
+    untestable: int = 0
+    noun: str = "cases"
+
+    @property
+    def total(self) -> int:
+        return self.evidence + self.certain + self.untestable
+
+    def text(self, verdict: str) -> str:
+        """"yes on 1 of 36 conditions (1 holds); 35 certain by construction"."""
+        if not self.total:
+            return f"{verdict}: no case"
+        head = (f"{verdict} on {self.evidence} of {self.total} {self.noun} "
+                f"({self.holding} {'holds' if self.holding == 1 else 'hold'})"
+                if self.evidence else f"{verdict}, with no case of evidence among the "
+                f"{self.total} {self.noun}")
+        tail = [f"{self.certain} certain by construction"] if self.certain else []
+        tail += [f"{self.untestable} untestable"] if self.untestable else []
+        return "; ".join([head, *tail])
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"evidence": self.evidence, "holding": self.holding, "certain": self.certain,
+                "untestable": self.untestable, "noun": self.noun}
+
+
+@dataclass(frozen=True)
 class FindingResult:
     """The verdict on one finding.
 
@@ -156,6 +193,9 @@ class FindingResult:
             config (nothing else remains to test): it carries no evidence.
         construction: the parts (cases) of the finding that hold by construction, each
             with the reason; they are shown but left out of the verdict.
+        cases: how many cases of evidence the verdict rests on, how many are certain.
+        stability: the share of resamples of the run's sets that give the same verdict
+            (`sbc_cli.check.resample`), None when not resampled.
     """
 
     id: str
@@ -168,6 +208,14 @@ class FindingResult:
     details: dict[str, Any] = field(default_factory=dict)
     by_construction: bool = False
     construction: tuple[str, ...] = ()
+    cases: Cases = field(default_factory=Cases)
+    stability: Stability | None = None
+
+    @property
+    def cases_text(self) -> str:
+        """The verdict with its evidence: "yes on 1 of 36 conditions (1 holds); 35 certain
+        by construction"."""
+        return self.cases.text(self.verdict)
 
     @property
     def reproduced(self) -> bool | None:
@@ -182,7 +230,9 @@ class FindingResult:
                 "rule": self.rule, "verdict": self.verdict, "evidence": self.evidence,
                 "explanation": self.explanation, "details": jsonable(self.details),
                 "by_construction": self.by_construction,
-                "by_construction_parts": list(self.construction)}
+                "by_construction_parts": list(self.construction),
+                "cases": self.cases.to_dict(), "cases_text": self.cases_text,
+                "stability": None if self.stability is None else self.stability.to_dict()}
 
     @property
     def construction_label(self) -> str:
@@ -190,6 +240,36 @@ class FindingResult:
         if self.by_construction:
             return "by construction"
         return "part by construction" if self.construction else ""
+
+
+@dataclass(frozen=True)
+class Stability:
+    """How sure a verdict is: the share of resamples of the run's sets (the paired unit)
+    that give the same verdict."""
+
+    same: int
+    resamples: int
+    threshold: float
+    note: str = ""
+
+    @property
+    def share(self) -> float:
+        return self.same / self.resamples if self.resamples else math.nan
+
+    @property
+    def fragile(self) -> bool:
+        return self.resamples > 0 and self.share < self.threshold
+
+    def text(self, verdict: str) -> str:
+        if not self.resamples:
+            return f"not resampled ({self.note})" if self.note else "not resampled"
+        mark = f"; fragile (under {100 * self.threshold:g} %)" if self.fragile else ""
+        return f"{verdict} in {100 * self.share:.0f} % of {self.resamples} resamples{mark}"
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"same": self.same, "resamples": self.resamples,
+                "share": jsonable(self.share), "threshold": self.threshold,
+                "fragile": self.fragile, "note": self.note}
 
 
 @dataclass(frozen=True)
@@ -202,6 +282,7 @@ class Outcome:
     details: dict[str, Any] = field(default_factory=dict)
     by_construction: bool = False
     construction: tuple[str, ...] = ()
+    cases: Cases | None = None
 
 
 TESTED = {"time": "completion_time", "help": "helpfulness", "friend": "friendliness"}
@@ -250,6 +331,15 @@ class View:
         """The two-sided p of policy x against policy y on the measure, NaN without one."""
         raise NotImplementedError
 
+    def fixed(self, cond: Any, policy: str, measure: str) -> Fixed:
+        """What the run's world fixes of the policy's measure in the condition (default:
+        only the measure's own bounds)."""
+        return Fixed.bounds(measure)
+
+    def identical(self, cond: Any, x: str, y: str) -> Derivation | None:
+        """Why policies x and y are one function in the condition, or None (default)."""
+        return None
+
 
 def template_rule(rule: str, **values: str) -> str:
     """A rule text's `$name` placeholders filled in (the others left as they are)."""
@@ -276,6 +366,8 @@ class Finding:
     rule: str | Callable[[Config], str]
     needs: str
     check: Callable[[Any], Outcome] = field(repr=False, compare=False)
+    cases: str = "cases"
+    """What a case is, for the counts ("conditions", "(condition, policy) cells", ...)."""
 
     def result(self, view: View) -> FindingResult:
         """Evaluate on one view of the data."""
@@ -283,11 +375,13 @@ class Finding:
         if out.verdict not in VERDICTS:  # pragma: no cover - a programming error
             raise ValueError(f"finding {self.id}: bad verdict {out.verdict!r}")
         explanation = "" if out.verdict == "yes" else out.explanation
+        cases = out.cases if out.cases is not None else Cases()
         return FindingResult(id=self.id, statement=self.statement, section=self.section,
                              rule=view.rule_text(self.rule), verdict=out.verdict,
                              evidence=out.evidence, explanation=explanation,
                              details=out.details, by_construction=out.by_construction,
-                             construction=out.construction)
+                             construction=out.construction,
+                             cases=dataclasses.replace(cases, noun=self.cases))
 
 
 # --------------------------------------------------------------------------- cases
@@ -295,27 +389,63 @@ class Finding:
 
 @dataclass
 class Parts:
-    """A finding's cases sorted into evidence, by-construction and untestable ones.
+    """A finding's cases sorted into evidence, certain and untestable ones.
 
-    A by-construction case is shown (grouped by its reason) but carries no
-    evidence; an untestable one lacks a physical precondition. The verdict
-    rests on the evidence cases; with none left it is "untestable" when some
-    case was, else "yes" by construction.
+    A certain case (the world's construction fixes its answer, docs/findings.md
+    "Evidence and certainty") is shown, grouped by its reason, but carries no
+    evidence; an untestable one is impossible by construction (its claim holds
+    for no value the world allows) or lacks a physical precondition of the run.
+    A certain case whose observed values the world says cannot occur is
+    counted as evidence and named (`contradicted`): the derivation does not
+    describe these data. The verdict rests on the evidence cases; with none
+    left it is "untestable" when some case was, else "yes" by construction.
     """
 
     evidence: list[tuple[str, bool]] = field(default_factory=list)
     untestable: list[str] = field(default_factory=list)
+    contradicted: list[str] = field(default_factory=list)
     _built: dict[str, list[str]] = field(default_factory=dict)
+    _impossible: dict[str, list[str]] = field(default_factory=dict)
+    _certain: dict[str, set[str]] = field(default_factory=dict)
 
     def case(self, name: str, holds: bool) -> None:
         self.evidence.append((name, bool(holds)))
 
-    def construct(self, name: str, reason: str) -> None:
+    def construct(self, name: str, reason: str, counted: bool = True) -> None:
+        """A certain case: shown with its reason, never counted as evidence; with
+        `counted` False a certain part of an evidence case (shown only)."""
         self._built.setdefault(reason, []).append(name)
+        if counted:
+            self._certain.setdefault(reason, set()).add(name)
+
+    def impossible(self, name: str, reason: str) -> None:
+        """A case whose claim the world makes impossible: untestable, with its reason."""
+        self._impossible.setdefault(reason, []).append(name)
+
+    def contradict(self, name: str, holds: bool) -> None:
+        """A case the world fixes but the data contradict: evidence, and named."""
+        self.case(name, holds)
+        self.contradicted.append(name)
 
     @property
     def construction(self) -> tuple[str, ...]:
         return tuple(f"{listing(names, 8)}: {reason}" for reason, names in self._built.items())
+
+    @property
+    def certain(self) -> int:
+        """The certain cases (a condition's case counted once, whatever its reasons)."""
+        return len(set().union(*self._certain.values())) if self._certain else 0
+
+    @property
+    def untestable_all(self) -> list[str]:
+        """The untestable cases' reasons: the run's lacking preconditions, then the cases
+        impossible by construction."""
+        return self.untestable + [f"{listing(names, 8)}: impossible by construction, "
+                                  f"{reason}" for reason, names in self._impossible.items()]
+
+    @property
+    def n_untestable(self) -> int:
+        return len(self.untestable) + sum(len(n) for n in self._impossible.values())
 
     @property
     def holds(self) -> list[bool]:
@@ -332,21 +462,44 @@ class Parts:
         holds = self.holds
         if holds:
             return (verdict_most(sum(holds), len(holds)) if most else verdict_all(holds)), False
-        if self.untestable:
+        if self.n_untestable:
             return "untestable", False
-        return ("yes", True) if self._built else ("n/a", False)
+        return ("yes", True) if self._certain else ("n/a", False)
+
+    @property
+    def cases(self) -> Cases:
+        return Cases(evidence=len(self.evidence), holding=sum(self.holds),
+                     certain=self.certain, untestable=self.n_untestable)
 
     def outcome(self, evidence: str, explanation: str = "", details: dict[str, Any] | None = None,
-                most: bool = False) -> Outcome:
-        verdict, whole = self.verdict(most)
-        if self.untestable and verdict != "untestable":
-            evidence += "; not testable: " + listing(self.untestable, 4)
-        if verdict == "untestable":
-            explanation = "Untestable in this run: " + "; ".join(self.untestable) + "."
+                most: bool = False, verdict: str | None = None) -> Outcome:
+        """The outcome of these cases; `verdict` overrides the all/most rule (a count
+        rule), and is then still untestable or by construction without evidence."""
+        rule_verdict, whole = self.verdict(most)
+        if verdict is not None and self.evidence:
+            rule_verdict = verdict
+        untestable = self.untestable_all
+        if untestable and rule_verdict != "untestable":
+            evidence += "; not testable: " + listing(untestable, 4)
+        if self.contradicted:
+            evidence += ("; the world's construction fixes, but the data contradict: "
+                         + listing(self.contradicted, 4) + " (counted as evidence)")
+        if rule_verdict == "untestable":
+            explanation = "Untestable in this run: " + "; ".join(untestable) + "."
         info = {**(details or {}), "evidence_cases": len(self.evidence),
-                "holding": sum(self.holds), "untestable": list(self.untestable)}
-        return Outcome(verdict, evidence, explanation, info, by_construction=whole,
-                       construction=self.construction)
+                "holding": sum(self.holds), "certain_cases": self.certain,
+                "untestable": untestable}
+        return Outcome(rule_verdict, evidence, explanation, info, by_construction=whole,
+                       construction=self.construction, cases=self.cases)
+
+
+def claim(holds: Sequence[bool], evidence: str, explanation: str = "",
+          details: dict[str, Any] | None = None, verdict: str | None = None) -> Outcome:
+    """A claim whose every case is evidence (the world fixes none of them): `verdict_all`
+    of the cases, or the given verdict (a count or majority rule)."""
+    v = verdict if verdict is not None else verdict_all(holds)
+    return Outcome(v, evidence, explanation, dict(details or {}),
+                   cases=Cases(evidence=len(holds), holding=sum(bool(h) for h in holds)))
 
 
 def case_outcome(verdict: str, what: str, cases: list[tuple[str, bool]]) -> Outcome:
@@ -356,7 +509,8 @@ def case_outcome(verdict: str, what: str, cases: list[tuple[str, bool]]) -> Outc
     failed = [name for name, h in cases if not h]
     ev = f"{what}: holds in {count(holds)} (" + "; ".join(name for name, _ in cases) + ")"
     expl = ("did not hold: " + "; ".join(failed)) if failed else ""
-    return Outcome(verdict, ev, expl, {"cases": len(cases), "holding": sum(holds)})
+    return Outcome(verdict, ev, expl, {"cases": len(cases), "holding": sum(holds)},
+                   cases=Cases(evidence=len(cases), holding=sum(holds)))
 
 
 def all_cases(what: str, cases: list[tuple[str, bool]]) -> Outcome:

@@ -18,8 +18,10 @@ change what a finding's rule says.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import textwrap
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,11 +30,12 @@ from typing import Any
 import pandas as pd
 
 from sbc_cli import __version__
-from sbc_cli.check.construction import world_for
+from sbc_cli.check.construction import World, world_for
 from sbc_cli.check.experiment import evaluate_experiment_findings
-from sbc_cli.check.simulation import FINDINGS, evaluate_findings
 from sbc_cli.check.levels import levels_rows, levels_simulation
-from sbc_cli.check.rules import NOT_REPRODUCED, VERDICTS, Finding, FindingResult
+from sbc_cli.check.resample import FRAGILE_BELOW, resample_verdicts
+from sbc_cli.check.rules import NOT_REPRODUCED, VERDICTS, Finding, FindingResult, Stability
+from sbc_cli.check.simulation import FINDINGS, evaluate_findings
 from sbc_cli.config import Config
 from sbc_cli.errors import EXIT_FAILURE, EXIT_OK, EXIT_PARTIAL, SbcError
 from sbc_cli.files.questionnaire import find_questionnaires, is_questionnaire
@@ -45,7 +48,7 @@ from sbc_cli.stats.experiment import ExperimentData
 
 __all__ = ["JSON_SCHEMA", "CheckError", "CheckResult", "check", "placed_rows"]
 
-JSON_SCHEMA = "sbc.findings/1"
+JSON_SCHEMA = "sbc.findings/2"
 """The `schema` value of `CheckResult.to_json`; bumped on incompatible changes."""
 
 
@@ -98,14 +101,27 @@ class CheckResult:
     illustration: Illustration | None = None
     experiment: ExperimentData | None = None
     exp_thresholds: tuple[float, float] = (0.01, 0.05)
+    resampling: dict[str, Any] = field(default_factory=dict)
+    resample_s: float = 0.0
+    """Wall seconds the resampling took (not in the JSON, which stays the same run to run)."""
 
     @property
     def counts(self) -> dict[str, int]:
-        """Number of findings per verdict, every verdict listed, and `by_construction`: how
-        many of those verdicts hold by construction (counted apart: they carry no evidence)."""
+        """Findings per verdict with "yes" split into `yes_with_evidence` and
+        `yes_by_construction` (a yes with no case of evidence); those and the other verdicts
+        add up to the findings, `yes` is the two yes together, `fragile` counts the
+        verdicts the resampling marks fragile."""
         out = {v: sum(1 for f in self.findings if f.verdict == v) for v in VERDICTS}
-        out["by_construction"] = len(self.by_construction)
+        built = sum(1 for f in self.findings if f.verdict == "yes" and f.by_construction)
+        out = {"yes": out["yes"], "yes_with_evidence": out["yes"] - built,
+               "yes_by_construction": built, **{v: out[v] for v in VERDICTS[1:]}}
+        out["fragile"] = len(self.fragile)
         return out
+
+    @property
+    def fragile(self) -> list[FindingResult]:
+        """The findings whose verdict the resampling of the sets marks fragile."""
+        return [f for f in self.findings if f.stability is not None and f.stability.fragile]
 
     @property
     def by_construction(self) -> list[FindingResult]:
@@ -157,6 +173,7 @@ class CheckResult:
             "illustration": self.illustration is not None,
             "experiment": self._experiment_json(),
             "counts": self.counts,
+            "resampling": self.resampling,
             "strict_fails_on": sorted(NOT_REPRODUCED),
             "reproduced_all": not self.not_reproduced,
             "findings": [f.to_dict() for f in self.findings],
@@ -206,11 +223,21 @@ class CheckResult:
         return json.dumps(self.to_json(), indent=2, allow_nan=False) + "\n"
 
     def counts_text(self) -> str:
-        """"14 yes, 11 partly, ..." for every verdict, in report order, then how many of
-        them hold by construction."""
-        counts = self.counts
-        text = ", ".join(f"{counts[v]} {v}" for v in VERDICTS)
-        return text + f" ({counts['by_construction']} of them by construction)"
+        """"19 yes with evidence, 2 yes by construction, 9 partly, ..." in report order,
+        then what the resampling says (or that it was not run)."""
+        c = self.counts
+        text = (f"{c['yes_with_evidence']} yes with evidence, {c['yes_by_construction']} yes "
+                "by construction, " + ", ".join(f"{c[v]} {v}" for v in VERDICTS[1:]))
+        return f"{text}; {self.resampling_text()}"
+
+    def resampling_text(self) -> str:
+        """"2 fragile (same verdict in under 90 % of 100 resamples of the sets)", or why
+        the verdicts were not resampled."""
+        r = self.resampling
+        if not r.get("resamples"):
+            return f"verdicts not resampled ({r.get('note') or 'opt-in: --resamples N'})"
+        return (f"{len(self.fragile)} fragile (the same verdict in under "
+                f"{100 * r['threshold']:g} % of {r['resamples']} resamples of the sets)")
 
     def construction_line(self) -> str:
         """What the by-construction label means here, and which findings carry it."""
@@ -218,10 +245,13 @@ class CheckResult:
         parts = [f.id for f in self.findings if f.construction and not f.by_construction]
         if not whole and not parts:
             return "by construction: no finding or part of one holds by construction here"
+        certain = sum(f.cases.certain for f in self.findings)
+        evidence = sum(f.cases.evidence for f in self.findings)
         return (f"by construction: {len(whole)} verdict(s) hold by construction of the model "
                 f"under this config and carry no evidence ({', '.join(whole) or 'none'}); "
-                f"{len(parts)} more finding(s) have parts that do, left out of their verdicts "
-                f"({', '.join(parts) or 'none'})")
+                f"{len(parts)} more finding(s) have certain cases or parts, shown and left "
+                f"out of their verdicts ({', '.join(parts) or 'none'}); over all findings "
+                f"{evidence} cases of evidence, {certain} certain")
 
     def header_lines(self) -> list[str]:
         """The counts, the data read, the significance levels, what holds by construction."""
@@ -253,13 +283,14 @@ class CheckResult:
         vw = max(len(v) for v in VERDICTS)
         lines.append(f"{'verdict':<{vw}} {'finding':<{idw}}  section")
         for f in self.findings:
-            mark = f"  [{f.construction_label}]" if f.construction_label else ""
-            lines.append(f"{f.verdict:<{vw}} {f.id:<{idw}}  {f.section.split('/')[-1]}{mark}")
+            lines.append(f"{f.verdict:<{vw}} {f.id:<{idw}}  {_summary_marks(f)}  "
+                         f"{f.section.split('/')[-1]}")
         for f in self.findings:
             lines.append("")
             head = f"{f.verdict}, by construction" if f.by_construction else f.verdict
             lines.append(f"[{head}] {f.id} ({f.section})")
             for label, text in (("paper", f.statement), ("rule", f.rule),
+                                ("cases", f.cases_text), ("resampled", _stability_text(f)),
                                 ("ours", f.evidence), ("why", f.explanation),
                                 *(("construction", c) for c in f.construction)):
                 if text:
@@ -285,11 +316,13 @@ class CheckResult:
         """The findings as a `ReportSection` for `render_report(..., sections=[...])`."""
         from sbc_cli.report.render import ReportSection, ReportTable
 
-        rows = [[f.id, f"{f.statement} ({f.section})", f.rule, f.verdict,
-                 _construction_cell(f), f.evidence, f.explanation] for f in self.findings]
-        counts = {v: n for v, n in self.counts.items() if n and v != "by_construction"}
-        if self.by_construction:
-            counts["by construction"] = len(self.by_construction)
+        rows = [[f.id, f"{f.statement} ({f.section})", f.rule, f.verdict, f.cases_text,
+                 _stability_text(f), _construction_cell(f), f.evidence, f.explanation]
+                for f in self.findings]
+        c = self.counts
+        counts = {"yes": c["yes_with_evidence"], "yes by construction": c["yes_by_construction"],
+                  **{v: c[v] for v in VERDICTS[1:]}, "fragile": c["fragile"]}
+        counts = {k: n for k, n in counts.items() if n}
         return ReportSection(
             id="findings", title="Findings of the paper: reproduced?",
             paragraphs=[
@@ -304,11 +337,14 @@ class CheckResult:
                 "data needed is absent. \"Significant\" is p < "
                 f"{self.thresholds[1]:g} (two-sided Mann-Whitney U), \"the same\" is not "
                 "significant. Each row states its rule; docs/findings.md lists them all.",
-                "By construction: a finding, or a part of one, that the model makes certain "
-                "under this run's config (docs/world.md derives which) carries no evidence. "
-                "Such a part is shown in its own column and left out of the verdict; a "
-                "finding with nothing else left keeps its verdict, labelled \"by "
-                "construction\", and is counted apart. " + self.construction_line() + ".",
+                "Evidence and certainty: a case is evidence only when the run could have "
+                "given the other answer; a case the world's construction fixes (two policies "
+                "that are one function, a rate no approach can lower, alpha = 0 at the edge "
+                "of shared control; docs/world.md derives which) is certain: shown in its "
+                "own column, never counted. A verdict rests on its cases of evidence (the "
+                "cases column); a finding with none is yes by construction, counted apart. "
+                "The resampled column is the share of resamples of the run's sets that give "
+                "the same verdict. " + self.construction_line() + ".",
                 self._data_paragraph(),
                 *([self.experiment_line() or ""] if self.experiment is not None else []),
             ],
@@ -318,10 +354,25 @@ class CheckResult:
                 caption="Each finding: the paper's statement, our verdict, what holds by "
                         "construction (no evidence), the measured evidence and, where it "
                         "does not reproduce, what did not hold or why it could not be tested.",
-                columns=["finding", "the paper (section)", "rule", "verdict",
-                         "by construction", "our evidence", "what did not hold"],
+                columns=["finding", "the paper (section)", "rule", "verdict", "cases",
+                         "resampled", "by construction", "our evidence",
+                         "what did not hold"],
                 rows=rows, full=True, verdict_column=3)],
             kind="findings")
+
+
+def _summary_marks(f: FindingResult) -> str:
+    """The summary line's "[1 evidence, 35 certain] 97 %" (the resampled share)."""
+    c = f.cases
+    marks = f"[{c.evidence} evidence, {c.certain} certain]"
+    st = f.stability
+    if st is not None and st.resamples:
+        marks += f" {100 * st.share:3.0f} %" + (" fragile" if st.fragile else "")
+    return marks
+
+
+def _stability_text(f: FindingResult) -> str:
+    return "" if f.stability is None else f.stability.text(f.verdict)
 
 
 def _construction_cell(f: FindingResult) -> str:
@@ -337,7 +388,8 @@ def _construction_cell(f: FindingResult) -> str:
 def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = None,
           config: Config | None = None, compare_result: CompareResult | None = None,
           illustration: Illustration | None = None, run_illus: bool = True,
-          findings: Sequence[Finding] = FINDINGS, run_levels: bool = True) -> CheckResult:
+          findings: Sequence[Finding] = FINDINGS, run_levels: bool = True,
+          resamples: int = 0, jobs: int = 1) -> CheckResult:
     """Evaluate the paper's findings on run folders, metrics tables or logs.
 
     Args:
@@ -354,6 +406,9 @@ def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = Non
         run_levels: with experiment approaches and no simulated rows at the experiment's
             levels in the inputs, run the small simulation at those levels
             (`sbc_cli.check.levels`, a few seconds) for the comparison with simulations.
+        resamples: resamples of the run's sets for each simulation finding's stability
+            (`sbc_cli.check.resample`); 0 (the default) makes none.
+        jobs: worker processes for the resamples.
 
     Returns:
         A CheckResult.
@@ -385,10 +440,20 @@ def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = Non
         warnings.extend(compare_result.warnings)
         if illustration is None and run_illus:
             illustration = run_illustration(config)
+        world = world_for(config, manifest, placed)
         results = evaluate_findings(placed, compare_result, illustration, findings,
-                                    config, world_for(config, manifest, placed))
+                                    config, world)
+        started = time.perf_counter()
+        results, resampling = _resampled(results, placed, findings, config, world,
+                                         resamples, int(manifest.get("seed", 0) or 0), jobs)
+        resample_s = time.perf_counter() - started
+    else:
+        resample_s = 0.0
+        resampling = {"resamples": 0, "note": "no simulated approach"}
     if not exp.empty:
-        results += _experiment_results(exp, config, placed, run_levels, warnings)
+        results += [dataclasses.replace(r, stability=Stability(
+            0, 0, FRAGILE_BELOW, "experiment findings: not resampled"))
+            for r in _experiment_results(exp, config, placed, run_levels, warnings)]
     sets, seeds, conds = _provenance(placed, manifest, config, warnings)
     thresholds = compare_result.thresholds if compare_result is not None else \
         config.stats.sim_thresholds
@@ -403,7 +468,27 @@ def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = Non
         compare=compare_result, illustration=illustration,
         experiment=exp if not exp.empty else None,
         exp_thresholds=(float(config.stats.exp_thresholds[0]),
-                        float(config.stats.exp_thresholds[1])))
+                        float(config.stats.exp_thresholds[1])),
+        resampling=resampling, resample_s=resample_s)
+
+
+def _resampled(results: list[FindingResult], placed: pd.DataFrame, findings: Sequence[Finding],
+               config: Config, world: World, resamples: int, seed: int, jobs: int
+               ) -> tuple[list[FindingResult], dict[str, Any]]:
+    """The results with each simulation finding's stability over resamples of the sets
+    (the illustration's findings have none to resample)."""
+    shares, run = resample_verdicts(placed, results, findings, config, world, resamples,
+                                    seed, jobs)
+    needs = {f.id: f.needs for f in findings}
+    out = []
+    for r in results:
+        st = shares.get(r.id)
+        if st is None:
+            note = ("the illustration is one deterministic run: no sets to resample"
+                    if needs.get(r.id) == "illustration" else run.note or "n/a: no data")
+            st = Stability(0, 0, run.threshold, note)
+        out.append(dataclasses.replace(r, stability=st))
+    return out, run.to_dict()
 
 
 def _experiment_results(exp: ExperimentData, config: Config, placed: pd.DataFrame,

@@ -12,6 +12,7 @@ This module evaluates; it must not read files, run the simulator or print.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any
@@ -20,14 +21,15 @@ import numpy as np
 
 from sbc_cli.check.construction import Derivation, within
 from sbc_cli.check.rules import (
+    Cases,
     Outcome,
     Parts,
+    claim,
     cond_label,
     count,
     listing,
     num,
     pct,
-    verdict_all,
     verdict_most,
 )
 from sbc_cli.check.sim_view import SimCell, SimData
@@ -68,64 +70,52 @@ def _outcome_counts(data: SimData, keys: Iterable[tuple[int, int, str]]) -> str:
 
 
 
-def _whole(out: Outcome, derivation: Derivation, what: str) -> Outcome:
-    """`out` labelled by construction when the derivation holds for the run's config.
-
-    Such a finding is evaluated as before and keeps its verdict; when the data
-    contradict the derivation, the explanation says so.
-    """
-    if not derivation.holds or out.verdict == "n/a":
-        return out
-    expl = out.explanation
-    if out.verdict not in ("yes", "n/a"):
-        expl = (f"{expl} Under this config the derivation says these cells cannot fail "
-                "(below); the data do not come from this config's world, or the derivation "
-                "is wrong.").strip()
-    return Outcome(out.verdict, out.evidence, expl, out.details, by_construction=True,
-                    construction=(f"{what}: {derivation.reason}",))
-
-
-
 # --------------------------------------------------------------------------- success rate
 
 
-def _success_cells(data: SimData, policies: Sequence[str], want: Callable[[float], bool],
-                   intent: Callable[[int], bool], autonomy: Callable[[int], bool]
-                   ) -> tuple[list[tuple[int, int, str]], list[bool]]:
-    keys = [(i, a, p) for i in data.intents for a in data.autonomies for p in policies
-            if intent(i) and autonomy(a) and (i, a, p) in data.cells]
-    return keys, [want(data.cells[k].rate) for k in keys]
-
-
-def _describe_cells(data: SimData, keys: list[tuple[int, int, str]], holds: list[bool]) -> str:
-    bad = [f"{p} {cond_label(i, a)} {pct(data.cells[(i, a, p)].rate)}"
-           for (i, a, p), h in zip(keys, holds, strict=True) if not h]
-    return listing(bad)
-
-
 def _all_at_100(data: SimData, policies: Sequence[str], autonomy: Callable[[int], bool],
-                what: str) -> Outcome:
-    keys, holds = _success_cells(data, policies, lambda r: r == 1.0, lambda i: i < 5, autonomy)
+                what: str, derivation: Derivation) -> Outcome:
+    """Cells that must be at 100 %: certain where the world says none of its approaches can
+    fail (shown with the finding's derivation), evidence elsewhere."""
+    keys = [(i, a, p) for i in data.intents for a in data.autonomies for p in policies
+            if i < 5 and autonomy(a) and (i, a, p) in data.cells]
     if not keys:
         return data.na(what)
-    ev = f"{count(holds)} (condition, policy) cells at 100 %"
-    if not all(holds):
-        ev += f"; below: {_describe_cells(data, keys, holds)}"
-    failed = [k for k, h in zip(keys, holds, strict=True) if not h]
+    parts = Parts()
+    for i, a, p in keys:
+        rate = data.cells[(i, a, p)].rate
+        name = f"{p} {cond_label(i, a)} {pct(rate)}"
+        if data.world.cannot_fail(i, a, p).holds:
+            if rate == 1.0:
+                parts.construct(cond_label(i, a) + f" {p}", derivation.reason)
+            else:
+                parts.contradict(name, False)
+        else:
+            parts.case(name, rate == 1.0)
+    at_100 = sum(data.cells[k].rate == 1.0 for k in keys)
+    ev = f"{at_100}/{len(keys)} (condition, policy) cells at 100 %"
+    bad = [f"{p} {cond_label(i, a)} {pct(data.cells[(i, a, p)].rate)}" for i, a, p in keys
+           if data.cells[(i, a, p)].rate != 1.0]
+    if bad:
+        ev += f"; below: {listing(bad)}"
+    failed = [k for k in keys if data.cells[k].rate != 1.0]
     expl = f"Outcomes of the failed approaches: {_outcome_counts(data, failed)}."
-    return Outcome(verdict_all(holds), ev, expl, {"cells": len(keys), "at_100": sum(holds)})
+    if parts.contradicted:
+        expl += (" Under this config the derivation says these cells cannot fail; the data do "
+                 "not come from this config's world, or the derivation is wrong.")
+    return parts.outcome(ev, expl, {"cells": len(keys), "at_100": at_100})
 
 
 def all_100_no_autonomy(data: SimData) -> Outcome:
-    out = _all_at_100(data, PAPER_POLICIES, lambda a: a == 0, "autonomy L0 with intent L0-L4")
-    return _whole(out, data.world.no_autonomy_cannot_fail(), "every cell (autonomy L0)")
+    return _all_at_100(data, PAPER_POLICIES, lambda a: a == 0, "autonomy L0 with intent L0-L4",
+                       data.world.no_autonomy_cannot_fail())
 
 
 def neg_bell_100(data: SimData) -> Outcome:
-    out = _all_at_100(data, ("negative", "bell"), lambda a: a >= 1,
-                      "autonomy L1-L5 with intent L0-L4")
     levels = [a for a in data.autonomies if a >= 1]
-    return _whole(out, data.world.neg_bell_cannot_fail_at(levels), "every cell (autonomy L1-L5)")
+    return _all_at_100(data, ("negative", "bell"), lambda a: a >= 1,
+                       "autonomy L1-L5 with intent L0-L4",
+                       data.world.neg_bell_cannot_fail_at(levels))
 
 
 def positive_under_20(data: SimData) -> Outcome:
@@ -152,6 +142,13 @@ def positive_under_20(data: SimData) -> Outcome:
         ev += (f"; where the failures ended is unknown in {unknown} condition(s) (no "
                "end_to_nominal_m): only their rate is checked")
     expl = f"Positive-policy outcomes in these cells: {_outcome_counts(data, keys)}."
+    if data.world.stall_rule:
+        # a part of every case, not a case: the rate and "stalls, not timeouts" stay evidence
+        parts.construct("\"at the nominal target\" of every stuck failure",
+                        f"under the stall rule a stall ends an approach only "
+                        f"{within(data.nominal_radius)} of the robot's target; what is "
+                        "evidence is the rate and that the failures are stalls, not timeouts",
+                        counted=False)
     return parts.outcome(ev, expl, {"cells": len(keys), "mean_rate": np.mean(rates)})
 
 
@@ -161,10 +158,12 @@ def positive_under_20(data: SimData) -> Outcome:
 def _wrong_bolt_arrival(data: SimData, policy: str, a: int) -> str | None:
     """Why no approach of the policy at i5_a could be held at its wrong bolt in time, or None.
 
-    Needs the tip within the radius of the wrong bolt by tau - W (the column
-    `wrong_reached_s` measures arrival within the success radius, the
-    default stuck_nominal_radius); a stall anywhere needs no arrival; tables
-    without the `wrong_*` columns cannot tell (None).
+    A stall at the wrong bolt ends the approach before re-inference only at a step of the
+    wrong-target period (before round(tau * rate)) with the tip within the radius of it, so
+    some approach must have come within the radius of its wrong bolt by that period's last
+    step (`wrong_reached_s`, arrival within the success radius, the default
+    stuck_nominal_radius); a stall anywhere needs no arrival; tables without the `wrong_*`
+    columns cannot tell (None).
     """
     if not math.isfinite(data.nominal_radius):
         return None
@@ -172,16 +171,18 @@ def _wrong_bolt_arrival(data: SimData, policy: str, a: int) -> str | None:
     rows = t[(t["i"] == 5) & (t["a"] == a) & (t["policy"] == policy)]
     if rows.empty or rows["wrong_closest_m"].isna().all():
         return None
-    W = data.stuck_window
-    reached = rows["wrong_reached_s"]
-    if (reached.notna() & (reached <= rows["intent_tau_s"] - W)).any():
+    rate = data.config.trial.rate_hz
+    reached = (rows["wrong_reached_s"] * rate).round()
+    last = (rows["intent_tau_s"] * rate).round() - 1
+    if (reached.notna() & (reached <= last)).any():
         return None
     closest, tau = float(rows["wrong_closest_m"].min()), float(rows["intent_tau_s"].max())
-    when = f"first arrival {reached.min():.2f} s" if reached.notna().any() else "never arrived"
+    when = (f"first arrival {rows['wrong_reached_s'].min():.2f} s"
+            if reached.notna().any() else "never arrived")
     return (f"no {policy} approach at i5_a{a} reached its wrong bolt "
-            f"({within(data.success_radius)}) by tau - W = {tau:g} - {W:g} = {tau - W:g} s, "
-            f"early enough to be held there for the stuck window W = {W:g} s before "
-            f"re-inference (closest {1000 * closest:.1f} mm, {when})")
+            f"({within(data.success_radius)}) within the wrong-target period (the steps "
+            f"before tau = {tau:g} s), so no stall there could end it before re-inference "
+            f"(closest {1000 * closest:.1f} mm, {when})")
 
 
 def _l5_precondition(data: SimData, policy: str, a: int) -> str | None:
@@ -189,9 +190,11 @@ def _l5_precondition(data: SimData, policy: str, a: int) -> str | None:
 
     docs/world.md: the tip must be able to stall at the wrong bolt before
     re-inference: the policy's alpha reaches 0.5 within stuck_nominal_radius of
-    its target (from the policy and the run's estimates, under the stall rule)
-    and some approach reached its wrong bolt by tau - W (from the run). An
-    observed failure shows that failing was possible (the earlier rule's clause).
+    its target (from the policy and the run's estimates, under the stall rule),
+    a stall's anchor can come within reach of a wrong bolt in time (the world's
+    earliest anchor step, at autonomy L0), and some approach reached its wrong
+    bolt in the wrong-target period (from the run). An observed failure shows
+    that failing was possible (the earlier rule's clause).
     """
     c = data.cell(5, a, policy)
     if c is not None and c.successes < c.n:
@@ -201,6 +204,10 @@ def _l5_precondition(data: SimData, policy: str, a: int) -> str | None:
         d = data.world.can_stall(policy, 5, a)
         if d is not None and not d.holds:
             why.append(d.reason)
+        if a == 0 and data.world.sigma_a[0] == 0:
+            reach = data.world.wrong_stall_at(5)
+            if reach.holds:
+                why.append(reach.reason)
     arrival = _wrong_bolt_arrival(data, policy, a)
     if arrival is not None:
         why.append(arrival)
@@ -219,18 +226,20 @@ def l5_lowers(data: SimData) -> Outcome:
         if hi is None or lo is None:
             continue
         name = f"{p} {pct(lo.rate)} at L{ref} -> {pct(hi.rate)} at L5"
+        if data.world.cannot_fail(ref, 0, p).holds and lo.rate == 1.0:
+            parts.construct(f"{p} 100 % at L{ref}", data.world.fixed(ref, 0, p, "rate").reason,
+                            counted=False)
         why = _l5_precondition(data, p, 0)
         if why is not None:
             parts.untestable.append(why)
             continue
         parts.case(name, lo.rate - hi.rate >= UNDERMINED - EPS)
-    if not parts.evidence and not parts.untestable:
+    if not parts.evidence and not parts.n_untestable:
         return data.na("the policies at intent L5 and a lower level, autonomy L0")
     ev = (f"autonomy L0, at least {100 * UNDERMINED:g} points lost from L{ref} to L5 in "
           f"{count(parts.holds)} policies: " + "; ".join(n for n, _ in parts.evidence))
     expl = f"Outcomes at i5_a0: {_outcome_counts(data, [(5, 0, p) for p in PAPER_POLICIES])}."
     return parts.outcome(ev, expl, {"reference_level": ref})
-
 
 
 def l5_rises_with_autonomy(data: SimData) -> Outcome:
@@ -244,24 +253,27 @@ def l5_rises_with_autonomy(data: SimData) -> Outcome:
         rates = [data.cells[(5, a, p)].rate for a in levels]
         rho = spearman(levels, rates)
         details[p] = {"levels": levels, "rates": rates, "rho": rho}
-        for a, r in zip(levels, rates, strict=True):
-            if a >= 1 and r == 1.0 and data.world.neg_bell_cannot_fail(a).holds:
-                parts.construct(f"{p} a{a} 100 %", "cannot fail under the stall rule "
-                                "(see success-100-negative-bell-with-autonomy)")
+        fixed = [a for a, r in zip(levels, rates, strict=True)
+                 if r == 1.0 and data.world.cannot_fail(5, a, p).holds]
+        for a in fixed:
+            # parts of the policy's case: with them fixed the case rests on the others
+            parts.construct(f"{p} a{a} 100 %", data.world.fixed(5, a, p, "rate").reason,
+                            counted=False)
         why = _l5_precondition(data, p, levels[0])
         if why is not None:
             parts.untestable.append(why)
             continue
+        free = [f"a{a}" for a in levels if a not in fixed]
         parts.case(f"{p}: " + ", ".join(f"a{a} {pct(r)}" for a, r in zip(levels, rates,
                                                                            strict=True))
-                   + f" (Spearman rho {num(rho, '.2f')})",
+                   + f" (Spearman rho {num(rho, '.2f')}"
+                   + (f"; rests on {', '.join(free)} alone, the rest fixed at 100 %)"
+                      if fixed else ")"),
                    rates[-1] > rates[0] and math.isfinite(rho) and rho > 0)
     if not details:
         return data.na("two or more autonomy levels at intent L5")
     ev = "intent L5: " + "; ".join(n for n, _ in parts.evidence)
     return parts.outcome(ev, "", details)
-
-
 
 
 # --------------------------------------------------------------------------- completion time
@@ -305,7 +317,7 @@ def time_rises(data: SimData) -> Outcome:
         return data.na(f"adjacent levels with completion times (success >= "
                    f"{100 * data.min_box:g} %)")
     ev = "median completion time between adjacent levels: " + "; ".join(parts)
-    return Outcome(verdict_all(holds), ev)
+    return claim(holds, ev)
 
 
 
@@ -333,8 +345,9 @@ def bell_faster_count(data: SimData) -> Outcome:
         verdict = "no"
     ev = (f"bell's median completion time shorter than negative's in {k} of {n} conditions "
           f"(paper: {paper} of {of}; {expected:.1f} expected of {n})")
-    return Outcome(verdict, ev, "", {"bell_faster": k, "conditions": n,
-                                        "expected": expected, "tolerance": tol})
+    return claim(faster, ev, "", verdict=verdict,
+                 details={"bell_faster": k, "conditions": n, "expected": expected,
+                          "tolerance": tol})
 
 
 def bell_efficient_overall(data: SimData) -> Outcome:
@@ -346,10 +359,9 @@ def bell_efficient_overall(data: SimData) -> Outcome:
         return data.na("completion times of the bell-shaped and negative policies")
     mb, mn = float(tb.median()), float(tn.median())
     p = mann_whitney(tb, tn).p
-    verdict = "yes" if mb < mn else "no"
     ev = (f"median over all successful approaches: bell {mb:.2f} s (n={len(tb)}), negative "
           f"{mn:.2f} s (n={len(tn)}); pooled two-sided Mann-Whitney p={p:.2g}")
-    return Outcome(verdict, ev, "", {"bell": mb, "negative": mn, "p": p})
+    return claim([mb < mn], ev, "", {"bell": mb, "negative": mn, "p": p})
 
 
 def negative_advantage_shrinks(data: SimData) -> Outcome:
@@ -383,7 +395,7 @@ def negative_advantage_shrinks(data: SimData) -> Outcome:
     if not parts.evidence:
         return Outcome("no", ev, "No intent row or autonomy column starts with the negative "
                         "policy faster: the premise (an advantage at low uncertainty) is absent.",
-                        {"cases": 0, "without_advantage": len(without)})
+                        {"cases": 0, "without_advantage": len(without)}, cases=Cases())
     return parts.outcome(ev, "", {"without_advantage": len(without)})
 
 
@@ -417,7 +429,7 @@ def _larger_high_intent_steps(data: SimData, policies: Sequence[str],
         return data.na(f"{what} at every intent level")
     ev = (f"mean {what} per intent step (over autonomy levels): " + "; ".join(parts)
           + f"; L3->L4 and L4->L5 exceed every earlier step in {count(holds)}")
-    return Outcome(verdict_all(holds), ev, "", details)
+    return claim(holds, ev, "", details)
 
 
 def time_steps_high_intent(data: SimData) -> Outcome:
@@ -425,8 +437,8 @@ def time_steps_high_intent(data: SimData) -> Outcome:
                                     data.time_shown, 1.0, "completion-time increase (s)")
     failing = out.details.get("failing", [])
     expl = f"Not larger: {listing(failing) or 'none'}."
-    return Outcome(out.verdict, out.evidence, expl if out.verdict != "n/a"
-                    else out.explanation, out.details)
+    return dataclasses.replace(out, explanation=expl if out.verdict != "n/a"
+                               else out.explanation)
 
 
 
@@ -447,9 +459,9 @@ def help_bell_lowest(data: SimData) -> Outcome:
         ev += (f" (e.g. {cond_label(i, a)}: positive "
                f"{num(data.cells[(i, a, 'positive')].help)}, bell "
                f"{num(data.cells[(i, a, 'bell')].help)})")
-    return Outcome(verdict_most(k, len(conds)), ev, "",
-                    {"bell_lowest": k, "conditions": len(conds),
-                     "positive_below_bell": len(pos_lowest)})
+    return claim(lowest, ev, "", verdict=verdict_most(k, len(conds)),
+                 details={"bell_lowest": k, "conditions": len(conds),
+                          "positive_below_bell": len(pos_lowest)})
 
 
 
@@ -474,7 +486,7 @@ def help_autonomy_lowers(data: SimData) -> Outcome:
     ev = f"median helpfulness below the autonomy-L0 value in {count(holds)} cells"
     if bad:
         ev += f"; not in {listing(bad)}"
-    return Outcome(verdict_all(holds), ev)
+    return claim(holds, ev)
 
 
 def help_gap_shrinks(data: SimData) -> Outcome:
@@ -494,7 +506,7 @@ def help_gap_shrinks(data: SimData) -> Outcome:
         return data.na("autonomy L0 and a higher level with both policies")
     ev = f"negative minus bell median helpfulness shrinks in {count(holds)}: " + \
         listing(parts, 6)
-    return Outcome(verdict_all(holds), ev)
+    return claim(holds, ev)
 
 
 
@@ -521,7 +533,7 @@ def help_spread(data: SimData) -> Outcome:
         return data.na("helpfulness spreads at autonomy L0 and above")
     ev = (f"mean IQR of helpfulness at autonomy L1-L5 >= {SPREAD_FACTOR:g} x the L0 IQR in "
           f"{count(holds)} (policy, intent) pairs; " + "; ".join(parts))
-    return Outcome(verdict_all(holds), ev)
+    return claim(holds, ev)
 
 
 
@@ -547,7 +559,7 @@ def friend_autonomy_drops_positive(data: SimData) -> Outcome:
         return data.na("the positive policy at autonomy L0 and above")
     ev = (f"positive's median friendliness drops >= {GREAT:g} at the first autonomy level and "
           f"less after, in {count(holds)} checks; " + listing(parts, 6))
-    return Outcome(verdict_all(holds), ev)
+    return claim(holds, ev)
 
 
 def friend_flat_neg_bell(data: SimData) -> Outcome:
@@ -574,7 +586,7 @@ def friend_flat_neg_bell(data: SimData) -> Outcome:
           f"{count(holds)} (policy, intent) pairs (largest {worst:.3f})")
     if bad:
         ev += f"; not in {listing(bad)}"
-    return Outcome(verdict_all(holds), ev)
+    return claim(holds, ev)
 
 
 
@@ -584,8 +596,8 @@ def friend_steps_high_intent(data: SimData) -> Outcome:
                                     "friendliness decline")
     failing = out.details.get("failing", [])
     expl = f"Not larger: {listing(failing) or 'none'}."
-    return Outcome(out.verdict, out.evidence, expl if out.verdict != "n/a"
-                    else out.explanation, out.details)
+    return dataclasses.replace(out, explanation=expl if out.verdict != "n/a"
+                               else out.explanation)
 
 
 def friend_advantage_grows(data: SimData) -> Outcome:
@@ -611,6 +623,6 @@ def friend_advantage_grows(data: SimData) -> Outcome:
         parts.insert(0, f"small at {cond_label(*lo)}: {g0:+.3f}")
     ev = (f"bell minus negative median friendliness small at low uncertainty and larger at "
           f"the highest intent level in {count(holds)}: " + listing(parts, 8))
-    return Outcome(verdict_all(holds), ev)
+    return claim(holds, ev)
 
 

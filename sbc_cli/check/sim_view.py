@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from sbc_cli.check.construction import World, within, world_for
+from sbc_cli.check.construction import Derivation, Fixed, World, within, world_for
 from sbc_cli.check.rules import TESTED, Outcome, View, cond_label, template_rule
 from sbc_cli.check.tolerances import PAPER_MIN_SUCCESS, PAPER_POLICIES
 from sbc_cli.config import Config
@@ -92,6 +92,7 @@ class SimData(View):
         self.config = cfg
         self.world = world if world is not None else world_for(cfg, None, metrics)
         self.stuck_window = float(cfg.trial.stuck_window)
+        self.window_steps = cfg.trial.steps(cfg.trial.stuck_window)
         self.success_radius = float(cfg.trial.success_radius)
         self.nominal_radius = float(cfg.trial.stuck_nominal_radius)
         self.dt = float(cfg.dt)
@@ -151,13 +152,14 @@ class SimData(View):
         `$min_box` the config's `stats.min_success_for_box` (in %), `$paper_low` the
         paper's 20 % of the positive policy's success, `$at_nominal` "within R of" the
         nominal target for the config's `trial.stuck_nominal_radius`, `$window` the stuck
-        window W (s)."""
+        window W (s), `$window_steps` the same in control steps."""
         if callable(rule):
             return rule(self.config)
         return template_rule(
             rule, sig=f"{self.t_sig:g}", strong=f"{self.t_strong:g}",
             min_box=f"{100 * self.min_box:g}", paper_low=f"{100 * PAPER_MIN_SUCCESS:g}",
-            at_nominal=within(self.nominal_radius), window=f"{self.stuck_window:g}")
+            at_nominal=within(self.nominal_radius), window=f"{self.stuck_window:g}",
+            window_steps=str(self.window_steps))
 
     def label(self, cond: Any) -> str:
         return cond_label(*cond)
@@ -165,6 +167,13 @@ class SimData(View):
     def value(self, cond: Any, policy: str, measure: str) -> float:
         i, a = cond
         return float(getattr(self.cells[(i, a, policy)], measure))
+
+    def fixed(self, cond: Any, policy: str, measure: str) -> Fixed:
+        i, a = cond
+        return self.world.fixed(int(i), int(a), policy, measure)
+
+    def identical(self, cond: Any, x: str, y: str) -> Derivation | None:
+        return self.world.identical(int(cond[1]), x, y)
 
     def pair_p(self, cond: Any, measure: str, x: str, y: str) -> float:
         """The compare result's p where one of the two is the bell-shaped policy (its

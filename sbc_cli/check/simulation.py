@@ -30,7 +30,6 @@ from sbc_cli.check import illus_checks as ill
 from sbc_cli.check import sim_checks as chk
 from sbc_cli.check.construction import STALL_ALPHA, World
 from sbc_cli.check.predicates import (
-    Case,
     PerCondition,
     Summary,
     Tally,
@@ -38,6 +37,7 @@ from sbc_cli.check.predicates import (
     above,
     at_least,
     below,
+    less_than_by,
 )
 from sbc_cli.check.rules import (
     VERDICTS,
@@ -96,56 +96,15 @@ SECTION_DISCUSSION = "Discussion/Simulations and Experiments"
 
 
 # --------------------------------------------------------------------------- by construction
-
-
-def _equal_positive(k: Case) -> tuple[str, str] | None:
-    """Against positive where it is the bell-shaped policy (sigma_a = 0): equal by
-    construction."""
-    d = k.view.world.positive_is_bell(k.a)
-    if k.other == "positive" and d.holds:
-        return f"{k.label} vs positive", "equal by construction: " + d.reason
-    return None
-
-
-def _one_policy(k: Case) -> tuple[str, str] | None:
-    """Positive vs bell where the two are one policy and the test agrees (p >= sig)."""
-    d = k.view.world.positive_is_bell(k.a)
-    if d.holds and k.view.same(k.p):
-        return f"{k.label} ({pval(k.p)})", "positive = bell: " + d.reason
-    return None
-
-
-def _bell_best_tie(k: Case) -> tuple[str, str] | None:
-    """success-bell-best: positive where it is the bell-shaped policy, negative where both
-    cannot fail and both are at 100 %."""
-    world = k.view.world
-    if k.other == "positive" and k.theirs == k.mine and world.positive_is_bell(k.a).holds:
-        return k.label, "positive = bell: " + world.positive_is_bell(k.a).reason
-    if k.other == "negative" and k.theirs == k.mine == 1.0 and \
-            world.neg_bell_cannot_fail(k.a).holds:
-        return k.label, ("negative and bell both 100 %: " +
-                         world.neg_bell_cannot_fail(k.a).reason)
-    return None
-
-
-def _l5_tie(k: Case) -> tuple[str, str] | None:
-    """success-l5-bell-more-successful: the ties the rule allows."""
-    world = k.view.world
-    if k.other == "positive" and k.theirs == k.mine and world.positive_is_bell(k.a).holds:
-        return (f"a{k.a} vs positive", "a tie of identical policies: " +
-                world.positive_is_bell(k.a).reason)
-    if k.theirs == k.mine == 1.0:
-        # also where the other policy could not fail (no untestable case here: such a
-        # policy is at 100 %, so bell ties it or is below it, which is evidence)
-        return (f"a{k.a} vs {k.other}", "a tie at 100 % (no policy can be more successful "
-                "than every approach succeeding)")
-    return None
+# What holds by construction is not listed here: every comparison is asked of the run's world
+# (`Versus.certainty`: policies that are one function, rates fixed at 100 %), so no finding
+# carries a hand-made waiver.
 
 
 def _same_as_bell(measure: str) -> Versus:
-    """Positive vs bell on a measure: by construction where the two are one policy (and the
-    test agrees, p >= sig), else an evidence case "not significantly different"."""
-    return Versus("positive", measure, ("bell",), test="same", exempt=_one_policy,
+    """Positive vs bell on a measure, "not significantly different" (certain where the two
+    are one policy)."""
+    return Versus("positive", measure, ("bell",), test="same",
                   name=lambda k: f"{k.label} positive vs bell {pval(k.p)}")
 
 
@@ -168,21 +127,21 @@ def _example_below(t: Tally) -> str:
 _BELL_BEST = PerCondition(
     levels(), missing="conditions with all three policies",
     versus=(Versus("bell", "rate", ("positive", "negative"), holds=at_least, against="max",
-                   exempt=_bell_best_tie,
                    name=lambda k: f"{k.label} bell {pct(k.mine)} vs " + ", ".join(
                        f"{p} {pct(r)}" for p, r in k.values.items())),),
-    report=Summary(lambda t: "bell's rate >= the others' (those not equal by construction) "
-                   f"in {t.count} conditions", failing="beaten in",
+    report=Summary(lambda t: "bell's rate >= the others' (comparisons not certain by "
+                   f"construction) in {t.count} conditions", failing="beaten in",
                    details=lambda t: {"conditions": len(t.conds)}))
 
 _L5_BELL_MORE = PerCondition(
     levels(intent=lambda i: i == 5), missing="intent L5 with all three policies",
-    versus=(Versus("bell", "rate", ("negative", "positive"), holds=above, exempt=_l5_tie,
+    versus=(Versus("bell", "rate", ("negative", "positive"), holds=above,
                    name=lambda k: f"a{k.a}: bell {pct(k.mine)} vs {k.other} "
                    f"{pct(k.theirs)}"),),
     report=Summary(lambda t: f"intent L5: bell strictly more successful in {t.count} "
-                   "comparisons (ties by construction left out): " + listing(t.names, 12)
-                   if t.names else "intent L5: every comparison is a tie by construction",
+                   "comparisons (those certain by construction left out): "
+                   + listing(t.names, 12)
+                   if t.names else "intent L5: every comparison is certain by construction",
                    details=lambda t: {"conditions": len(t.conds)}))
 
 _NEGATIVE_FASTER_LOW = PerCondition(
@@ -220,7 +179,6 @@ _HELP_SAME_LOW = PerCondition(
 _HELP_BELL_DIFFERENT = PerCondition(
     levels(), missing="conditions with all three policies",
     versus=(Versus("bell", "help", ("negative", "positive"), test="significant",
-                   exempt=_equal_positive,
                    # the low block: the more specific "not statistically different" stands
                    skip=lambda k: k.other == "positive" and k.i <= 1 and k.a <= 1,
                    name=lambda k: f"{k.label} vs {k.other} {pval(k.p)}"),),
@@ -240,7 +198,6 @@ _FRIEND_BELL_HIGHEST = PerCondition(
     versus=(Versus("bell", "friend", ("positive", "negative"), holds=above,
                    test="significant",
                    # the paper: the same at autonomy L0 (see friend-positive-equals-bell)
-                   exempt=lambda k: _equal_positive(k) if k.a == 0 else None,
                    skip=lambda k: k.other == "positive" and k.a == 0,
                    name=lambda k: f"{k.label} bell {num(k.mine)} vs {k.other} "
                    f"{num(k.theirs)} ({pval(k.p)})"),),
@@ -255,7 +212,7 @@ _FRIEND_POSITIVE_EQUALS_BELL = PerCondition(
                    name=lambda k: f"i{k.i}: bell {num(k.mine)} - neg {num(k.theirs)} = "
                    f"{k.mine - k.theirs:+.3f} ({pval(k.p)})"),
             # "slightly" holds where the uncertainties are low (the specific sentence)
-            Versus("bell", "friend", ("negative",), holds=lambda m, t: m - t < SLIGHT,
+            Versus("bell", "friend", ("negative",), holds=less_than_by(SLIGHT),
                    skip=lambda k: k.i > 1,
                    name=lambda k: f"i{k.i} slight: {k.mine - k.theirs:+.3f} < {SLIGHT:g}")),
     report=Summary(lambda t: "autonomy L0: bell significantly above negative at every "
@@ -276,10 +233,42 @@ _FRIEND_POSITIVE_LEAST = PerCondition(
 # --------------------------------------------------------------------------- the list
 
 
+_CASES = {
+    "success-100-no-autonomy": "(condition, policy) cells",
+    "success-100-negative-bell-with-autonomy": "(condition, policy) cells",
+    "success-positive-under-20": "conditions", "success-intent-l5-lowers": "policies",
+    "success-bell-best": "conditions",
+    "success-l5-bell-more-successful": "(autonomy level, other policy) comparisons",
+    "success-l5-rises-with-autonomy": "policies",
+    "time-rises-with-uncertainty": "(policy, direction) pairs",
+    "time-negative-faster-when-low": "conditions", "time-bell-faster-22-of-36": "conditions",
+    "time-bell-efficient-overall": "pooled comparisons",
+    "time-negative-advantage-shrinks": "rows and columns",
+    "time-larger-steps-at-high-intent": "(policy, step) pairs",
+    "help-negative-highest": "conditions", "help-bell-lowest-in-most": "conditions",
+    "help-positive-equals-bell-no-autonomy": "checks",
+    "help-autonomy-lowers": "(policy, condition) cells",
+    "help-negative-bell-gap-shrinks": "intent levels",
+    "help-positive-bell-same-when-low": "conditions",
+    "help-bell-below-positive-at-higher": "conditions",
+    "help-autonomy-widens-spread": "(policy, intent) pairs",
+    "friend-bell-highest-significant": "(condition, policy) comparisons",
+    "friend-positive-equals-bell-no-autonomy": "checks",
+    "friend-autonomy-drops-positive": "checks",
+    "friend-negative-bell-flat-with-autonomy": "(policy, intent) pairs",
+    "friend-positive-least-friendly": "(condition, other policy) comparisons",
+    "friend-larger-declines-at-high-intent": "(policy, step) pairs",
+    "friend-bell-advantage-grows-with-intent": "checks",
+    "illus-110mm-trends": "trends", "help-bell-different-from-others": "comparisons",
+    "illus-stuck-trail-minus-one": "steps",
+}
+"""What a case of each finding is (the counts' noun); "checks" where not listed."""
+
+
 def _finding(id: str, section: str, statement: str, rule: str,
              check: Callable[[SimData], Outcome], needs: str = "sweep") -> Finding:
     return Finding(id=id, section=section, statement=statement, rule=rule, needs=needs,
-                   check=check)
+                   check=check, cases=_CASES.get(id, "checks"))
 
 
 _ALL = ("yes if it holds in every case, partly if in at least half, else no")
@@ -598,8 +587,9 @@ FINDINGS: tuple[Finding, ...] = (
         "\"During this stuck time, the friendliness kept measuring -1 according to the "
         "definition as the friendliness trail shown in Fig. 15b.\"",
         "In the illustration, every step of the positive policy's final stall window (the "
-        f"last W = $window s before it ended stuck) has F = -1; cases: those steps; {_ALL}; "
-        "no when it did not end stuck.",
+        "engine's: the W = $window s = $window_steps control steps after the stall's anchor, "
+        f"from the end event) has F = -1; cases: those steps; {_ALL}; no when it did not end "
+        "stuck.",
         ill.illus_stuck_trail, "illustration"),
 )
 """Every finding, in the paper's order."""

@@ -10,6 +10,7 @@ with --strict). The evaluation is `sbc_cli.check.run.check`.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import click
@@ -22,7 +23,14 @@ from sbc_cli.cli.common import (
     warn_incomplete,
     warn_skipped,
 )
-from sbc_cli.cli.options import config_option, force_option, format_option, out_option
+from sbc_cli.cli.options import (
+    config_option,
+    force_option,
+    format_option,
+    jobs_option,
+    out_option,
+    resamples_option,
+)
 from sbc_cli.config import load_config
 from sbc_cli.files.atomic import check_outputs, refuse_inputs, write_text
 from sbc_cli.files.formats import output_format
@@ -39,11 +47,15 @@ __all__ = ["check_command"]
                    "does not fail). For CI gates.")
 @out_option("Write the output to this file (atomically) instead of stdout.", folder=False,
             required=False)
+@resamples_option("0, none: opt-in")
+@jobs_option("Worker processes for the resamples [default: os.cpu_count()]; results do not "
+             "depend on it.")
 @config_option
 @force_option
 @handle_errors
 def check_command(inputs: tuple[Path, ...], fmt: str, strict: bool, out: Path | None,
-                  config_path: Path | None, force: bool) -> None:
+                  resamples: int | None, jobs: int | None, config_path: Path | None,
+                  force: bool) -> None:
     """Say, finding by finding, whether a sweep reproduces the paper.
 
     INPUTS are run folders (of `sbc simulate` or `sbc reproduce`: the
@@ -51,8 +63,10 @@ def check_command(inputs: tuple[Path, ...], fmt: str, strict: bool, out: Path | 
     logs), per-approach metrics tables (.csv, .parquet, .json) or MCAP logs.
     Each of the paper's qualitative simulation findings (success rates,
     completion times, helpfulness, friendliness, the policy illustration) gets
-    a verdict yes / partly / no / n/a with the measured numbers and, where it
-    does not reproduce, the mechanism of the model that makes it differ. The
+    a verdict yes / partly / no / untestable / n/a with the measured numbers,
+    how many cases of evidence it rests on and how many are certain by the
+    world's construction (shown, never counted), and, with --resamples N, the
+    share of resamples of the run's sets that give the same verdict. The
     rules are in docs/findings.md.
 
     Exit codes: 0 ok (whatever the verdicts), 1 with --strict when a finding
@@ -65,6 +79,7 @@ def check_command(inputs: tuple[Path, ...], fmt: str, strict: bool, out: Path | 
       sbc check runs/quick
       sbc check runs/quick/metrics.csv --format json --out findings.json
       sbc check runs/full --strict
+      sbc check runs/full --resamples 100
     """
     from sbc_cli.check.run import check
 
@@ -73,7 +88,8 @@ def check_command(inputs: tuple[Path, ...], fmt: str, strict: bool, out: Path | 
                             default=fmt)
     check_outputs([out], force, inputs)
     config = load_config(config_path) if config_path is not None else None
-    result = check(list(inputs), config=config)
+    result = check(list(inputs), config=config, resamples=resamples or 0,
+                   jobs=jobs if jobs is not None else (os.cpu_count() or 1))
     refuse_inputs([out], result.files)
     warn_skipped(result.skipped)
     warn_incomplete(result.incomplete)

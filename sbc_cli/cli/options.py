@@ -1,5 +1,5 @@
 """The options every command shares, each defined once: --out, --format, --seed, --jobs,
---executor/--scheduler, --force and --config.
+--executor/--scheduler, --resamples, --force and --config.
 
 A command takes the shared option it needs from here and adds only its own.
 What differs between commands is a parameter of the one definition (what
@@ -18,7 +18,7 @@ from typing import Any, TypeVar
 import click
 
 __all__ = ["SEED", "config_option", "executor_options", "force_option", "format_option",
-           "jobs_option", "out_option", "seed_option"]
+           "jobs_option", "out_option", "resamples_option", "seed_option"]
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -74,6 +74,15 @@ def jobs_option(help: str = "Worker processes [default: os.cpu_count()]; results
                             "depend on it.") -> Callable[[F], F]:
     """--jobs/-j, at least 1; None means one per CPU (the library's default)."""
     return click.option("--jobs", "-j", type=click.IntRange(min=1), default=None, help=help)
+
+
+def resamples_option(default_text: str) -> Callable[[F], F]:
+    """--resamples N (>= 0): resamples of a run's sets for each finding's stability
+    (docs/findings.md); None means the command's library default, `default_text`."""
+    return click.option("--resamples", type=click.IntRange(min=0), default=None,
+                        help="Resamples of the run's sets (the paired unit) after which each "
+                             "finding says how often its verdict came out the same; 0 for "
+                             f"none [default: {default_text}].")
 
 
 config_option = click.option(

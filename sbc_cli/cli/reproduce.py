@@ -30,6 +30,7 @@ from sbc_cli.cli.options import (
     force_option,
     jobs_option,
     out_option,
+    resamples_option,
     seed_option,
 )
 from sbc_cli.config import load_config
@@ -57,6 +58,7 @@ __all__ = ["reproduce_command"]
                    "failures, sample:N or failures+sample:N (docs/log-format.md); the "
                    "metrics are the same either way.")
 @executor_options(EXECUTORS)
+@resamples_option("100")
 @click.option("--intent-levels", default=None, hidden=True,
               help="Intent levels to run (a partial look; tests).")
 @click.option("--autonomy-levels", default=None, hidden=True,
@@ -66,8 +68,9 @@ __all__ = ["reproduce_command"]
 @handle_errors
 def reproduce_command(out: Path, sets: int | None, quick: bool, jobs: int | None, seed: int,
                       resume: bool, keep_steps: str, executor: str, scheduler: str | None,
-                      intent_levels: str | None, autonomy_levels: str | None,
-                      config_path: Path | None, force: bool) -> None:
+                      resamples: int | None, intent_levels: str | None,
+                      autonomy_levels: str | None, config_path: Path | None,
+                      force: bool) -> None:
     """Reproduce the paper's simulation results and say which findings hold.
 
     Runs the sweep (all 36 conditions, three policies), computes the metrics,
@@ -104,7 +107,8 @@ def reproduce_command(out: Path, sets: int | None, quick: bool, jobs: int | None
         result = reproduce(out, config, sets=sets, quick=quick, jobs=jobs,
                            seed=seed, force=force, conditions=conditions,
                            progress=Progress("simulate"), log=lambda msg: warn(msg),
-                           keep_steps=keep_steps, resume=resume, executor=runner)
+                           keep_steps=keep_steps, resume=resume, executor=runner,
+                           **({} if resamples is None else {"resamples": resamples}))
     warn_skipped(result.skipped)
     click.echo(f"reproduced into {out} in {result.elapsed_s:.0f} s: {len(result.table)} "
                f"approaches, {len(result.check.conditions)} conditions, {result.sets} set(s)")

@@ -28,6 +28,7 @@ from typing import Any
 import pandas as pd
 
 from sbc_cli import __version__
+from sbc_cli.check.resample import RESAMPLES
 from sbc_cli.check.run import CheckError, CheckResult, check
 from sbc_cli.config import Config
 from sbc_cli.errors import ConfigError
@@ -88,7 +89,7 @@ class ReproduceResult:
     def summary(self) -> dict[str, Any]:
         """The reproduce.json document."""
         return {
-            "schema": "sbc.reproduce/1", "tool_version": __version__, "out": str(self.out),
+            "schema": "sbc.reproduce/2", "tool_version": __version__, "out": str(self.out),
             "sets": self.sets, "seed": self.seed, "quick": self.quick,
             "approaches": int(len(self.table)), "conditions": self.check.conditions,
             "config_digest": self.check.config_digest,
@@ -97,6 +98,10 @@ class ReproduceResult:
             "elapsed_s": round(self.elapsed_s, 2),
             "findings": self.check.counts,
             "verdicts": {f.id: f.verdict for f in self.check.findings},
+            "evidence": {f.id: f.cases.to_dict() for f in self.check.findings},
+            "resampling": self.check.resampling,
+            "stability": {f.id: None if f.stability is None or not f.stability.resamples
+                          else round(f.stability.share, 4) for f in self.check.findings},
             "skipped_files": [{"file": str(p), "reason": r} for p, r in self.skipped],
         }
 
@@ -291,10 +296,11 @@ def _compare_stage(p: _Pipeline, table: pd.DataFrame) -> CompareResult:
     return cmp
 
 
-def _check_stage(p: _Pipeline, table: pd.DataFrame, cmp: CompareResult) -> CheckResult:
+def _check_stage(p: _Pipeline, table: pd.DataFrame, cmp: CompareResult,
+                 resamples: int) -> CheckResult:
     """findings.json and findings.txt: the paper's findings on the run."""
     result = check([p.out / "manifest.json"], table=table, config=p.config,
-                   compare_result=cmp)
+                   compare_result=cmp, resamples=resamples, jobs=p.jobs)
     result.inputs = [str(p.out)]
     result.config_source = "the reproduce run's config, as in manifest.json"
     p.files["findings_json"] = p.out / "findings.json"
@@ -324,7 +330,8 @@ def reproduce(out: str | Path, config: Config | None = None, sets: int | None = 
               force: bool = False, conditions: Sequence[Condition] | None = None,
               progress: Callable[[int, int], None] | None = None,
               log: Log | None = None, keep_steps: str = "all",
-              resume: bool = False, executor: Executor | None = None) -> ReproduceResult:
+              resume: bool = False, executor: Executor | None = None,
+              resamples: int = RESAMPLES) -> ReproduceResult:
     """Run simulate -> metrics -> compare -> check -> report into one run folder.
 
     Args:
@@ -346,6 +353,8 @@ def reproduce(out: str | Path, config: Config | None = None, sets: int | None = 
         executor: where the sweep's units run (`sbc_cli.sim.executors`, e.g. a
             `DaskExecutor`; default `jobs` worker processes); the outputs do not depend
             on it.
+        resamples: resamples of the sets for each finding's stability (`check`'s; 0 makes
+            none, the summary line then says so).
 
     Raises:
         OutputExistsError: `out` holds a run and neither force nor resume.
@@ -365,7 +374,12 @@ def reproduce(out: str | Path, config: Config | None = None, sets: int | None = 
                                "simulating", lambda: _metrics_stage(p, sweep))
     cmp = p.stage("compare", "compare: Mann-Whitney U per condition against the bell-shaped "
                              "policy", lambda: _compare_stage(p, table))
-    result = p.stage("check", "check: the paper's findings", lambda: _check_stage(p, table, cmp))
+    result = p.stage("check", "check: the paper's findings" + (
+        f", each again on {resamples} resamples of the sets" if resamples else ""),
+        lambda: _check_stage(p, table, cmp, resamples))
+    # the resampling's own time, apart (the benchmark of its cost reads it)
+    p.timings["check"] -= result.resample_s
+    p.timings["resample"] = result.resample_s
     report = p.stage("report", "report: report.html with the findings section",
                      lambda: _report_stage(p, table, cmp, result))
     res = ReproduceResult(out=p.out, sets=sets, seed=seed, quick=quick, sweep=sweep,

@@ -18,15 +18,17 @@ from numpy.typing import NDArray
 from sbc_cli.config import Config
 from sbc_cli.sim.approach import ApproachPlan
 
-__all__ = ["Condition", "SetDraw", "stream", "draw_set", "all_conditions", "STREAM_SET",
+__all__ = ["Condition", "SetDraw", "stream", "draw_set", "draw_theta", "set_thetas",
+           "all_conditions", "STREAM_SET",
            "STREAM_CALIBRATION", "STREAM_GAZE", "nearest_bolts", "STREAM_EXPERIMENT",
-           "STREAM_ORDER"]
+           "STREAM_ORDER", "STREAM_RESAMPLE"]
 
 STREAM_SET = 1
 STREAM_CALIBRATION = 2
 STREAM_GAZE = 3
 STREAM_EXPERIMENT = 4  # an experiment condition's draws (sbc_cli.teleop.protocol)
 STREAM_ORDER = 5  # a participant's trial order (sbc_cli.teleop.protocol)
+STREAM_RESAMPLE = 6  # a resample of a run's sets (sbc_cli.check.resample)
 
 
 @dataclass(frozen=True, order=True)
@@ -84,6 +86,20 @@ def nearest_bolts(bolts: NDArray[np.float64], b: int) -> list[int]:
     return [int(j) for j in np.flatnonzero(dist <= dist.min() + NEAREST_TOLERANCE)]
 
 
+def draw_theta(rng: np.random.Generator, config: Config) -> float:
+    """A set's initial human angle Theta (rad), the first draw of its stream."""
+    h = config.human
+    return math.radians(float(rng.normal(h.mu_theta_deg, h.sigma_theta_deg)))
+
+
+def set_thetas(config: Config, seed: int, sets: int, conditions: list[Condition]
+               ) -> NDArray[np.float64]:
+    """Theta of every set of the given conditions of a sweep with this seed (the draws
+    `draw_set` makes, without the rest of the set)."""
+    return np.array([draw_theta(stream(seed, STREAM_SET, c.intent_level, c.autonomy_level, s),
+                                config) for c in conditions for s in range(sets)])
+
+
 def draw_set(rng: np.random.Generator, config: Config, bolts: NDArray[np.float64], tau: float,
              offset: float) -> SetDraw:
     """Draw Theta, the autonomy offsets, wrong targets and path planes of one set.
@@ -92,8 +108,7 @@ def draw_set(rng: np.random.Generator, config: Config, bolts: NDArray[np.float64
     stream always yields its numbers in the same roles.
     """
     k = len(bolts)
-    h = config.human
-    Theta = math.radians(float(rng.normal(h.mu_theta_deg, h.sigma_theta_deg)))
+    Theta = draw_theta(rng, config)
     directions = _unit_vectors(rng, k)
     perceived = bolts + offset * directions
     wrong_pick = rng.integers(0, k - 1, size=k)

@@ -127,10 +127,11 @@ class Outcome:
     `to_nominal` and `to_true` are the tip's distances (m) at the last step
     to the robot's target (the perceived position of `nominal_id`, the bolt
     it believed in) and to the true bolt: where a stuck approach stalled.
-    `last_progress_t` is, under the default "stall" rule, the t (s) at which the
-    tip last left its stall ball (the final stall's start); under the
-    "progress" rule, the t of the last step that made progress toward the
-    true bolt.
+    `last_progress_t` is, under the default "stall" rule, the t (s) of the step at
+    which the tip last left its stall ball (the anchor step: the final stall
+    window is the steps after it); under the "progress" rule, the t of the last
+    step that made progress toward the true bolt. A stuck approach's window is
+    exactly `config.trial.steps(stuck_window)` steps after that step.
     """
 
     outcome: str  # success | stuck | timeout
@@ -190,9 +191,13 @@ class Engine:
                 s.intent.start(p)
         self.tip = kinematics.home(n) if n else np.zeros((0, 3))
         self.best = np.sqrt(((self.tip - self.true) ** 2).sum(axis=1))
-        # "progress" rule: the t of the last progress; "stall" rule: the t at which
-        # the tip last left the stuck_radius ball around `anchor` (the stall's start)
-        self.last_progress = np.zeros(n)
+        # "progress" rule: the step of the last progress; "stall" rule: the step at which
+        # the tip last left the stuck_radius ball around `anchor` (the stall's start).
+        # Windows and the time limit are whole steps (round(W * rate_hz)): float times
+        # t = i * dt make "t - t0 >= W" one step late for some anchors.
+        self.anchor_step = np.zeros(n, dtype=np.int64)
+        self.window_steps = config.trial.steps(config.trial.stuck_window)
+        self.limit_steps = config.trial.steps(config.trial.time_limit)
         self.anchor = self.tip.copy()
         self.prev_nid = np.full(n, -1, dtype=np.int64)
         self.running = np.arange(n, dtype=np.int64)
@@ -302,28 +307,35 @@ class Engine:
         b = np.sqrt(((tip - true) ** 2).sum(axis=1))
         success = b <= trial.success_radius
         if trial.stuck_rule == "progress":
-            stuck = ~success & self._no_progress(t, idx, b)
+            stuck = ~success & self._no_progress(idx, b)
         else:
-            stuck = ~success & self._stalled(t, idx, tip, x) & (d <= trial.stuck_nominal_radius)
-        timeout = ~success & ~stuck & (t >= trial.time_limit)
+            stuck = ~success & self._stalled(idx, tip, x) & (d <= trial.stuck_nominal_radius)
+        timeout = ~success & ~stuck & (self.i >= self.limit_steps)
+        dt = 1.0 / trial.rate_hz
         for name, hit in (("success", success), ("stuck", stuck), ("timeout", timeout)):
             for r in np.flatnonzero(hit):
                 k = idx[r]
                 self.outcomes[k] = Outcome(name, t, self.i + 1, int(nid[r]), float(d[r]),
-                                           float(b[r]), float(self.last_progress[k]))
+                                           float(b[r]), float(self.anchor_step[k] * dt))
         result: NDArray[np.bool_] = success | stuck | timeout
         return result
 
-    def _no_progress(self, t: float, idx: IntArr, b: Arr) -> NDArray[np.bool_]:
+    @property
+    def last_progress(self) -> Arr:
+        """t (s) of each approach's anchor step (the start of its current window)."""
+        return np.asarray(self.anchor_step, dtype=float) / self.config.trial.rate_hz
+
+    def _no_progress(self, idx: IntArr, b: Arr) -> NDArray[np.bool_]:
         """The comparison rule: no 2 mm of progress toward the true bolt for the window."""
         trial = self.config.trial
         progress = b < self.best[idx] - trial.stuck_progress
         self.best[idx[progress]] = b[progress]
-        self.last_progress[idx[progress]] = t
-        result: NDArray[np.bool_] = ~progress & (t - self.last_progress[idx] >= trial.stuck_window)
+        self.anchor_step[idx[progress]] = self.i
+        result: NDArray[np.bool_] = ~progress & (
+            self.i - self.anchor_step[idx] >= self.window_steps)
         return result
 
-    def _stalled(self, t: float, idx: IntArr, tip: Arr, x: Arr) -> NDArray[np.bool_]:
+    def _stalled(self, idx: IntArr, tip: Arr, x: Arr) -> NDArray[np.bool_]:
         """The tip has stayed within stuck_radius of one point for the window while pushed.
 
         A step whose human input is at most the measures' zero speed (the
@@ -334,8 +346,8 @@ class Engine:
         left |= (x ** 2).sum(axis=1) <= self.config.metrics.zero_speed ** 2
         moved = idx[left]
         self.anchor[moved] = tip[left]
-        self.last_progress[moved] = t
-        result: NDArray[np.bool_] = ~left & (t - self.last_progress[idx] >= trial.stuck_window)
+        self.anchor_step[moved] = self.i
+        result: NDArray[np.bool_] = ~left & (self.i - self.anchor_step[idx] >= self.window_steps)
         return result
 
     def tracking(self, approaches: Sequence[int] | None = None) -> TrackingStats:

@@ -55,6 +55,14 @@ class IllustrationRun:
         return int(hits[0]) if len(hits) else len(b) - 1
 
     target: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+    last_progress_t: float = math.nan
+    """The end event's `last_progress_t`: under the stall rule the t of the anchor step,
+    after which a stuck run's final stall window runs (docs/log-format.md)."""
+
+    def final_window(self, rate_hz: float) -> slice:
+        """The steps of the engine's final stuck window: those after the anchor step."""
+        anchor = int(round(self.last_progress_t * rate_hz))
+        return slice(anchor + 1, len(self.F))
 
 
 @dataclass
@@ -134,6 +142,7 @@ def run_illustration(config: Config, policies: tuple[str, ...] = ("positive", "n
                              mc.zero_distance)
         runs[name] = IllustrationRun(policy=name, outcome=outcomes[k].outcome,
                                      duration=outcomes[k].duration, steps=s, H=H, F=F,
-                                     target=target)
+                                     target=target,
+                                     last_progress_t=outcomes[k].last_progress_t)
     return Illustration(target=target, nominal=nominal, offset=offset,
                         Theta_deg=config.human.mu_theta_deg, estimates=est, runs=runs)
