@@ -57,7 +57,8 @@ def make_table(spec: Spec, intents: range | tuple[int, ...] = range(6),
                     jit = (j - (n - 1) / 2) / (n - 1)  # -0.5 .. 0.5
                     rows.append({
                         "source": f"i{i}_a{a}/set{j}_{p}.mcap", "policy": p, "intent_level": i,
-                        "autonomy_level": a, "set": j, "approach": 0, "success": ok,
+                        "autonomy_level": a, "set": j, "seed": 0, "approach": 0,
+                        "success": ok,
                         "completion_time": s["time"] + 0.2 * jit if ok else math.nan,
                         "helpfulness": s["help"] + 0.01 * s["hs"] * jit,
                         "friendliness": s["friend"] + 0.002 * jit,
@@ -193,20 +194,24 @@ def all_succeed(i: int, a: int, p: str) -> dict[str, float]:
 
 
 def test_untestable_when_no_l5_approach_could_be_held_at_the_wrong_bolt():
-    # nobody fails, and the tip gets only to 40 mm of the wrong bolt: with the
-    # default window (2 s) nothing could stall there before tau = 10 s ends
+    # nobody fails, and the tip gets only to 40 mm of the wrong bolt: nothing could stall
+    # there before re-inference at tau = 10 s
     table = _with_wrong_bolt(make_table(all_succeed), reached=math.nan, closest=0.04)
     res = results(table)
     for k in L5_FAILURE_IDS:
         r = res[k]
         assert r.verdict == "untestable", (k, r.verdict, r.evidence)
         assert "40.0 mm" in r.explanation and "never arrived" in r.explanation
-        assert "W = 2 s" in r.explanation
+        assert "within the wrong-target period" in r.explanation
         assert r.reproduced is False
-    # every L5 comparison is a tie at 100 %: allowed, labelled, no evidence
+    # the L5 rates at autonomy L0 are then held at 100 % by the run's preconditions, and
+    # those of the negative and bell-shaped policies with an offset by the world: those
+    # comparisons are ties the rule allows (certain); the positive policy could fail with
+    # an offset, so its 100 % here is evidence against "bell more successful"
     tie = res["success-l5-bell-more-successful"]
-    assert tie.verdict == "yes" and tie.by_construction, tie.evidence
-    assert any("tie at 100 %" in part for part in tie.construction)
+    assert tie.verdict == "no" and (tie.cases.evidence, tie.cases.certain) == (5, 7)
+    assert any("the run's preconditions" not in part and "both fixed at 1" in part
+               for part in tie.construction)
     cr = CheckResult(list(res.values()))
     assert {f.id for f in cr.not_reproduced} >= set(L5_FAILURE_IDS)
     assert cr.exit_code(strict=True) == 1
@@ -214,18 +219,25 @@ def test_untestable_when_no_l5_approach_could_be_held_at_the_wrong_bolt():
 
 
 def test_testable_when_the_wrong_bolt_was_reached_early_enough():
-    # arriving at 7.5 s leaves 2.5 s >= W before tau = 10 s: failures were possible,
-    # so "all succeed" is a plain "no" for the L5 findings
-    early = _with_wrong_bolt(make_table(all_succeed), reached=7.5, closest=0.0001)
-    res = results(early)
-    assert res["success-intent-l5-lowers"].verdict == "no"
-    # a later arrival (8.5 s) leaves less than W: untestable again
-    late = _with_wrong_bolt(make_table(all_succeed), reached=8.5, closest=0.0001)
+    # arriving at 7.5 s or 8.5 s, inside the wrong-target period (the steps before 10 s): a
+    # stall there could end the approach before re-inference, so "all succeed" is a plain
+    # "no" for the L5 findings (a stall ends W steps after its anchor, and the anchor may
+    # be up to the 2 mm stall ball farther than the arrival: arrival by tau - W is no
+    # precondition)
+    for reached in (7.5, 8.5):
+        t = _with_wrong_bolt(make_table(all_succeed), reached=reached, closest=0.0001)
+        assert results(t)["success-intent-l5-lowers"].verdict == "no", reached
+    # arriving after re-inference: untestable
+    late = _with_wrong_bolt(make_table(all_succeed), reached=10.5, closest=0.0001)
     assert results(late)["success-intent-l5-lowers"].verdict == "untestable"
-    # ... unless the window is shorter (the run's config decides)
-    cfg = Config(trial=dataclasses.replace(Config().trial, stuck_window=1.0))
-    got = {r.id: r for r in evaluate_findings(late, compare(late), None, config=cfg)}
-    assert got["success-intent-l5-lowers"].verdict == "no"
+    # with a 5 s window (100 steps) no stall's anchor can be within reach of a wrong bolt
+    # by step 200 - 1 - 100 = 99 (the earliest is step 135): untestable by the world,
+    # whatever the arrival (the run's config decides)
+    early = _with_wrong_bolt(make_table(all_succeed), reached=7.5, closest=0.0001)
+    cfg = Config(trial=dataclasses.replace(Config().trial, stuck_window=5.0))
+    got = {r.id: r for r in evaluate_findings(early, compare(early), None, config=cfg)}
+    assert got["success-intent-l5-lowers"].verdict == "untestable"
+    assert "= 135 (6.75 s" in got["success-intent-l5-lowers"].explanation
 
 
 def test_failures_make_the_l5_findings_testable():
@@ -355,9 +367,13 @@ def test_illustration_findings_both_ways():
     bad = results(t, make_illustration(False))
     assert {k: bad[k].verdict for k in ILLUS_IDS} == {k: "no" for k in ILLUS_IDS}
     assert "9.50 s" in bad["illus-negative-faster-than-bell"].evidence
-    assert "8/8 trends" in good["illus-110mm-trends"].evidence
-    assert "0/8 trends" in bad["illus-110mm-trends"].evidence
-    assert "41/41 steps" in good["illus-stuck-trail-minus-one"].evidence
+    # alpha = 0 at the start (the edge of shared control) and > 0 at 110 mm: the two alpha
+    # trends are certain for the paper's illustration, evidence for the turned-around one
+    assert "6/6 trends of evidence as the paper says (2 more certain" in \
+        good["illus-110mm-trends"].evidence
+    assert "0/8 trends of evidence" in bad["illus-110mm-trends"].evidence
+    # the engine's window: the W = 40 steps after the stall's anchor
+    assert "40/40 steps" in good["illus-stuck-trail-minus-one"].evidence
 
 
 # ---- check(), its JSON and the CLI --------------------------------------------------------
@@ -374,21 +390,24 @@ def test_check_library_json_schema(tmp_path: Path):
     doc = res.to_json()
     assert doc["schema"] == JSON_SCHEMA
     json.dumps(doc, allow_nan=False)
-    assert set(doc["counts"]) == {*VERDICTS, "by_construction"}
-    assert sum(doc["counts"][v] for v in VERDICTS) == len(FINDINGS) == len(doc["findings"])
-    # the by-construction verdicts are counted apart, among the verdicts they keep
+    verdicts = ["yes_with_evidence", "yes_by_construction", *VERDICTS[1:]]
+    assert set(doc["counts"]) == {*verdicts, "yes", "fragile"}
+    assert sum(doc["counts"][v] for v in verdicts) == len(FINDINGS) == len(doc["findings"])
+    # the yes by construction are counted apart from the yes with evidence
     built = [f for f in doc["findings"] if f["by_construction"]]
-    assert doc["counts"]["by_construction"] == len(built) >= 2
+    assert doc["counts"]["yes_by_construction"] == len(built) >= 2
+    assert doc["counts"]["yes"] == doc["counts"]["yes_with_evidence"] + len(built)
     assert doc["data"]["approaches"] == 36 * 3 * 20
     for item in doc["findings"]:
         assert set(item) == {"id", "section", "statement", "rule", "verdict", "evidence",
                              "explanation", "details", "by_construction",
-                             "by_construction_parts"}
+                             "by_construction_parts", "cases", "cases_text", "stability"}
         assert item["verdict"] in VERDICTS
         assert item["by_construction"] is False or item["by_construction_parts"]
     # every key of the JSON is documented in docs/findings.md
     text = (ROOT / "docs" / "findings.md").read_text()
-    for key in [*doc, *doc["findings"][0], *doc["data"], *doc["significance"]]:
+    for key in [*doc, *doc["findings"][0], *doc["data"], *doc["significance"],
+                *doc["counts"], *doc["findings"][0]["cases"]]:
         assert f"`{key}`" in text, key
 
 
@@ -460,7 +479,8 @@ def test_reproduce_end_to_end(tmp_path: Path, tiny_config: Path):
     runner = CliRunner()
     out = tmp_path / "run"
     args = ["reproduce", "--out", str(out), "--sets", "1", "--jobs", "1", "--config",
-            str(tiny_config), "--intent-levels", "0", "--autonomy-levels", "0,1"]
+            str(tiny_config), "--intent-levels", "0", "--autonomy-levels", "0,1",
+            "--resamples", "5"]
     res = runner.invoke(main, args)
     assert res.exit_code == 0, res.output
     for name in ("manifest.json", "metrics.csv", "compare.json", "compare.csv",
@@ -472,8 +492,13 @@ def test_reproduce_end_to_end(tmp_path: Path, tiny_config: Path):
     html = (out / "report.html").read_text()
     assert 'id="findings"' in html and "success-100-no-autonomy" in html
     summary = json.loads((out / "reproduce.json").read_text())
-    assert set(summary["timings_s"]) == {"simulate", "metrics", "compare", "check", "report"}
+    assert set(summary["timings_s"]) == {"simulate", "metrics", "compare", "check", "resample",
+                                         "report"}
     assert "findings:" in res.output
+    # one set per condition: every resample is the run itself, every share 100 %
+    assert summary["resampling"]["resamples"] == 5 and "0 fragile" in res.output
+    assert {v for k, v in summary["stability"].items() if not k.startswith("illus")} <= {1.0,
+                                                                                        None}
     # the run folder is refused without --force
     again = runner.invoke(main, args)
     assert again.exit_code == 2 and "--force" in again.output

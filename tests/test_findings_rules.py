@@ -34,7 +34,9 @@ from sbc_cli.stats.groups import kruskal_wallis
 
 CFG = Config()
 CAL = {"calibration": {"sigma_n": [0.0, 0.0627, 0.0886, 0.1085, 0.1233, 0.1242],
-                       "sigma_a": [0.0, 0.02, 0.04, 0.06, 0.08, 0.10]}}
+                       "sigma_a": [0.0, 0.02, 0.04, 0.06, 0.08, 0.10]},
+       "seed": 0, "sets": 20}
+DRAWS = {"seed": 0, "sets": 20}  # the sweep's Theta draws: the time limit's derivation
 
 
 def trial(**kw: object) -> Config:
@@ -60,21 +62,27 @@ def test_world_derives_from_the_policies_and_the_config():
     assert w.peak_alpha("positive", 5, 3, 0.01) == pytest.approx(float(erf(1 / a)), abs=1e-3)
     assert w.neg_bell_cannot_fail(1).holds and not w.neg_bell_cannot_fail(0).holds
     assert w.positive_is_bell(0).holds and not w.positive_is_bell(1).holds
-    arrival = (min(w.home_to_bolt_m) - 0.01) / CFG.human.speed
-    assert arrival == pytest.approx(6.81, abs=0.01)
-    assert w.no_autonomy_cannot_fail().holds  # 6.81 s > 8 - 2 s
+    # a stall's anchor lies within 10 mm + the 2 mm stall ball of the wrong bolt: at the
+    # earliest (180.3 - 12) mm / A' = 6.73 s, step 135, after step 160 - 1 - 40 = 119
+    arrival = (min(w.home_to_bolt_m) - 0.01 - 0.002) / CFG.human.speed
+    assert arrival == pytest.approx(6.73, abs=0.01)
+    assert w.earliest_anchor_step() == 135 and w.stall_deadline_step(4) == 119
+    assert w.no_autonomy_cannot_fail().holds
+    # the time limit: derived from the run's Theta draws, not derivable without them
+    assert w.latest_success_step(4) is not None and w.latest_success_step(4) < 1200
+    assert not world_for(CFG, {"calibration": CAL["calibration"]}).no_autonomy_cannot_fail().holds
 
 
 @pytest.mark.parametrize("config, neg_bell, no_autonomy", [
     (trial(stuck_rule="progress"), False, False),
     (trial(stuck_nominal_radius=math.inf), False, False),
-    (trial(stuck_window=1.0), True, False),  # 6.81 s is not after 8 - 1 = 7 s
+    (trial(stuck_window=1.0), True, False),  # step 135 is not after 160 - 1 - 20 = 139
     (dataclasses.replace(CFG, estimate=dataclasses.replace(CFG.estimate, reading="per-axis")),
      False, True),  # conf_au(offset) = erf(sqrt(3) erfinv(0.45)) = 0.70
 ])
 def test_by_construction_depends_on_the_config(config: Config, neg_bell: bool,
                                                no_autonomy: bool):
-    w = world_for(config)  # sigma_a from the config: the offset (/ sqrt 3 per axis)
+    w = world_for(config, DRAWS)  # sigma_a from the config: the offset (/ sqrt 3 per axis)
     assert w.neg_bell_cannot_fail_at([1, 2, 3, 4, 5]).holds is neg_bell
     assert w.no_autonomy_cannot_fail().holds is no_autonomy
     got = res(make_table(paper_world), config)
@@ -133,7 +141,7 @@ def test_one_failure_in_600_does_not_undermine():
     assert res(t2)["success-intent-l5-lowers"].verdict == "yes"  # exactly 10 points
 
 
-def test_l5_bell_ties_allowed_and_labelled():
+def test_l5_bell_ties_by_construction_allowed_and_labelled():
     def spec(i: int, a: int, p: str) -> dict[str, float]:
         s = paper_world(i, a, p)
         if i == 5:
@@ -145,9 +153,20 @@ def test_l5_bell_ties_allowed_and_labelled():
     # the old rule: bell not strictly above positive at a0, nor negative at a1-a5: no
     assert r.verdict == "yes", r.evidence
     assert not r.by_construction and len(r.construction) == 2
-    assert any("identical policies" in c for c in r.construction)
-    assert any("tie at 100 %" in c for c in r.construction)
+    assert any("equal by construction" in c for c in r.construction)  # positive = bell, a0
+    assert any("both fixed at 1" in c for c in r.construction)  # a1-a5: neither can fail
     assert r.details["evidence_cases"] == 6  # negative at a0, positive at a1-a5
+    assert (r.cases.evidence, r.cases.certain) == (6, 6)
+    # an observed tie at 100 % that the world does not fix is evidence against "strictly
+    # more successful" (the earlier hand-made waiver allowed every tie at 100 %)
+    def tied(i: int, a: int, p: str) -> dict[str, float]:
+        s = spec(i, a, p)
+        if i == 5 and a == 1 and p == "positive":
+            s["rate"] = 1.0
+        return s
+
+    r2 = res(make_table(tied))["success-l5-bell-more-successful"]
+    assert r2.verdict == "partly" and "a1: bell 100 % vs positive 100 %" in r2.evidence
 
 
 def test_friendliness_slightly_only_at_low_intent():
@@ -233,8 +252,8 @@ def test_help_bell_different_from_others():
     def spec(diff: bool):
         def f(i: int, a: int, p: str) -> dict[str, float]:
             s = paper_world(i, a, p)
-            s["help"] = 0.3 if (p == "bell" or not diff) else {"negative": 0.6,
-                                                                 "positive": 0.4}[p]
+            s["help"] = 0.3 if (p == "bell" or not diff or (p == "positive" and a == 0)) \
+                else {"negative": 0.6, "positive": 0.4}[p]
             return s
         return f
 
@@ -249,11 +268,22 @@ def test_help_bell_different_from_others():
 def test_the_label_in_text_json_and_report():
     cr = check(table=make_table(paper_world), run_illus=False)
     text = cr.to_text()
-    assert "(2 of them by construction)" in text.splitlines()[0]
+    assert ", 2 yes by construction, " in text.splitlines()[0]
+    assert "not resampled (opt-in: --resamples N)" in text.splitlines()[0]
     assert "[yes, by construction] success-100-no-autonomy" in text
-    assert "[part by construction]" in text and "  construction: " in text
+    assert "[0 evidence, 15 certain]" in text and "  construction: " in text
+    assert "  cases: yes, with no case of evidence among the 15" in text
+    assert cr.get("success-100-no-autonomy").cases_text == (
+        "yes, with no case of evidence among the 15 (condition, policy) cells; 15 certain by "
+        "construction")
+    # this table's negative and bell-shaped rates at intent L5 with an offset are below the
+    # 100 % the world fixes: those comparisons are counted as evidence, and said so
+    bell_best = cr.get("success-bell-best")
+    assert (bell_best.cases.evidence, bell_best.cases.certain) == (6, 30)
+    assert "the data contradict: " in bell_best.evidence
     doc = cr.to_json()
-    assert doc["counts"]["by_construction"] == 2
+    assert doc["counts"]["yes_by_construction"] == 2
+    assert doc["counts"]["yes"] == doc["counts"]["yes_with_evidence"] + 2
     item = {f["id"]: f for f in doc["findings"]}["success-100-negative-bell-with-autonomy"]
     assert item["by_construction"] is True and "0.450" in item["by_construction_parts"][0]
     section = cr.report_section()
@@ -263,11 +293,12 @@ def test_the_label_in_text_json_and_report():
     assert cells["success-100-no-autonomy"].startswith("by construction: ")
     assert cells["success-bell-best"].startswith("part by construction: ")
     assert cells["time-bell-efficient-overall"] == ""
-    assert section.counts["by construction"] == 2
+    assert section.counts["yes by construction"] == 2
+    assert table.rows[0][table.columns.index("cases")].startswith("yes, with no case of ")
     # under the progress rule nothing is by construction at autonomy L1-L5
     progress = check(table=make_table(paper_world), run_illus=False,
                      config=trial(stuck_rule="progress"))
-    assert progress.counts["by_construction"] == 0
+    assert progress.counts["yes_by_construction"] == 0
     assert CheckResult(progress.findings).exit_code(strict=True) == 0
 
 

@@ -27,7 +27,8 @@ from sbc_cli.check import check
 from sbc_cli.check.construction import world_for
 from sbc_cli.check.experiment import evaluate_experiment_findings
 from sbc_cli.check.simulation import evaluate_findings
-from sbc_cli.check.predicates import Case, PerCondition, Summary, Versus, above
+from sbc_cli.check.construction import Derivation, Fixed
+from sbc_cli.check.predicates import Case, PerCondition, Summary, Versus, above, below
 from sbc_cli.check.rules import Outcome, View
 from sbc_cli.config import Config
 from sbc_cli.stats.compare import compare
@@ -97,16 +98,57 @@ def _spec(**versus: object) -> PerCondition:
                         report=Summary(lambda t: f"{t.count}", failing="not in"))
 
 
-def test_each_other_policy_is_one_case_unless_exempt_or_skipped():
+class _OneFunction(_Stub):
+    """c2's bell and negative are one function (both 0.5): a tie the rule allows."""
+
+    def identical(self, cond: object, x: str, y: str) -> Derivation | None:
+        return Derivation(True, "equal") if cond == "c2" and {x, y} == {"bell", "negative"} \
+            else None
+
+
+class _FixedRates(_Stub):
+    """c1's bell rate fixed at 0.5 and its positive at 0.4 by the world: decided there."""
+
+    def fixed(self, cond: object, policy: str, measure: str) -> Fixed:
+        if cond == "c1" and policy in ("bell", "positive"):
+            return Fixed.at({"bell": 0.5, "positive": 0.4}[policy], f"{policy} fixed")
+        return Fixed.bounds("rate")
+
+
+def test_each_other_policy_is_one_case_unless_certain_or_skipped():
     out = _spec(holds=above, test="significant",
-                exempt=lambda k: ("c2 vs negative", "equal") if k.cond == "c2" and
-                k.other == "negative" else None,
-                skip=lambda k: k.cond == "c1" and k.other == "negative")(_Stub())
+                skip=lambda k: k.cond == "c1" and k.other == "negative")(_OneFunction())
     # c1/positive holds (0.5 > 0.4, p 0.001); c2/positive fails (0.5 < 0.6); c2/negative is
-    # by construction, c1/negative skipped: the verdict rests on the two others
+    # one function with bell (certain), c1/negative skipped: the verdict rests on the others
     assert out.evidence == "1/2; not in c2/positive" and out.verdict == "partly"
-    assert out.construction == ("c2 vs negative: equal",) and not out.by_construction
-    assert out.details == {"evidence_cases": 2, "holding": 1, "untestable": []}
+    assert out.construction == ("c2 vs negative: equal by construction (a tie the rule "
+                                "allows): equal",) and not out.by_construction
+    assert out.details == {"evidence_cases": 2, "holding": 1, "certain_cases": 1,
+                           "untestable": []}
+    assert (out.cases.evidence, out.cases.certain) == (2, 1)
+
+
+def test_values_the_world_fixes_decide_a_comparison():
+    # c1: bell fixed at 0.5 above positive fixed at 0.4: "above" holds for every value the
+    # world allows (certain); "below" for none (impossible: untestable)
+    up = _spec(holds=above, skip=lambda k: k.other == "negative")(_FixedRates())
+    assert (up.cases.evidence, up.cases.certain, up.cases.untestable) == (1, 1, 0)
+    assert up.construction[0].startswith("c1 vs positive: above for every value")
+    down = _spec(holds=below, skip=lambda k: k.other == "negative")(_FixedRates())
+    assert (down.cases.evidence, down.cases.certain, down.cases.untestable) == (1, 0, 1)
+    assert "impossible by construction, below for no value" in down.evidence
+    # a test on top of a relation the world decides is still evidence (its p is not fixed)
+    tested = _spec(holds=above, test="significant",
+                   skip=lambda k: k.other == "negative")(_FixedRates())
+    assert (tested.cases.evidence, tested.cases.certain) == (2, 0)
+    # the world fixing values the data contradict: counted as evidence, and said so
+    _FixedRates.VALUES = {**_Stub.VALUES, ("c1", "bell"): 0.45}
+    try:
+        odd = _spec(holds=above, skip=lambda k: k.other == "negative")(_FixedRates())
+    finally:
+        _FixedRates.VALUES = _Stub.VALUES
+    assert (odd.cases.evidence, odd.cases.certain) == (2, 0)
+    assert "the data contradict: c1/positive" in odd.evidence
 
 
 def test_against_the_others_extreme_is_one_case_per_condition():
@@ -145,7 +187,8 @@ def test_comparisons_of_policies_per_condition_are_pinned(sim):
     r = sim["help-negative-highest"]
     assert (r.verdict, r.evidence) == (
         "yes", "negative's median helpfulness above both others' in 4/4 conditions")
-    assert r.details == {"evidence_cases": 4, "holding": 4, "untestable": []}
+    assert r.details == {"evidence_cases": 4, "holding": 4, "certain_cases": 0,
+                         "untestable": []}
     r = sim["time-negative-faster-when-low"]
     assert r.verdict == "yes" and r.details == {} and r.explanation == ""
     assert r.evidence == "negative faster and significant in 4/4: " + "; ".join(
@@ -166,14 +209,16 @@ def test_by_construction_parts_of_comparisons_are_pinned(sim):
     # block leaves a1 out
     assert r.evidence == ("bell's helpfulness different from the other policy's with p < 0.01 "
                           "in 4/4 comparisons")
-    assert r.construction == (f"i0_a0 vs positive, i1_a0 vs positive: equal by construction: "
-                              f"{AT_L0}",)
+    assert r.construction == ("i0_a0 vs positive, i1_a0 vs positive: equal by construction "
+                              f"(a tie the rule allows): {AT_L0}",)
+    assert (r.cases.evidence, r.cases.certain) == (4, 2)
     r = sim["friend-positive-equals-bell-no-autonomy"]
     assert r.verdict == "yes"
     assert r.evidence == ("autonomy L0: bell significantly above negative at every intent "
                           "level, by less than 0.1 at L0-L1 (and positive = bell where not by "
                           "construction), in 4/4 checks")
-    assert r.construction == (f"i0_a0 (p=1), i1_a0 (p=1): positive = bell: {AT_L0}",)
+    assert r.construction == ("i0_a0 vs bell, i1_a0 vs bell: equal by construction (a tie "
+                              f"the rule allows): {AT_L0}",)
     r = sim["help-positive-bell-same-when-low"]
     assert r.verdict == "no"
     assert r.evidence == ("positive vs bell helpfulness not significant in 0/2 conditions not "
@@ -254,7 +299,7 @@ def test_the_header_describes_simulated_data_as_before():
                  run_levels=False)
     head = both.to_text().splitlines()
     assert head[1].startswith("data: 60 approaches in 4 conditions, 5 set(s) per condition, "
-                              "seed unknown; config ")
+                              "seed 0; config ")
     assert head[2].startswith("significant: p < 0.01 (two-sided Mann-Whitney U, correction "
                               "none)")
     assert head[4] == ("experiment: 48 approaches in 48 trials of 4 participant(s), 0 "

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from sbc_cli.check.rules import Cases, Outcome, Parts, claim, count, listing
+from sbc_cli.check.rules import Cases, Outcome, Parts, claim, count, listing, num
 from sbc_cli.check.sim_view import SimData
 from sbc_cli.check.tolerances import (
     AROUND,
@@ -192,7 +192,9 @@ def illus_110mm(data: SimData) -> Outcome:
             else:
                 parts.case(text, ok)
     ev = (f"from the start to the step nearest {1000 * ILLUS_MID:g} mm from the target "
-          f"({', '.join(where)}): {count(parts.holds)} trends as the paper says; "
+          f"({', '.join(where)}): {count(parts.holds)} trends of evidence as the paper says"
+          + (f" ({parts.certain} more certain by construction)" if parts.certain else "")
+          + "; "
           + "; ".join(n for n, _ in parts.evidence))
     return parts.outcome(ev)
 
@@ -246,13 +248,14 @@ def illus_stuck_trail(data: SimData) -> Outcome:
                        "stall window.", {"outcome": run.outcome},
                        cases=Cases(evidence=1, holding=0))
     # the engine's final stall window: the steps after the anchor step of the end event
-    F = np.asarray(run.F, dtype=float)[run.final_window(data.config.trial.rate_hz)]
+    F = np.asarray(run.F, dtype=float)[run.final_window(data.config.trial.rate_hz,
+                                                        data.window_steps)]
     trail = [bool(f <= -1.0 + EPS) for f in F]
     if not trail:
         return data.na("steps in the positive run's final stall window")
     ev = (f"positive stuck after {run.duration:.2f} s; F = -1 at {count(trail)} steps of its "
           f"final stall window (the {len(trail)} steps after the stall's anchor at "
-          f"{run.last_progress_t:.2f} s; W = {data.stuck_window:g} s = "
+          f"{num(run.last_progress_t, '.2f')} s; W = {data.stuck_window:g} s = "
           f"{data.window_steps} steps; F there from {float(F.min()):.3f} to "
           f"{float(F.max()):.3f})")
     return claim(trail, ev, "", {"steps": len(trail), "at_minus_one": sum(trail)})

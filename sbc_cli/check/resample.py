@@ -121,7 +121,7 @@ def resample_verdicts(table: pd.DataFrame, results: Sequence[FindingResult],
     sweep = [r for r in results if needs.get(r.id) == "sweep" and r.verdict != "n/a"]
     missing = [c for c in ("intent_level", "autonomy_level", "set") if c not in table.columns]
     if resamples <= 0 or not sweep or missing or table.empty:
-        why = ("no resample asked" if resamples <= 0 else
+        why = ("opt-in: --resamples N" if resamples <= 0 else
                f"the table has no {', '.join(missing)} column" if missing else
                "no simulation finding to resample")
         return {}, ResampleRun(0, threshold, seed, note=why)

@@ -557,7 +557,8 @@ def _provenance(placed: pd.DataFrame, manifest: dict[str, Any], config: Config,
     if "seed" in manifest:
         seeds = [str(manifest["seed"])]
     elif "seed" in placed.columns:
-        seeds = sorted({str(s) for s in placed["seed"].dropna().tolist()})
+        seeds = sorted({str(int(s)) if isinstance(s, float) and s.is_integer() else str(s)
+                        for s in placed["seed"].dropna().tolist()})
     n_all = len(config.trial.intent_levels_s) * len(config.trial.autonomy_levels_m)
     if len(conds) < n_all:
         warnings.append(f"only {len(conds)} of {n_all} conditions have data; each finding is "

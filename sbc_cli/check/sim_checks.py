@@ -155,65 +155,6 @@ def positive_under_20(data: SimData) -> Outcome:
 # --------------------------------------------------------------------------- intent L5
 
 
-def _wrong_bolt_arrival(data: SimData, policy: str, a: int) -> str | None:
-    """Why no approach of the policy at i5_a could be held at its wrong bolt in time, or None.
-
-    A stall at the wrong bolt ends the approach before re-inference only at a step of the
-    wrong-target period (before round(tau * rate)) with the tip within the radius of it, so
-    some approach must have come within the radius of its wrong bolt by that period's last
-    step (`wrong_reached_s`, arrival within the success radius, the default
-    stuck_nominal_radius); a stall anywhere needs no arrival; tables without the `wrong_*`
-    columns cannot tell (None).
-    """
-    if not math.isfinite(data.nominal_radius):
-        return None
-    t = data.table
-    rows = t[(t["i"] == 5) & (t["a"] == a) & (t["policy"] == policy)]
-    if rows.empty or rows["wrong_closest_m"].isna().all():
-        return None
-    rate = data.config.trial.rate_hz
-    reached = (rows["wrong_reached_s"] * rate).round()
-    last = (rows["intent_tau_s"] * rate).round() - 1
-    if (reached.notna() & (reached <= last)).any():
-        return None
-    closest, tau = float(rows["wrong_closest_m"].min()), float(rows["intent_tau_s"].max())
-    when = (f"first arrival {rows['wrong_reached_s'].min():.2f} s"
-            if reached.notna().any() else "never arrived")
-    return (f"no {policy} approach at i5_a{a} reached its wrong bolt "
-            f"({within(data.success_radius)}) within the wrong-target period (the steps "
-            f"before tau = {tau:g} s), so no stall there could end it before re-inference "
-            f"(closest {1000 * closest:.1f} mm, {when})")
-
-
-def _l5_precondition(data: SimData, policy: str, a: int) -> str | None:
-    """Why the policy at i5_a cannot give an intent-L5 failure, or None when it can.
-
-    docs/world.md: the tip must be able to stall at the wrong bolt before
-    re-inference: the policy's alpha reaches 0.5 within stuck_nominal_radius of
-    its target (from the policy and the run's estimates, under the stall rule),
-    a stall's anchor can come within reach of a wrong bolt in time (the world's
-    earliest anchor step, at autonomy L0), and some approach reached its wrong
-    bolt in the wrong-target period (from the run). An observed failure shows
-    that failing was possible (the earlier rule's clause).
-    """
-    c = data.cell(5, a, policy)
-    if c is not None and c.successes < c.n:
-        return None
-    why = []
-    if data.world.stall_rule:
-        d = data.world.can_stall(policy, 5, a)
-        if d is not None and not d.holds:
-            why.append(d.reason)
-        if a == 0 and data.world.sigma_a[0] == 0:
-            reach = data.world.wrong_stall_at(5)
-            if reach.holds:
-                why.append(reach.reason)
-    arrival = _wrong_bolt_arrival(data, policy, a)
-    if arrival is not None:
-        why.append(arrival)
-    return " and ".join(why) or None
-
-
 def l5_lowers(data: SimData) -> Outcome:
     if 5 not in data.intents or 0 not in data.autonomies:
         return data.na("intent L5 at autonomy L0")
@@ -229,7 +170,7 @@ def l5_lowers(data: SimData) -> Outcome:
         if data.world.cannot_fail(ref, 0, p).holds and lo.rate == 1.0:
             parts.construct(f"{p} 100 % at L{ref}", data.world.fixed(ref, 0, p, "rate").reason,
                             counted=False)
-        why = _l5_precondition(data, p, 0)
+        why = data.l5_cannot_fail(p, 0)
         if why is not None:
             parts.untestable.append(why)
             continue
@@ -259,7 +200,7 @@ def l5_rises_with_autonomy(data: SimData) -> Outcome:
             # parts of the policy's case: with them fixed the case rests on the others
             parts.construct(f"{p} a{a} 100 %", data.world.fixed(5, a, p, "rate").reason,
                             counted=False)
-        why = _l5_precondition(data, p, levels[0])
+        why = data.l5_cannot_fail(p, levels[0])
         if why is not None:
             parts.untestable.append(why)
             continue

@@ -169,8 +169,15 @@ class SimData(View):
         return float(getattr(self.cells[(i, a, policy)], measure))
 
     def fixed(self, cond: Any, policy: str, measure: str) -> Fixed:
-        i, a = cond
-        return self.world.fixed(int(i), int(a), policy, measure)
+        """The world's answer (`World.fixed`); at the top intent level and autonomy L0 also
+        a rate that the run's preconditions hold at 100 % (`l5_cannot_fail`)."""
+        i, a = (int(v) for v in cond)
+        got = self.world.fixed(i, a, policy, measure)
+        if measure == "rate" and not got.derived and i == 5 and a == 0:
+            why = self.l5_cannot_fail(policy, 0)
+            if why is not None:
+                return Fixed.at(1.0, "the rate is 100 %: " + why)
+        return got
 
     def identical(self, cond: Any, x: str, y: str) -> Derivation | None:
         return self.world.identical(int(cond[1]), x, y)
@@ -218,6 +225,64 @@ class SimData(View):
             # not be comparable, so it is not made.
             return math.nan
         return mann_whitney(sx, sy).p
+
+    def wrong_bolt_arrival(self, policy: str, a: int) -> str | None:
+        """Why no approach of the policy at i5_a could be held at its wrong bolt in time, or
+        None.
+
+        A stall at the wrong bolt ends the approach before re-inference only at a step of
+        the wrong-target period (before round(tau * rate)) with the tip within the radius of
+        it, so some approach must have come within the radius of its wrong bolt by that
+        period's last step (`wrong_reached_s`, arrival within the success radius, the
+        default stuck_nominal_radius); a stall anywhere needs no arrival; tables without the
+        `wrong_*` columns cannot tell (None).
+        """
+        if not math.isfinite(self.nominal_radius):
+            return None
+        t = self.table
+        rows = t[(t["i"] == 5) & (t["a"] == a) & (t["policy"] == policy)]
+        if rows.empty or rows["wrong_closest_m"].isna().all():
+            return None
+        rate = self.config.trial.rate_hz
+        reached = (rows["wrong_reached_s"] * rate).round()
+        last = (rows["intent_tau_s"] * rate).round() - 1
+        if (reached.notna() & (reached <= last)).any():
+            return None
+        closest, tau = float(rows["wrong_closest_m"].min()), float(rows["intent_tau_s"].max())
+        when = (f"first arrival {rows['wrong_reached_s'].min():.2f} s"
+                if reached.notna().any() else "never arrived")
+        return (f"no {policy} approach at i5_a{a} reached its wrong bolt "
+                f"({within(self.success_radius)}) within the wrong-target period (the steps "
+                f"before tau = {tau:g} s), so no stall there could end it before re-inference "
+                f"(closest {1000 * closest:.1f} mm, {when})")
+
+    def l5_cannot_fail(self, policy: str, a: int) -> str | None:
+        """Why the policy at i5_a cannot give an intent-L5 failure, or None when it can.
+
+        docs/world.md: the tip must be able to stall at the wrong bolt before
+        re-inference: the policy's alpha reaches 0.5 within stuck_nominal_radius of
+        its target (from the policy and the run's estimates, under the stall rule),
+        a stall's anchor can come within reach of a wrong bolt in time (the world's
+        earliest anchor step, at autonomy L0), and some approach reached its wrong
+        bolt in the wrong-target period (from the run). An observed failure shows
+        that failing was possible (the earlier rule's clause).
+        """
+        c = self.cell(5, a, policy)
+        if c is not None and c.successes < c.n:
+            return None
+        why = []
+        if self.world.stall_rule:
+            d = self.world.can_stall(policy, 5, a)
+            if d is not None and not d.holds:
+                why.append(d.reason)
+            if a == 0 and self.world.sigma_a[0] == 0:
+                reach = self.world.wrong_stall_at(5)
+                if reach.holds:
+                    why.append(reach.reason)
+        arrival = self.wrong_bolt_arrival(policy, a)
+        if arrival is not None:
+            why.append(arrival)
+        return " and ".join(why) or None
 
     def time_shown(self, i: int, a: int, p: str) -> bool:
         """The paper draws a completion-time box only at >= 20 % success (config)."""

@@ -323,7 +323,8 @@ class Engine:
     @property
     def last_progress(self) -> Arr:
         """t (s) of each approach's anchor step (the start of its current window)."""
-        return np.asarray(self.anchor_step, dtype=float) / self.config.trial.rate_hz
+        result: Arr = np.asarray(self.anchor_step, dtype=np.float64) / self.config.trial.rate_hz
+        return result
 
     def _no_progress(self, idx: IntArr, b: Arr) -> NDArray[np.bool_]:
         """The comparison rule: no 2 mm of progress toward the true bolt for the window."""

@@ -59,10 +59,13 @@ class IllustrationRun:
     """The end event's `last_progress_t`: under the stall rule the t of the anchor step,
     after which a stuck run's final stall window runs (docs/log-format.md)."""
 
-    def final_window(self, rate_hz: float) -> slice:
-        """The steps of the engine's final stuck window: those after the anchor step."""
-        anchor = int(round(self.last_progress_t * rate_hz))
-        return slice(anchor + 1, len(self.F))
+    def final_window(self, rate_hz: float, window_steps: int) -> slice:
+        """The steps of the engine's final stuck window: those after the end event's anchor
+        step; without one (a run built by hand), the last `window_steps` steps, which is
+        where a stuck run's anchor lies."""
+        if math.isfinite(self.last_progress_t):
+            return slice(int(round(self.last_progress_t * rate_hz)) + 1, len(self.F))
+        return slice(max(0, len(self.F) - window_steps), len(self.F))
 
 
 @dataclass
