@@ -24,8 +24,8 @@ import pytest
 from click.testing import CliRunner
 
 from sbc_cli.check import FINDINGS, VERDICTS, CheckResult, check, evaluate_findings
-from sbc_cli.check.run import JSON_SCHEMA, CheckError
 from sbc_cli.check.rules import FindingResult, verdict_all, verdict_most
+from sbc_cli.check.run import JSON_SCHEMA, CheckError
 from sbc_cli.cli import main
 from sbc_cli.config import Config
 from sbc_cli.model.policies import Estimates

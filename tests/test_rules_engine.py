@@ -24,12 +24,11 @@ from scipy.stats import mannwhitneyu, spearmanr
 from test_check import make_table
 
 from sbc_cli.check import check
-from sbc_cli.check.construction import world_for
+from sbc_cli.check.construction import Derivation, Fixed, world_for
 from sbc_cli.check.experiment import evaluate_experiment_findings
-from sbc_cli.check.simulation import evaluate_findings
-from sbc_cli.check.construction import Derivation, Fixed
 from sbc_cli.check.predicates import Case, PerCondition, Summary, Versus, above, below
 from sbc_cli.check.rules import Outcome, View
+from sbc_cli.check.simulation import evaluate_findings
 from sbc_cli.config import Config
 from sbc_cli.stats.compare import compare
 from sbc_cli.stats.experiment import experiment_analysis
