@@ -104,7 +104,9 @@ class Versus:
     `against` "each" makes one case per other policy (tested when `test` is
     "significant" or "same", p < or >= the view's threshold); "max" or "min"
     one case against the largest or smallest of the others' values (no test;
-    the relation holds against the extreme exactly when it holds against each).
+    the relation holds against the extreme exactly when it holds against each);
+    "all" one case per condition that holds when every other's comparison does
+    (each with its test).
     `holds(mine, theirs)` is the relation (None: the test alone decides); an
     other policy that `skip` names is left out by the rule.
 
@@ -128,7 +130,7 @@ class Versus:
     def add(self, view: View, cond: Any, parts: Parts) -> None:
         """This comparison's cases in `cond`, into `parts`."""
         mine = view.value(cond, self.subject, self.measure)
-        left: dict[str, float] = {}
+        left: dict[str, Case] = {}
         built: list[tuple[str, str]] = []
         contradicted = False
         for other in self.others:
@@ -147,7 +149,7 @@ class Versus:
                     record = parts.case if status == "evidence" else parts.contradict
                     record(self.name(k), self._holds(view, k))
                 else:
-                    left[other] = k.theirs
+                    left[other] = k
                     contradicted |= status != "evidence"
         whole = self.against != "each" and not left
         for name, reason in built:
@@ -155,12 +157,18 @@ class Versus:
             # once, as the case, only when every other is certain
             parts.construct(name if not whole else self._label(view, cond), reason,
                             counted=self.against == "each" or whole)
-        if left:
-            # the builtin max/min over the others in their order (a NaN first stays)
-            extreme = max(left.values()) if self.against == "max" else min(left.values())
-            k = Case(view, cond, "", mine, extreme, left)
-            (parts.contradict if contradicted else parts.case)(self.name(k),
-                                                               self._holds(view, k))
+        if not left:
+            return
+        record = parts.contradict if contradicted else parts.case
+        values = {o: k.theirs for o, k in left.items()}
+        if self.against == "all":
+            k = Case(view, cond, "", mine, math.nan, values)
+            record(self.name(k), all(self._holds(view, c) for c in left.values()))
+            return
+        # the builtin max/min over the others in their order (a NaN first stays)
+        extreme = max(values.values()) if self.against == "max" else min(values.values())
+        k = Case(view, cond, "", mine, extreme, values)
+        record(self.name(k), self._holds(view, k))
 
     @staticmethod
     def _label(view: View, cond: Any) -> str:

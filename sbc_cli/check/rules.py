@@ -407,6 +407,7 @@ class Parts:
     _built: dict[str, list[str]] = field(default_factory=dict)
     _impossible: dict[str, list[str]] = field(default_factory=dict)
     _certain: dict[str, set[str]] = field(default_factory=dict)
+    _lacking: dict[str, list[str]] = field(default_factory=dict)
 
     def case(self, name: str, holds: bool) -> None:
         self.evidence.append((name, bool(holds)))
@@ -421,6 +422,11 @@ class Parts:
     def impossible(self, name: str, reason: str) -> None:
         """A case whose claim the world makes impossible: untestable, with its reason."""
         self._impossible.setdefault(reason, []).append(name)
+
+    def lacking(self, name: str, reason: str) -> None:
+        """A case the run cannot test (a precondition it lacks, such as the sets a test
+        needs): untestable, grouped with the others of the same reason."""
+        self._lacking.setdefault(reason, []).append(name)
 
     def contradict(self, name: str, holds: bool) -> None:
         """A case the world fixes but the data contradict: evidence, and named."""
@@ -440,12 +446,15 @@ class Parts:
     def untestable_all(self) -> list[str]:
         """The untestable cases' reasons: the run's lacking preconditions, then the cases
         impossible by construction."""
-        return self.untestable + [f"{listing(names, 8)}: impossible by construction, "
-                                  f"{reason}" for reason, names in self._impossible.items()]
+        return (self.untestable
+                + [f"{listing(names, 8)}: {reason}" for reason, names in self._lacking.items()]
+                + [f"{listing(names, 8)}: impossible by construction, {reason}"
+                   for reason, names in self._impossible.items()])
 
     @property
     def n_untestable(self) -> int:
-        return len(self.untestable) + sum(len(n) for n in self._impossible.values())
+        return len(self.untestable) + sum(len(n) for n in self._impossible.values()) + \
+            sum(len(n) for n in self._lacking.values())
 
     @property
     def holds(self) -> list[bool]:

@@ -225,9 +225,10 @@ def _steps(levels: list[int]) -> list[tuple[int, int]]:
 
 
 def _trend(data: SimData, p: str, direction: str, value: Callable[[SimCell], float],
-           shown: Callable[[int, int, str], bool]) -> tuple[int, int]:
-    """(rising steps, steps) of value along intent (fixed autonomy) or autonomy (fixed intent)."""
-    rises = total = 0
+           shown: Callable[[int, int, str], bool]) -> tuple[int, int, int]:
+    """(rising steps, steps, steps within one control step) of value along intent (fixed
+    autonomy) or autonomy (fixed intent)."""
+    rises = total = small = 0
     outer = data.autonomies if direction == "intent" else data.intents
     inner = data.intents if direction == "intent" else data.autonomies
     for o in outer:
@@ -241,19 +242,21 @@ def _trend(data: SimData, p: str, direction: str, value: Callable[[SimCell], flo
                 continue
             total += 1
             rises += v2 > v1
-    return rises, total
+            small += data.one_step(v2 - v1)
+    return rises, total, small
 
 
 def time_rises(data: SimData) -> Outcome:
     holds, parts = [], []
     for p in PAPER_POLICIES:
         for direction in ("intent", "autonomy"):
-            r, n = _trend(data, p, direction, lambda c: c.time, data.time_shown)
+            r, n, small = _trend(data, p, direction, lambda c: c.time, data.time_shown)
             if n == 0:
                 parts.append(f"{p}/{direction}: no steps")
                 continue
             holds.append(2 * r > n)
-            parts.append(f"{p}/{direction}: {r}/{n} steps rise")
+            parts.append(f"{p}/{direction}: {r}/{n} steps rise"
+                         + (f" ({small} within one control step)" if small else ""))
     if not holds:
         return data.na(f"adjacent levels with completion times (success >= "
                    f"{100 * data.min_box:g} %)")
@@ -284,10 +287,14 @@ def bell_faster_count(data: SimData) -> Outcome:
         verdict = "partly"
     else:
         verdict = "no"
+    step = sum(data.one_step(data.cells[(i, a, "bell")].time
+                             - data.cells[(i, a, "negative")].time) for i, a in conds)
     ev = (f"bell's median completion time shorter than negative's in {k} of {n} conditions "
-          f"(paper: {paper} of {of}; {expected:.1f} expected of {n})")
+          f"(paper: {paper} of {of}; {expected:.1f} expected of {n}); the two medians are "
+          f"within one control step ({data.dt:g} s) of each other in {step}")
     return claim(faster, ev, "", verdict=verdict,
-                 details={"bell_faster": k, "conditions": n, "expected": expected,
+                 details={"bell_faster": k, "conditions": n, "within_one_step": step,
+                          "expected": expected,
                           "tolerance": tol})
 
 
@@ -319,7 +326,8 @@ def negative_advantage_shrinks(data: SimData) -> Outcome:
         if len(shown) < 2:
             continue
         (l0, g0), (l1, g1) = shown[0], shown[-1]
-        text = f"{name}: {l0} {g0:+.2f} -> {l1} {g1:+.2f}"
+        text = (f"{name}: {l0} {g0:+.2f}{' (one step)' if data.one_step(g0) else ''} -> "
+                f"{l1} {g1:+.2f}{' (one step)' if data.one_step(g1) else ''}")
         if g0 > 0:  # the negative policy is faster at the lowest level: a case
             parts.case(text, g1 < g0 and g1 < 0)
         else:

@@ -284,6 +284,15 @@ class SimData(View):
             why.append(arrival)
         return " and ".join(why) or None
 
+    def one_step(self, diff: float) -> bool:
+        """A difference of completion times no larger than the measure's resolution, one
+        control step (every time is a whole number of steps)."""
+        return math.isfinite(diff) and abs(diff) <= self.dt * (1 + 1e-9)
+
+    def step_note(self, diff: float) -> str:
+        """" (within one control step)" for such a difference, else ""."""
+        return f" (within one control step, {self.dt:g} s)" if self.one_step(diff) else ""
+
     def time_shown(self, i: int, a: int, p: str) -> bool:
         """The paper draws a completion-time box only at >= 20 % success (config)."""
         c = self.cell(i, a, p)

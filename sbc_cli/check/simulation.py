@@ -149,7 +149,8 @@ _NEGATIVE_FASTER_LOW = PerCondition(
     missing="intent and autonomy L0-L1",
     versus=(Versus("negative", "time", ("bell",), holds=below, test="significant",
                    name=lambda k: f"{k.label} neg {num(k.mine, '.2f')} s vs bell "
-                   f"{num(k.theirs, '.2f')} s ({pval(k.p)})"),),
+                   f"{num(k.theirs, '.2f')} s ({pval(k.p)})"
+                   + k.view.step_note(k.mine - k.theirs)),),
     report=Summary(lambda t: f"negative faster and significant in {t.count}: "
                    + "; ".join(t.names), counted=False, explain=_faster_count))
 

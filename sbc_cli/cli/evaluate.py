@@ -54,8 +54,9 @@ __all__ = ["evaluate_command"]
 @click.option("--fail-if-worse", "fail_if_worse", default=None, metavar="MEASURE[,MEASURE]",
               help="Exit 1 when a policy is worse than the reference on one of these "
                    "measures (success, completion_time, friendliness): with an adjusted "
-                   "paired p (--correction) below the significance level in any condition, or "
-                   "overall by more than --margin.")
+                   "paired p below the significance level over the conditions of a block "
+                   "(stratified by condition) or in any condition (--correction), or overall "
+                   "by more than --margin.")
 @click.option("--margin", "margin", default=None, metavar="MEASURE=VALUE[,...]",
               help="Overall margins of the gate [default: success=0.05 (5 points), "
                    "completion_time=0.5 (s), friendliness=0.05].")
@@ -128,13 +129,23 @@ def _print(res: EvaluateResult, fmt: str) -> None:
         click.echo(f"evaluated {', '.join(card.policies)} against {card.reference}: "
                    f"{len(card.conditions)} conditions, {card.sets} set(s), "
                    f"{len(res.table)} approaches")
+        for p in card.policies:
+            click.echo(f"  {p} against {card.reference}, all conditions (mean per-set "
+                       "difference [95 %], stratified paired p):")
+            for bt in card.block_tests:
+                if (bt.policy, bt.block) == (p, "all"):
+                    click.echo(f"    {bt.text()}")
+        sets = "" if card.conditions_reachable else (
+            f" (not enough sets for one condition: {card.condition_sets_needed} needed)")
         for (p, m), t in card.tallies.items():
-            click.echo(f"  {p}  {m}: {len(t['wins'])} win(s), {len(t['ties'])} tie(s), "
-                       f"{len(t['losses'])} loss(es)")
+            click.echo(f"  {p}  {m} per condition: {len(t['wins'])} win(s), "
+                       f"{len(t['ties'])} tie(s), {len(t['losses'])} loss(es){sets}")
         click.echo(f"  scorecard: {res.files['html']}  {res.files['json']}")
     for note in card.notes:
         warn(note)
     if card.gate_measures:
+        for part in card.gate_parts():
+            warn(f"gate: {part}")
         for g in card.gate:
             warn(f"gate failed: {g.text}")
         if not card.gate:

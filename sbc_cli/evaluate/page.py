@@ -104,21 +104,65 @@ def _tally_table(res: EvaluateResult) -> ReportTable:
         full=True)
 
 
-def _grids(res: EvaluateResult) -> dict[tuple[str, str], Any]:
+def _grids(res: EvaluateResult) -> tuple[dict[tuple[str, str], Any],
+                                         dict[tuple[str, str], Any]]:
+    """Per (policy, measure) the conditions' median per-set differences and where the
+    paired test is significant (Holm-adjusted p below the level)."""
     card = res.scorecard
     n_i = max((int(c.split("_")[0][1:]) for c in card.conditions), default=-1) + 1
     n_a = max((int(c.split("_")[1][1:]) for c in card.conditions), default=-1) + 1
-    grids = {}
+    diffs = {(p, m): np.full((n_i, n_a), np.nan) for p in card.policies for m in _NAMES}
+    marks = {(p, m): np.zeros((n_i, n_a), dtype=bool) for p in card.policies for m in _NAMES}
+    for t in card.paired:
+        i, a = (int(x[1:]) for x in t.condition.split("_"))
+        if (t.policy, t.measure) in diffs:
+            diffs[(t.policy, t.measure)][i, a] = t.median_difference
+            marks[(t.policy, t.measure)][i, a] = (math.isfinite(t.p_adjusted)
+                                                  and t.p_adjusted < card.alpha
+                                                  and t.direction != 0)
+    return diffs, marks
+
+
+def _block_table(res: EvaluateResult) -> ReportTable:
+    card = res.scorecard
+    rows = []
+    for t in card.block_tests:
+        scale, unit = (100.0, " points") if t.measure == "success" else (1.0, "")
+        st = t.test
+        needed = t.to_json()["sets_needed"]
+        rows.append([_label(t.policy), t.block, _NAMES[t.measure], str(st.n_pairs),
+                     f"{_fmt(scale * st.mean_difference, '.3g', True)}{unit} "
+                     f"[{_fmt(scale * st.ci_low, '.3g', True)}, "
+                     f"{_fmt(scale * st.ci_high, '.3g', True)}]",
+                     _fmt(st.p, ".2g"), _fmt(t.p_adjusted, ".2g"), _fmt(st.min_p, ".2g"),
+                     "—" if needed is None else str(needed), t.verdict])
+    return ReportTable(
+        "blocks", "Paired differences per block",
+        f"Per policy, block of conditions and measure: the mean per-set difference (policy "
+        f"minus {_label(card.reference)}) with its 95 % interval, and the Wilcoxon "
+        "signed-rank test stratified by condition on those per-set differences (each "
+        "condition's differences ranked within it; normal approximation, two-sided), "
+        f"Holm-adjusted over the {len(card.blocks)} blocks of each policy and measure. The "
+        "smallest p the test can reach with the run's sets, and the sets per condition it "
+        f"needs to reach p < {card.alpha:g} after that correction; a test that cannot reach "
+        "it says \"not enough sets\". These tests drive the gate.",
+        ["policy", "block", "measure", "pairs", "mean difference [95 %]", "p",
+         "adjusted p", "smallest p", "sets needed", "result"], rows,
+        [False, False, False, True, True, True, True, True, True, False], full=True)
+
+
+def _headline_text(res: EvaluateResult) -> list[str]:
+    """Per evaluated policy, its difference to the reference over all conditions, with the
+    interval and the stratified test's p, per measure."""
+    card = res.scorecard
+    out = []
     for p in card.policies:
-        for m in _NAMES:
-            g = np.full((n_i, n_a), np.nan)
-            t = card.tallies.get((p, m), {"wins": [], "ties": [], "losses": []})
-            for value, key in ((1, "wins"), (0, "ties"), (-1, "losses")):
-                for c in t[key]:
-                    i, a = (int(x[1:]) for x in c.split("_"))
-                    g[i, a] = value
-            grids[(p, m)] = g
-    return grids
+        parts = [t.text() for m in _NAMES
+                 if (t := card.block_test(p, "all", m)) is not None]
+        out.append(f"{_label(p)} against {_label(card.reference)} over all "
+                   f"{len(card.conditions)} conditions (mean per-set difference [95 %], "
+                   "stratified paired p): " + "; ".join(parts) + ".")
+    return out
 
 
 def _claims_table(res: EvaluateResult) -> ReportTable:
@@ -126,12 +170,17 @@ def _claims_table(res: EvaluateResult) -> ReportTable:
 
     quote = {c.id: c for c in CLAIMS}
     rows = [[r.claim, f"\u201c{quote[r.claim].quote}\u201d ({quote[r.claim].section})",
-             _label(r.policy), r.verdict, f"{r.held}/{r.cases}", r.evidence]
+             _label(r.policy), r.shown, r.cases_text, r.evidence]
             for r in res.claims]
     return ReportTable(
         "claims", "The paper's claims, re-asked",
         "Sentences the paper says of the bell-shaped policy, asked of every policy of the run "
-        "(yes: in every case; partly: in at least half; no: otherwise; n/a: no data). "
+        "with the accounting of sbc check: a case is evidence only when the run could have "
+        "given the other answer; cases the run's world fixes (two policies that are one "
+        "function, a rate no approach can lower) are certain, shown and never counted; a "
+        "case whose test cannot reach the significance level with the run's sets is "
+        "untestable (\"not enough sets\"). Verdicts on the evidence: yes in every case, "
+        "partly in at least half, no otherwise, n/a without data. "
         + " ".join(f"{c.id}: {c.rule}" for c in CLAIMS),
         ["claim", "the paper", "policy", "verdict", "cases", "evidence"], rows,
         full=True, verdict_column=3)
@@ -164,19 +213,28 @@ def _tests_table(res: EvaluateResult) -> ReportTable:
 
 
 def _figures(res: EvaluateResult, config: Config) -> list[ReportFigure]:
-    from sbc_cli.report.figures import alpha_profiles, fig15a_trajectories, outcome_grid
+    from sbc_cli.report.figures import alpha_profiles, difference_grid, fig15a_trajectories
     from sbc_cli.sim.illustration import run_illustration
 
     card = res.scorecard
     names = card.all_policies
-    out = [_png(outcome_grid(_grids(res), card.policies, list(_NAMES), card.reference),
-                "grid", "Figure 1", "Where each policy wins and loses",
-                f"Each condition (intent level i, autonomy level a) coloured by the paired "
-                f"comparison with {_label(card.reference)}: green better, grey no significant "
-                f"difference, red worse (adjusted p < {card.alpha:g}, "
-                f"{card.correction_text}); for helpfulness green is "
-                "above and red below. Policies: " + _policy_list(card.policies) + ".",
-                "grids of conditions coloured by win, tie or loss per policy and measure")]
+    diffs, marks = _grids(res)
+    reach = ("a black dot marks a condition whose paired test gives an adjusted p < "
+             f"{card.alpha:g} ({card.correction_text})" if card.conditions_reachable else
+             f"no condition can be marked: with {card.sets} sets per condition no paired "
+             f"test can reach p < {card.alpha:g} after {card.correction_text} (not enough "
+             f"sets; {card.condition_sets_needed} needed)")
+    out = [_png(difference_grid(diffs, marks, card.policies, list(_NAMES), BETTER,
+                                card.reference, {"success": 100.0},
+                                {"success": "points", "completion_time": "s"}),
+                "grid", "Figure 1", "Where each policy is better and worse",
+                f"Each condition (intent level i, autonomy level a) coloured by the median "
+                f"of its per-set differences to {_label(card.reference)} (the value in the "
+                "cell; success in percentage points): green on the better side, red on the "
+                "worse (for helpfulness, which has no better side, orange above and purple "
+                f"below); {reach}. Policies: " + _policy_list(card.policies) + ".",
+                "grids of conditions coloured by the difference to the reference per policy "
+                "and measure")]
     out.append(_png(alpha_profiles(config, names), "alpha", "Figure 2",
                     "alpha over distance",
                     "The robot's weight alpha against the distance to its target at low and "
@@ -209,8 +267,11 @@ def scorecard_sections(res: EvaluateResult, config: Config) -> list[ReportSectio
         f"{_label(card.reference)} on the paper's protocol: {len(card.conditions)} "
         f"conditions, {card.sets} paired set(s) each, seed {res.seed}; every policy of the "
         f"run ({', '.join(_label(p) for p in card.all_policies)}) started from the same "
-        "initial conditions.", "Wins/ties/losses per measure: " + " | ".join(summary)],
-        tables=[_headline_table(res)], notes=list(card.notes))]
+        "initial conditions.", *_headline_text(res),
+        "Wins/ties/losses per condition and measure: " + " | ".join(summary)
+        + ("" if card.conditions_reachable else " (not enough sets: no condition can "
+           "reach significance, so these ties say nothing)")],
+        tables=[_headline_table(res), _block_table(res)], notes=list(card.notes))]
     sections.append(ReportSection("outcomes", "Where it wins and loses",
                                   figures=[figs[0]], tables=[_tally_table(res)]))
     sections.append(ReportSection("claims", "The paper's claims, re-asked",
@@ -221,10 +282,13 @@ def scorecard_sections(res: EvaluateResult, config: Config) -> list[ReportSectio
         sections.append(ReportSection(
             "gate", "The gate (--fail-if-worse)", paragraphs=[
                 f"Measures: {', '.join(card.gate_measures)}; a policy fails when it is worse "
-                f"than {_label(card.reference)} with an adjusted paired p < {card.alpha:g} "
-                f"({card.correction_text}) "
-                "in any condition, or worse overall by more than the margin ("
-                + ", ".join(f"{k} {v:g}" for k, v in card.margins.items()) + ")."],
+                f"than {_label(card.reference)} with significance over the conditions of a "
+                f"block (the stratified paired test, adjusted p < {card.alpha:g}, Holm over "
+                f"the blocks) or in a condition (adjusted paired p < {card.alpha:g}, "
+                f"{card.correction_text}), or worse overall by more than the margin ("
+                + ", ".join(f"{k} {v:g}" for k, v in card.margins.items()) + ").",
+                "What each part can test with this run's sets: "
+                + "; ".join(card.gate_parts()) + "."],
             items=items, counts={"failed" if card.gate else "passed": max(1, len(card.gate))}))
     sections.append(ReportSection("tests", "Tests per condition", tables=[_tests_table(res)]))
     return sections

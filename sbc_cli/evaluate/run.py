@@ -75,6 +75,18 @@ class EvaluateResult:
                 "timings_s": {k: round(v, 2) for k, v in self.timings.items()}}
 
 
+def _world(config: Config, manifest: Path, table: pd.DataFrame) -> Any:
+    """The run's world (`sbc_cli.check.construction`): what its construction fixes, for the
+    claims' certain cases."""
+    from sbc_cli.check.construction import world_for
+
+    try:
+        doc = json.loads(manifest.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        doc = {}
+    return world_for(config, doc if isinstance(doc, dict) else {}, table)
+
+
 def _run_policies(policies: Sequence[str], reference: str) -> list[str]:
     """The paper's three, the reference and the evaluated policies, each once."""
     if not policies:
@@ -149,7 +161,7 @@ def evaluate(policies: Sequence[str], out: str | Path, config: Config | None = N
     t = time.perf_counter()
     say(f"score: {', '.join(evaluated)} against {reference}")
     card = score(table, config, reference, evaluated, gate, margins, correction)
-    claims = ask_claims(table, run_policies, card.alpha)
+    claims = ask_claims(table, run_policies, card.alpha, _world(config, sweep.manifest, table))
     timings["score"] = time.perf_counter() - t
 
     res = EvaluateResult(out, sets, seed, quick, evaluated, reference, table, card, claims,

@@ -12,6 +12,13 @@ same sets) this module computes, without reading files:
   per-set differences, `sbc_cli.stats.paired`) beside the paper's unpaired
   Mann-Whitney U (`sbc_cli.stats.compare`), each Holm-corrected over the
   conditions of its (policy, measure), and the wins, ties and losses;
+- per block of conditions and measure the paired test stratified by
+  condition (`stratified_signed_rank`: the per-set differences of every
+  condition of the block), Holm-corrected over the blocks of its (policy,
+  measure), with the mean per-set difference and its interval: the test that
+  has power with few sets;
+- the smallest p each test can reach with the run's sets and the sets a
+  condition needs to reach significance ("not enough sets" otherwise);
 - the CI gate of `--fail-if-worse`.
 
 The paper's claims re-asked of a policy are `sbc_cli.evaluate.claims`.
@@ -29,18 +36,22 @@ import pandas as pd
 
 from sbc_cli.config import Config
 from sbc_cli.errors import ConfigError
-from sbc_cli.stats.compare import compare
+from sbc_cli.stats.compare import compare, holm
 from sbc_cli.stats.paired import (
     BETTER,
     CORRECTIONS,
     PairedTest,
+    SetTable,
+    StratifiedTest,
     min_attainable_p,
     paired_tests,
+    sets_needed,
+    stratified_signed_rank,
     tally,
 )
 
-__all__ = ["MEASURES", "GATE_MEASURES", "DEFAULT_MARGINS", "Block", "blocks", "Headline",
-           "Scorecard", "GateFailure", "score", "parse_gate", "parse_margins"]
+__all__ = ["MEASURES", "GATE_MEASURES", "DEFAULT_MARGINS", "Block", "BlockTest", "blocks",
+           "Headline", "Scorecard", "GateFailure", "score", "parse_gate", "parse_margins"]
 
 MEASURES: tuple[str, ...] = ("success", "completion_time", "helpfulness", "friendliness")
 GATE_MEASURES: tuple[str, ...] = ("success", "completion_time", "friendliness")
@@ -87,6 +98,68 @@ def blocks(config: Config) -> list[Block]:
     return out
 
 
+@dataclass(frozen=True)
+class BlockTest:
+    """One policy against the reference over one block's conditions, for one measure: the
+    stratified paired test, Holm-adjusted over the blocks, and whether it can reach the
+    significance level with the run's sets."""
+
+    policy: str
+    block: str
+    measure: str
+    test: StratifiedTest
+    p_adjusted: float
+    family: int  # the blocks of one (policy, measure): Holm's family
+    alpha: float
+    sets: int
+
+    @property
+    def reachable(self) -> bool:
+        """The smallest p this test can give passes Holm's first (strictest) step."""
+        return math.isfinite(self.test.min_p) and self.test.min_p * self.family < self.alpha
+
+    @property
+    def significant(self) -> bool:
+        return math.isfinite(self.p_adjusted) and self.p_adjusted < self.alpha and \
+            self.test.direction != 0
+
+    @property
+    def worse(self) -> bool:
+        """Significantly worse than the reference (a measure with a better direction)."""
+        return self.significant and self.test.direction * BETTER.get(self.measure, 0) < 0
+
+    @property
+    def verdict(self) -> str:
+        """"better", "worse", "above"/"below" (helpfulness), "no significant difference" or
+        "not enough sets"."""
+        if not self.reachable:
+            return "not enough sets"
+        if not self.significant:
+            return "no significant difference"
+        better = BETTER.get(self.measure, 0)
+        if not better:
+            return "above" if self.test.direction > 0 else "below"
+        return "better" if self.test.direction * better > 0 else "worse"
+
+    def text(self) -> str:
+        """"success -24.6 points [-27.1, -22.0], p=1e-40 (all): worse"."""
+        scale, unit = (100.0, " points") if self.measure == "success" else \
+            (1.0, f" {UNITS[self.measure]}".rstrip())
+        t = self.test
+        return (f"{self.measure} {scale * t.mean_difference:+.3g}{unit} "
+                f"[{scale * t.ci_low:+.3g}, {scale * t.ci_high:+.3g}], p={t.p:.2g} "
+                f"(adjusted {self.p_adjusted:.2g}; {self.block}): {self.verdict}")
+
+    def to_json(self) -> dict[str, Any]:
+        result: dict[str, Any] = _plain({
+            "policy": self.policy, "block": self.block, "measure": self.measure,
+            **self.test.to_json(), "p_adjusted": self.p_adjusted, "family": self.family,
+            "reachable": self.reachable,
+            "sets_needed": sets_needed(self.test.strata, self.alpha / self.family, True),
+            "verdict": self.verdict})
+        return result
+
+
 @dataclass
 class Headline:
     """One policy in one block: its measures and their differences to the reference."""
@@ -119,10 +192,14 @@ class GateFailure:
     conditions: list[str]
     overall_delta: float
     margin: float
+    blocks: list[str] = field(default_factory=list)
 
     @property
     def text(self) -> str:
         parts = []
+        if self.blocks:
+            parts.append(f"worse with significance over the conditions of {', '.join(self.blocks)} "
+                         "(stratified paired test)")
         if self.conditions:
             parts.append(f"worse with significance in {', '.join(self.conditions)}")
         if math.isfinite(self.overall_delta) and self.overall_delta < -self.margin:
@@ -154,6 +231,43 @@ class Scorecard:
     correction: str = "holm"
     margins: dict[str, float] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    block_tests: list[BlockTest] = field(default_factory=list)
+
+    @property
+    def condition_family(self) -> int:
+        """Holm's family of a per-condition test: the conditions (1 without correction)."""
+        return len(self.conditions) if self.correction == "holm" else 1
+
+    @property
+    def conditions_reachable(self) -> bool:
+        """Whether a single condition's paired test can reach the level after Holm."""
+        floor = min_attainable_p(self.sets)
+        return bool(self.sets) and floor * self.condition_family < self.alpha
+
+    @property
+    def condition_sets_needed(self) -> int | None:
+        """The sets a condition needs for its paired test to reach the level after Holm."""
+        return sets_needed(1, self.alpha / self.condition_family, False)
+
+    def block_test(self, policy: str, block: str, measure: str) -> BlockTest | None:
+        for t in self.block_tests:
+            if (t.policy, t.block, t.measure) == (policy, block, measure):
+                return t
+        return None
+
+    def gate_parts(self) -> list[str]:
+        """What each part of the gate could test with the run's sets."""
+        if not self.gate_measures:
+            return []
+        cond = ("per condition: " + ("can reach significance" if self.conditions_reachable
+                else f"not enough sets ({self.sets} per condition; "
+                     f"{self.condition_sets_needed} needed after {self.correction_text})"))
+        blocked = [f"{t.policy} {t.measure} {t.block}" for t in self.block_tests
+                   if t.measure in self.gate_measures and not t.reachable]
+        block = ("per block (stratified): " + ("can reach significance in every block"
+                 if not blocked else "not enough sets in " + ", ".join(blocked)))
+        return [block, cond, "overall margins: " + ", ".join(
+            f"{m} {self.margins.get(m, 0.0):g}" for m in self.gate_measures)]
 
     @property
     def gate_failed(self) -> bool:
@@ -177,7 +291,15 @@ class Scorecard:
                                             "(scipy.stats.wilcoxon, two-sided)",
                              "unpaired_test": "Mann-Whitney U on approaches "
                                               "(scipy.stats.mannwhitneyu, two-sided)",
-                             "min_attainable_paired_p": _plain(min_attainable_p(self.sets))},
+                             "min_attainable_paired_p": _plain(min_attainable_p(self.sets)),
+                             "conditions_reachable": self.conditions_reachable,
+                             "condition_sets_needed": self.condition_sets_needed,
+                             "block_test": "Wilcoxon signed-rank stratified by condition on "
+                                           "the per-set differences of a block's conditions "
+                                           "(normal approximation, two-sided), Holm over the "
+                                           "blocks of one (policy, measure); mean per-set "
+                                           "difference with a 95 % normal interval"},
+            "block_tests": [t.to_json() for t in self.block_tests],
             "blocks": [{"name": b.name, "label": b.label, "intent_levels": list(b.intent),
                         "autonomy_levels": list(b.autonomy)} for b in self.blocks],
             "headline": [h.to_json() for h in self.headline],
@@ -188,9 +310,9 @@ class Scorecard:
             "paired": [t.to_json() for t in self.paired],
             "unpaired": _records(self.unpaired),
             "gate": {"measures": list(self.gate_measures), "margins": self.margins,
-                     "failed": self.gate_failed,
+                     "failed": self.gate_failed, "parts": self.gate_parts(),
                      "failures": [{"policy": g.policy, "measure": g.measure,
-                                   "conditions": g.conditions,
+                                   "blocks": g.blocks, "conditions": g.conditions,
                                    "overall_delta": _plain(g.overall_delta),
                                    "margin": g.margin, "text": g.text} for g in self.gate]},
             "notes": self.notes,
@@ -330,7 +452,8 @@ def score(table: pd.DataFrame, config: Config, reference: str = "bell",
     evaluated = [p for p in (policies or present) if p != reference]
     alpha = float(config.stats.sim_thresholds[1])
     block_list = blocks(config)
-    paired = paired_tests(table, reference, evaluated, MEASURES, _label, correction)
+    set_table = SetTable(table, MEASURES)
+    paired = paired_tests(set_table, reference, evaluated, MEASURES, _label, correction)
     sets = int(table.groupby(["intent_level", "autonomy_level"])["set"].nunique().min()) \
         if len(table) else 0
     conds = sorted({(int(i), int(a)) for i, a in
@@ -343,16 +466,46 @@ def score(table: pd.DataFrame, config: Config, reference: str = "bell",
                      tallies=tally(paired, alpha), alpha=alpha, sets=sets,
                      conditions=[_label(i, a) for i, a in conds], gate_measures=tuple(gate),
                      correction=correction,
-                     margins=dict(margins or DEFAULT_MARGINS))
-    floor = min_attainable_p(sets)
-    if sets and floor * (len(conds) if correction == "holm" else 1) >= alpha:
+                     margins=dict(margins or DEFAULT_MARGINS),
+                     block_tests=_block_tests(set_table, reference, evaluated, block_list,
+                                              alpha, sets, correction))
+    if sets and not card.conditions_reachable:
         card.notes.append(
-            f"With {sets} sets per condition the smallest paired p is {floor:.2g}; after "
-            f"{card.correction_text} no condition can reach p < {alpha:g}, so "
-            "every paired comparison is a tie here: use more sets (--sets) for wins and "
-            "losses.")
+            f"Not enough sets per condition: with {sets} sets the smallest paired p of one "
+            f"condition is {min_attainable_p(sets):.2g}; after {card.correction_text} no "
+            f"condition can reach p < {alpha:g} ({card.condition_sets_needed} sets are "
+            "needed), so the grid marks no condition and its ties say nothing. The tests "
+            "over each block's conditions (stratified by condition) can, and drive the "
+            "gate.")
     card.gate = _gate(card, gate)
     return card
+
+
+def _block_tests(sets: SetTable, reference: str, policies: Sequence[str],
+                 block_list: list[Block], alpha: float, n_sets: int,
+                 correction: str) -> list[BlockTest]:
+    """Per (policy, measure) the stratified paired test of every block, Holm over them."""
+    out: list[BlockTest] = []
+    for m in MEASURES:
+        wide = sets.wide[m]
+        for p in policies:
+            if p not in wide or reference not in wide:
+                continue
+            diff = (wide[p] - wide[reference]).dropna()
+            levels = diff.index.to_frame(index=False)
+            tests = []
+            for b in block_list:
+                keep = (levels["intent_level"].isin(b.intent)
+                        & levels["autonomy_level"].isin(b.autonomy)).to_numpy()
+                part = diff[keep]
+                tests.append(stratified_signed_rank(
+                    [g.to_numpy(float) for _, g in part.groupby(level=[0, 1], sort=True)]))
+            raw = np.array([t.p for t in tests], dtype=float)
+            adjusted = holm(raw) if correction == "holm" else raw
+            family = len(block_list) if correction == "holm" else 1
+            out.extend(BlockTest(p, b.name, m, t, float(q), family, alpha, n_sets)
+                       for b, t, q in zip(block_list, tests, adjusted, strict=True))
+    return out
 
 
 def _label(i: int, a: int) -> str:
@@ -360,14 +513,18 @@ def _label(i: int, a: int) -> str:
 
 
 def _gate(card: Scorecard, gate: Sequence[str]) -> list[GateFailure]:
+    """A policy fails on a measure when it is worse with significance over a block's
+    conditions (the stratified test) or in a condition, or worse overall than the margin."""
     out = []
     overall = {h.policy: h for h in card.headline if h.block == "all"}
     for p in card.policies:
         for m in gate:
             losses = card.tallies.get((p, m), {}).get("losses", [])
+            worse = [t.block for t in card.block_tests
+                     if (t.policy, t.measure) == (p, m) and t.worse]
             sign = BETTER[m]
             delta = overall[p].delta.get(m, math.nan) * sign  # > 0 is better
             margin = card.margins.get(m, 0.0)
-            if losses or (math.isfinite(delta) and delta < -margin):
-                out.append(GateFailure(p, m, list(losses), delta, margin))
+            if worse or losses or (math.isfinite(delta) and delta < -margin):
+                out.append(GateFailure(p, m, list(losses), delta, margin, worse))
     return out

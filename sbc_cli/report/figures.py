@@ -68,8 +68,7 @@ __all__ = [
     "figure_png",
     "alpha_profiles",
     "fig15a_trajectories",
-    "outcome_grid",
-    "OUTCOME_COLORS",
+    "difference_grid",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -885,40 +884,53 @@ def alpha_profiles(config: Config, policies: Sequence[str]) -> Figure:
     return fig
 
 
-OUTCOME_COLORS = {1: "#2ca02c", 0: "#d9d9d9", -1: "#d62728"}
-"""Win (better than the reference), tie, loss in the scorecard's condition grid."""
+def difference_grid(diffs: dict[tuple[str, str], FloatArray],
+                    marks: dict[tuple[str, str], NDArray[np.bool_]], policies: Sequence[str],
+                    measures: Sequence[str], better: dict[str, int], reference: str,
+                    scale: dict[str, float], units: dict[str, str]) -> Figure:
+    """Per policy (rows) and measure (columns) a grid of conditions coloured by the
+    difference to the reference.
 
-
-def outcome_grid(grids: dict[tuple[str, str], FloatArray], policies: Sequence[str],
-                 measures: Sequence[str], reference: str) -> Figure:
-    """Per policy (rows) and measure (columns) a grid of conditions coloured win/tie/loss.
-
-    `grids[(policy, measure)]` is an (intent levels x autonomy levels) array of
-    +1 (better than the reference with significance), 0 (no significant
-    difference) or -1 (worse), NaN where there is no test. For a measure
-    without a better direction +1 means above the reference and -1 below.
+    `diffs[(policy, measure)]` is an (intent levels x autonomy levels) array of the
+    per-condition difference (policy minus reference, NaN where there is none) and
+    `marks` where it is significant (a black dot). A measure's colours run from red
+    (worse) through white (no difference) to green (better), its `better` direction
+    deciding which side is which; one without a direction (0) runs from purple (below)
+    to orange (above). Each value is written in its cell, times `scale` (e.g. 100 for
+    points of success), and each measure has one colour bar.
     """
-    from matplotlib.colors import ListedColormap
-
     n_p, n_m = len(policies), len(measures)
-    fig = Figure(figsize=(2.6 * n_m + 0.6, 2.5 * n_p + 0.7), layout="constrained")
+    fig = Figure(figsize=(2.9 * n_m + 0.6, 2.5 * n_p + 1.3), layout="constrained")
     axs = np.atleast_2d(np.asarray(fig.subplots(n_p, n_m, squeeze=False)))
-    cmap = ListedColormap([OUTCOME_COLORS[-1], OUTCOME_COLORS[0], OUTCOME_COLORS[1]]
-                          ).with_extremes(bad="white")
-    for r, p in enumerate(policies):
-        for c, m in enumerate(measures):
-            ax = axs[r, c]
-            g = np.asarray(grids[(p, m)], dtype=float)
-            ax.imshow(np.ma.masked_invalid(g), cmap=cmap, vmin=-1, vmax=1, origin="lower",
-                      aspect="equal")
-            ax.set_xticks(range(g.shape[1]), [f"a{k}" for k in range(g.shape[1])], fontsize=7)
-            ax.set_yticks(range(g.shape[0]), [f"i{k}" for k in range(g.shape[0])], fontsize=7)
-            ax.set_title(_MEASURE_LABELS.get(m, m).replace(" (s)", ""), fontsize=9)
+    for c, m in enumerate(measures):
+        sign = better.get(m, 0)
+        name = {1: "RdYlGn", -1: "RdYlGn_r"}.get(sign, "PuOr_r")  # green on the better side
+        cmap = matplotlib.colormaps[name].with_extremes(bad="white")
+        values = [np.asarray(diffs[(p, m)], dtype=float) * scale.get(m, 1.0) for p in policies]
+        finite = np.concatenate([v[np.isfinite(v)] for v in values] + [np.zeros(1)])
+        top = float(np.abs(finite).max()) or 1.0
+        image = None
+        for r, p in enumerate(policies):
+            ax, v = axs[r, c], values[r]
+            image = ax.imshow(np.ma.masked_invalid(v), cmap=cmap, vmin=-top, vmax=top,
+                              origin="lower", aspect="equal")
+            for (i, a), val in np.ndenumerate(v):
+                if math.isfinite(val):
+                    ax.text(a, i, f"{val:.3g}", ha="center", va="center", fontsize=5,
+                            color="white" if abs(val) > 0.6 * top else "#222222")
+            sig = np.argwhere(np.asarray(marks[(p, m)], dtype=bool))
+            if len(sig):
+                ax.scatter(sig[:, 1] + 0.32, sig[:, 0] + 0.3, s=9, color="black", marker="o")
+            ax.set_xticks(range(v.shape[1]), [f"a{k}" for k in range(v.shape[1])], fontsize=7)
+            ax.set_yticks(range(v.shape[0]), [f"i{k}" for k in range(v.shape[0])], fontsize=7)
+            unit = f" ({units[m]})" if units.get(m) else ""
+            ax.set_title(f"{_MEASURE_LABELS.get(m, m).replace(' (s)', '')}{unit}", fontsize=9)
             if c == 0:
                 ax.set_ylabel(policy_label(p), fontsize=9, color=policy_color(p, policies))
-    handles = [Patch(color=OUTCOME_COLORS[1], label=f"better than {policy_label(reference)} "
-                     "(above, for helpfulness)"),
-               Patch(color=OUTCOME_COLORS[0], label="no significant difference"),
-               Patch(color=OUTCOME_COLORS[-1], label="worse (below, for helpfulness)")]
-    fig.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=8, frameon=False)
+        if image is not None:
+            bar = fig.colorbar(image, ax=list(axs[:, c]), location="bottom", shrink=0.8,
+                               aspect=25)
+            bar.ax.tick_params(labelsize=7)
+            side = {1: "higher is better", -1: "lower is better"}.get(sign, "no better side")
+            bar.set_label(f"minus {policy_label(reference)} ({side})", fontsize=7)
     return fig

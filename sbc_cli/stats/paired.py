@@ -28,7 +28,12 @@ from numpy.typing import NDArray
 from sbc_cli.stats.compare import holm
 
 __all__ = ["BETTER", "PAIR_KEYS", "PairedTest", "SetTable", "CORRECTIONS", "per_set",
-           "paired_tests", "tally", "wilcoxon_paired", "wilcoxon_method", "min_attainable_p"]
+           "paired_tests", "tally", "wilcoxon_paired", "wilcoxon_method", "min_attainable_p",
+           "StratifiedTest", "stratified_signed_rank", "min_stratified_p", "sets_needed",
+           "CI_Z"]
+
+CI_Z = 1.959963984540054
+"""The two-sided 95 % normal quantile of the paired differences' interval."""
 
 BETTER: dict[str, int] = {"success": +1, "completion_time": -1, "friendliness": +1,
                           "helpfulness": 0}
@@ -198,3 +203,100 @@ def tally(tests: Sequence[PairedTest], alpha: float = 0.05
         else:
             row["losses"].append(t.condition)
     return out
+
+
+# --------------------------------------------------------------------------- stratified
+
+
+@dataclass(frozen=True)
+class StratifiedTest:
+    """A paired comparison over the conditions of a block: the signed-rank test stratified
+    by condition, and the mean per-set difference with its 95 % interval."""
+
+    n_pairs: int
+    strata: int
+    statistic: float  # the sum over the strata of the signed-rank sums W+
+    z: float
+    p: float
+    mean_difference: float  # policy minus reference, over every pair of the block
+    ci_low: float
+    ci_high: float
+    min_p: float  # the smallest p this test can give with these strata's pairs
+    direction: int  # the side of the statistic: +1 the policy above, -1 below, 0 neither
+
+    def to_json(self) -> dict[str, Any]:
+        return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                for k, v in self.__dict__.items()}
+
+
+def _signed_rank_parts(d: NDArray[np.float64]) -> tuple[float, float, float, int]:
+    """(W+, its mean, its variance with the tie correction, non-zero pairs) of one
+    stratum's differences, zero differences dropped (scipy's "wilcox")."""
+    from scipy.stats import rankdata
+
+    nz = d[d != 0]
+    n = int(nz.size)
+    if not n:
+        return 0.0, 0.0, 0.0, 0
+    mag = np.abs(nz)
+    w = float(rankdata(mag)[nz > 0].sum())
+    _, t = np.unique(mag, return_counts=True)
+    var = n * (n + 1) * (2 * n + 1) / 24.0 - float(((t ** 3) - t).sum()) / 48.0
+    return w, n * (n + 1) / 4.0, var, n
+
+
+def _normal_p(z: float) -> float:
+    from scipy.stats import norm
+
+    return float(2.0 * norm.sf(abs(z)))
+
+
+def min_stratified_p(pairs: Sequence[int]) -> float:
+    """The smallest two-sided p `stratified_signed_rank` can give with these pairs per
+    stratum: every difference on one side, all magnitudes distinct."""
+    n = np.asarray([k for k in pairs if k > 0], dtype=float)
+    if not n.size:
+        return math.nan
+    mean = float((n * (n + 1) / 4.0).sum())
+    var = float((n * (n + 1) * (2 * n + 1) / 24.0).sum())
+    return _normal_p((2.0 * mean - mean) / math.sqrt(var))
+
+
+def stratified_signed_rank(diffs: Sequence[NDArray[np.float64]]) -> StratifiedTest:
+    """The Wilcoxon signed-rank test stratified by condition (the paired form of van
+    Elteren's test): each condition's per-set differences are ranked within it, the
+    signed-rank sums are added over the conditions and compared with their mean and
+    tie-corrected variance under no difference (normal approximation, two-sided).
+    Zero differences drop out (as in `wilcoxon_paired`); every difference zero gives
+    p = 1, no pair NaN. The mean difference and its 95 % normal interval are over every
+    pair of the block.
+    """
+    parts = [np.asarray(d, dtype=float) for d in diffs]
+    parts = [d[np.isfinite(d)] for d in parts]
+    allp = np.concatenate(parts) if parts else np.zeros(0)
+    stats = [_signed_rank_parts(d) for d in parts if d.size]
+    w, mean, var = (sum(x[k] for x in stats) for k in range(3))
+    n = int(allp.size)
+    md = float(allp.mean()) if n else math.nan
+    half = CI_Z * float(allp.std(ddof=1)) / math.sqrt(n) if n > 1 else math.nan
+    floor = min_stratified_p([d.size for d in parts])
+    if not n:
+        return StratifiedTest(0, 0, math.nan, math.nan, math.nan, md, math.nan, math.nan,
+                              floor, 0)
+    if var <= 0:  # every difference zero: no evidence of any difference
+        return StratifiedTest(n, len(stats), w, 0.0, 1.0, md, md, md, floor, 0)
+    z = (w - mean) / math.sqrt(var)
+    return StratifiedTest(n, len(stats), w, z, _normal_p(z), md, md - half, md + half, floor,
+                          int(np.sign(z)))
+
+
+def sets_needed(strata: int, level: float, stratified: bool, limit: int = 1000) -> int | None:
+    """The fewest sets per condition with which a test can reach p < level: the exact
+    per-condition signed-rank test (2 / 2^n) or the stratified one over `strata`
+    conditions; None beyond `limit`."""
+    for n in range(1, limit + 1):
+        floor = min_stratified_p([n] * strata) if stratified else min_attainable_p(n)
+        if floor < level:
+            return n
+    return None
+
