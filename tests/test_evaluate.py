@@ -65,6 +65,84 @@ def test_gate_fails_a_bad_policy_and_passes_bell_against_itself(gate_runs):
             assert all(v == 0 or np.isnan(v) for v in h.delta.values())
 
 
+@pytest.fixture(scope="module")
+def quick_gate(tmp_path_factory):
+    """The --quick question with few sets: 6 per condition, where no single condition's
+    paired test can reach p < 0.01 after Holm over the two conditions (its smallest p is
+    2 Phi(-sqrt(6)) = 0.014, every per-set difference tied)."""
+    out = tmp_path_factory.mktemp("quick-gate")
+    sys.path.insert(0, str(EXAMPLES))
+    margins = {"success": 1.0, "completion_time": 100.0, "friendliness": 2.0}  # switched off
+    try:
+        runs = {name: evaluate([f"sigmoid_policy:{name}"], out / name, sets=6, jobs=1,
+                               conditions=CONDS, gate=("success",), margins=margins)
+                for name in ("robot_always", "bell_again")}
+    finally:
+        sys.path.remove(str(EXAMPLES))
+    return runs
+
+
+def test_the_gate_has_power_where_no_condition_can_be_significant(quick_gate):
+    bad, same = quick_gate["robot_always"], quick_gate["bell_again"]
+    card = bad.scorecard
+    assert not card.conditions_reachable and card.condition_sets_needed == 8  # 0.0047 < .005
+    assert all(not t["losses"] for t in card.tallies.values())  # the grid cannot say it
+    # the stratified test over the block's conditions can, and fails the gate
+    assert bad.gate_failed and [g.measure for g in card.gate] == ["success"]
+    assert card.gate[0].blocks == ["all", "LH"] and not card.gate[0].conditions
+    t = card.block_test("sigmoid_policy:robot_always", "all", "success")
+    assert t is not None and t.reachable and t.worse and t.test.n_pairs == 12
+    assert t.test.ci_high < 0 and t.test.min_p < 0.01 / t.family
+    assert "not enough sets" in " ".join(card.gate_parts())
+    doc = bad.to_json()
+    assert doc["significance"]["condition_sets_needed"] == 8
+    assert {b["verdict"] for b in doc["block_tests"] if b["block"] in ("LL", "HL", "HH")} \
+        == {"no pairs"}
+    # the claim whose tests cannot reach significance says so, never yes
+    never = [c for c in doc["claims"] if c["claim"] == "never-worse"]
+    assert never and {c["shown"] for c in never} == {"not enough sets"}
+    # the same policy under another name passes the same gate
+    assert not same.gate_failed
+    assert all(b.test.p == 1.0 and b.test.mean_difference == 0
+               for b in same.scorecard.block_tests if b.test.n_pairs)
+
+
+def test_stratified_signed_rank_is_the_per_condition_test_summed():
+    from scipy.stats import norm, wilcoxon
+
+    from sbc_cli.stats.paired import min_stratified_p, sets_needed, stratified_signed_rank
+
+    rng = np.random.default_rng(3)
+    one = rng.normal(0.2, 1.0, 40)
+    t = stratified_signed_rank([one])
+    assert t.p == pytest.approx(wilcoxon(one, method="approx").pvalue)
+    # two strata: W+ and the variances add; zeros drop out; all zero is p = 1
+    a, b = rng.normal(0.3, 1, 12), np.r_[rng.normal(0.3, 1, 10), 0.0, 0.0]
+    two = stratified_signed_rank([a, b])
+    wa = wilcoxon(a, method="approx", correction=False)
+    nb = 10
+    va, vb = 12 * 13 * 25 / 24, nb * (nb + 1) * (2 * nb + 1) / 24
+    from scipy.stats import rankdata
+
+    bz = b[b != 0]
+    w = float(rankdata(np.abs(a))[a > 0].sum() + rankdata(np.abs(bz))[bz > 0].sum())
+    z = (w - 12 * 13 / 4 - nb * (nb + 1) / 4) / np.sqrt(va + vb)
+    assert two.statistic == w and two.p == pytest.approx(2 * norm.sf(abs(z)))
+    assert wa.pvalue > 0  # scipy's single-stratum test exists for comparison
+    assert stratified_signed_rank([np.zeros(5)]).p == 1.0
+    # the smallest p grows with the pairs; the sets a block of 9 needs after Holm over 5
+    assert min_stratified_p([8] * 36) < min_stratified_p([8] * 9) < min_stratified_p([8])
+    assert sets_needed(1, 0.01 / 36, stratified=False) == 13  # 2 / 2^13 < 0.01 / 36
+    assert sets_needed(9, 0.01 / 5, stratified=True) == 2  # z = sqrt(9 n): 2 Phi(-3) > 0.002
+    # the normal approximation with every magnitude tied can go below the exact 2 / 2^n
+    from sbc_cli.stats.paired import min_attainable_p, wilcoxon_paired
+
+    assert wilcoxon_paired(np.zeros(8), np.ones(8))[1] == pytest.approx(min_attainable_p(8))
+    assert min_attainable_p(8) < 2 / 2 ** 8
+    tied = stratified_signed_rank([-np.ones(8)] * 9)
+    assert tied.p == pytest.approx(min_stratified_p([8] * 9))
+
+
 def test_paired_and_unpaired_tests_are_scipy_on_the_same_data(gate_runs):
     bad, _ = gate_runs
     table, card = bad.table, bad.scorecard

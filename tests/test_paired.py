@@ -93,7 +93,11 @@ def test_helpfulness_has_no_better_direction_and_zero_differences_tie():
                                                                "friendliness"].to_numpy()
     for x in paired_tests(same, "bell", ["mine"], ["friendliness"]):
         assert x.p == 1.0 and x.direction == 0
-    assert min_attainable_p(8) == pytest.approx(2 / 256)
+    # 8 pairs: the exact test's 2 / 2^8 without ties; with every magnitude tied the normal
+    # approximation (the method then) reaches 2 Phi(-sqrt(8)) = 0.0047, the smaller
+    assert min_attainable_p(8) == pytest.approx(0.0046777, abs=1e-6)
+    assert min_attainable_p(8) < 2 / 256
+    assert min_attainable_p(20) == pytest.approx(2 / 2 ** 20)
 
 
 def test_method_is_exact_without_ties_and_approx_with_them():

@@ -130,8 +130,10 @@ class BlockTest:
 
     @property
     def verdict(self) -> str:
-        """"better", "worse", "above"/"below" (helpfulness), "no significant difference" or
-        "not enough sets"."""
+        """"better", "worse", "above"/"below" (helpfulness), "no significant difference",
+        "not enough sets" or "no pairs" (a block without data)."""
+        if not self.test.n_pairs:
+            return "no pairs"
         if not self.reachable:
             return "not enough sets"
         if not self.significant:
@@ -502,7 +504,7 @@ def _block_tests(sets: SetTable, reference: str, policies: Sequence[str],
                     [g.to_numpy(float) for _, g in part.groupby(level=[0, 1], sort=True)]))
             raw = np.array([t.p for t in tests], dtype=float)
             adjusted = holm(raw) if correction == "holm" else raw
-            family = len(block_list) if correction == "holm" else 1
+            family = max(1, int(np.isfinite(raw).sum())) if correction == "holm" else 1
             out.extend(BlockTest(p, b.name, m, t, float(q), family, alpha, n_sets)
                        for b, t, q in zip(block_list, tests, adjusted, strict=True))
     return out

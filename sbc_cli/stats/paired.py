@@ -113,8 +113,14 @@ def wilcoxon_method(d: NDArray[np.float64]) -> str:
 
 
 def min_attainable_p(n_pairs: int) -> float:
-    """The smallest two-sided p an exact signed-rank test of n pairs can give: 2 / 2^n."""
-    return 2.0 / 2.0 ** n_pairs if n_pairs > 0 else math.nan
+    """The smallest two-sided p `wilcoxon_paired` can give with n pairs: the exact test's
+    2 / 2^n (all differences on one side, no tie), or, where `wilcoxon_method` switches to
+    the normal approximation (tied magnitudes), its 2 Phi(-sqrt(n)) with every magnitude
+    tied (the tie correction then leaves the variance n (n + 1)^2 / 16), whichever is
+    smaller."""
+    if n_pairs <= 0:
+        return math.nan
+    return min(2.0 / 2.0 ** n_pairs, _normal_p(math.sqrt(n_pairs)))
 
 
 class SetTable:
@@ -253,13 +259,15 @@ def _normal_p(z: float) -> float:
 
 def min_stratified_p(pairs: Sequence[int]) -> float:
     """The smallest two-sided p `stratified_signed_rank` can give with these pairs per
-    stratum: every difference on one side, all magnitudes distinct."""
+    stratum: every difference on one side and, in each stratum, every magnitude tied (the
+    tie correction's smallest variance, n (n + 1)^2 / 16; distinct magnitudes give a
+    larger p)."""
     n = np.asarray([k for k in pairs if k > 0], dtype=float)
     if not n.size:
         return math.nan
     mean = float((n * (n + 1) / 4.0).sum())
-    var = float((n * (n + 1) * (2 * n + 1) / 24.0).sum())
-    return _normal_p((2.0 * mean - mean) / math.sqrt(var))
+    var = float((n * (n + 1) ** 2 / 16.0).sum())
+    return _normal_p(mean / math.sqrt(var))
 
 
 def stratified_signed_rank(diffs: Sequence[NDArray[np.float64]]) -> StratifiedTest:
