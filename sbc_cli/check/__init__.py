@@ -7,11 +7,14 @@ policies are written in, `tolerances` the stated thresholds. `simulation` lists 
 paper's simulation findings and `experiment` its experiment findings, each
 evaluated on a view of the data (`sim_view`, `exp_view`); the findings whose
 logic is their own are hand-written in `sim_checks`, `illus_checks` and
-`exp_checks`. `construction` derives from the run's config and calibration
-what the model makes certain (the "by construction" label) or impossible
-(the untestable cases); `levels` is the small simulation at the
-experiment's own levels the experiment comparison needs; `run`
-gathers a run and evaluates them all (`check`). The pipelines that end with
+`exp_checks`. `construction` derives from the run's config, calibration and
+draws what the world fixes (a measure's exact value or bounds, policies that
+are one function), which the engine turns into certain cases (shown, never
+counted) and impossible ones (untestable); `levels` is the small simulation
+at the experiment's own levels the experiment comparison needs; `resample`
+evaluates the simulation findings again on resamples of the run's sets
+(each verdict's stability); `run` gathers a run and evaluates them all
+(`check`). The pipelines that end with
 a check (`reproduce`, `sensitivity`) are `sbc_cli.pipelines`. Nothing here
 changes the simulator or the model, and every statistical test is
 `sbc_cli.stats`'.

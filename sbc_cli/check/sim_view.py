@@ -7,9 +7,12 @@ the failures ended; it looks up the compare result's tests (each policy
 against the bell-shaped one per condition), runs the extra two-sided
 Mann-Whitney U a finding needs between two other policies (through
 `sbc_cli.stats.ranks`), and carries the config, the illustration and the
-`World` of `sbc_cli.check.construction`. `levels` selects conditions for the
-generic predicates. This module summarises; it must not judge a finding,
-read files or print.
+`World` of `sbc_cli.check.construction`, whose answers it passes to the
+predicates (`fixed`, `identical`) with the run's own intent-L5
+preconditions (`l5_cannot_fail`: whether a stall at the wrong bolt was
+possible before re-inference). `levels` selects conditions for the generic
+predicates. This module summarises; it must not judge a finding, read files
+or print.
 """
 
 from __future__ import annotations

@@ -323,19 +323,22 @@ FINDINGS: tuple[Finding, ...] = (
         "success-bell-best", SECTION_SUCCESS,
         "\"The bell-shaped policy had the best success rate [in] all conditions.\"",
         "In each condition the bell-shaped policy's success rate is >= the others' (ties "
-        "count as best); the positive one where it is the bell-shaped policy (autonomy L0) "
-        "and the negative one where both cannot fail (stall rule, autonomy L1-L5) are equal "
-        f"by construction and left out; cases: conditions; {_ALL}.",
+        "count as best); comparisons the run's world fixes are certain and left out (the "
+        "positive one where it is the bell-shaped policy, autonomy L0; every one where the "
+        "bell-shaped rate is fixed at 100 %: stall rule, autonomy L1-L5, and autonomy L0 "
+        f"below the top intent level); cases: conditions; {_ALL}.",
         _BELL_BEST),
     _finding(
         "success-l5-bell-more-successful", SECTION_SUCCESS,
         "\"The L5 intent uncertainty undermined all three policies' success rates, but the "
         "bell-shaped policy was consistently more successful than the other policies.\"",
         "At intent L5, in each autonomy level, the bell-shaped policy's success rate is "
-        "strictly above each other policy's (\"consistently\"), except that a tie is allowed "
-        "and labelled by construction against positive where it is the bell-shaped policy "
-        "(autonomy L0) and where both rates are 100 %; cases: (autonomy level, other "
-        f"policy); {_ALL}.",
+        "strictly above each other policy's (\"consistently\"), except that a tie of two "
+        "things equal by construction is allowed and certain: against positive where it is "
+        "the bell-shaped policy (autonomy L0) and where the run's world fixes both rates at "
+        "100 % (an observed tie the world does not fix is evidence); strictly above a rate "
+        "fixed at 100 % is impossible (untestable); cases: (autonomy level, other policy); "
+        f"{_ALL}.",
         _L5_BELL_MORE),
     _finding(
         "success-l5-rises-with-autonomy", SECTION_SUCCESS,
