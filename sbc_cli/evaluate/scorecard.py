@@ -36,7 +36,7 @@ import pandas as pd
 
 from sbc_cli.config import Config
 from sbc_cli.errors import ConfigError
-from sbc_cli.stats.compare import compare, holm
+from sbc_cli.stats.compare import compare
 from sbc_cli.stats.paired import (
     BETTER,
     CORRECTIONS,
@@ -46,7 +46,7 @@ from sbc_cli.stats.paired import (
     min_attainable_p,
     paired_tests,
     sets_needed,
-    stratified_signed_rank,
+    stratified_tests,
     tally,
 )
 
@@ -487,27 +487,9 @@ def _block_tests(sets: SetTable, reference: str, policies: Sequence[str],
                  block_list: list[Block], alpha: float, n_sets: int,
                  correction: str) -> list[BlockTest]:
     """Per (policy, measure) the stratified paired test of every block, Holm over them."""
-    out: list[BlockTest] = []
-    for m in MEASURES:
-        wide = sets.wide[m]
-        for p in policies:
-            if p not in wide or reference not in wide:
-                continue
-            diff = (wide[p] - wide[reference]).dropna()
-            levels = diff.index.to_frame(index=False)
-            tests = []
-            for b in block_list:
-                keep = (levels["intent_level"].isin(b.intent)
-                        & levels["autonomy_level"].isin(b.autonomy)).to_numpy()
-                part = diff[keep]
-                tests.append(stratified_signed_rank(
-                    [g.to_numpy(float) for _, g in part.groupby(level=[0, 1], sort=True)]))
-            raw = np.array([t.p for t in tests], dtype=float)
-            adjusted = holm(raw) if correction == "holm" else raw
-            family = max(1, int(np.isfinite(raw).sum())) if correction == "holm" else 1
-            out.extend(BlockTest(p, b.name, m, t, float(q), family, alpha, n_sets)
-                       for b, t, q in zip(block_list, tests, adjusted, strict=True))
-    return out
+    groups = [(b.name, b.intent, b.autonomy) for b in block_list]
+    return [BlockTest(p, g, m, t, q, family, alpha, n_sets) for p, g, m, t, q, family in
+            stratified_tests(sets, reference, policies, MEASURES, groups, correction)]
 
 
 def _label(i: int, a: int) -> str:

@@ -29,7 +29,8 @@ from sbc_cli.stats.compare import holm
 
 __all__ = ["BETTER", "PAIR_KEYS", "PairedTest", "SetTable", "CORRECTIONS", "per_set",
            "paired_tests", "tally", "wilcoxon_paired", "wilcoxon_method", "min_attainable_p",
-           "StratifiedTest", "stratified_signed_rank", "min_stratified_p", "sets_needed",
+           "StratifiedTest", "stratified_signed_rank", "stratified_tests", "min_stratified_p",
+           "sets_needed",
            "CI_Z"]
 
 CI_Z = 1.959963984540054
@@ -296,6 +297,38 @@ def stratified_signed_rank(diffs: Sequence[NDArray[np.float64]]) -> StratifiedTe
     z = (w - mean) / math.sqrt(var)
     return StratifiedTest(n, len(stats), w, z, _normal_p(z), md, md - half, md + half, floor,
                           int(np.sign(z)))
+
+
+def stratified_tests(table: pd.DataFrame | SetTable, reference: str, policies: Sequence[str],
+                     measures: Sequence[str], groups: Sequence[tuple[str, Sequence[int],
+                                                                     Sequence[int]]],
+                     correction: str = "holm"
+                     ) -> list[tuple[str, str, str, StratifiedTest, float, int]]:
+    """The stratified paired test of every policy against the reference over each group
+    of conditions (name, intent levels, autonomy levels), per measure: (policy, group,
+    measure, test, adjusted p, family). The correction (Holm by default) runs per (policy,
+    measure) over its groups that have pairs, the family."""
+    sets = table if isinstance(table, SetTable) else SetTable(table, measures)
+    out: list[tuple[str, str, str, StratifiedTest, float, int]] = []
+    for measure in measures:
+        wide = sets.wide[measure]
+        for policy in policies:
+            if policy not in wide or reference not in wide:
+                continue
+            diff = (wide[policy] - wide[reference]).dropna()
+            levels = diff.index.to_frame(index=False)
+            tests = []
+            for _, intents, autonomies in groups:
+                keep = (levels["intent_level"].isin(intents)
+                        & levels["autonomy_level"].isin(autonomies)).to_numpy()
+                tests.append(stratified_signed_rank(
+                    [g.to_numpy(float) for _, g in diff[keep].groupby(level=[0, 1], sort=True)]))
+            raw = np.array([t.p for t in tests], dtype=float)
+            adjusted = holm(raw) if correction == "holm" else raw
+            family = max(1, int(np.isfinite(raw).sum())) if correction == "holm" else 1
+            out.extend((policy, g[0], measure, t, float(q), family)
+                       for g, t, q in zip(groups, tests, adjusted, strict=True))
+    return out
 
 
 def sets_needed(strata: int, level: float, stratified: bool, limit: int = 1000) -> int | None:
