@@ -95,7 +95,8 @@ def _verdicts(args: tuple[pd.DataFrame, str, World, list[str], int, list[int]]
     out = []
     for b in chunk:
         t = table.iloc[_draw(sets, seed, b)].reset_index(drop=True)
-        cmp = compare(t, thresholds=config.stats.sim_thresholds)
+        # the findings read the compare result's tests, not its rates (SimData has its own)
+        cmp = compare(t, thresholds=config.stats.sim_thresholds, rates=False)
         out.append({r.id: r.verdict for r in
                     evaluate_findings(t, cmp, None, chosen, config, world)})
     return out

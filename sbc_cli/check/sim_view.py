@@ -57,9 +57,9 @@ class SimCell:
     nominal_known: int = 0  # failures whose end_to_nominal_m is known
 
 
-def _median(v: pd.Series) -> float:
-    v = pd.to_numeric(v, errors="coerce").dropna()
-    return float(v.median()) if len(v) else math.nan
+def _finite(v: np.ndarray) -> np.ndarray:
+    result: np.ndarray = v[~np.isnan(v)]
+    return result
 
 
 def _frame(metrics: pd.DataFrame) -> pd.DataFrame:
@@ -107,34 +107,48 @@ class SimData(View):
         self.table = _frame(metrics)
         self.empty = self.table.empty
         if not self.empty:
-            for (i, a, p), g in self.table.groupby(["i", "a", "policy"], sort=True):
-                key = (int(i), int(a), str(p))
-                self.cells[key] = self._cell(g)
-                ok = g["success"].to_numpy(dtype=bool)
-                for m, v in (("completion_time", g.loc[ok, "completion_time"]),
-                             ("helpfulness", g["helpfulness"]),
-                             ("friendliness", g["friendliness"])):
-                    self.samples[(*key, m)] = v.dropna().to_numpy(dtype=float)
+            self._summarise()
         self.tests = _tests(compare)
         self.intents = sorted({k[0] for k in self.cells})
         self.autonomies = sorted({k[1] for k in self.cells})
 
-    def _cell(self, g: pd.DataFrame) -> SimCell:
+    def _summarise(self) -> None:
+        """Every (condition, policy)'s cell and samples, on the table's columns as arrays
+        (once per view; the resampling makes one view per resample)."""
+        t = self.table
+        cols = {c: t[c].to_numpy(dtype=float) for c in (*MEASURES, "end_to_nominal_m")}
+        ok = t["success"].to_numpy(dtype=bool)
+        codes, names = pd.factorize(t["outcome"], sort=True)
+        for (i, a, p), rows in t.groupby(["i", "a", "policy"], sort=True).indices.items():
+            key = (int(i), int(a), str(p))
+            self.cells[key] = self._cell(rows, ok, cols, codes, names)
+            good = ok[rows]
+            for m, v in (("completion_time", cols["completion_time"][rows][good]),
+                         ("helpfulness", cols["helpfulness"][rows]),
+                         ("friendliness", cols["friendliness"][rows])):
+                self.samples[(*key, m)] = v[~np.isnan(v)]
+
+    def _cell(self, rows: np.ndarray, ok_all: np.ndarray, cols: dict[str, np.ndarray],
+              codes: np.ndarray, names: Any) -> SimCell:
         """One (condition, policy)'s summary, with where its failures ended."""
-        ok = g["success"].to_numpy(dtype=bool)
-        times = g.loc[ok, "completion_time"].dropna()
-        h = g["helpfulness"].dropna()
-        outcomes = {str(k): int(v) for k, v in g["outcome"].value_counts().items() if str(k)}
-        failed = g.loc[~ok]
-        end = failed["end_to_nominal_m"]
-        at_nominal = (failed["outcome"] == "stuck") & (end <= self.nominal_radius)
-        return SimCell(n=len(g), successes=int(ok.sum()), rate=float(ok.mean()) if len(g) else 0,
-                       n_time=len(times), time=float(times.median()) if len(times) else math.nan,
-                       help=_median(h),
-                       help_iqr=float(h.quantile(0.75) - h.quantile(0.25)) if len(h)
+        ok = ok_all[rows]
+        times = _finite(cols["completion_time"][rows][ok])
+        h = _finite(cols["helpfulness"][rows])
+        friend = _finite(cols["friendliness"][rows])
+        counts = np.bincount(codes[rows][codes[rows] >= 0], minlength=len(names))
+        outcomes = {str(names[k]): int(n) for k, n in enumerate(counts) if n and str(names[k])}
+        end = cols["end_to_nominal_m"][rows][~ok]
+        stuck = names.get_loc("stuck") if "stuck" in names else -1
+        at_nominal = (codes[rows][~ok] == stuck) & (end <= self.nominal_radius)
+        return SimCell(n=len(rows), successes=int(ok.sum()),
+                       rate=float(ok.mean()) if len(rows) else 0,
+                       n_time=len(times), time=float(np.median(times)) if len(times) else math.nan,
+                       help=float(np.median(h)) if len(h) else math.nan,
+                       help_iqr=float(np.quantile(h, 0.75) - np.quantile(h, 0.25)) if len(h)
                        else math.nan,
-                       friend=_median(g["friendliness"]), outcomes=outcomes,
-                       at_nominal=int(at_nominal.sum()), nominal_known=int(end.notna().sum()))
+                       friend=float(np.median(friend)) if len(friend) else math.nan,
+                       outcomes=outcomes, at_nominal=int(at_nominal.sum()),
+                       nominal_known=int((~np.isnan(end)).sum()))
 
     # -- the View ---------------------------------------------------------------------------
 

@@ -369,7 +369,7 @@ def compare(table: pd.DataFrame,
             group_by: tuple[str, ...] = DEFAULT_GROUP_BY,
             reference: str = REFERENCE_POLICY,
             thresholds: tuple[float, float] = (0.001, 0.01),
-            correction: str | None = None) -> CompareResult:
+            correction: str | None = None, rates: bool = True) -> CompareResult:
     """Each policy against the reference, per group and measure; success rates per policy.
 
     Args:
@@ -380,6 +380,8 @@ def compare(table: pd.DataFrame,
         reference: the policy every other policy is tested against.
         thresholds: (p1, p2) of the markers: dot below p1, circle below p2.
         correction: None, or "holm" across every test of the result.
+        rates: compute the success rates with their Wilson intervals (False leaves the
+            result's `success` empty: for callers that read the tests only).
 
     Returns:
         A CompareResult. A group without the reference policy has no tests and a
@@ -409,7 +411,7 @@ def compare(table: pd.DataFrame,
         key = raw_key if isinstance(raw_key, tuple) else (raw_key,)
         gvals = dict(zip(group_by, key, strict=True))
         by_policy = {str(p): sub for p, sub in g.groupby("policy", sort=False)}
-        if has_success:
+        if has_success and rates:
             success_rows += _success_rows(by_policy, gvals)
         if reference in all_policies:
             test_rows += _group_tests(by_policy, gvals, _group_label(group_by, key), measures,
