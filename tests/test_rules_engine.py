@@ -57,6 +57,21 @@ def test_rank_tests_are_scipys_with_the_degenerate_cases_explicit():
     assert math.isnan(spearman([3], [1.0]))
 
 
+def test_mann_whitney_is_scipys_to_the_bit_on_random_and_tied_samples():
+    """The normal approximation computed in stats/ranks.py (scipy's formula, its order)
+    gives scipy's U and p exactly, the exact method is scipy's own call."""
+    rng = np.random.default_rng(7)
+    for k in range(600):
+        n1, n2 = (int(v) for v in rng.integers(1, 90, 2))
+        x, y = [(rng.normal(0, 1, n1), rng.normal(0.3, 1, n2)),
+                (rng.integers(0, 5, n1).astype(float), rng.integers(0, 6, n2).astype(float)),
+                (np.round(rng.normal(8, 1, n1), 2), np.round(rng.normal(8.1, 1, n2), 2)),
+                (np.ones(n1), np.ones(n2))][k % 4]
+        ref = mannwhitneyu(x, y, alternative="two-sided")
+        got = mann_whitney(x, y)
+        assert got.U == float(ref.statistic) and got.p == float(ref.pvalue), (k, n1, n2)
+
+
 def test_check_runs_no_test_of_its_own():
     """Every statistical test of the findings goes through sbc_cli.stats."""
     for path in (ROOT / "sbc_cli" / "check").glob("*.py"):
