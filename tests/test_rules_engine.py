@@ -69,7 +69,7 @@ def test_mann_whitney_is_scipys_to_the_bit_on_random_and_tied_samples():
                 (np.ones(n1), np.ones(n2))][k % 4]
         ref = mannwhitneyu(x, y, alternative="two-sided")
         got = mann_whitney(x, y)
-        assert got.U == float(ref.statistic) and got.p == float(ref.pvalue), (k, n1, n2)
+        assert (got.U, got.p) == (float(ref.statistic), float(ref.pvalue)), (k, n1, n2)
 
 
 def test_check_runs_no_test_of_its_own():
