@@ -28,14 +28,9 @@ import pandas as pd
 from sbc_cli.check.construction import World
 from sbc_cli.check.rules import Finding, FindingResult, Stability
 from sbc_cli.config import Config
+from sbc_cli.sim.defaults import RESAMPLES
 
 __all__ = ["FRAGILE_BELOW", "RESAMPLES", "ResampleRun", "resample_verdicts"]
-
-RESAMPLES = 100
-"""Resamples `sbc reproduce` makes by default (our choice, before any share was seen): the
-standard error of a share is at most 5 points and 3 points at 90 %, enough to tell a
-verdict that one resample in ten overturns from a stable one, at a bounded cost (the
-benchmark benchmarks/bench_resample.py measures the share of `sbc reproduce` it adds)."""
 
 FRAGILE_BELOW = 0.90
 """A verdict is fragile when fewer than 90 % of the resamples give it (our choice, before

@@ -37,7 +37,7 @@ from sbc_cli.check.resample import FRAGILE_BELOW, resample_verdicts
 from sbc_cli.check.rules import NOT_REPRODUCED, VERDICTS, Finding, FindingResult, Stability
 from sbc_cli.check.simulation import FINDINGS, evaluate_findings
 from sbc_cli.config import Config
-from sbc_cli.errors import EXIT_FAILURE, EXIT_OK, EXIT_PARTIAL, SbcError
+from sbc_cli.errors import SbcError, Status
 from sbc_cli.files.questionnaire import find_questionnaires, is_questionnaire
 from sbc_cli.metrics.gather import gather
 from sbc_cli.sim.illustration import Illustration, run_illustration
@@ -81,6 +81,7 @@ class CheckResult:
         experiment: the experiment data the experiment findings were evaluated on, or
             None without any.
         exp_thresholds: the experiment thresholds (stats.exp_thresholds).
+        strict: a finding not reproduced is a failure (`sbc check --strict`, `status`).
     """
 
     findings: list[FindingResult]
@@ -104,6 +105,7 @@ class CheckResult:
     resampling: dict[str, Any] = field(default_factory=dict)
     resample_s: float = 0.0
     """Wall seconds the resampling took (not in the JSON, which stays the same run to run)."""
+    strict: bool = False
 
     @property
     def counts(self) -> dict[str, int]:
@@ -138,11 +140,20 @@ class CheckResult:
         """True when some inputs were skipped or a run is incomplete (exit code 3)."""
         return bool(self.skipped or self.incomplete)
 
-    def exit_code(self, strict: bool = False) -> int:
-        """1 if strict and a finding is not reproduced, else 3 if data is missing, else 0."""
-        if strict and self.not_reproduced:
-            return EXIT_FAILURE
-        return EXIT_PARTIAL if self.partial else EXIT_OK
+    @property
+    def status(self) -> Status:
+        """The inputs skipped, the runs incomplete, the notes, and with `strict` the findings
+        not reproduced as one failure."""
+        bad = self.not_reproduced if self.strict else []
+        failed = [f"--strict: {len(bad)} finding(s) not reproduced: "
+                  + ", ".join(f.id for f in bad)] if bad else []
+        return Status(list(self.skipped), list(self.incomplete), failed, list(self.warnings))
+
+    def exit_code(self, strict: bool | None = None) -> int:
+        """`status`'s exit code (`strict` given: as if checked with or without it): 1 if
+        strict and a finding is not reproduced, else 3 if data is missing, else 0."""
+        on = self.strict if strict is None else strict
+        return dataclasses.replace(self, strict=on).status.exit_code()
 
     def get(self, finding_id: str) -> FindingResult:
         """The result of one finding by id (KeyError if unknown)."""
@@ -389,7 +400,7 @@ def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = Non
           config: Config | None = None, compare_result: CompareResult | None = None,
           illustration: Illustration | None = None, run_illus: bool = True,
           findings: Sequence[Finding] = FINDINGS, run_levels: bool = True,
-          resamples: int = 0, jobs: int = 1) -> CheckResult:
+          resamples: int = 0, jobs: int = 1, strict: bool = False) -> CheckResult:
     """Evaluate the paper's findings on run folders, metrics tables or logs.
 
     Args:
@@ -409,6 +420,7 @@ def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = Non
         resamples: resamples of the run's sets for each simulation finding's stability
             (`sbc_cli.check.resample`); 0 (the default) makes none.
         jobs: worker processes for the resamples.
+        strict: a finding not reproduced is a failure of the result (`CheckResult.status`).
 
     Returns:
         A CheckResult.
@@ -469,7 +481,7 @@ def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = Non
         experiment=exp if not exp.empty else None,
         exp_thresholds=(float(config.stats.exp_thresholds[0]),
                         float(config.stats.exp_thresholds[1])),
-        resampling=resampling, resample_s=resample_s)
+        resampling=resampling, resample_s=resample_s, strict=strict)
 
 
 def _resampled(results: list[FindingResult], placed: pd.DataFrame, findings: Sequence[Finding],

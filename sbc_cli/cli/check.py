@@ -1,23 +1,23 @@
 """`sbc check`: evaluate the paper's findings on a run; print a text table or JSON.
 
-The command owns the options and the exit-code contract: 0 by default (also
-when findings are not reproduced), 1 with `--strict` when any finding is
-"no" or "partly" ("n/a" does not fail), or when no approach could be read;
-2 for usage errors (a bad config, an existing --out without --force); 3
-when the findings were evaluated but some inputs were skipped (1 wins over 3
-with --strict). The evaluation is `sbc_cli.check.run.check`.
+The command owns the options; its exit code is the one rule of the result's
+`Status` (`sbc_cli.cli.common.finish`): 0 by default (also when findings are
+not reproduced), 1 with `--strict` when any finding is "no" or "partly"
+("n/a" does not fail), or when no approach could be read; 2 for usage errors
+(a bad config, an existing --out without --force); 3 when the findings were
+evaluated but some inputs were skipped (1 wins over 3 with --strict). The
+evaluation is `sbc_cli.check.run.check`.
 """
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import click
 
 from sbc_cli.cli.common import (
-    exit_with,
     explicit,
+    finish,
     handle_errors,
     warn,
     warn_incomplete,
@@ -34,6 +34,7 @@ from sbc_cli.cli.options import (
 from sbc_cli.config import load_config
 from sbc_cli.files.atomic import check_outputs, refuse_inputs, write_text
 from sbc_cli.files.formats import output_format
+from sbc_cli.sim.defaults import resolve_jobs
 
 __all__ = ["check_command"]
 
@@ -48,8 +49,7 @@ __all__ = ["check_command"]
 @out_option("Write the output to this file (atomically) instead of stdout.", folder=False,
             required=False)
 @resamples_option("0, none: opt-in")
-@jobs_option("Worker processes for the resamples [default: os.cpu_count()]; results do not "
-             "depend on it.")
+@jobs_option("Worker processes for the resamples")
 @config_option
 @force_option
 @handle_errors
@@ -88,8 +88,8 @@ def check_command(inputs: tuple[Path, ...], fmt: str, strict: bool, out: Path | 
                             default=fmt)
     check_outputs([out], force, inputs)
     config = load_config(config_path) if config_path is not None else None
-    result = check(list(inputs), config=config, resamples=resamples or 0,
-                   jobs=jobs if jobs is not None else (os.cpu_count() or 1))
+    result = check(list(inputs), config=config, strict=strict, resamples=resamples or 0,
+                   jobs=resolve_jobs(jobs))
     refuse_inputs([out], result.files)
     warn_skipped(result.skipped)
     warn_incomplete(result.incomplete)
@@ -102,8 +102,7 @@ def check_command(inputs: tuple[Path, ...], fmt: str, strict: bool, out: Path | 
         click.echo(result.header_lines()[0])
     else:
         click.echo(text, nl=False)
-    code = result.exit_code(strict)
-    if strict and result.not_reproduced:
-        warn(f"--strict: {len(result.not_reproduced)} finding(s) not reproduced: "
-             + ", ".join(f.id for f in result.not_reproduced))
-    exit_with(code)
+    status = result.status
+    for line in status.failed:
+        warn(line)
+    finish(status)

@@ -16,7 +16,7 @@ and it must not print, write files or import click.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -25,11 +25,9 @@ import numpy as np
 import pandas as pd
 
 from sbc_cli.config import Config, InputsConfig
-from sbc_cli.errors import ConfigError, LogError
+from sbc_cli.errors import ConfigError, LogError, SbcError, Status
 from sbc_cli.files.discover import choose_config, discover, recording_kind
 from sbc_cli.logs.container import Limits
-from sbc_cli.logs.mapping import Mapping, load_mapping, read_mapped
-from sbc_cli.logs.plausibility import plausibility_warnings
 from sbc_cli.logs.reader import (
     ApproachInfo,
     LogReadError,
@@ -39,9 +37,12 @@ from sbc_cli.logs.reader import (
     segment_steps,
 )
 from sbc_cli.logs.schema import SESSION_METADATA
-from sbc_cli.logs.sessions import SessionTables, apply_labels
 from sbc_cli.logs.validate import meta_float, meta_int, step_array_problem
 from sbc_cli.metrics.measures import cosine, step_measures
+from sbc_cli.recordings.mapping import Mapping, load_mapping
+from sbc_cli.recordings.plausibility import plausibility_warnings
+from sbc_cli.recordings.resample import read_mapped, read_session
+from sbc_cli.recordings.sessions import SessionTables, apply_labels
 
 __all__ = [
     "APPROACH_COLUMNS",
@@ -49,6 +50,7 @@ __all__ = [
     "MetricsResult",
     "SessionLoader",
     "compute_metrics",
+    "error_json",
     "load_session",
     "session_metrics",
     "approach_summary",
@@ -108,7 +110,33 @@ class MetricsResult:
     summary: dict[str, Any] = field(default_factory=dict)
     warnings: list[tuple[Path, str]] = field(default_factory=list)
     incomplete: list[tuple[Path, str]] = field(default_factory=list)
-    """(file, warning) for problems that did not stop a file: typos, implausible units."""
+
+    @property
+    def status(self) -> Status:
+        """What was skipped, incomplete and warned about; nothing processed is a failure."""
+        failed = []
+        if self.summary.get("processed", 0) == 0:
+            n = len(self.skipped)
+            none = " (no log found: .mcap, .db3, .bag or a bag folder)"
+            failed.append("no input could be processed" + (f" ({n} skipped)" if n else none))
+        return Status(list(self.skipped), list(self.incomplete), failed,
+                      [f"{p}: {w}" for p, w in self.warnings])
+
+    def to_json(self, out: Path | None, steps_out: Path | None,
+                strict: bool = False) -> dict[str, Any]:
+        """The summary document of `sbc metrics --format json` (docs/metrics.md); `out` and
+        `steps_out` are None when nothing was written."""
+        return {**self.summary, "out": str(out) if out is not None else None,
+                "steps_out": str(steps_out) if steps_out is not None else None,
+                "exit_code": self.status.exit_code(strict)}
+
+
+def error_json(inputs: Sequence[Path], error: SbcError) -> dict[str, Any]:
+    """The `sbc metrics --format json` document when the command stopped before reading:
+    the summary's keys, nothing processed, and why."""
+    return {"inputs": len(inputs), "processed": 0, "skipped": 0, "error": str(error),
+            "skipped_files": [], "warnings": [], "out": None, "steps_out": None,
+            "exit_code": error.exit_code}
 
 
 def load_session(path: str | Path, mapping: Mapping | None = None,
@@ -128,7 +156,7 @@ def load_session(path: str | Path, mapping: Mapping | None = None,
         with open_mcap(path, limits=limits) as src:
             if SESSION_METADATA in src.metadata or mapping is None:
                 return read_sbc_session(src, cfg.alpha_tol, cfg.max_steps)
-            session = mapping.read(src)
+            session = read_session(mapping, src)
     elif mapping is None:
         raise LogReadError(path, "a ROS bag, not an sbc log; read it through a mapping file "
                                  "(--mapping, or a session table that names one)")
