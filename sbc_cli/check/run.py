@@ -448,20 +448,14 @@ def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = Non
 
     results: list[FindingResult] = []
     manifest = g.manifests[0][1] if g.manifests else {}
+    resampling: dict[str, Any] = {"resamples": 0, "note": "no simulated approach"}
+    resample_s = 0.0
     if not placed.empty and compare_result is not None:
         warnings.extend(compare_result.warnings)
         if illustration is None and run_illus:
             illustration = run_illustration(config)
-        world = world_for(config, manifest, placed)
-        results = evaluate_findings(placed, compare_result, illustration, findings,
-                                    config, world)
-        started = time.perf_counter()
-        results, resampling = _resampled(results, placed, findings, config, world,
-                                         resamples, int(manifest.get("seed", 0) or 0), jobs)
-        resample_s = time.perf_counter() - started
-    else:
-        resample_s = 0.0
-        resampling = {"resamples": 0, "note": "no simulated approach"}
+        results, resampling, resample_s = _simulation_results(
+            placed, compare_result, illustration, findings, config, manifest, resamples, jobs)
     if not exp.empty:
         results += [dataclasses.replace(r, stability=Stability(
             0, 0, FRAGILE_BELOW, "experiment findings: not resampled"))
@@ -482,6 +476,20 @@ def check(inputs: Sequence[str | Path] = (), *, table: pd.DataFrame | None = Non
         exp_thresholds=(float(config.stats.exp_thresholds[0]),
                         float(config.stats.exp_thresholds[1])),
         resampling=resampling, resample_s=resample_s, strict=strict)
+
+
+def _simulation_results(placed: pd.DataFrame, compare_result: CompareResult,
+                        illustration: Illustration | None, findings: Sequence[Finding],
+                        config: Config, manifest: dict[str, Any], resamples: int, jobs: int
+                        ) -> tuple[list[FindingResult], dict[str, Any], float]:
+    """The simulation findings on the run's world, with their stability over resamples of
+    the sets, the resampling's record and its wall seconds."""
+    world = world_for(config, manifest, placed)
+    results = evaluate_findings(placed, compare_result, illustration, findings, config, world)
+    started = time.perf_counter()
+    results, resampling = _resampled(results, placed, findings, config, world, resamples,
+                                     int(manifest.get("seed", 0) or 0), jobs)
+    return results, resampling, time.perf_counter() - started
 
 
 def _resampled(results: list[FindingResult], placed: pd.DataFrame, findings: Sequence[Finding],
