@@ -14,6 +14,7 @@ print.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -24,6 +25,7 @@ import pandas as pd
 from sbc_cli.check.exp_view import ExpCell, ExpView
 from sbc_cli.check.levels import levels_rows, rate
 from sbc_cli.check.rules import (
+    Cases,
     Outcome,
     all_cases,
     case_outcome,
@@ -91,6 +93,17 @@ class Trend:
 
 
 
+def _one(verdict: str) -> Cases:
+    """A single claim with a graded verdict: one case of evidence, holding when yes."""
+    return Cases(evidence=1, holding=int(verdict == "yes"))
+
+
+def _with_untestable(out: Outcome, n: int) -> Outcome:
+    """`out` with n untestable cases counted beside its evidence."""
+    cases = out.cases if out.cases is not None else Cases()
+    return dataclasses.replace(out, cases=dataclasses.replace(cases, untestable=n))
+
+
 def _mean_gap(v: ExpView, other: str) -> float:
     return float(np.mean([v.cell(c, "bell").rate - v.cell(c, other).rate
                           for c in v.conditions]))
@@ -107,7 +120,7 @@ def bell_over_negative(v: ExpView) -> Outcome:
     expl = "" if verdict == "yes" else (
         f"the gap is above {100 * top:g} points: negative is not close to bell" if gap > top
         else "bell is not above negative on average")
-    return Outcome(verdict, ev, expl, {"mean_gap": gap})
+    return Outcome(verdict, ev, expl, {"mean_gap": gap}, cases=_one(verdict))
 
 
 def bell_greatly_over_positive(v: ExpView) -> Outcome:
@@ -118,7 +131,7 @@ def bell_greatly_over_positive(v: ExpView) -> Outcome:
     ev = (f"bell minus positive success rate, mean over {len(v.conditions)} conditions: "
           f"{100 * gap:+.1f} points")
     expl = "" if verdict == "yes" else f"the gap is below {100 * GREATLY:g} points"
-    return Outcome(verdict, ev, expl, {"mean_gap": gap})
+    return Outcome(verdict, ev, expl, {"mean_gap": gap}, cases=_one(verdict))
 
 
 def positive_as_low(v: ExpView) -> Outcome:
@@ -136,8 +149,10 @@ def positive_as_low(v: ExpView) -> Outcome:
           + f"; <= {pct_whole(limit)} in {k} condition(s); the lowest of the three in "
           f"{len(lowest)}/{len(v.conditions)}")
     return Outcome(verdict, ev, "" if verdict == "yes" else
-                    f"{k} condition(s) at or below {pct_whole(limit)} (need 2); lowest in "
-                    f"{len(lowest)} of {len(v.conditions)}", {"low": k})
+                   f"{k} condition(s) at or below {pct_whole(limit)} (need 2); lowest in "
+                   f"{len(lowest)} of {len(v.conditions)}", {"low": k},
+                   cases=Cases(evidence=2, holding=int(k >= 2)
+                               + int(len(lowest) == len(v.conditions))))
 
 
 
@@ -149,17 +164,18 @@ def negative_slower(v: ExpView) -> Outcome:
     testable = [c for c in conds if v.testable(c, "completion_time", "negative", v.t_sig)]
     if not testable:
         return Outcome("untestable", "too few successes for a Mann-Whitney p below "
-                        f"{v.t_sig:g} in any condition",
-                        "sample sizes: " + ", ".join(
-                            f"{c} {v.cell(c, 'negative').n_time} vs {v.cell(c, 'bell').n_time}"
-                            for c in conds))
+                       f"{v.t_sig:g} in any condition",
+                       "sample sizes: " + ", ".join(
+                           f"{c} {v.cell(c, 'negative').n_time} vs {v.cell(c, 'bell').n_time}"
+                           for c in conds), cases=Cases(untestable=len(conds)))
     cases = []
     for c in testable:
         n, b, p = v.cell(c, "negative").time, v.cell(c, "bell").time, \
             v.p(c, "completion_time", "negative")
         cases.append((f"{c}: negative {num(n, '.1f')} s vs bell {num(b, '.1f')} s, {pval(p)}",
                       n > b and math.isfinite(p) and p < v.t_sig))
-    return all_cases("negative slower than bell and significantly so", cases)
+    return _with_untestable(all_cases("negative slower than bell and significantly so", cases),
+                            len(conds) - len(testable))
 
 
 def _spread(v: ExpView, policy: str, value: Callable[[ExpCell], float]) -> float:
@@ -234,8 +250,10 @@ def friend_bell_best(v: ExpView) -> Outcome:
                       f"({pval(ps['negative'])})", ok))
     if not cases:
         return Outcome("untestable", f"too few approaches for p < {v.t_sig:g} in "
-                        f"{', '.join(untestable)}", "more approaches per condition are needed")
-    return all_cases("bell the most friendly, significantly against both", cases)
+                       f"{', '.join(untestable)}", "more approaches per condition are needed",
+                       cases=Cases(untestable=len(untestable)))
+    return _with_untestable(all_cases("bell the most friendly, significantly against both",
+                                      cases), len(untestable))
 
 
 
@@ -298,13 +316,17 @@ def _per_condition_p(v: ExpView, policy: str, lo: float, hi: float, what: str) -
             cases.append((f"{c} {portion(m)}: {pval(p)}", math.isfinite(p) and lo <= p < hi))
     if not cases:
         return Outcome("untestable", f"too few questionnaires for p < {hi:g}: "
-                        f"{', '.join(untestable)}",
-                        "the smallest possible Mann-Whitney p is not below the threshold")
+                       f"{', '.join(untestable)}",
+                       "the smallest possible Mann-Whitney p is not below the threshold",
+                       cases=Cases(untestable=len(untestable)))
     out = case_outcome(verdict_most(sum(h for _, h in cases), len(cases)), what, cases)
     if untestable:
         out = Outcome(out.verdict, out.evidence + "; untestable (sample sizes): "
-                       + ", ".join(untestable), out.explanation,
-                       {**out.details, "untestable": untestable})
+                      + ", ".join(untestable), out.explanation,
+                      {**out.details, "untestable": untestable})
+        out = _with_untestable(dataclasses.replace(
+            out, cases=Cases(evidence=len(cases), holding=sum(h for _, h in cases))),
+            len(untestable))
     return out
 
 
