@@ -147,10 +147,10 @@ def test_values_the_world_fixes_decide_a_comparison():
     # world allows (certain); "below" for none (impossible: untestable)
     up = _spec(holds=above, skip=lambda k: k.other == "negative")(_FixedRates())
     assert (up.cases.evidence, up.cases.certain, up.cases.untestable) == (1, 1, 0)
-    assert up.construction[0].startswith("c1 vs positive: above for every value")
+    assert up.construction[0].startswith('c1 vs positive: "above" holds for every value')
     down = _spec(holds=below, skip=lambda k: k.other == "negative")(_FixedRates())
     assert (down.cases.evidence, down.cases.certain, down.cases.untestable) == (1, 0, 1)
-    assert "impossible by construction, below for no value" in down.evidence
+    assert 'impossible by construction, "below" holds for no value' in down.evidence
     # a test on top of a relation the world decides is still evidence (its p is not fixed)
     tested = _spec(holds=above, test="significant",
                    skip=lambda k: k.other == "negative")(_FixedRates())

@@ -196,11 +196,11 @@ class Versus:
                 reason, agrees
         every, none = self.holds.over(mine, theirs)
         if every and self.test is None:
-            return "certain", f"{self.holds.name} for every value the world allows: " + \
-                reason, agrees
+            return "certain", f"\"{self.holds.name}\" holds for every value the world " \
+                "allows: " + reason, agrees
         if none:
-            return "impossible", f"{self.holds.name} for no value the world allows: " + \
-                reason, agrees
+            return "impossible", f"\"{self.holds.name}\" holds for no value the world " \
+                "allows: " + reason, agrees
         return "evidence", "", True
 
     def _holds(self, view: View, k: Case) -> bool:
