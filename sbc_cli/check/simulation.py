@@ -287,20 +287,20 @@ FINDINGS: tuple[Finding, ...] = (
         "\"When no autonomy uncertainty was present and the intent uncertainty was not high "
         "(less than L5), three policies achieved a success rate of 100%.\"",
         f"Each policy's success rate is exactly 100 % at autonomy L0, intent L0-L4; cases: "
-        f"(condition, policy) cells; {_ALL}. Labelled by construction when the run's config "
-        f"makes a failure there impossible (docs/world.md: the stall rule, "
-        f"stuck_nominal_radius <= the success radius, and no arrival at a wrong bolt by "
-        f"tau - W below L5).",
+        f"(condition, policy) cells; {_ALL}. Certain where the run's world makes a "
+        f"failure there impossible (the stall rule, stuck_nominal_radius <= the success "
+        f"radius, no stall's anchor within reach of a wrong bolt before re-inference below "
+        f"L5, and every approach succeeding before the time limit; docs/findings.md).",
         chk.all_100_no_autonomy),
     _finding(
         "success-100-negative-bell-with-autonomy", SECTION_SUCCESS,
         "\"The negative and bell-shaped policies continued to have a success rate of 100% "
         "when the autonomy uncertainty increased from L1 to L5.\" (intent < L5)",
         f"Negative and bell success rates exactly 100 % at autonomy L1-L5, intent L0-L4; "
-        f"cases: (condition, policy) cells; {_ALL}. Labelled by construction when the run's "
-        f"config makes a failure there impossible (the stall rule, and the negative "
-        f"policy's alpha below {STALL_ALPHA:g} $at_nominal of the target and within the "
-        f"offset, from the run's sigma_a).",
+        f"cases: (condition, policy) cells; {_ALL}. Certain where the run's world makes a "
+        f"failure there impossible (the stall rule, and the negative policy's alpha below "
+        f"{STALL_ALPHA:g} $at_nominal of the target and within the offset, from the run's "
+        f"sigma_a).",
         chk.neg_bell_100),
     _finding(
         "success-positive-under-20", SECTION_SUCCESS,
