@@ -567,3 +567,45 @@ def test_docs_list_every_finding_and_parameter():
 
     for v in default_variants(Config()):
         assert f"| {v.name} " in calibration or f" {v.name} |" in calibration, v.name
+
+
+# ---- how sure each verdict is ------------------------------------------------------------
+
+def _noisy(i: int, a: int, p: str) -> dict[str, float]:
+    """The paper's world with a friendliness gap near the 0.05 threshold: resamples of the
+    sets can flip friend-negative-bell-flat-with-autonomy."""
+    s = paper_world(i, a, p)
+    if p == "negative" and a == 3 and i == 0:
+        s["friend"] -= 0.05
+    return s
+
+
+def test_resampling_the_sets_is_deterministic_on_any_number_of_workers():
+    table = make_table(_noisy, intents=(0, 1, 4, 5), autonomies=(0, 3))
+    table["friendliness"] += np.random.default_rng(0).normal(0, 0.02, len(table))
+    one = check(table=table, run_illus=False, resamples=6, jobs=1)
+    two = check(table=table, run_illus=False, resamples=6, jobs=2)
+    shares = {f.id: (f.stability.same, f.stability.resamples) for f in one.findings
+              if f.stability is not None and f.stability.resamples}
+    assert shares and shares == {f.id: (f.stability.same, f.stability.resamples)
+                                 for f in two.findings
+                                 if f.stability is not None and f.stability.resamples}
+    assert one.resampling["resamples"] == 6 and one.resampling["threshold"] == 0.9
+    doc = one.to_json()
+    assert doc["counts"]["fragile"] == len(one.fragile)
+    fragile = {f.id for f in one.fragile}
+    assert fragile == {fid for fid, (same, n) in shares.items() if same / n < 0.9}
+    # not resampled: said so, with the reason
+    plain = check(table=table, run_illus=False)
+    assert "not resampled (opt-in: --resamples N)" in plain.to_text().splitlines()[0]
+
+
+def test_cli_check_resamples(tmp_path: Path):
+    path = _csv(tmp_path)
+    res = CliRunner().invoke(main, ["check", str(path), "--format", "json", "--resamples", "2",
+                                    "--jobs", "1"])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.output[res.output.index("{"):])
+    assert doc["resampling"]["resamples"] == 2
+    sweep = [f for f in doc["findings"] if not f["id"].startswith("illus")]
+    assert all(f["stability"]["resamples"] == 2 for f in sweep)
