@@ -111,7 +111,8 @@ class TrialConfig:
     # success radius (1 cm) of the robot's target. 1 m (beyond
     # any distance in the workspace; the value must be finite): a stall anywhere.
     stuck_nominal_radius: float = 0.01
-    # W = 2 s, fixed before the first sweep of the world (docs/world.md): the
+    # W = 2 s, fixed before the first sweep of the world, after the first wave's
+    # results (docs/world.md; dated in docs/findings.md): the
     # paper's intent-L5 stalls at the wrong bolt need arrival by tau - W, and
     # the earliest arrival is 7.2 s (nearest wrong bolt 0.180 m at A'); 2 s is
     # still 25 times the 0.08 s the human needs to leave a stall ball

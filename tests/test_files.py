@@ -204,7 +204,7 @@ def test_out_is_never_an_input_and_honours_its_extension(run_one: Path, tmp_path
     assert r.exit_code == 2 and "ends in .json" in r.stderr
     r = invoke("check", table, "--out", tmp_path / "f.json")
     assert r.exit_code == 0, r.output
-    assert json.loads((tmp_path / "f.json").read_text())["schema"] == "sbc.findings/1"
+    assert json.loads((tmp_path / "f.json").read_text())["schema"] == "sbc.findings/2"
     r = invoke("report", table, "--out", tmp_path / "r.json")
     assert r.exit_code == 2 and "does not write" in r.stderr
 

@@ -183,6 +183,12 @@ def illus_110mm(data: SimData) -> Outcome:
         # negative: less help, friendlier
         want = {"alpha": 1, "H": 1, "F": -1} if p != "negative" else {"H": -1, "F": 1}
         rises = _alpha_rises(data, illus, p, b)
+        if rises is not None and float(run.H[0]) == 0.0 and float(run.F[0]) >= 1.0 - EPS:
+            # a part of the H and F cases, not a case: their end values are the evidence
+            parts.construct(f"{p} H = 0 and F = 1 at the start", "alpha = 0 there, so m = x: "
+                            "H = alpha cos(y, v) = 0 and F = cos(x, m) = 1 by the measures' "
+                            "definitions; the H and F trends rest on their values at the "
+                            "marked step", counted=False)
         for name, sign in want.items():
             v0, v1 = float(series[name][0]), float(series[name][k])
             text = f"{p} {name} {v0:.3f} -> {v1:.3f} ({'rises' if sign > 0 else 'falls'})"

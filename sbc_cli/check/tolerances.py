@@ -2,8 +2,9 @@
 
 Every threshold a verdict rule uses that is not a config value: how small
 "slightly" is, how large "undermined", the paper's 22 of 36 and its 8.1 s,
-the experiment's "by 6 %" and "as low as 37 %". Each was fixed before any
-result was looked at (docs/findings.md, docs/world.md); the rule texts are
+the experiment's "by 6 %" and "as low as 37 %". When each was set, and what
+results were known then, is dated in docs/findings.md ("When each reading
+was set"); the rule texts are
 generated from these values, so changing one changes what `sbc check`
 prints. This module holds numbers only.
 """
