@@ -27,7 +27,14 @@ from sbc_cli.cli.common import (
     warn_incomplete,
     warn_skipped,
 )
-from sbc_cli.cli.options import config_option, force_option, format_option, out_option
+from sbc_cli.cli.options import (
+    config_option,
+    force_option,
+    format_option,
+    mapping_option,
+    out_option,
+    strict_option,
+)
 from sbc_cli.config import load_config
 from sbc_cli.errors import ConfigError, Status
 from sbc_cli.files.atomic import check_outputs, refuse_inputs, write_text
@@ -89,13 +96,19 @@ def _text_table(df: pd.DataFrame, specs: dict[str, str]) -> str:
 def text_output(result: CompareResult, success: bool = True) -> str:
     """The human tables printed on stdout (`success`: with the success-rate table)."""
     from sbc_cli.stats.compare import CI_LEVEL, CI_METHOD
+    from sbc_cli.stats.nested import NESTED_TESTS
 
     t0, t1 = result.thresholds
     corr = ", Holm-adjusted" if result.correction == "holm" else ""
+    used = result.tests_used
+    what = "Mann-Whitney U (two-sided)" if used in ([], ["mannwhitneyu"]) else \
+        "Two-sided tests (column test: " + "; ".join(f"{t} = {NESTED_TESTS[t]}" for t in used) \
+        + ")"
     lines = [
-        f"Mann-Whitney U (two-sided) of each policy against {result.reference!r}{corr}; "
+        f"{what} of each policy against {result.reference!r}{corr}; "
         f"marker: dot p < {t0:g}, circle p < {t1:g}, else cross; none = no test",
-        "r = 1 - 2U/(n_policy n_reference): r > 0 when the policy's values are smaller",
+        "r = 1 - 2U/(n_policy n_reference) (paired rows: matched-pairs r): r > 0 when the "
+        "policy's values are smaller",
     ]
     tests = result.tests.drop(columns=["reference"])
     if result.correction is None:
@@ -136,13 +149,14 @@ def _warned(status: Status) -> None:
 
 
 def _rendered(fmt: str, which: str, result: CompareResult, scores: CompareResult | None,
-              data: str, inputs: list[Path], status: Status) -> str:
+              data: str, inputs: list[Path], status: Status, strict: bool = False) -> str:
     """The output in `fmt`: the JSON document (`compare_document`, with the inputs and
     what `status` skipped), one CSV table, or the text tables."""
     if fmt == "json":
         from sbc_cli.stats.comparisons import compare_document
 
-        doc = compare_document(result, inputs, status, questionnaires=scores, data=data)
+        doc = compare_document(result, inputs, status, questionnaires=scores, data=data,
+                               strict=strict)
         return json.dumps(doc, indent=2, allow_nan=False) + "\n"
     if fmt == "csv":
         csv: str = (result.tests if which == "tests" else result.success).to_csv(index=False)
@@ -153,7 +167,7 @@ def _rendered(fmt: str, which: str, result: CompareResult, scores: CompareResult
 
 
 def _spec(by: str, measures: tuple[str, ...], reference: str, thresholds: str,
-          holm: bool) -> CompareSpec:
+          holm: bool, test: str = "auto") -> CompareSpec:
     from sbc_cli.stats.compare import CompareSpec
 
     return CompareSpec(
@@ -161,7 +175,7 @@ def _spec(by: str, measures: tuple[str, ...], reference: str, thresholds: str,
         group_by=parse_columns(by, ()) if explicit("by") else None,
         reference=reference,
         thresholds=parse_thresholds(thresholds) if explicit("thresholds") else None,
-        correction="holm" if holm else None)
+        correction="holm" if holm else None, test=test)
 
 
 @click.command("compare")
@@ -188,16 +202,19 @@ def _spec(by: str, measures: tuple[str, ...], reference: str, thresholds: str,
               help="Compare the experiment sessions (rows with an experiment condition) and "
                    "the questionnaires among the inputs, also beside simulated rows; without "
                    "it, inputs of experiment sessions only are compared so anyway.")
-@click.option("--mapping", "mapping_path",
-              type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
-              help="TOML mapping for MCAP inputs that are not sbc logs (docs/mapping.md).")
+@click.option("--test", "test", type=click.Choice(["auto", "mannwhitney"]), default="auto",
+              show_default=True,
+              help="Experiment data: auto compares with participants as the unit (paired "
+                   "Wilcoxon, or a mixed model); mannwhitney over approaches, as the paper.")
+@mapping_option
 @config_option
 @force_option
+@strict_option
 @handle_errors
 def compare_command(inputs: tuple[Path, ...], by: str, measures: tuple[str, ...],
                     reference: str, thresholds: str, holm: bool, fmt: str, which: str,
-                    out: Path | None, experiment: bool, mapping_path: Path | None,
-                    config_path: Path | None, force: bool) -> None:
+                    out: Path | None, experiment: bool, test: str, mapping_path: Path | None,
+                    config_path: Path | None, force: bool, strict: bool) -> None:
     """Mann-Whitney U of each policy against the bell-shaped one, and success rates.
 
     INPUTS are per-approach tables from `sbc metrics` (.csv, .parquet, .json)
@@ -210,8 +227,9 @@ def compare_command(inputs: tuple[Path, ...], by: str, measures: tuple[str, ...]
 
     Exit codes: 0 ok, 1 no approach could be read, 2 usage error (including
     an existing --out without --force, an unknown --reference, or no input
-    exists), 3 some inputs were skipped or a run is incomplete. The same
-    trial given twice is counted once.
+    exists), 3 some inputs were skipped or a run is incomplete (or, with
+    --strict, anything was warned about). The same trial given twice is
+    counted once.
 
     \b
     Examples:
@@ -228,7 +246,7 @@ def compare_command(inputs: tuple[Path, ...], by: str, measures: tuple[str, ...]
         fmt = output_format(out, ("text", "csv", "json"), fmt if explicit("fmt") else None,
                             default=fmt)
     check_outputs([out], force, inputs)
-    spec = _spec(by, measures, reference, thresholds, holm)  # usage errors before reading
+    spec = _spec(by, measures, reference, thresholds, holm, test)  # usage errors first
     loaded = _gathered(inputs, config_path, mapping_path)
     refuse_inputs([out], loaded.files)
     found = comparisons(loaded.table, loaded.config, find_questionnaires(inputs), spec,
@@ -236,10 +254,10 @@ def compare_command(inputs: tuple[Path, ...], by: str, measures: tuple[str, ...]
     status = loaded.status + found.status
     _warned(status)
     result, scores, data = found.chosen(spec.reference, len(status.skipped))
-    text = _rendered(fmt, which, result, scores, data, list(inputs), status)
+    text = _rendered(fmt, which, result, scores, data, list(inputs), status, strict)
     if out is not None:
         write_text(out, text)
         warn(f"wrote {out} ({len(result.tests)} tests, {len(result.success)} success rows)")
     else:
         click.echo(text, nl=False)
-    finish(status)
+    finish(status, strict)

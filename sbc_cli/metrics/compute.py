@@ -15,6 +15,7 @@ and it must not print, write files or import click.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -62,7 +63,8 @@ APPROACH_COLUMNS: tuple[str, ...] = (
     "set", "participant", "condition", "trial", "trial_order", "session_kind", "synthetic",
     "bolt",
     "approach", "n_steps", "success", "completion_time", "helpfulness", "friendliness",
-    "sim_outcome", "outcome_agrees", "derived", "measures", "measures_note", "seed",
+    "sim_outcome", "outcome_agrees", "derived", "measures", "measures_note", "incomplete",
+    "recording", "seed",
     "config_digest", "wrong_target_s", "wrong_closest_m", "wrong_reached_s",
     "end_to_nominal_m", "standstill_s", "sigma_n", "sigma_a",
 )
@@ -84,7 +86,8 @@ _FLOAT_COLUMNS = ("intent_tau_s", "autonomy_offset_m", "completion_time", "helpf
                   "end_to_nominal_m", "standstill_s", "sigma_n", "sigma_a")
 _STR_COLUMNS = ("source", "policy", "participant", "condition", "session_kind", "synthetic",
                 "sim_outcome",
-                "derived", "measures", "measures_note", "config_digest")
+                "derived", "measures", "measures_note", "incomplete", "recording",
+                "config_digest")
 MEASURES: tuple[str, ...] = ("success", "completion_time", "helpfulness", "friendliness")
 """Every per-approach measure, in the `measures` column's order."""
 
@@ -159,7 +162,8 @@ def load_session(path: str | Path, mapping: Mapping | None = None,
             session = read_session(mapping, src)
     elif mapping is None:
         raise LogReadError(path, "a ROS bag, not an sbc log; read it through a mapping file "
-                                 "(--mapping, or a session table that names one)")
+                                 "(--mapping of sbc metrics, compare or report, or a session "
+                                 "table that names one; `sbc inspect` drafts one)")
     else:
         session = read_mapped(path, mapping, limits)
     seg = segment_steps(session.segment, session.true, session.has_events,
@@ -182,6 +186,9 @@ class SessionLoader:
         self.mapping = mapping
         self.tables = SessionTables()
         self._mappings: dict[Path, Mapping | ConfigError] = {}
+        self.warnings: list[tuple[Path, str]] = []
+        """(session table, warning): the given mapping overruled by a table's own."""
+        self._overruled: set[Path] = set()
 
     def _mapping(self, file: Path) -> Mapping:
         if file not in self._mappings:
@@ -194,14 +201,30 @@ class SessionLoader:
             raise got
         return got
 
+    def _overrule(self, table: Path, named: Mapping) -> None:
+        """A warning (once per table) when the table's mapping is not the one given."""
+        given = self.mapping
+        if given is None or table in self._overruled:
+            return
+        if dataclasses.replace(given, path=None) == dataclasses.replace(named, path=None):
+            return
+        self._overruled.add(table)
+        self.warnings.append((table, f"names the mapping {named.path}, which reads the bags "
+                                     "it governs instead of the mapping given "
+                                     f"({given.path or given.name}); remove one of the two "
+                                     "if that is not what you mean"))
+
     def load(self, path: Path, config: Config | None = None) -> Session:
         """The session of one file, labelled; raises LogError naming the file."""
         try:
             table = self.tables.for_log(path)
             named = table.mapping_for(path) if table is not None else None
-            mapping = self._mapping(named) if named is not None else self.mapping
+            own = self._mapping(named) if named is not None else None
         except ConfigError as e:
             raise LogReadError(path, f"cannot be labelled: {e}") from None
+        if table is not None and own is not None:
+            self._overrule(table.path, own)
+        mapping = own if own is not None else self.mapping
         session = load_session(path, mapping, config)
         if table is not None and table.listed(path):
             session.metadata, notes = apply_labels(session.metadata, table.labels(path),
@@ -243,6 +266,7 @@ def _metadata_columns(session: Session, config: Config) -> tuple[dict[str, Any],
         "derived": ",".join(session.derived),
         "measures": ",".join(m for m in MEASURES if m not in session.unsupported),
         "measures_note": "; ".join(f"{m}: {why}" for m, why in session.unsupported.items()),
+        "incomplete": "", "recording": session.recording,
         **{k: _estimate(meta, k) for k in ("sigma_n", "sigma_a")},
     }
     return base, radius
@@ -292,6 +316,9 @@ def session_metrics(session: Session, config: Config, per_step: bool = False
         idx = np.flatnonzero(seg == k)
         info = session.approaches[k] if session.has_events else None
         n = int(idx.size)
+        if info is not None and info.incomplete is not None:
+            rows.append(_incomplete_row(base, info, n))
+            continue
         hit = idx[inside[idx]]
         t0 = float(session.t[idx[0]]) if n else math.nan
         if info is not None:
@@ -324,23 +351,41 @@ def session_metrics(session: Session, config: Config, per_step: bool = False
         if n == 0 and info is not None and info.summary:
             rows[-1].update(_from_summary(info.summary, base["derived"]))
         if per_step and n:
-            cols: dict[str, Any] = {
-                "source": base["source"], "approach": index,
-                "step": np.arange(n), "t": session.t[idx] - t0,
-            }
-            for name in _VEC_STEP:
-                arr = getattr(session, name)[idx]
-                for j, c in enumerate("xyz"):
-                    cols[f"{name}_{c}"] = arr[:, j]
-            cols["alpha"] = session.alpha[idx]
-            cols["dist_true"] = dist[idx]
-            cols["helpfulness"] = H[idx]
-            cols["friendliness"] = F[idx]
-            step_frames.append(pd.DataFrame(cols, columns=list(STEP_COLUMNS)))
+            step_frames.append(_step_frame(session, base["source"], index, idx, t0,
+                                           (dist, H, F)))
     steps = None
     if per_step:
         steps = pd.concat(step_frames, ignore_index=True) if step_frames else _empty_steps()
     return rows, steps
+
+
+def _step_frame(session: Session, source: str, index: int, idx: np.ndarray, t0: float,
+                measures: tuple[np.ndarray, np.ndarray, np.ndarray]) -> pd.DataFrame:
+    """The per-step rows of one approach (`STEP_COLUMNS`); `measures` is the session's
+    distance to the true target, H_t and F_t."""
+    dist, H, F = measures
+    cols: dict[str, Any] = {"source": source, "approach": index, "step": np.arange(idx.size),
+                            "t": session.t[idx] - t0}
+    for name in _VEC_STEP:
+        arr = getattr(session, name)[idx]
+        for j, c in enumerate("xyz"):
+            cols[f"{name}_{c}"] = arr[:, j]
+    cols["alpha"] = session.alpha[idx]
+    cols["dist_true"] = dist[idx]
+    cols["helpfulness"] = H[idx]
+    cols["friendliness"] = F[idx]
+    return pd.DataFrame(cols, columns=list(STEP_COLUMNS))
+
+
+def _incomplete_row(base: dict[str, Any], info: ApproachInfo, n: int) -> dict[str, Any]:
+    """An approach whose end no rule matched: counted, never measured as if it ended."""
+    nan = math.nan
+    return {**base, "bolt": info.bolt, "approach": info.index, "n_steps": n, "success": None,
+            "completion_time": nan, "helpfulness": nan, "friendliness": nan,
+            "sim_outcome": "", "outcome_agrees": None, "measures": "",
+            "measures_note": f"incomplete approach: {info.incomplete}",
+            "incomplete": info.incomplete, "wrong_target_s": nan, "wrong_closest_m": nan,
+            "wrong_reached_s": nan, "end_to_nominal_m": nan, "standstill_s": nan}
 
 
 SUMMARY_KEYS = ("n_steps", "success", "completion_time", "helpfulness", "friendliness",
@@ -475,7 +520,8 @@ def approaches_frame(rows: list[dict[str, Any]]) -> pd.DataFrame:
         df[c] = pd.to_numeric(df[c], errors="coerce").astype("float64")
     for c in _STR_COLUMNS:
         df[c] = df[c].fillna("").astype(str).astype(object)
-    df["success"] = df["success"].astype(bool)
+    # an incomplete approach has no success value: nullable only where one is empty
+    df["success"] = df["success"].astype("boolean" if df["success"].isna().any() else bool)
     df["outcome_agrees"] = pd.array(list(df["outcome_agrees"]), dtype="boolean")
     return df
 
@@ -485,9 +531,11 @@ def _mean(s: pd.Series) -> float | None:
     return float(v.mean()) if len(v) else None
 
 
-def _summary(df: pd.DataFrame, n_inputs: int, n_processed: int, n_steps: int,
+def _summary(table: pd.DataFrame, n_inputs: int, n_processed: int, n_steps: int,
              skipped: list[tuple[Path, str]], derived: dict[str, int], metrics: Any
              ) -> dict[str, Any]:
+    unended = table["incomplete"] != ""
+    df = table.loc[~unended].astype({"success": bool})
     compared = df["outcome_agrees"].notna()
 
     def block(d: pd.DataFrame) -> dict[str, Any]:
@@ -507,6 +555,7 @@ def _summary(df: pd.DataFrame, n_inputs: int, n_processed: int, n_steps: int,
         "skipped": len(skipped),
         "steps": n_steps,
         **block(df),
+        "approaches_without_end": int(unended.sum()),
         "outcomes_compared": int(compared.sum()),
         "outcomes_agree": int(df.loc[compared, "outcome_agrees"].astype(bool).sum()),
         "derived": dict(sorted(derived.items())),
@@ -588,7 +637,7 @@ def compute_metrics(inputs: list[Path], config: Config | None = None,
             partial.append({"file": str(path), "measures": file_rows[0]["measures"]
                             if file_rows else "", "note": "; ".join(
                                 f"{m}: {why}" for m, why in session.unsupported.items())})
-        n_steps += sum(r["n_steps"] for r in file_rows)
+        n_steps += sum(r["n_steps"] for r in file_rows if not r["incomplete"])
         for d in session.derived:
             derived[d] = derived.get(d, 0) + 1
         del session, got  # one file's session at a time
@@ -598,6 +647,7 @@ def compute_metrics(inputs: list[Path], config: Config | None = None,
                 step_sink(file_steps)
             else:
                 steps.append(file_steps)
+    warnings.extend(loader.warnings)
     df = approaches_frame(rows)
     steps_df = None
     if per_step and step_sink is None:

@@ -29,7 +29,13 @@ from sbc_cli.config import Config
 from sbc_cli.errors import Status
 from sbc_cli.files.discover import Source, choose_config, discover
 from sbc_cli.files.manifest import MANIFEST_FORMAT, SESSION_FORMAT
-from sbc_cli.files.tables import TableError, duplicate_sources, read_table, table_is_current
+from sbc_cli.files.tables import (
+    TableError,
+    duplicate_recordings,
+    duplicate_sources,
+    read_table,
+    table_is_current,
+)
 from sbc_cli.metrics.compute import APPROACH_COLUMNS, compute_metrics
 from sbc_cli.recordings.mapping import Mapping
 
@@ -56,6 +62,10 @@ class Gathered:
         incomplete: (run folder, reason) for runs whose manifest plans unwritten logs.
         missing_logs: those planned logs.
         given, missing: inputs named, and how many of them do not exist.
+        file_warnings: (file, warning) of every log read with a warning (a mapping's
+            typo, implausible units, an approach without an end).
+        unended: (file, approach, why) of every approach whose end matched no rule; such
+            rows are left out of `table` (they were never measured).
     """
 
     table: pd.DataFrame
@@ -70,6 +80,8 @@ class Gathered:
     missing_logs: list[str] = field(default_factory=list)
     given: int = 0
     missing: int = 0
+    file_warnings: list[tuple[Path, str]] = field(default_factory=list)
+    unended: list[tuple[str, int, str]] = field(default_factory=list)
 
     @property
     def partial(self) -> bool:
@@ -79,7 +91,8 @@ class Gathered:
     @property
     def status(self) -> Status:
         """The inputs skipped, the runs incomplete and the notes on the inputs."""
-        return Status(list(self.skipped), list(self.incomplete), [], list(self.warnings))
+        return Status(list(self.skipped), list(self.incomplete), [],
+                      [*self.warnings, *(f"{p}: {w}" for p, w in self.file_warnings)])
 
     def composition(self) -> dict[str, int]:
         """What the data is, for a command's summary line.
@@ -127,6 +140,7 @@ class _Reader:
     def logs(self, files: list[Path], label: str, how: str) -> None:
         res = compute_metrics(files, self.out.config, self.mapping)
         self.out.skipped.extend(res.skipped)
+        self.out.file_warnings.extend(res.warnings)
         self.out.files.extend(files)
         self.add(res.approaches, label, how)
 
@@ -212,12 +226,38 @@ def gather(inputs: Sequence[str | Path], config: Config | None = None,
             reader.table(s)
     if reader.frames:
         out.table = pd.concat(reader.frames, ignore_index=True, sort=False)
+    _drop_unended(out)
     dups = duplicate_sources(out.table)
     for dup, first in dups:
         out.skipped.append((Path(dup), f"the same trial as {first} (same session metadata "
                                        "and content); counted once"))
-    if dups:
-        drop = out.table["source"].astype(str).isin({d for d, _ in dups})
+    again = duplicate_recordings(out.table.loc[~out.table["source"].astype(str).isin(
+        {d for d, _ in dups})]) if len(out.table) else []
+    for dup, first, rec in again:
+        out.skipped.append((Path(dup), f"the same recording as {first} ({rec}), read a second "
+                                       "time (another mapping or session table?); counted once"))
+    if dups or again:
+        drop = out.table["source"].astype(str).isin({d for d, _ in dups}
+                                                    | {d for d, _, _ in again})
         out.table = out.table.loc[~drop]
     out.table = out.table.reset_index(drop=True)
     return out
+
+
+def _drop_unended(out: Gathered) -> None:
+    """Rows of approaches whose end matched no rule (the `incomplete` column) leave the
+    analysis: they were never measured, and a failure must not pass as one."""
+    t = out.table
+    if "incomplete" not in t.columns or t.empty:
+        return
+    why = t["incomplete"].fillna("").astype(str)
+    bad = why != ""
+    if not bad.any():
+        return
+    for (src, k, reason) in zip(t.loc[bad, "source"].astype(str),
+                                pd.to_numeric(t.loc[bad, "approach"], errors="coerce"),
+                                why[bad], strict=True):
+        out.unended.append((src, int(k) if pd.notna(k) else -1, reason))
+    out.warnings.append(f"{int(bad.sum())} approach(es) whose end matched no rule are left "
+                        "out of the analysis (their rows say incomplete)")
+    out.table = t.loc[~bad]
