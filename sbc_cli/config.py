@@ -112,7 +112,8 @@ class TrialConfig:
     # success radius (1 cm) of the robot's target. 1 m (beyond
     # any distance in the workspace; the value must be finite): a stall anywhere.
     stuck_nominal_radius: float = 0.01
-    # W = 2 s, fixed before the first sweep of the world (docs/world.md): the
+    # W = 2 s, fixed before the first sweep of the world, after the first wave's
+    # results (docs/world.md; dated in docs/findings.md): the
     # paper's intent-L5 stalls at the wrong bolt need arrival by tau - W, and
     # the earliest arrival is 7.2 s (nearest wrong bolt 0.180 m at A'); 2 s is
     # still 25 times the 0.08 s the human needs to leave a stall ball
@@ -136,6 +137,12 @@ class TrialConfig:
     mode: str = "kinematic"
     # Physics substeps per control step in dynamic mode (240 Hz / 20 Hz).
     dynamic_substeps: int = 12
+
+    def steps(self, seconds: float) -> int:
+        """A duration as whole control steps, round(seconds * rate_hz): the stuck window,
+        the time limit and every check that reads them count steps, never compare float
+        times (docs/engine.md, "Windows in steps")."""
+        return int(round(seconds * self.rate_hz))
 
 
 @dataclass(frozen=True)
@@ -517,6 +524,10 @@ class Config:
                      "stuck_nominal_radius", "stuck_progress"):
             if not getattr(t, name) > 0:
                 raise ConfigError(f"trial.{name} must be > 0")
+        for name in ("stuck_window", "time_limit"):
+            if t.steps(getattr(t, name)) < 1:
+                raise ConfigError(f"trial.{name} must be at least one control step "
+                                  f"(1 / rate_hz = {1 / t.rate_hz:g} s)")
         if t.stuck_rule not in STUCK_RULES:
             raise ConfigError(f"trial.stuck_rule must be one of {', '.join(STUCK_RULES)}, "
                               f"got {t.stuck_rule!r}")

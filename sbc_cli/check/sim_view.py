@@ -7,9 +7,12 @@ the failures ended; it looks up the compare result's tests (each policy
 against the bell-shaped one per condition), runs the extra two-sided
 Mann-Whitney U a finding needs between two other policies (through
 `sbc_cli.stats.ranks`), and carries the config, the illustration and the
-`World` of `sbc_cli.check.construction`. `levels` selects conditions for the
-generic predicates. This module summarises; it must not judge a finding,
-read files or print.
+`World` of `sbc_cli.check.construction`, whose answers it passes to the
+predicates (`fixed`, `identical`) with the run's own intent-L5
+preconditions (`l5_cannot_fail`: whether a stall at the wrong bolt was
+possible before re-inference). `levels` selects conditions for the generic
+predicates. This module summarises; it must not judge a finding, read files
+or print.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from sbc_cli.check.construction import World, within, world_for
+from sbc_cli.check.construction import Derivation, Fixed, World, within, world_for
 from sbc_cli.check.rules import TESTED, Outcome, View, cond_label, template_rule
 from sbc_cli.check.tolerances import PAPER_MIN_SUCCESS, PAPER_POLICIES
 from sbc_cli.config import Config
@@ -54,9 +57,9 @@ class SimCell:
     nominal_known: int = 0  # failures whose end_to_nominal_m is known
 
 
-def _median(v: pd.Series) -> float:
-    v = pd.to_numeric(v, errors="coerce").dropna()
-    return float(v.median()) if len(v) else math.nan
+def _finite(v: np.ndarray) -> np.ndarray:
+    result: np.ndarray = v[~np.isnan(v)]
+    return result
 
 
 def _frame(metrics: pd.DataFrame) -> pd.DataFrame:
@@ -92,6 +95,7 @@ class SimData(View):
         self.config = cfg
         self.world = world if world is not None else world_for(cfg, None, metrics)
         self.stuck_window = float(cfg.trial.stuck_window)
+        self.window_steps = cfg.trial.steps(cfg.trial.stuck_window)
         self.success_radius = float(cfg.trial.success_radius)
         self.nominal_radius = float(cfg.trial.stuck_nominal_radius)
         self.dt = float(cfg.dt)
@@ -103,34 +107,48 @@ class SimData(View):
         self.table = _frame(metrics)
         self.empty = self.table.empty
         if not self.empty:
-            for (i, a, p), g in self.table.groupby(["i", "a", "policy"], sort=True):
-                key = (int(i), int(a), str(p))
-                self.cells[key] = self._cell(g)
-                ok = g["success"].to_numpy(dtype=bool)
-                for m, v in (("completion_time", g.loc[ok, "completion_time"]),
-                             ("helpfulness", g["helpfulness"]),
-                             ("friendliness", g["friendliness"])):
-                    self.samples[(*key, m)] = v.dropna().to_numpy(dtype=float)
+            self._summarise()
         self.tests = _tests(compare)
         self.intents = sorted({k[0] for k in self.cells})
         self.autonomies = sorted({k[1] for k in self.cells})
 
-    def _cell(self, g: pd.DataFrame) -> SimCell:
+    def _summarise(self) -> None:
+        """Every (condition, policy)'s cell and samples, on the table's columns as arrays
+        (once per view; the resampling makes one view per resample)."""
+        t = self.table
+        cols = {c: t[c].to_numpy(dtype=float) for c in (*MEASURES, "end_to_nominal_m")}
+        ok = t["success"].to_numpy(dtype=bool)
+        codes, names = pd.factorize(t["outcome"], sort=True)
+        for (i, a, p), rows in t.groupby(["i", "a", "policy"], sort=True).indices.items():
+            key = (int(i), int(a), str(p))
+            self.cells[key] = self._cell(rows, ok, cols, codes, names)
+            good = ok[rows]
+            for m, v in (("completion_time", cols["completion_time"][rows][good]),
+                         ("helpfulness", cols["helpfulness"][rows]),
+                         ("friendliness", cols["friendliness"][rows])):
+                self.samples[(*key, m)] = v[~np.isnan(v)]
+
+    def _cell(self, rows: np.ndarray, ok_all: np.ndarray, cols: dict[str, np.ndarray],
+              codes: np.ndarray, names: Any) -> SimCell:
         """One (condition, policy)'s summary, with where its failures ended."""
-        ok = g["success"].to_numpy(dtype=bool)
-        times = g.loc[ok, "completion_time"].dropna()
-        h = g["helpfulness"].dropna()
-        outcomes = {str(k): int(v) for k, v in g["outcome"].value_counts().items() if str(k)}
-        failed = g.loc[~ok]
-        end = failed["end_to_nominal_m"]
-        at_nominal = (failed["outcome"] == "stuck") & (end <= self.nominal_radius)
-        return SimCell(n=len(g), successes=int(ok.sum()), rate=float(ok.mean()) if len(g) else 0,
-                       n_time=len(times), time=float(times.median()) if len(times) else math.nan,
-                       help=_median(h),
-                       help_iqr=float(h.quantile(0.75) - h.quantile(0.25)) if len(h)
+        ok = ok_all[rows]
+        times = _finite(cols["completion_time"][rows][ok])
+        h = _finite(cols["helpfulness"][rows])
+        friend = _finite(cols["friendliness"][rows])
+        counts = np.bincount(codes[rows][codes[rows] >= 0], minlength=len(names))
+        outcomes = {str(names[k]): int(n) for k, n in enumerate(counts) if n and str(names[k])}
+        end = cols["end_to_nominal_m"][rows][~ok]
+        stuck = names.get_loc("stuck") if "stuck" in names else -1
+        at_nominal = (codes[rows][~ok] == stuck) & (end <= self.nominal_radius)
+        return SimCell(n=len(rows), successes=int(ok.sum()),
+                       rate=float(ok.mean()) if len(rows) else 0,
+                       n_time=len(times), time=float(np.median(times)) if len(times) else math.nan,
+                       help=float(np.median(h)) if len(h) else math.nan,
+                       help_iqr=float(np.quantile(h, 0.75) - np.quantile(h, 0.25)) if len(h)
                        else math.nan,
-                       friend=_median(g["friendliness"]), outcomes=outcomes,
-                       at_nominal=int(at_nominal.sum()), nominal_known=int(end.notna().sum()))
+                       friend=float(np.median(friend)) if len(friend) else math.nan,
+                       outcomes=outcomes, at_nominal=int(at_nominal.sum()),
+                       nominal_known=int((~np.isnan(end)).sum()))
 
     # -- the View ---------------------------------------------------------------------------
 
@@ -151,13 +169,14 @@ class SimData(View):
         `$min_box` the config's `stats.min_success_for_box` (in %), `$paper_low` the
         paper's 20 % of the positive policy's success, `$at_nominal` "within R of" the
         nominal target for the config's `trial.stuck_nominal_radius`, `$window` the stuck
-        window W (s)."""
+        window W (s), `$window_steps` the same in control steps."""
         if callable(rule):
             return rule(self.config)
         return template_rule(
             rule, sig=f"{self.t_sig:g}", strong=f"{self.t_strong:g}",
             min_box=f"{100 * self.min_box:g}", paper_low=f"{100 * PAPER_MIN_SUCCESS:g}",
-            at_nominal=within(self.nominal_radius), window=f"{self.stuck_window:g}")
+            at_nominal=within(self.nominal_radius), window=f"{self.stuck_window:g}",
+            window_steps=str(self.window_steps))
 
     def label(self, cond: Any) -> str:
         return cond_label(*cond)
@@ -165,6 +184,20 @@ class SimData(View):
     def value(self, cond: Any, policy: str, measure: str) -> float:
         i, a = cond
         return float(getattr(self.cells[(i, a, policy)], measure))
+
+    def fixed(self, cond: Any, policy: str, measure: str) -> Fixed:
+        """The world's answer (`World.fixed`); at the top intent level and autonomy L0 also
+        a rate that the run's preconditions hold at 100 % (`l5_cannot_fail`)."""
+        i, a = (int(v) for v in cond)
+        got = self.world.fixed(i, a, policy, measure)
+        if measure == "rate" and not got.derived and i == 5 and a == 0:
+            why = self.l5_cannot_fail(policy, 0)
+            if why is not None:
+                return Fixed.at(1.0, "the rate is 100 %: " + why)
+        return got
+
+    def identical(self, cond: Any, x: str, y: str) -> Derivation | None:
+        return self.world.identical(int(cond[1]), x, y)
 
     def pair_p(self, cond: Any, measure: str, x: str, y: str) -> float:
         """The compare result's p where one of the two is the bell-shaped policy (its
@@ -209,6 +242,73 @@ class SimData(View):
             # not be comparable, so it is not made.
             return math.nan
         return mann_whitney(sx, sy).p
+
+    def wrong_bolt_arrival(self, policy: str, a: int) -> str | None:
+        """Why no approach of the policy at i5_a could be held at its wrong bolt in time, or
+        None.
+
+        A stall at the wrong bolt ends the approach before re-inference only at a step of
+        the wrong-target period (before round(tau * rate)) with the tip within the radius of
+        it, so some approach must have come within the radius of its wrong bolt by that
+        period's last step (`wrong_reached_s`, arrival within the success radius, the
+        default stuck_nominal_radius); a stall anywhere needs no arrival; tables without the
+        `wrong_*` columns cannot tell (None).
+        """
+        if not math.isfinite(self.nominal_radius):
+            return None
+        t = self.table
+        rows = t[(t["i"] == 5) & (t["a"] == a) & (t["policy"] == policy)]
+        if rows.empty or rows["wrong_closest_m"].isna().all():
+            return None
+        rate = self.config.trial.rate_hz
+        reached = (rows["wrong_reached_s"] * rate).round()
+        last = (rows["intent_tau_s"] * rate).round() - 1
+        if (reached.notna() & (reached <= last)).any():
+            return None
+        closest, tau = float(rows["wrong_closest_m"].min()), float(rows["intent_tau_s"].max())
+        when = (f"first arrival {rows['wrong_reached_s'].min():.2f} s"
+                if reached.notna().any() else "never arrived")
+        return (f"no {policy} approach at i5_a{a} reached its wrong bolt "
+                f"({within(self.success_radius)}) within the wrong-target period (the steps "
+                f"before tau = {tau:g} s), so no stall there could end it before re-inference "
+                f"(closest {1000 * closest:.1f} mm, {when})")
+
+    def l5_cannot_fail(self, policy: str, a: int) -> str | None:
+        """Why the policy at i5_a cannot give an intent-L5 failure, or None when it can.
+
+        docs/world.md: the tip must be able to stall at the wrong bolt before
+        re-inference: the policy's alpha reaches 0.5 within stuck_nominal_radius of
+        its target (from the policy and the run's estimates, under the stall rule),
+        a stall's anchor can come within reach of a wrong bolt in time (the world's
+        earliest anchor step, at autonomy L0), and some approach reached its wrong
+        bolt in the wrong-target period (from the run). An observed failure shows
+        that failing was possible (the earlier rule's clause).
+        """
+        c = self.cell(5, a, policy)
+        if c is not None and c.successes < c.n:
+            return None
+        why = []
+        if self.world.stall_rule:
+            d = self.world.can_stall(policy, 5, a)
+            if d is not None and not d.holds:
+                why.append(d.reason)
+            if a == 0 and self.world.sigma_a[0] == 0:
+                reach = self.world.wrong_stall_at(5)
+                if reach.holds:
+                    why.append(reach.reason)
+        arrival = self.wrong_bolt_arrival(policy, a)
+        if arrival is not None:
+            why.append(arrival)
+        return " and ".join(why) or None
+
+    def one_step(self, diff: float) -> bool:
+        """A difference of completion times no larger than the measure's resolution, one
+        control step (every time is a whole number of steps)."""
+        return math.isfinite(diff) and abs(diff) <= self.dt * (1 + 1e-9)
+
+    def step_note(self, diff: float) -> str:
+        """" (within one control step)" for such a difference, else ""."""
+        return f" (within one control step, {self.dt:g} s)" if self.one_step(diff) else ""
 
     def time_shown(self, i: int, a: int, p: str) -> bool:
         """The paper draws a completion-time box only at >= 20 % success (config)."""

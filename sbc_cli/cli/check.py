@@ -6,7 +6,7 @@ not reproduced), 1 with `--strict` when any finding is "no" or "partly"
 ("n/a" does not fail), or when no approach could be read; 2 for usage errors
 (a bad config, an existing --out without --force); 3 when the findings were
 evaluated but some inputs were skipped (1 wins over 3 with --strict). The
-evaluation is `sbc_cli.check.evaluate.check`.
+evaluation is `sbc_cli.check.run.check`.
 """
 
 from __future__ import annotations
@@ -23,10 +23,18 @@ from sbc_cli.cli.common import (
     warn_incomplete,
     warn_skipped,
 )
-from sbc_cli.cli.options import config_option, force_option, format_option, out_option
+from sbc_cli.cli.options import (
+    config_option,
+    force_option,
+    format_option,
+    jobs_option,
+    out_option,
+    resamples_option,
+)
 from sbc_cli.config import load_config
 from sbc_cli.files.atomic import check_outputs, refuse_inputs, write_text
 from sbc_cli.files.formats import output_format
+from sbc_cli.sim.defaults import resolve_jobs
 
 __all__ = ["check_command"]
 
@@ -40,11 +48,14 @@ __all__ = ["check_command"]
                    "does not fail). For CI gates.")
 @out_option("Write the output to this file (atomically) instead of stdout.", folder=False,
             required=False)
+@resamples_option("0, none: opt-in")
+@jobs_option("Worker processes for the resamples")
 @config_option
 @force_option
 @handle_errors
 def check_command(inputs: tuple[Path, ...], fmt: str, strict: bool, out: Path | None,
-                  config_path: Path | None, force: bool) -> None:
+                  resamples: int | None, jobs: int | None, config_path: Path | None,
+                  force: bool) -> None:
     """Say, finding by finding, whether a sweep reproduces the paper.
 
     INPUTS are run folders (of `sbc simulate` or `sbc reproduce`: the
@@ -52,8 +63,10 @@ def check_command(inputs: tuple[Path, ...], fmt: str, strict: bool, out: Path | 
     logs), per-approach metrics tables (.csv, .parquet, .json) or MCAP logs.
     Each of the paper's qualitative simulation findings (success rates,
     completion times, helpfulness, friendliness, the policy illustration) gets
-    a verdict yes / partly / no / n/a with the measured numbers and, where it
-    does not reproduce, the mechanism of the model that makes it differ. The
+    a verdict yes / partly / no / untestable / n/a with the measured numbers,
+    how many cases of evidence it rests on and how many are certain by the
+    world's construction (shown, never counted), and, with --resamples N, the
+    share of resamples of the run's sets that give the same verdict. The
     rules are in docs/findings.md.
 
     Exit codes: 0 ok (whatever the verdicts), 1 with --strict when a finding
@@ -66,15 +79,17 @@ def check_command(inputs: tuple[Path, ...], fmt: str, strict: bool, out: Path | 
       sbc check runs/quick
       sbc check runs/quick/metrics.csv --format json --out findings.json
       sbc check runs/full --strict
+      sbc check runs/full --resamples 100
     """
-    from sbc_cli.check.evaluate import check
+    from sbc_cli.check.run import check
 
     if out is not None:
         fmt = output_format(out, ("text", "json"), fmt if explicit("fmt") else None,
                             default=fmt)
     check_outputs([out], force, inputs)
     config = load_config(config_path) if config_path is not None else None
-    result = check(list(inputs), config=config, strict=strict)
+    result = check(list(inputs), config=config, strict=strict, resamples=resamples or 0,
+                   jobs=resolve_jobs(jobs))
     refuse_inputs([out], result.files)
     warn_skipped(result.skipped)
     warn_incomplete(result.incomplete)

@@ -1,8 +1,8 @@
 """The options several commands share, each defined once: --out, --format, --seed, --jobs,
 --executor/--scheduler, --force, --config, --sets, --quick, --resume, --keep-steps, the
-level selectors (--intent-levels, --autonomy-levels), --policy and --mapping; and the
---strict of the commands that read recordings (metrics, compare, report: any warning
-exits 3; `sbc check --strict` is its own gate, exit 1 on a finding not reproduced).
+level selectors (--intent-levels, --autonomy-levels), --policy, --mapping and --resamples;
+and the --strict of the commands that read recordings (metrics, compare, report: any
+warning exits 3; `sbc check --strict` is its own gate, exit 1 on a finding not reproduced).
 
 A command takes the shared option it needs from here and adds only its own
 (tests/test_exit_codes.py fails when a command module declares one of these
@@ -30,13 +30,13 @@ from sbc_cli.sim.defaults import JOBS_DEFAULT
 
 __all__ = ["SEED", "SHARED_OPTIONS", "config_option", "executor_options", "force_option",
            "format_option", "jobs_option", "keep_steps_option", "level_options",
-           "mapping_option", "out_option", "policy_option", "quick_option", "resume_option",
-           "seed_option", "sets_option", "strict_option"]
+           "mapping_option", "out_option", "policy_option", "quick_option", "resamples_option",
+           "resume_option", "seed_option", "sets_option", "strict_option"]
 
 SHARED_OPTIONS: tuple[str, ...] = (
     "--out", "--format", "--seed", "--jobs", "--executor", "--scheduler", "--force",
     "--config", "--sets", "--quick", "--resume", "--keep-steps", "--intent-levels",
-    "--autonomy-levels", "--policy", "--mapping")
+    "--autonomy-levels", "--policy", "--mapping", "--resamples")
 """The options defined here and nowhere else."""
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -164,6 +164,15 @@ def policy_option(default: str | None = None) -> Callable[[F], F]:
     return click.option("--policy", "policies", multiple=True,
                         help=f"Policy to run (repeatable): {POLICY_SPELLINGS}. Default: the "
                              "paper's three.")
+
+
+def resamples_option(default_text: str) -> Callable[[F], F]:
+    """--resamples N (>= 0): resamples of a run's sets for each finding's stability
+    (docs/findings.md); None means the command's library default, `default_text`."""
+    return click.option("--resamples", type=click.IntRange(min=0), default=None,
+                        help="Resamples of the run's sets (the paired unit) after which each "
+                             "finding says how often its verdict came out the same; 0 for "
+                             f"none [default: {default_text}].")
 
 
 config_option = click.option(

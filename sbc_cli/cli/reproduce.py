@@ -32,12 +32,13 @@ from sbc_cli.cli.options import (
     level_options,
     out_option,
     quick_option,
+    resamples_option,
     resume_option,
     seed_option,
     sets_option,
 )
 from sbc_cli.config import load_config
-from sbc_cli.sim.defaults import PAPER_SETS, QUICK_SETS, resolve_jobs
+from sbc_cli.sim.defaults import PAPER_SETS, QUICK_SETS, RESAMPLES, resolve_jobs
 from sbc_cli.sim.executors import EXECUTORS
 
 __all__ = ["reproduce_command"]
@@ -54,14 +55,16 @@ __all__ = ["reproduce_command"]
                "only the missing ones run, then every later stage reruns.")
 @keep_steps_option("all", "The metrics are the same either way.")
 @executor_options(EXECUTORS)
+@resamples_option(str(RESAMPLES))
 @level_options("to run (a partial look; tests)", hidden=True)
 @config_option
 @force_option
 @handle_errors
 def reproduce_command(out: Path, sets: int | None, quick: bool, jobs: int | None, seed: int,
                       resume: bool, keep_steps: str, executor: str, scheduler: str | None,
-                      intent_levels: str | None, autonomy_levels: str | None,
-                      config_path: Path | None, force: bool) -> None:
+                      resamples: int | None, intent_levels: str | None,
+                      autonomy_levels: str | None, config_path: Path | None,
+                      force: bool) -> None:
     """Reproduce the paper's simulation results and say which findings hold.
 
     Runs the sweep (all 36 conditions, three policies), computes the metrics,
@@ -98,7 +101,8 @@ def reproduce_command(out: Path, sets: int | None, quick: bool, jobs: int | None
         result = reproduce(out, config, sets=sets, quick=quick, jobs=jobs,
                            seed=seed, force=force, conditions=conditions,
                            progress=Progress("simulate"), log=lambda msg: warn(msg),
-                           keep_steps=keep_steps, resume=resume, executor=runner)
+                           keep_steps=keep_steps, resume=resume, executor=runner,
+                           **({} if resamples is None else {"resamples": resamples}))
     warn_skipped(result.skipped)
     click.echo(f"reproduced into {out} in {result.elapsed_s:.0f} s: {len(result.table)} "
                f"approaches, {len(result.check.conditions)} conditions, {result.sets} set(s)")

@@ -2,12 +2,13 @@
 
 The numbers every command and library call that runs a sweep shares: the
 paper's sets per condition, the sets of `--quick` (every condition, a first
-look and the edit-run loop of `sbc evaluate`), the sensitivity study's,
-and what a `jobs` left out means. `resolve_sets` and `resolve_jobs` turn
-what a caller gave into the numbers a run uses, with the same usage errors
-for the CLI and the library; `cli/options.py` builds its help texts from
-these values. Standard library and `sbc_cli.config` only, so `sbc --help`
-can read them without loading numpy.
+look and the edit-run loop of `sbc evaluate`), the sensitivity study's, the
+resamples of the verdicts' stability, and what a `jobs` left out means.
+`resolve_sets` and `resolve_jobs` turn what a caller gave into the numbers a
+run uses, with the same usage errors for the CLI and the library;
+`cli/options.py` builds its help texts from these values. Standard library
+and `sbc_cli.config` only, so `sbc --help` can read them without loading
+numpy.
 """
 
 from __future__ import annotations
@@ -17,8 +18,8 @@ import os
 from sbc_cli.config import Config
 from sbc_cli.errors import ConfigError
 
-__all__ = ["JOBS_DEFAULT", "PAPER_SETS", "QUICK_SETS", "STUDY_QUICK_SETS", "STUDY_SETS",
-           "resolve_jobs", "resolve_sets"]
+__all__ = ["JOBS_DEFAULT", "PAPER_SETS", "QUICK_SETS", "RESAMPLES", "STUDY_QUICK_SETS",
+           "STUDY_SETS", "resolve_jobs", "resolve_sets"]
 
 PAPER_SETS = 100
 """The paper's sets per condition (600 approaches per policy and condition)."""
@@ -30,6 +31,11 @@ STUDY_SETS = 6
 """Sets per condition of the sensitivity study (36 approaches per policy and condition)."""
 STUDY_QUICK_SETS = 1
 """Sets per condition of `sbc sensitivity --quick`."""
+RESAMPLES = 100
+"""Resamples of a run's sets `sbc reproduce` makes by default for each finding's stability
+(`sbc_cli.check.resample`; our choice, before any share was seen): the standard error of
+a share is at most 5 points, 3 points at 90 %, enough to tell a verdict one resample in
+ten overturns from a stable one; benchmarks/bench_resample.py measures what it adds."""
 JOBS_DEFAULT = "one per CPU, os.cpu_count()"
 """What a `jobs` left out (None) means, in words, for the help texts and docstrings."""
 
